@@ -52,7 +52,7 @@ from typing import Any
 import numpy as np
 
 from learning.checkpoint import CheckpointError, file_sha256, load_checkpoint, save_checkpoint
-from learning.evaluate import evaluate_table
+from learning.evaluate import Evaluation, evaluate_table
 from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
 from learning.fuzzy import default_rule_base
 from learning.online_outputs import (
@@ -619,17 +619,32 @@ def evaluate_qtable(table: QTable, config: SessionConfig, games: int = 10) -> np
             f"table: trained with defuzz={table.defuzz!r}, the session uses {config.fql.defuzz!r}"
         )
     root = np.random.SeedSequence(config.seed).spawn(3)[_EVALUATION_STREAM]
-    evaluation = evaluate_table(
+    return evaluate_on_setup(table, config, games, root).payoffs
+
+
+def evaluate_on_setup(
+    table: QTable,
+    config: SessionConfig,
+    games: int,
+    seed: int | np.random.SeedSequence,
+    world: Callable[[SessionConfig, np.random.Generator], Backend] | None = None,
+) -> Evaluation:
+    """``table`` played greedily for ``games`` games on the setup of ``config``.
+
+    Backend, guard, starts and jitter as the session would have them; ``world`` builds the
+    backend instead of :func:`make_backend` (a study wraps it to check every game).
+    """
+    build = world or make_backend
+    return evaluate_table(
         table,
         config.guard,
         games=games,
-        seed=root,
+        seed=seed,
         config=config.game,
         invader_start=config.invader_start,
         guard_start=config.guard_start,
-        world=lambda rng: make_backend(config, rng),
+        world=lambda rng: build(config, rng),
     )
-    return evaluation.payoffs
 
 
 __all__ = [
@@ -637,6 +652,7 @@ __all__ = [
     "JitteredKinematicBackend",
     "SessionConfig",
     "SessionResult",
+    "evaluate_on_setup",
     "evaluate_qtable",
     "load_init_table",
     "load_session_config",

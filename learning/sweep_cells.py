@@ -35,7 +35,6 @@ from typing import Any
 import numpy as np
 
 from learning import online
-from learning.evaluate import evaluate_table
 from learning.online import SessionConfig, run_session
 from learning.qtable import QTable, save_qtable
 from learning.sweep import Cell, game_config, physics_params
@@ -216,19 +215,10 @@ def _frozen(task: CellTask) -> list[dict[str, Any]]:
     for first, games, friction, seed in _segments(task.cell):
         config = _session_config(task, games, seed, friction)
 
-        def world(rng: np.random.Generator, config=config, first=first) -> CheckedBackend:
-            return CheckedBackend(online.make_backend(config, rng), task.max_tilt_deg, first)
+        def world(cfg: SessionConfig, rng: np.random.Generator, first=first) -> CheckedBackend:
+            return CheckedBackend(online.make_backend(cfg, rng), task.max_tilt_deg, first)
 
-        evaluation = evaluate_table(
-            table,
-            config.guard,
-            games=games,
-            seed=seed,
-            config=config.game,
-            invader_start=config.invader_start,
-            guard_start=config.guard_start,
-            world=world,
-        )
+        evaluation = online.evaluate_on_setup(table, config, games, seed, world)
         for k, record in enumerate(evaluation.records):
             check_record(record, config.game.arena, first + k)
             rows.append(
