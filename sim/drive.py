@@ -66,6 +66,11 @@ class WheelDrive:
         self._targets: dict[tuple[float, float], list[float]] = {}
         self._last: tuple[float, float] | None = None
 
+    def restart(self) -> None:
+        """Stop the wheels at the start of a game (the world was restored or rebuilt)."""
+        self._last = None
+        self.command(0.0, 0.0)
+
     def command(self, v: float, omega: float) -> None:
         """Set the wheel targets for forward speed ``v`` [m/s] and turn rate ``omega`` [rad/s]."""
         key = (v, omega)

@@ -1,8 +1,11 @@
 """The physics backend: two Husky-like robots in PyBullet (SPEC 4, paper 7).
 
-:class:`PhysicsBackend` implements :class:`sim.backend.Backend`. Each game rebuilds the world
-from scratch (``resetSimulation``), so a game depends only on its start poses, its commands and
-the generator: same seed, same payoff, to the bit. The world is an 8.3 m square floor with
+:class:`PhysicsBackend` implements :class:`sim.backend.Backend`. The world is built once, from
+scratch (``resetSimulation``), with the robots parked, and saved (``saveState``); each game
+restores that snapshot and places the robots at their start poses. A game so depends only on
+its start poses, its commands and the generator: same seed, same payoff, to the bit, whatever
+games came before (a restored world and a freshly built one give the same bits; the tests
+compare them). The world is an 8.3 m square floor with
 walls, optional low-traction ("wet") patches and two robots from the URDF. Each control period
 (``config.dt``) the wheel-velocity controllers (:mod:`sim.drive`) turn both players' commands
 into wheel speeds, PyBullet takes ``params.substeps`` fixed steps, and the tracker
@@ -430,11 +433,17 @@ def _robot(
     return body
 
 
+_PARK = ((1.0, 1.0, 0.0), (3.0, 1.0, 0.0))
+"""Where the robots stand when the world is built, before a game places them [m, m, rad]."""
+
+
 class PhysicsBackend:
     """Two robots in PyBullet behind the :class:`sim.backend.Backend` interface.
 
     ``rng`` supplies every random number (start jitter, tracker noise). ``gui=True`` opens
     PyBullet's window and paces the game to real time. ``urdf`` replaces the packaged robot.
+    ``rebuild=True`` builds the world from scratch for every game instead of restoring the
+    snapshot: the same bits, 6 ms slower a game (for checking exactly that).
     """
 
     name = "physics"
@@ -447,6 +456,7 @@ class PhysicsBackend:
         rng: np.random.Generator,
         gui: bool = False,
         urdf: str | os.PathLike[str] | None = None,
+        rebuild: bool = False,
     ) -> None:
         self.config = config or GameConfig()
         self.params = params or PhysicsParams()
@@ -462,6 +472,8 @@ class PhysicsBackend:
         if self.client < 0:
             raise RuntimeError("PyBullet: could not connect (GUI needs a display)")
         self.world: World | None = None
+        self.rebuild = rebuild
+        self._snapshot = -1  # PyBullet state id of the freshly built world, -1: none yet
         self.tracker = Tracker(self.params.tracker, rng)
         m = METRES_PER_UNIT
         self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
@@ -481,7 +493,7 @@ class PhysicsBackend:
     # -- Backend interface -------------------------------------------------------------------
 
     def reset(self, invader: Pose, guard: Pose) -> Observation:
-        """Rebuild the world with the robots at the given poses [units, rad] (plus jitter)."""
+        """Start a game: the robots at the given poses [units, rad] (plus jitter), at rest."""
         m, p = METRES_PER_UNIT, self.params
         start = np.array(
             [invader[0] * m, invader[1] * m, invader[2], guard[0] * m, guard[1] * m, guard[2]]
@@ -490,24 +502,14 @@ class PhysicsBackend:
             sigma = [p.start_position_jitter, p.start_position_jitter, p.start_heading_jitter] * 2
             start = start + self.rng.standard_normal(6) * np.array(sigma)
         ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
-        with quiet_output():
-            self.world = build_world(
-                self.pb,
-                self.client,
-                self.config,
-                p,
-                self.robot,
-                (ix, iy, iphi),
-                (gx, gy, gphi),
-                visuals=self.gui,
-            )
-        sep = p.wheel_separation
-        self.drives = (
-            WheelDrive(self.pb, self.client, self.world.invader, self.robot, sep),
-            WheelDrive(self.pb, self.client, self.world.guard, self.robot, sep),
-        )
+        if self.world is None or self.rebuild:
+            self._build()
+        else:
+            self.pb.restoreState(self._snapshot, physicsClientId=self.client)
+        self._place(self.world.invader, ix, iy, iphi)
+        self._place(self.world.guard, gx, gy, gphi)
         for drive in self.drives:
-            drive.command(0.0, 0.0)
+            drive.restart()
         self._phi = (iphi, gphi)
         self._bodies = (self.world.invader, self.world.guard)
         truth = (ix, iy, iphi, gx, gy, gphi)
@@ -575,6 +577,7 @@ class PhysicsBackend:
             self.client = -1
         self.drives = None
         self.world = None
+        self._snapshot = -1
 
     def __enter__(self) -> PhysicsBackend:
         return self
@@ -583,6 +586,34 @@ class PhysicsBackend:
         self.close()
 
     # -- helpers -------------------------------------------------------------------------------
+
+    def _build(self) -> None:
+        # Robots parked at fixed poses, so that every game (placed by _place) starts from the
+        # same world bits whether it was just built or restored.
+        with quiet_output():
+            self.world = build_world(
+                self.pb,
+                self.client,
+                self.config,
+                self.params,
+                self.robot,
+                _PARK[0],
+                _PARK[1],
+                visuals=self.gui,
+            )
+        self._snapshot = self.pb.saveState(physicsClientId=self.client)
+        sep = self.params.wheel_separation
+        self.drives = (
+            WheelDrive(self.pb, self.client, self.world.invader, self.robot, sep),
+            WheelDrive(self.pb, self.client, self.world.guard, self.robot, sep),
+        )
+
+    def _place(self, body: int, x: float, y: float, phi: float) -> None:
+        # Standing on its wheels (base at axle height) at (x [m], y [m]), heading phi [rad].
+        z = _ground(self.params, (x, y)) + self.robot.wheel_radius
+        self.pb.resetBasePositionAndOrientation(
+            body, [x, y, z], yaw_quaternion(phi), physicsClientId=self.client
+        )
 
     def _pose(self, body: int, previous_phi: float) -> tuple[float, float, float]:
         # The base pose is the chassis' centre of mass, which the URDF puts at the link origin.

@@ -173,6 +173,23 @@ def test_reset_rebuilds_the_world_completely():
     assert first.trajectory.tobytes() == second.trajectory.tobytes()
 
 
+def test_a_restored_world_gives_the_bits_of_a_fresh_one_whatever_came_before():
+    # One start on a wet patch (the robot stands on its film), one ending in body contact.
+    params = PhysicsParams.ideal(patches=(WetPatch(3.0, 3.0, 8.0, 8.0, 0.3),))
+    starts = [(I0, G0), (Pose(7.0, 7.0, 0.4), Pose(8.0, 12.0, -1.5)), (I0, Pose(9.0, 12.0, -2.0))]
+
+    def games(b, order):
+        ne, optimal = FixedInvader(C, "ne"), Guard(C, "optimal")
+        return [(k, play_game(b, ne, optimal, *starts[k])) for k in order]
+
+    with backend(params) as restored, backend(params, rebuild=True) as fresh:
+        again = games(restored, [0, 1, 2, 1, 0])
+        reference = dict(games(fresh, [2, 1, 0]))
+    assert reference[2].outcome == "captured"
+    for k, record in again:
+        assert record.trajectory.tobytes() == reference[k].trajectory.tobytes(), k
+
+
 def test_players_see_the_tracker_and_the_rules_see_the_truth():
     params = PhysicsParams.ideal(
         tracker=TrackerParams(position_noise=0.0, heading_noise=0.0, latency=3)
