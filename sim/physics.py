@@ -26,6 +26,7 @@ import os
 import sys
 import time
 from dataclasses import dataclass, field, fields
+from math import atan2
 from types import ModuleType
 
 import numpy as np
@@ -189,6 +190,7 @@ def _check_int(name: str, value, low: int, high: int) -> None:
 
 _PYBULLET: ModuleType | None = None
 _TAU = 2.0 * math.pi
+_PI = math.pi
 
 
 def import_pybullet() -> ModuleType:
@@ -522,23 +524,25 @@ class PhysicsBackend:
         if drives is None:
             raise RuntimeError("PhysicsBackend.step called before reset")
         # The hot path (scripts/bench_physics.py): locals, one PyBullet call per quantity.
-        drives[0].command(self.speeds[0], invader_omega)
-        drives[1].command(self.speeds[1], guard_omega)
+        v_i, v_g = self.speeds
+        drives[0].command(v_i, invader_omega)
+        drives[1].command(v_g, guard_omega)
         cid = self.client
         step_simulation = self._step_simulation
         # The client id goes positionally: PyBullet parses keywords slower (0.3 us a call).
         for _ in self._substeps:
             step_simulation(cid)
         pose = self._base_pose
-        (ix, iy, _), (ax, ay, az, aw) = pose(self._bodies[0], cid)
-        (gx, gy, _), (bx, by, bz, bw) = pose(self._bodies[1], cid)
+        body_i, body_g = self._bodies
+        (ix, iy, _), (ax, ay, az, aw) = pose(body_i, cid)
+        (gx, gy, _), (bx, by, bz, bw) = pose(body_g, cid)
         # Yaw from the quaternion, unwrapped against the last heading: a continuous heading,
         # as the kinematic model reports.
         iphi0, gphi0 = self._phi
-        yaw = math.atan2(2.0 * (aw * az + ax * ay), 1.0 - 2.0 * (ay * ay + az * az))
-        iphi = iphi0 + (yaw - iphi0 + math.pi) % _TAU - math.pi
-        yaw = math.atan2(2.0 * (bw * bz + bx * by), 1.0 - 2.0 * (by * by + bz * bz))
-        gphi = gphi0 + (yaw - gphi0 + math.pi) % _TAU - math.pi
+        yaw = atan2(2.0 * (aw * az + ax * ay), 1.0 - 2.0 * (ay * ay + az * az))
+        iphi = iphi0 + (yaw - iphi0 + _PI) % _TAU - _PI
+        yaw = atan2(2.0 * (bw * bz + bx * by), 1.0 - 2.0 * (by * by + bz * bz))
+        gphi = gphi0 + (yaw - gphi0 + _PI) % _TAU - _PI
         self._phi = (iphi, gphi)
         dx, dy = ix - gx, iy - gy
         # Bodies farther apart than their bounding circles cannot touch: skip the query.
@@ -547,7 +551,7 @@ class PhysicsBackend:
         seen = self.tracker.sample(truth)
         if self.gui:
             self._pace()
-        return Observation(_state(truth), _state(seen), contact)
+        return _observation(truth, seen, contact)
 
     def truth(self) -> GameState:
         """The robots' true poses now [units, rad], without stepping or sampling the tracker."""
@@ -639,7 +643,27 @@ class PhysicsBackend:
 
 
 def _state(pose: tuple[float, ...], m: float = METRES_PER_UNIT) -> GameState:
-    # Metres to game units; headings stay in radians. (m is bound at definition: this runs
-    # twice every control step.)
+    # Metres to game units; headings stay in radians.
     ix, iy, iphi, gx, gy, gphi = pose
     return GameState(Pose(ix / m, iy / m, iphi), Pose(gx / m, gy / m, gphi))
+
+
+def _observation(
+    truth: tuple[float, ...],
+    seen: tuple[float, ...],
+    contact: bool,
+    m: float = METRES_PER_UNIT,
+    new=tuple.__new__,
+) -> Observation:
+    # _state for both, built with tuple.__new__: the NamedTuples' own __new__ is a Python
+    # function, and this runs every control step (1 us of the step's 10 us of Python).
+    ix, iy, iphi, gx, gy, gphi = truth
+    sx, sy, sphi, tx, ty, tphi = seen
+    return new(
+        Observation,
+        (
+            new(GameState, (new(Pose, (ix / m, iy / m, iphi)), new(Pose, (gx / m, gy / m, gphi)))),
+            new(GameState, (new(Pose, (sx / m, sy / m, sphi)), new(Pose, (tx / m, ty / m, tphi)))),
+            contact,
+        ),
+    )
