@@ -32,9 +32,9 @@ generators' ``bit_generator.state``, the game count, the whole log and the last 
 trajectory; every other file in the directory is a view regenerated from it
 (:mod:`learning.online_outputs`). Each game depends only on the Q-table and the generator
 states at its start (the invader drops its buffered uniforms at every reset, the tracker its
-noise block, the physics backend rebuilds its world), so ``resume=True`` continues from the
-last completed game and produces the same Q-table and log, bit for bit, as a session that was
-never interrupted.
+noise block, the physics backend restores its freshly built world), so ``resume=True``
+continues from the last completed game and produces the same Q-table and log, bit for bit, as
+a session that was never interrupted.
 """
 
 from __future__ import annotations

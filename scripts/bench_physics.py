@@ -3,7 +3,7 @@
 One game: the FQL invader (greedy, a Q-table trained in 100 quick kinematic games) against the
 optimal guard from the paper's test start, on the physics backend with its default parameters
 (tracker noise and latency, start jitter, both wheel controllers), through
-:func:`sim.game.play_game`. Then the same world is rebuilt and the game's recorded commands are
+:func:`sim.game.play_game`. Then the same world is restored and the game's recorded commands are
 replayed with only ``stepSimulation`` timed (the same substeps, the same contacts: the replay
 is bit-identical). Prints the real-time factor (game time / wall time) and the ratio of the
 game's cost to the bare stepping. Targets on one core: RTF >= 50, ratio <= 1.25.
@@ -195,7 +195,7 @@ def run(
     parts["backend Python (drive, poses, tracker, contact)"] = (
         totals["backend step"] - physics
     ) * per_step
-    parts["backend reset (world rebuild), per step"] = totals["backend reset"] * per_step
+    parts["backend reset (world restore), per step"] = totals["backend reset"] * per_step
     parts["FQL invader"] = totals["FQL invader"] * per_step
     parts["optimal guard"] = totals["optimal guard"] * per_step
     parts["runner and rules (sim/game.py)"] = (
