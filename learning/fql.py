@@ -372,8 +372,14 @@ def invader_learn(
     actions: np.ndarray,
     factors: np.ndarray,
     params: np.ndarray,
-    before: np.ndarray,
-    after: np.ndarray,
+    ix0: float,
+    iy0: float,
+    gx0: float,
+    gy0: float,
+    ix1: float,
+    iy1: float,
+    gx1: float,
+    gy1: float,
     n: int,
     q_taken: float,
     done: bool,
@@ -387,21 +393,22 @@ def invader_learn(
 ) -> None:
     """Reward (eq. 12) and :func:`fql_learn` from flat arrays (see :func:`invader_command`).
 
-    ``before``/``after`` are ``[ix, iy, gx, gy]`` [units] at ``t`` and ``t + 1``.
+    ``(ix0, iy0, gx0, gy0)`` are the positions [units] at ``t``, ``(ix1, ...)`` at ``t + 1``
+    (floats: filling two arrays from Python would cost more than the call's own checks).
     """
     rb = RuleBase(theta_centres, d_centres, actions)
     ws = Workspace(idx, w, act, idx_next, w_next, draws, cursor)
     f = _factors(factors)
     p = kernel_params_from(params)
     r = reward(
-        distance(before[0], before[1], p.territory_x, p.territory_y),
-        distance(after[0], after[1], p.territory_x, p.territory_y),
-        distance(before[0], before[1], before[2], before[3]),
-        distance(after[0], after[1], after[2], after[3]),
+        distance(ix0, iy0, p.territory_x, p.territory_y),
+        distance(ix1, iy1, p.territory_x, p.territory_y),
+        distance(ix0, iy0, gx0, gy0),
+        distance(ix1, iy1, gx1, gy1),
         f.reward_k,
         f.reward_j,
     )
-    fql_learn(q, rb, f, ws, n, q_taken, r, after[0], after[1], after[2], after[3], done, p)
+    fql_learn(q, rb, f, ws, n, q_taken, r, ix1, iy1, gx1, gy1, done, p)
 
 
 @register_jitable
@@ -455,8 +462,6 @@ class FQLInvader:
             np.array(factors, dtype=np.float64),
             np.array(config.kernel(), dtype=np.float64),
         )
-        self._before = np.zeros(4)
-        self._after = np.zeros(4)
         self._n = 0
         self._q_taken = 0.0
 
@@ -487,10 +492,20 @@ class FQLInvader:
             return
         (i0, g0), (i1, g1) = state, next_state
         if self._compiled:
-            self._before[:] = (i0.x, i0.y, g0.x, g0.y)
-            self._after[:] = (i1.x, i1.y, g1.x, g1.y)
             invader_learn_compiled(
-                *self._fixed, self._before, self._after, self._n, self._q_taken, done, *self._ws
+                *self._fixed,
+                i0.x,
+                i0.y,
+                g0.x,
+                g0.y,
+                i1.x,
+                i1.y,
+                g1.x,
+                g1.y,
+                self._n,
+                self._q_taken,
+                done,
+                *self._ws,
             )
             return
         p, f = self._p, self.factors

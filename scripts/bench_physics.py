@@ -8,7 +8,10 @@ replayed with only ``stepSimulation`` timed (the same substeps, the same contact
 is bit-identical). Prints the real-time factor (game time / wall time) and the ratio of the
 game's cost to the bare stepping. Targets on one core: RTF >= 50, ratio <= 1.25.
 
-    python scripts/bench_physics.py [--games 3] [--seed 0] [--profile] [--substeps N]
+``--learning`` lets the invader learn during the game (the learning factors of an online
+session's first game, eq. 13) instead of playing greedily: the cost of an online game.
+
+    python scripts/bench_physics.py [--games 3] [--seed 0] [--profile] [--substeps N] [--learning]
 """
 
 from __future__ import annotations
@@ -75,14 +78,19 @@ def physics_game(
     config: GameConfig,
     params: PhysicsParams,
     totals: dict[str, float] | None = None,
+    learning: bool = False,
 ):
-    """Play one game; return (record, wall time [s]). ``totals`` turns on the breakdown."""
+    """Play one game; return (record, wall time [s]). ``totals`` turns on the breakdown.
+
+    ``learning``: the invader learns (epoch-0 factors) on a copy of ``q``, so every repeat
+    plays the same game.
+    """
     streams = np.random.SeedSequence(seed).spawn(2)
     backend = _backend(config, params, seed, "game")
     invader = FQLInvader(
         q.copy(),
         default_rule_base(),
-        FQLConfig().greedy(),
+        FQLConfig().factors(0) if learning else FQLConfig().greedy(),
         config,
         np.random.default_rng(streams[1]),
     )
@@ -149,7 +157,11 @@ def _backend(config: GameConfig, params: PhysicsParams, seed: int, role: str) ->
 
 
 def run(
-    games: int = 3, seed: int = 0, profile: bool = False, substeps: int | None = None
+    games: int = 3,
+    seed: int = 0,
+    profile: bool = False,
+    substeps: int | None = None,
+    learning: bool = False,
 ) -> dict[str, float]:
     """Measure ``games`` repeats of the same game; return the figures.
 
@@ -159,27 +171,28 @@ def run(
     config = GameConfig()
     params = PhysicsParams() if substeps is None else PhysicsParams(substeps=substeps)
     q = train_q_table(100, np.random.default_rng(seed), config)
-    physics_game(q, seed, config, params)  # warm-up: compiled FQL step, URDF parse, imports
+    # Warm-up: the compiled FQL step, the URDF parse, the imports.
+    physics_game(q, seed, config, params, learning=learning)
     walls, bares = [], []
     for _ in range(games):
-        record, wall = physics_game(q, seed, config, params)
+        record, wall = physics_game(q, seed, config, params, learning=learning)
         bare, final = bare_stepping(record, seed, config, params)
         if (final.x, final.y) != tuple(record.trajectory[-1, :2]):
             raise RuntimeError("bare replay diverged from the game: not the same world")
         walls.append(wall)
         bares.append(bare)
     # The breakdown: instrumented games, the fastest of ``games`` kept (as for the totals).
-    physics_game(q, seed, config, params, {})  # warm-up
+    physics_game(q, seed, config, params, {}, learning)  # warm-up
     runs = []
     for _ in range(games):
         totals: dict[str, float] = {}
-        run_record, run_wall = physics_game(q, seed, config, params, totals)
+        run_record, run_wall = physics_game(q, seed, config, params, totals, learning)
         runs.append((run_wall, totals, run_record))
     timed_wall, totals, _ = min(runs, key=lambda r: r[0])
     if profile:
         profiler = cProfile.Profile()
         profiler.enable()
-        physics_game(q, seed, config, params)
+        physics_game(q, seed, config, params, learning=learning)
         profiler.disable()
         pstats.Stats(profiler).sort_stats("tottime").print_stats(15)
     for backend in _BACKENDS.values():
@@ -217,6 +230,7 @@ def run(
         "us_per_step": wall / record.steps * 1e6,
         "bare_us_per_step": bare / record.steps * 1e6,
         "substeps": params.substeps,
+        "learning": learning,
     }
 
 
@@ -226,11 +240,15 @@ def main() -> None:
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--profile", action="store_true", help="also print a cProfile top 15")
     parser.add_argument("--substeps", type=int, help="physics substeps (default: the backend's)")
+    parser.add_argument(
+        "--learning", action="store_true", help="the invader learns as it plays (online game)"
+    )
     args = parser.parse_args()
-    f = run(args.games, args.seed, args.profile, args.substeps)
+    f = run(args.games, args.seed, args.profile, args.substeps, args.learning)
+    mode = "learning (epoch-0 factors)" if f["learning"] else "greedy"
     print(
-        f"physics game, FQL invader (100-game Q-table) vs optimal guard, (5,5) vs (5,25), "
-        f"{f['substeps']} substeps, one core"
+        f"physics game, FQL invader (100-game Q-table, {mode}) vs optimal guard, "
+        f"(5,5) vs (5,25), {f['substeps']} substeps, one core"
     )
     print(
         f"  game: {f['outcome']} after {f['steps']} steps ({f['game_time_s']:.2f} s game time), "

@@ -29,3 +29,13 @@ def test_myopic_blend():
     rows = load("myopic_blend").run(ratios=(3.0,))
     assert rows[0][0] == 3.0
     assert rows[0][1] == pytest.approx(4.063, abs=1e-3)
+
+
+@pytest.mark.parametrize("learning", [False, True])
+def test_bench_physics(learning):
+    # run() raises if the bare replay does not repeat the game: the ratio compares one world.
+    f = load("bench_physics").run(games=1, learning=learning)
+    assert f["learning"] is learning
+    assert f["rtf"] > 1.0 and f["bare_rtf"] > f["rtf"] * 0.5
+    assert f["breakdown_us"]["physics (stepSimulation)"] > 0.0
+    assert f["steps"] == round(f["game_time_s"] / 0.01)
