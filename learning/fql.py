@@ -138,15 +138,33 @@ class Workspace(NamedTuple):
 
 
 def new_workspace() -> Workspace:
-    """A fresh workspace with no buffered uniforms."""
+    """A fresh workspace with no buffered uniforms (views of :func:`workspace_buffers`)."""
+    return workspace_views(*workspace_buffers())
+
+
+def workspace_buffers() -> tuple[np.ndarray, np.ndarray]:
+    """The integer and the float buffer a :class:`Workspace` is made of, no uniforms buffered.
+
+    Two arrays cross into compiled code faster than seven: numba checks each array argument
+    on every call from Python (:func:`invader_command`).
+    """
+    ints = np.zeros(3 * MAX_FIRING + 1, dtype=np.int64)
+    ints[-1] = DRAW_BLOCK
+    return ints, np.zeros(2 * MAX_FIRING + DRAW_BLOCK)
+
+
+@register_jitable
+def workspace_views(ints: np.ndarray, floats: np.ndarray) -> Workspace:
+    """The :class:`Workspace` whose arrays are views of :func:`workspace_buffers`' two."""
+    m = MAX_FIRING
     return Workspace(
-        idx=np.zeros(MAX_FIRING, dtype=np.int64),
-        w=np.zeros(MAX_FIRING),
-        act=np.zeros(MAX_FIRING, dtype=np.int64),
-        idx_next=np.zeros(MAX_FIRING, dtype=np.int64),
-        w_next=np.zeros(MAX_FIRING),
-        draws=np.zeros(DRAW_BLOCK),
-        cursor=np.array([DRAW_BLOCK], dtype=np.int64),
+        ints[0:m],
+        floats[0:m],
+        ints[m : 2 * m],
+        ints[2 * m : 3 * m],
+        floats[m : 2 * m],
+        floats[2 * m :],
+        ints[3 * m :],
     )
 
 
@@ -328,38 +346,58 @@ def adopt_next(ws: Workspace, m: int) -> None:
         ws.w[k] = ws.w_next[k]
 
 
+def pack_constants(rule_base: RuleBase, factors: StepFactors, config: GameConfig) -> np.ndarray:
+    """Everything fixed during a game as one float array, for :func:`unpack_constants`.
+
+    ``[n_theta, n_d, n_actions, theta centres, d centres, actions, factors, kernel params]``.
+    """
+    rb = rule_base
+    sizes = [len(rb.theta_centres), len(rb.d_centres), len(rb.actions)]
+    return np.concatenate(
+        [
+            np.array(sizes, dtype=np.float64),
+            rb.theta_centres,
+            rb.d_centres,
+            rb.actions,
+            np.array(factors, dtype=np.float64),
+            np.array(config.kernel(), dtype=np.float64),
+        ]
+    )
+
+
+@register_jitable
+def unpack_constants(c: np.ndarray) -> tuple[RuleBase, StepFactors, KernelParams]:
+    """The rule base, factors and kernel parameters of :func:`pack_constants` (views)."""
+    a = 3
+    b = a + int(c[0])
+    d = b + int(c[1])
+    e = d + int(c[2])
+    v = c[e : e + 6]
+    f = StepFactors(v[0], v[1], v[2], v[3], v[4], int(v[5]))
+    return RuleBase(c[a:b], c[b:d], c[d:e]), f, kernel_params_from(c[e + 6 :])
+
+
 @register_jitable
 def invader_command(
     q: np.ndarray,
-    theta_centres: np.ndarray,
-    d_centres: np.ndarray,
-    actions: np.ndarray,
-    factors: np.ndarray,
-    params: np.ndarray,
+    constants: np.ndarray,
+    ints: np.ndarray,
+    floats: np.ndarray,
     ix: float,
     iy: float,
     iphi: float,
     gx: float,
     gy: float,
-    idx: np.ndarray,
-    w: np.ndarray,
-    act: np.ndarray,
-    idx_next: np.ndarray,
-    w_next: np.ndarray,
-    draws: np.ndarray,
-    cursor: np.ndarray,
 ) -> tuple[int, float, float]:
     """One step's :func:`fql_act` and steering, from flat arrays: ``(n, Q(x_t), omega [rad/s])``.
 
-    The per-step policy calls this from Python every control period. Numba checks the type of
-    every field of a tuple argument on each call (about 9 us for :func:`fql_act`'s arguments,
-    a tenth of a physics step), but only a pointer per array, so the tuples are rebuilt here.
-    ``factors`` is a :class:`StepFactors` and ``params`` a :class:`KernelParams` as floats.
+    The per-step policy calls this from Python every control period. Numba checks every
+    argument on each call: every field of a tuple argument (about 9 us for :func:`fql_act`'s
+    arguments, a tenth of a physics step), about 65 ns per array, so the tuples travel as
+    :func:`pack_constants` and the two workspace buffers and are rebuilt here (views).
     """
-    rb = RuleBase(theta_centres, d_centres, actions)
-    ws = Workspace(idx, w, act, idx_next, w_next, draws, cursor)
-    f = _factors(factors)
-    p = kernel_params_from(params)
+    rb, f, p = unpack_constants(constants)
+    ws = workspace_views(ints, floats)
     n, heading, q_taken = fql_act(q, rb, f, ix, iy, gx, gy, p, ws, -1)
     return n, q_taken, steer(heading, iphi, p.max_turn_rate, p.dt)
 
@@ -367,11 +405,9 @@ def invader_command(
 @register_jitable
 def invader_learn(
     q: np.ndarray,
-    theta_centres: np.ndarray,
-    d_centres: np.ndarray,
-    actions: np.ndarray,
-    factors: np.ndarray,
-    params: np.ndarray,
+    constants: np.ndarray,
+    ints: np.ndarray,
+    floats: np.ndarray,
     ix0: float,
     iy0: float,
     gx0: float,
@@ -383,23 +419,14 @@ def invader_learn(
     n: int,
     q_taken: float,
     done: bool,
-    idx: np.ndarray,
-    w: np.ndarray,
-    act: np.ndarray,
-    idx_next: np.ndarray,
-    w_next: np.ndarray,
-    draws: np.ndarray,
-    cursor: np.ndarray,
 ) -> None:
-    """Reward (eq. 12) and :func:`fql_learn` from flat arrays (see :func:`invader_command`).
+    """Reward (eq. 12) and :func:`fql_learn` from flat arguments (see :func:`invader_command`).
 
     ``(ix0, iy0, gx0, gy0)`` are the positions [units] at ``t``, ``(ix1, ...)`` at ``t + 1``
     (floats: filling two arrays from Python would cost more than the call's own checks).
     """
-    rb = RuleBase(theta_centres, d_centres, actions)
-    ws = Workspace(idx, w, act, idx_next, w_next, draws, cursor)
-    f = _factors(factors)
-    p = kernel_params_from(params)
+    rb, f, p = unpack_constants(constants)
+    ws = workspace_views(ints, floats)
     r = reward(
         distance(ix0, iy0, p.territory_x, p.territory_y),
         distance(ix1, iy1, p.territory_x, p.territory_y),
@@ -409,11 +436,6 @@ def invader_learn(
         f.reward_j,
     )
     fql_learn(q, rb, f, ws, n, q_taken, r, ix1, iy1, gx1, gy1, done, p)
-
-
-@register_jitable
-def _factors(v: np.ndarray) -> StepFactors:
-    return StepFactors(v[0], v[1], v[2], v[3], v[4], int(v[5]))
 
 
 top_up_compiled = jit.compiled(top_up)
@@ -449,19 +471,13 @@ class FQLInvader:
         self.rule_base = rule_base
         self.factors = factors
         self.rng = rng
-        self._ws = new_workspace()
+        self._ints, self._floats = workspace_buffers()
+        self._ws = workspace_views(self._ints, self._floats)
         self._compiled = compiled
         self._top_up = top_up_compiled if compiled else top_up
         self._p = config.kernel()
         # Everything but the poses, as the flat arrays the step functions take.
-        self._fixed = (
-            q,
-            rule_base.theta_centres,
-            rule_base.d_centres,
-            rule_base.actions,
-            np.array(factors, dtype=np.float64),
-            np.array(config.kernel(), dtype=np.float64),
-        )
+        self._fixed = (q, pack_constants(rule_base, factors, config), self._ints, self._floats)
         self._n = 0
         self._q_taken = 0.0
 
@@ -476,7 +492,7 @@ class FQLInvader:
             self._top_up(self.rng, self._ws)
         if self._compiled:
             self._n, self._q_taken, omega = invader_command_compiled(
-                *self._fixed, i.x, i.y, i.phi, g.x, g.y, *self._ws
+                *self._fixed, i.x, i.y, i.phi, g.x, g.y
             )
             return omega
         # Plain Python calls the step functions directly, without the flat packing that only
@@ -505,7 +521,6 @@ class FQLInvader:
                 self._n,
                 self._q_taken,
                 done,
-                *self._ws,
             )
             return
         p, f = self._p, self.factors
