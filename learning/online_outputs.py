@@ -163,7 +163,7 @@ def session_summary(
         "reached": int(sum(reached)),
         "reached_streak_at_end": _streak_at_end(reached),
         "longest_reached_streak": _longest_streak(reached),
-        "games_to_final_level": _games_to_level(payoffs, last_mean),
+        "games_to_final_level": games_to_level(payoffs, last_mean),
         "level_window": LEVEL_WINDOW,
         "level_tolerance": LEVEL_TOLERANCE,
         "ne_payoff": float(ne_payoff),
@@ -191,12 +191,21 @@ def _longest_streak(flags: list[bool]) -> int:
     return best
 
 
-def _games_to_level(payoffs: np.ndarray, level: float) -> int | None:
-    if payoffs.size == 0:
+def games_to_level(
+    payoffs: np.ndarray,
+    level: float,
+    window: int = LEVEL_WINDOW,
+    tolerance: float = LEVEL_TOLERANCE,
+) -> int | None:
+    """Games until the ``window``-game moving average stays within ``tolerance`` of ``level``.
+
+    ``None`` if it never settles there (or there are no games, or ``level`` is not finite).
+    """
+    if payoffs.size == 0 or not math.isfinite(level):
         return None
-    w = min(LEVEL_WINDOW, payoffs.size)
+    w = min(window, payoffs.size)
     moving = np.convolve(payoffs, np.ones(w) / w, mode="valid")  # moving[i] ends at game i + w
-    outside = np.flatnonzero(np.abs(moving - level) > LEVEL_TOLERANCE)
+    outside = np.flatnonzero(np.abs(moving - level) > tolerance)
     first = 0 if outside.size == 0 else int(outside[-1]) + 1
     return first + w if first < moving.size else None
 

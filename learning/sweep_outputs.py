@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 from scipy.stats import bootstrap
 
+from learning.online_outputs import games_to_level
 from learning.sweep import CONFIG_KEYS, Cell, StudySpec
 from learning.sweep_cells import ROW_FIELDS
 from sim import atomic
@@ -237,19 +238,8 @@ def drop_stats(payoffs: np.ndarray, drop_game: int, final_level: float) -> dict[
     return {
         "before_drop_mean": float(before.mean()) if before.size else math.nan,
         "after_drop_mean": float(after.mean()) if after.size else math.nan,
-        "recovery_games": _games_to_level(payoffs[g:], final_level),
+        "recovery_games": games_to_level(payoffs[g:], final_level, DROP_WINDOW, RECOVERY_TOLERANCE),
     }
-
-
-def _games_to_level(payoffs: np.ndarray, level: float) -> int | None:
-    """Games until the moving average (window DROP_WINDOW) stays within tolerance of level."""
-    if payoffs.size == 0 or not math.isfinite(level):
-        return None
-    w = min(DROP_WINDOW, payoffs.size)
-    moving = np.convolve(payoffs, np.ones(w) / w, mode="valid")  # moving[i] ends at game i + w
-    outside = np.flatnonzero(np.abs(moving - level) > RECOVERY_TOLERANCE)
-    first = 0 if outside.size == 0 else int(outside[-1]) + 1
-    return first + w if first < moving.size else None
 
 
 def cell_summaries(spec: StudySpec, done: dict[int, list[dict[str, Any]]]) -> list[dict[str, Any]]:
