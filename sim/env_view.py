@@ -22,7 +22,7 @@ import numpy as np
 
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.policies import GameState
-from sim.render import CAMERA_HEIGHT, MARGIN
+from sim.render import top_down_camera
 
 FRAME_INTERVAL = 1.0 / 30.0
 """Game time between two redraws of a :class:`PlotWindow` [s] (about 30 frames per second)."""
@@ -100,20 +100,6 @@ class TopDownView:
         if self._client >= 0:
             self._pb.disconnect(physicsClientId=self._client)
             self._client = -1
-
-
-def top_down_camera(pb, side: float) -> tuple[list[float], list[float]]:
-    """View and projection matrices looking straight down on a ``side`` [m] square floor.
-
-    The camera of :mod:`sim.render` (high and narrow, so close to orthographic), with the
-    floor's far side (``+y``) at the top of the image.
-    """
-    centre = side / 2
-    half = side / 2 + MARGIN
-    fov = math.degrees(2 * math.atan(half / CAMERA_HEIGHT))
-    view = pb.computeViewMatrix([centre, centre, CAMERA_HEIGHT], [centre, centre, 0.0], [0, 1, 0])
-    projection = pb.computeProjectionMatrixFOV(fov, 1.0, CAMERA_HEIGHT - 2.0, CAMERA_HEIGHT + 1.0)
-    return view, projection
 
 
 class PlotWindow:

@@ -67,7 +67,7 @@ def record_gif(
         world = build_world(
             pb, client, config, params, robot, _metres(traj[0, :3]), _metres(traj[0, 3:6])
         )
-        view, projection = _camera(pb, config.arena * m)
+        view, projection = top_down_camera(pb, config.arena * m)
         to_pixels = _projector(view, projection, size)
         path_i = to_pixels(traj[:, 0] * m, traj[:, 1] * m)
         path_g = to_pixels(traj[:, 3] * m, traj[:, 4] * m)
@@ -115,7 +115,12 @@ def _metres(pose) -> tuple[float, float, float]:
     return float(pose[0]) * METRES_PER_UNIT, float(pose[1]) * METRES_PER_UNIT, float(pose[2])
 
 
-def _camera(pb, side: float):
+def top_down_camera(pb, side: float) -> tuple[list[float], list[float]]:
+    """View and projection matrices looking straight down on a ``side`` [m] square floor.
+
+    The camera of the GIFs and of the environments' frames: high and narrow, so close to
+    orthographic, with the floor's far side (``+y``) at the top of the image.
+    """
     centre = side / 2
     half = side / 2 + MARGIN
     fov = math.degrees(2 * math.atan(half / CAMERA_HEIGHT))
