@@ -379,8 +379,7 @@ def run_session(
         if progress is not None:
             progress(state.done, config.games, _running(state.log))
         if state.done < config.games:
-            _play(config, out, state, progress, views, world or make_backend)
-            summary = write_views(out, config, state.q, state.log, state.wall_s, **views)
+            summary = _play(config, out, state, progress, views, world or make_backend)
         write_figures(out, config, state.log, state.last_game, **views)
     return SessionResult(config, state.q, state.log, state.last_game, summary, out)
 
@@ -392,11 +391,13 @@ def _play(
     progress: Progress | None,
     views: dict[str, float | None],
     world: Callable[[SessionConfig, np.random.Generator], Backend],
-) -> None:
+) -> dict[str, Any]:
+    # Plays the remaining games; returns the summary the views were last written with.
     rb = default_rule_base()
     i0, g0 = Pose(*config.invader_start), Pose(*config.guard_start)
     backend = world(config, state.world_rng)
     run_start, earlier_runs = time.perf_counter(), state.wall_s
+    summary: dict[str, Any] = {}
     try:
         for k in range(state.done, config.games):
             start = time.perf_counter()
@@ -409,11 +410,12 @@ def _play(
             state.last_game = record
             state.wall_s = earlier_runs + (now - run_start)
             _checkpoint(out, config, state)  # the commit point of game k
-            write_views(out, config, state.q, state.log, state.wall_s, **views)
+            summary = write_views(out, config, state.q, state.log, state.wall_s, **views)
             if progress is not None:
                 progress(state.done, config.games, _running(state.log))
     finally:
         backend.close()
+    return summary
 
 
 def _log_row(k: int, epoch: int, f: StepFactors, rec: GameRecord, wall: float) -> dict[str, Any]:
