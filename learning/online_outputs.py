@@ -76,12 +76,7 @@ LEVEL_TOLERANCE = 0.2
 
 def remove_stale_temp_files(out: Path) -> list[Path]:
     """Delete temp files an interrupted atomic write of one of :data:`OWN_FILES` left behind."""
-    removed = []
-    for name in OWN_FILES:
-        for tmp in out.glob(f".{name}.*"):
-            tmp.unlink(missing_ok=True)
-            removed.append(tmp)
-    return removed
+    return atomic.remove_temp_files(out, OWN_FILES)
 
 
 def write_views(

@@ -133,9 +133,7 @@ def remove_stale_temp_files(out: Path) -> None:
     """Delete temp files an interrupted atomic write left in the study directory."""
     for folder in (out, out / CELLS_DIR, out / TABLES_DIR):
         if folder.is_dir():
-            for tmp in folder.glob(".*.*"):
-                if tmp.is_file():
-                    tmp.unlink(missing_ok=True)
+            atomic.remove_temp_files(folder)
 
 
 # -- the tidy table --------------------------------------------------------------------------

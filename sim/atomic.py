@@ -10,7 +10,7 @@ import contextlib
 import json
 import os
 import tempfile
-from collections.abc import Iterator
+from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -54,6 +54,22 @@ def atomic_path(path: str | os.PathLike[str], suffix: str = "") -> Iterator[Path
     except BaseException:
         tmp.unlink(missing_ok=True)
         raise
+
+
+def remove_temp_files(directory: Path, names: Iterable[str] | None = None) -> list[Path]:
+    """Delete the temp files interrupted :func:`atomic_path` writes left in ``directory``.
+
+    ``names``: only those of writes to these file names; ``None``: every ``.NAME.*`` file.
+    Returns the files removed.
+    """
+    patterns = [".*.*"] if names is None else [f".{name}.*" for name in names]
+    removed = []
+    for pattern in patterns:
+        for tmp in directory.glob(pattern):
+            if tmp.is_file():
+                tmp.unlink(missing_ok=True)
+                removed.append(tmp)
+    return removed
 
 
 @contextlib.contextmanager
