@@ -153,16 +153,13 @@ class CheckedBackend:
             self._check_upright()
 
     def _check_upright(self) -> None:
-        b = self.inner
-        tilts = b.tilts()  # type: ignore[attr-defined]
-        bodies = (b.world.invader, b.world.guard)  # type: ignore[attr-defined]
-        for who, tilt, body in zip(("invader", "guard"), tilts, bodies, strict=True):
+        chassis = self.inner.chassis()  # type: ignore[attr-defined]
+        for who, (tilt, z) in zip(("invader", "guard"), chassis, strict=True):
             if tilt > self._max_tilt_rad:
                 self._fail(
                     f"{who} tipped over: tilted {math.degrees(tilt):.1f} deg "
                     f"> {self._max_tilt:g} deg"
                 )
-            (_, _, z), _ = b.pb.getBasePositionAndOrientation(body, b.client)  # type: ignore[attr-defined]
             if not 0.0 <= z <= MAX_HEIGHT:
                 self._fail(f"{who} left the floor: chassis at z = {z:.3f} m")
 

@@ -561,17 +561,20 @@ class PhysicsBackend:
         gx, gy, gphi = self._pose(self.world.guard, self._phi[1])
         return _state((ix, iy, iphi, gx, gy, gphi))
 
-    def tilts(self) -> tuple[float, float]:
-        """Each chassis' angle from upright [rad], invader then guard (0 on its wheels)."""
+    def chassis(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Each chassis' ``(angle from upright [rad], centre height [m])``, invader then guard.
+
+        The angle is 0 on its wheels; one pose read per robot gives both.
+        """
         if self.world is None:
-            raise RuntimeError("PhysicsBackend.tilts called before reset")
-        angles = []
+            raise RuntimeError("PhysicsBackend.chassis called before reset")
+        out = []
         for body in (self.world.invader, self.world.guard):
-            _, (qx, qy, _, _) = self._base_pose(body, self.client)
+            (_, _, z), (qx, qy, _, _) = self._base_pose(body, self.client)
             # z component of the chassis' up axis: R[2][2] of the quaternion's rotation.
             up = 1.0 - 2.0 * (qx * qx + qy * qy)
-            angles.append(math.acos(max(-1.0, min(1.0, up))))
-        return angles[0], angles[1]
+            out.append((math.acos(max(-1.0, min(1.0, up))), z))
+        return out[0], out[1]
 
     def close(self) -> None:
         """Disconnect from PyBullet (idempotent)."""
