@@ -277,6 +277,35 @@ def reward(d_it0: float, d_it1: float, d_ig0: float, d_ig1: float, k: float, j: 
 
 
 @register_jitable
+def position_reward(
+    ix0: float,
+    iy0: float,
+    gx0: float,
+    gy0: float,
+    ix1: float,
+    iy1: float,
+    gx1: float,
+    gy1: float,
+    tx: float,
+    ty: float,
+    k: float,
+    j: float,
+) -> float:
+    """:func:`reward` of a step, from positions [units].
+
+    Invader and guard at ``t`` (``0``) and ``t + 1`` (``1``); territory centre ``(tx, ty)``.
+    """
+    return reward(
+        distance(ix0, iy0, tx, ty),
+        distance(ix1, iy1, tx, ty),
+        distance(ix0, iy0, gx0, gy0),
+        distance(ix1, iy1, gx1, gy1),
+        k,
+        j,
+    )
+
+
+@register_jitable
 def fql_act(
     q: np.ndarray,
     rb: RuleBase,
@@ -427,13 +456,8 @@ def invader_learn(
     """
     rb, f, p = unpack_constants(constants)
     ws = workspace_views(ints, floats)
-    r = reward(
-        distance(ix0, iy0, p.territory_x, p.territory_y),
-        distance(ix1, iy1, p.territory_x, p.territory_y),
-        distance(ix0, iy0, gx0, gy0),
-        distance(ix1, iy1, gx1, gy1),
-        f.reward_k,
-        f.reward_j,
+    r = position_reward(
+        ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, p.territory_x, p.territory_y, f.reward_k, f.reward_j
     )
     fql_learn(q, rb, f, ws, n, q_taken, r, ix1, iy1, gx1, gy1, done, p)
 
@@ -524,13 +548,9 @@ class FQLInvader:
             )
             return
         p, f = self._p, self.factors
-        r = reward(
-            distance(i0.x, i0.y, p.territory_x, p.territory_y),
-            distance(i1.x, i1.y, p.territory_x, p.territory_y),
-            distance(i0.x, i0.y, g0.x, g0.y),
-            distance(i1.x, i1.y, g1.x, g1.y),
-            f.reward_k,
-            f.reward_j,
+        tx, ty = p.territory_x, p.territory_y
+        r = position_reward(
+            i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, tx, ty, f.reward_k, f.reward_j
         )
         fql_learn(
             self.q,

@@ -23,13 +23,12 @@ from learning.fql import (
     fql_act,
     fql_learn,
     new_workspace,
-    reward,
+    position_reward,
     top_up,
 )
 from learning.fuzzy import RuleBase, default_rule_base
 from sim import jit
 from sim.config import GameConfig, KernelParams
-from sim.geometry import distance
 from sim.kinematics import euler_step, steer
 from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, guard_heading, pose_array
 from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
@@ -88,14 +87,8 @@ def play_game_kernel(
         steps += 1
         code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         if learning:
-            r = reward(
-                distance(ix, iy, p.territory_x, p.territory_y),
-                distance(nix, niy, p.territory_x, p.territory_y),
-                distance(ix, iy, gx, gy),
-                distance(nix, niy, ngx, ngy),
-                f.reward_k,
-                f.reward_j,
-            )
+            tx, ty = p.territory_x, p.territory_y
+            r = position_reward(ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f.reward_k, f.reward_j)
             fired = fql_learn(q, rb, f, ws, n, q_taken, r, nix, niy, ngx, ngy, code != RUNNING, p)
             # The new state's firing rules are the next step's: no second fuzzification.
             adopt_next(ws, fired)

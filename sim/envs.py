@@ -54,13 +54,13 @@ except ImportError as err:  # pragma: no cover - exercised by a test that hides 
         "sim.envs needs the optional Gymnasium dependency: pip install .[gym]"
     ) from err
 
-from learning.fql import reward
+from learning.fql import position_reward
 from learning.fuzzy import ACTIONS, DISTANCE_CENTRES, fuzzy_inputs
 from learning.study import TrainingRegion
 from sim.backend import Observation, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
 from sim.env_view import PlotWindow, TopDownView, require_display
-from sim.geometry import distance, wrap_angle
+from sim.geometry import wrap_angle
 from sim.kinematics import steer
 from sim.policies import GUARDS, GameState, Pose, guard_heading
 from sim.rules import OUTCOME_NAMES, RUNNING, TIMEOUT, outcome_after_step, payoff
@@ -265,13 +265,8 @@ class Match:
         """The invader's reward eq. (12) for a step from ``before`` to ``after`` [units]."""
         tx, ty = self.config.territory_x, self.config.territory_y
         (i0, g0), (i1, g1) = before, after
-        return reward(
-            distance(i0.x, i0.y, tx, ty),
-            distance(i1.x, i1.y, tx, ty),
-            distance(i0.x, i0.y, g0.x, g0.y),
-            distance(i1.x, i1.y, g1.x, g1.y),
-            *self.weights,
-        )
+        k, j = self.weights
+        return position_reward(i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, tx, ty, k, j)
 
     @property
     def terminated(self) -> bool:
