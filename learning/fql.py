@@ -328,9 +328,21 @@ def fql_act(
     if n < 0:
         theta, d1, d2 = fuzzy_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
         n = fire_rules(theta, d1, d2, rb, ws.idx, ws.w)
+    heading, q_taken = act_on_rules(q, rb, f, ws, n)
+    return n, heading, q_taken
+
+
+@register_jitable
+def act_on_rules(
+    q: np.ndarray, rb: RuleBase, f: StepFactors, ws: Workspace, n: int
+) -> tuple[float, float]:
+    """Actions for the ``n`` firing rules in ``ws.idx``/``ws.w``: ``(U [rad], Q(x_t))``.
+
+    :func:`fql_act` once the state is fuzzified (a learner fed fuzzy inputs calls this).
+    """
     select_actions(q, n, f.epsilon, ws)
     heading = defuzzify(ws.w, ws.act, n, rb.actions, f.defuzz)
-    return n, heading, q_value(q, ws.idx, ws.w, ws.act, n)
+    return heading, q_value(q, ws.idx, ws.w, ws.act, n)
 
 
 @register_jitable
@@ -361,10 +373,21 @@ def fql_learn(
         theta, d1, d2 = fuzzy_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
         m = fire_rules(theta, d1, d2, rb, ws.idx_next, ws.w_next)
         q_next = greedy_value(q, ws.idx_next, ws.w_next, m)
+    update_rules(q, f, ws, n, q_taken, r, q_next)
+    return m
+
+
+@register_jitable
+def update_rules(
+    q: np.ndarray, f: StepFactors, ws: Workspace, n: int, q_taken: float, r: float, q_next: float
+) -> None:
+    """Temporal difference (eq. 8) with ``Q*(x_{t+1}) = q_next``; update the ``n`` rules (eq. 9).
+
+    :func:`fql_learn` once ``Q*`` is known (a learner fed fuzzy inputs calls this).
+    """
     td = r + f.gamma * q_next - q_taken
     for k in range(n):
         q[ws.idx[k], ws.act[k]] += f.alpha * td * ws.w[k]
-    return m
 
 
 @register_jitable

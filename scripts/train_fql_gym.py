@@ -33,12 +33,11 @@ import sim.envs  # noqa: F401  (registers GuardingTerritory-v0)
 from learning.fql import (
     DRAW_BLOCK,
     StepFactors,
-    defuzzify,
+    act_on_rules,
     greedy_value,
     new_workspace,
-    q_value,
-    select_actions,
     top_up,
+    update_rules,
 )
 from learning.fuzzy import default_rule_base, fire_rules
 from learning.study import StudyConfig, preset, run_simulation
@@ -68,9 +67,8 @@ class FQLAgent:
         ws = self.ws
         top_up(self.rng, ws)
         self.n = fire_rules(float(obs[0]), float(obs[1]), float(obs[2]), self.rb, ws.idx, ws.w)
-        select_actions(self.q, self.n, f.epsilon, ws)
-        self.q_taken = q_value(self.q, ws.idx, ws.w, ws.act, self.n)
-        return defuzzify(ws.w, ws.act, self.n, self.rb.actions, f.defuzz)
+        heading, self.q_taken = act_on_rules(self.q, self.rb, f, ws, self.n)
+        return heading
 
     def learn(self, r: float, next_obs: np.ndarray, done: bool, f: StepFactors) -> None:
         """Temporal difference (eq. 8) with ``Q*(x_{t+1})`` (eq. 7); update the rules (eq. 9)."""
@@ -80,9 +78,7 @@ class FQLAgent:
             theta, d1, d2 = (float(v) for v in next_obs)
             m = fire_rules(theta, d1, d2, self.rb, ws.idx_next, ws.w_next)
             q_next = greedy_value(self.q, ws.idx_next, ws.w_next, m)
-        td = r + f.gamma * q_next - self.q_taken
-        for k in range(self.n):
-            self.q[ws.idx[k], ws.act[k]] += f.alpha * td * ws.w[k]
+        update_rules(self.q, f, ws, self.n, self.q_taken, r, q_next)
 
 
 def play(env: gym.Env, agent: FQLAgent, f: StepFactors, start: str) -> tuple[float, str, int]:
