@@ -382,29 +382,12 @@ def run_study(
     game = game or GameConfig()
     workers = workers or os.cpu_count() or 1
     seeds = np.random.SeedSequence(config.seed).spawn(config.runs)
-    done = [0] * config.runs
-    lock = threading.Lock()
-
-    def on_epoch(index: int) -> None:
-        with lock:
-            done[index] += 1
-
     total = config.runs * config.epochs
     start = time.perf_counter()
     if config.backend == "physics":
         sims = _physics_simulations(config, seeds, game, workers, progress, total)
     else:
-        with ThreadPoolExecutor(max_workers=workers) as pool:
-            futures = [
-                pool.submit(run_simulation, config, i, seeds[i], game, "compiled", on_epoch)
-                for i in range(config.runs)
-            ]
-            pending = set(futures)
-            while pending:
-                if progress is not None:
-                    progress(sum(done), total)
-                pending = wait(pending, timeout=0.1).not_done
-            sims = [f.result() for f in futures]
+        sims = _threaded_simulations(config, seeds, game, workers, progress, total)
     wall = time.perf_counter() - start
     if progress is not None:
         progress(total, total)
@@ -417,6 +400,34 @@ def run_study(
     return StudyResult(
         config=config, simulations=sims, ne_payoff=ne, reach_payoffs=reach, wall_s=wall
     )
+
+
+def _results(
+    futures, done, total: int, progress: Callable[[int, int], None] | None, interval: float
+) -> list:
+    # Report sum(done) of total epochs every interval [s] until all futures finish.
+    pending = set(futures)
+    while pending:
+        if progress is not None:
+            progress(sum(done), total)
+        pending = wait(pending, timeout=interval).not_done
+    return [f.result() for f in futures]
+
+
+def _threaded_simulations(config, seeds, game, workers, progress, total):
+    done = [0] * config.runs
+    lock = threading.Lock()
+
+    def on_epoch(index: int) -> None:
+        with lock:
+            done[index] += 1
+
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        futures = [
+            pool.submit(run_simulation, config, i, seeds[i], game, "compiled", on_epoch)
+            for i in range(config.runs)
+        ]
+        return _results(futures, done, total, progress, 0.1)
 
 
 _EPOCHS_DONE = None  # a worker process's view of the shared progress counters
@@ -449,12 +460,7 @@ def _physics_simulations(config, seeds, game, workers, progress, total):
         futures = [
             pool.submit(_physics_simulation, config, i, seeds[i], game) for i in range(config.runs)
         ]
-        pending = set(futures)
-        while pending:
-            if progress is not None:
-                progress(sum(counters), total)
-            pending = wait(pending, timeout=0.2).not_done
-        return [f.result() for f in futures]
+        return _results(futures, counters, total, progress, 0.2)
 
 
 def _physics_benchmarks(
