@@ -16,7 +16,6 @@ from typing import Any
 
 import numpy as np
 
-from learning.fql import FQLConfig, FQLInvader
 from learning.qtable import QTable
 from sim import atomic
 from sim.backend import Backend, make_backend
@@ -92,13 +91,11 @@ def evaluate_table(
         env = world(world_rng)
     else:
         env = make_backend(backend, config, rng=world_rng, params=params)
-    factors = FQLConfig(defuzz=table.defuzz).greedy()
     i0, g0 = _pose(invader_start), _pose(guard_start)
     records = []
     try:
         for k in range(games):
-            # Greedy play leaves the table as it is; one copy serves every game.
-            invader = FQLInvader(table.q.copy(), table.rule_base, factors, config, invader_rng)
+            invader = table.greedy_invader(config, invader_rng)
             records.append(play_game(env, invader, Guard(config, guard), i0, g0))
             if progress is not None:
                 progress(k + 1, games)

@@ -17,10 +17,10 @@ from typing import Any
 
 import numpy as np
 
-from learning.fql import DEFUZZ
+from learning.fql import DEFUZZ, FQLConfig, FQLInvader, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from sim import atomic
-from sim.config import ConfigError
+from sim.config import ConfigError, GameConfig
 
 SCHEMA_VERSION = 1
 """Version of the file layout; bumped when it changes incompatibly."""
@@ -56,6 +56,14 @@ class QTable:
         """A zero table (the paper's starting point: the invader acts at random)."""
         rb = rule_base or default_rule_base()
         return cls(np.zeros((rb.n_rules, rb.n_actions)), rb, defuzz)
+
+    def greedy_factors(self) -> StepFactors:
+        """Factors of greedy play (no learning, no exploring) with this table's defuzzification."""
+        return FQLConfig(defuzz=self.defuzz).greedy()
+
+    def greedy_invader(self, config: GameConfig, rng: np.random.Generator) -> FQLInvader:
+        """An invader playing a copy of this table greedily; ``rng`` breaks ties between actions."""
+        return FQLInvader(self.q.copy(), self.rule_base, self.greedy_factors(), config, rng)
 
 
 def save_qtable(path: str | os.PathLike[str], table: QTable) -> None:

@@ -522,14 +522,12 @@ def reach_test(table: QTable, game: GameConfig | None = None) -> float:
     """
     game = game or GameConfig()
     games = CompiledGames(game, table.rule_base)
-    q = table.q.copy()
-    factors = FQLConfig(defuzz=table.defuzz).greedy()
     return games.play(
         INVADER_FQL,
         GUARD_OPTIMAL,
         Pose(*REACH_TEST_INVADER, 0.0),
         Pose(*DEFAULT_GUARD_START, 0.0),
-        q,
-        factors,
+        table.q.copy(),
+        table.greedy_factors(),
         np.random.default_rng(REACH_TEST_SEED),
     )[2]

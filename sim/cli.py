@@ -373,14 +373,10 @@ def _make_invader(args: argparse.Namespace, config: GameConfig):
         raise UsageError("--qtable: required with --invader fql (a .npz file from territory train)")
     import numpy as np
 
-    from learning.fql import FQLConfig, FQLInvader
     from learning.qtable import load_qtable
 
-    table = load_qtable(args.qtable)
-    factors = FQLConfig(defuzz=table.defuzz).greedy()
     # Tie-breaking draws from default_rng(seed), exactly as the study's reach test does.
-    rng = np.random.default_rng(args.seed)
-    return FQLInvader(table.q.copy(), table.rule_base, factors, config, rng)
+    return load_qtable(args.qtable).greedy_invader(config, np.random.default_rng(args.seed))
 
 
 # --------------------------------------------------------------------------- train
