@@ -164,7 +164,8 @@ def sim_to_real(
     }
     results = {}
     for guard, table in tables.items():
-        for name, (backend, params) in setups.items():
+        for name in SIM_TO_REAL_SETUPS:
+            backend, params = setups[name]
             key = f"{name}-{guard}"
             if progress is not None:
                 progress(key)

@@ -16,9 +16,9 @@ from __future__ import annotations
 
 import math
 
-from learning.study import ne_benchmark
+from learning.study import REACH_TEST_INVADER, ne_benchmark
 from sim.backend import KinematicBackend
-from sim.config import GameConfig
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import play_game
 from sim.kinematics import steer
 from sim.policies import GameState, Guard, Pose
@@ -53,20 +53,17 @@ def run(ratios=(1, 2, 2.5, 3, 4, 5, 8, 15, 100)) -> list[tuple[float, float, str
     """``(K/J, payoff from (5,5), outcome, payoff from (7,7), outcome)`` per ratio."""
     c = GameConfig()
     rows = []
+    guard_start = Pose(*DEFAULT_GUARD_START, 0.0)
     for r in ratios:
-        a = play_game(
-            KinematicBackend(c),
-            BlendInvader(c, r),
-            Guard(c, "optimal"),
-            Pose(5, 5, 0),
-            Pose(5, 25, 0),
-        )
-        b = play_game(
-            KinematicBackend(c),
-            BlendInvader(c, r),
-            Guard(c, "optimal"),
-            Pose(7, 7, 0),
-            Pose(5, 25, 0),
+        a, b = (
+            play_game(
+                KinematicBackend(c),
+                BlendInvader(c, r),
+                Guard(c, "optimal"),
+                Pose(*start, 0.0),
+                guard_start,
+            )
+            for start in (DEFAULT_INVADER_START, REACH_TEST_INVADER)
         )
         rows.append((r, a.payoff, a.outcome, b.payoff, b.outcome))
     return rows

@@ -69,9 +69,8 @@ def measure_turn(
         client = pb.connect(pb.DIRECT)
     try:
         side = config.arena * METRES_PER_UNIT
-        world = build_world(
-            pb, client, config, params, robot, (side / 2, side / 2, 0.0), (side - 1, side - 1, 0.0)
-        )
+        start, parked = (side / 2, side / 2, 0.0), (side - 1, side - 1, 0.0)
+        world = build_world(pb, client, config, params, robot, start, parked, visuals=False)
         drive = WheelDrive(pb, client, world.invader, robot, separation)
         WheelDrive(pb, client, world.guard, robot, separation).command(0.0, 0.0)
         drive.command(speed, omega)

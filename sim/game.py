@@ -55,8 +55,7 @@ def play_game(
     # Row k: the pose at step k and the commands applied from it; the last row has none.
     trajectory = np.full((steps + 1, len(TRAJECTORY_COLUMNS)), np.nan)
     trajectory[:, :6] = poses
-    if steps:
-        trajectory[:-1, 6:] = commands
+    trajectory[:-1, 6:] = commands  # a game always plays at least one step
     final = obs.truth.invader
     return GameRecord(
         trajectory=trajectory,
