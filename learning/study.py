@@ -227,6 +227,11 @@ class StudyResult:
         order = np.argsort(self.final_payoffs, kind="stable")
         return int(order[(len(order) - 1) // 2])
 
+    def median_table(self, meta: dict[str, Any] | None = None) -> QTable:
+        """A copy of the :attr:`median_run`'s final table, with the study's defuzzification."""
+        q = self.simulations[self.median_run].q.copy()
+        return QTable(q, defuzz=self.config.fql.defuzz, meta=meta or {})
+
     def summary(self) -> dict[str, Any]:
         """The headline numbers (``summary.json``)."""
         final = self.final_payoffs

@@ -277,16 +277,14 @@ def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> QTa
     )
     result = run_study(config, workers=workers)
     best = result.median_run  # the representative table, as the sim-to-real tests use
-    table = QTable(
-        result.simulations[best].q.copy(),
-        defuzz=config.fql.defuzz,
-        meta={
+    table = result.median_table(
+        {
             "trained_by": "territory study",
             "train": wanted,
             "study": config.to_dict(),
             "run": best,
             "final_test_payoff": float(result.final_payoffs[best]),
-        },
+        }
     )
     save_qtable(path, table)
     return table

@@ -34,7 +34,7 @@ def tables(seed: int, paths: dict[str, Path | None], runs: int, epochs: int) -> 
             out[guard] = load_qtable(path)
             continue
         result = run_study(preset("paper", guard=guard, seed=seed, runs=runs, epochs=epochs))
-        out[guard] = QTable(result.simulations[result.median_run].q)
+        out[guard] = result.median_table()
     return out
 
 
