@@ -25,14 +25,13 @@ def short_record(record: GameRecord, steps: int) -> GameRecord:
     )
 
 
+def kinematic_ne_game() -> GameRecord:
+    ne, optimal = FixedInvader(C, "ne"), Guard(C, "optimal")
+    return play_game(KinematicBackend(C), ne, optimal, Pose(5, 5, 0), Pose(5, 25, 0))
+
+
 def test_gif_of_a_kinematic_game(tmp_path):
-    full = play_game(
-        KinematicBackend(C),
-        FixedInvader(C, "ne"),
-        Guard(C, "optimal"),
-        Pose(5, 5, 0),
-        Pose(5, 25, 0),
-    )
+    full = kinematic_ne_game()
     record = short_record(full, 95)
     out = tmp_path / "game.gif"
     params = PhysicsParams(patches=(WetPatch(10.0, 5.0, 16.0, 12.0),))
@@ -60,12 +59,6 @@ def test_gif_of_a_physics_game_shows_both_robots_in_their_colours(tmp_path):
 
 
 def test_bad_render_settings(tmp_path):
-    record = play_game(
-        KinematicBackend(C),
-        FixedInvader(C, "ne"),
-        Guard(C, "optimal"),
-        Pose(5, 5, 0),
-        Pose(5, 25, 0),
-    )
+    record = kinematic_ne_game()
     with pytest.raises(ValueError, match="fps"):
         record_gif(short_record(record, 5), tmp_path / "x.gif", fps=0)

@@ -50,21 +50,10 @@ def run_cli(args, capsys):
 
 def test_train_cli_writes_the_study(tmp_path, capsys):
     out = tmp_path / "study"
+    train = ["train", "--guard", "optimal", "--runs", "2", "--epochs", "10", "--seed", "1"]
+    train += ["--out", str(out), "--json"]
     code, stdout, stderr = run_cli(
-        [
-            "train",
-            "--guard",
-            "optimal",
-            "--runs",
-            "2",
-            "--epochs",
-            "10",
-            "--seed",
-            "1",
-            "--out",
-            str(out),
-            "--json",
-        ],
+        train,
         capsys,
     )
     assert code == 0
@@ -106,20 +95,7 @@ def test_train_cli_writes_the_study(tmp_path, capsys):
     assert reach_test(table) == s["reach_test"]["payoffs"][1]
     # Same study again into the same directory: allowed, same numbers.
     code, stdout, _ = run_cli(
-        [
-            "train",
-            "--guard",
-            "optimal",
-            "--runs",
-            "2",
-            "--epochs",
-            "10",
-            "--seed",
-            "1",
-            "--out",
-            str(out),
-            "--json",
-        ],
+        train,
         capsys,
     )
     assert code == 0 and json.loads(stdout)["final_payoffs"] == s["final_payoffs"]
