@@ -69,7 +69,7 @@ import numpy as np
 
 from learning.online_outputs import LAST_N
 from learning.study import PRESETS
-from sim.config import MISSING, ConfigError, GameConfig, config_differences
+from sim.config import MISSING, ConfigError, GameConfig, config_differences, is_number
 from sim.physics import PhysicsParams, WetPatch
 from sim.policies import GUARDS
 
@@ -99,7 +99,7 @@ _PERIOD_MS = _GAME.dt * 1000.0
 
 def _number(low: float, high: float, low_open: bool = False) -> Callable[[Any], str | None]:
     def check(value: Any) -> str | None:
-        if not _is_number(value):
+        if not is_number(value):
             return f"must be a number, got {value!r}"
         if not (low < value if low_open else low <= value) or value > high:
             bracket = "(" if low_open else "["
@@ -135,10 +135,6 @@ def _latency(value: Any) -> str | None:
     if abs(periods - round(periods)) > 1e-9:
         return f"must be a whole number of {_PERIOD_MS:g} ms control periods, got {value!r}"
     return None
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,11 @@ class ConfigError(ValueError):
     """A configuration value is out of its allowed range; the message names the field."""
 
 
+def is_number(value: object) -> bool:
+    """``value`` is a finite int or float (not a bool): what a numeric setting accepts."""
+    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
+
+
 class KernelParams(NamedTuple):
     """The game constants in the flat form the compiled loops take (built by GameConfig)."""
 

@@ -33,7 +33,7 @@ import numpy as np
 
 from robots.description import RobotDescription, load_description
 from sim.backend import Observation
-from sim.config import METRES_PER_UNIT, ConfigError, GameConfig
+from sim.config import METRES_PER_UNIT, ConfigError, GameConfig, is_number
 from sim.drive import WheelDrive
 from sim.policies import GameState, Pose
 from sim.tracker import Tracker, TrackerParams
@@ -129,7 +129,7 @@ class PhysicsParams:
             raise ConfigError("patches: must be a tuple of WetPatch")
         _check_int("substeps", self.substeps, 1, 100)
         _check_int("solver_iterations", self.solver_iterations, 1, 1000)
-        if not (_is_number(self.wheel_separation) and 0.0 < self.wheel_separation <= 10.0):
+        if not (is_number(self.wheel_separation) and 0.0 < self.wheel_separation <= 10.0):
             raise ConfigError(
                 f"wheel_separation: must lie in (0, 10], got {self.wheel_separation!r}"
             )
@@ -137,7 +137,7 @@ class PhysicsParams:
             raise ConfigError("tracker: must be a TrackerParams")
         for name in ("start_position_jitter", "start_heading_jitter"):
             value = getattr(self, name)
-            if not (_is_number(value) and value >= 0.0):
+            if not (is_number(value) and value >= 0.0):
                 raise ConfigError(f"{name}: must be a finite number >= 0, got {value!r}")
 
     @classmethod
@@ -173,13 +173,9 @@ def _known(cls, data: dict, where: str) -> None:
         raise ConfigError(f"{where}: unknown setting(s) {', '.join(unknown)}")
 
 
-def _is_number(value) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
-
-
 def _check_friction(name: str, value) -> None:
     # Bullet clamps a combined coefficient to 10.
-    if not (_is_number(value) and 0.0 <= value <= 10.0):
+    if not (is_number(value) and 0.0 <= value <= 10.0):
         raise ConfigError(f"{name}: friction coefficient must lie in [0, 10], got {value!r}")
 
 
