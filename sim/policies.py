@@ -13,7 +13,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from sim import jit
-from sim.config import GameConfig, kernel_params_from
+from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.geometry import closest_interception_point, heading_to
 from sim.kinematics import steer
 
@@ -97,7 +97,22 @@ def fixed_command(
     Flat arguments, for the reason given at :func:`sim.config.kernel_params_from`.
     """
     p = kernel_params_from(params)
+    return steering_command(is_guard, kind, ix, iy, iphi, gx, gy, gphi, p)
 
+
+@register_jitable
+def steering_command(
+    is_guard: bool,
+    kind: int,
+    ix: float,
+    iy: float,
+    iphi: float,
+    gx: float,
+    gy: float,
+    gphi: float,
+    p: KernelParams,
+) -> float:
+    """Turn-rate command [rad/s] of a fixed strategy: its desired heading, steered to."""
     if is_guard:
         return steer(guard_heading(kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
     return steer(fixed_invader_heading(kind, ix, iy, gx, gy, p), iphi, p.max_turn_rate, p.dt)
@@ -113,8 +128,8 @@ class _SteeringPolicy:
     _is_guard = False
 
     def __init__(self, config: GameConfig, kind: int, compiled: bool = True) -> None:
-        self._params = np.array(config.kernel(), dtype=np.float64)
         self._p = config.kernel()
+        self._params = np.array(self._p, dtype=np.float64)
         self._kind = kind
         self._compiled = compiled
 
@@ -128,11 +143,7 @@ class _SteeringPolicy:
                 self._is_guard, self._kind, ix, iy, iphi, gx, gy, gphi, self._params
             )
         # Plain Python: the rules directly (no flat packing; see fixed_command).
-        p = self._p
-        if self._is_guard:
-            return steer(guard_heading(self._kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
-        desired = fixed_invader_heading(self._kind, ix, iy, gx, gy, p)
-        return steer(desired, iphi, p.max_turn_rate, p.dt)
+        return steering_command(self._is_guard, self._kind, ix, iy, iphi, gx, gy, gphi, self._p)
 
     def observe(self, state: GameState, next_state: GameState, done: bool) -> None:
         pass
