@@ -1,6 +1,6 @@
 """What the environments' ``render()`` shows: a top-down image or a live window (issue 7).
 
-:class:`TopDownView` draws the arena from above with PyBullet's software renderer
+:class:`sim.render.TopDownView` draws the arena from above with PyBullet's software renderer
 (TinyRenderer, DIRECT mode: no display needed), the same scene as ``territory play --record``:
 grey floor and walls, the green territory, any wet patches, the red invader and the blue
 guard, posed from the true state. A frame is a ``(size, size, 3)`` uint8 RGB array, row 0 at
@@ -18,11 +18,8 @@ import math
 import os
 import sys
 
-import numpy as np
-
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.config import GameConfig
 from sim.policies import GameState
-from sim.render import top_down_camera
 
 FRAME_INTERVAL = 1.0 / 30.0
 """Game time between two redraws of a :class:`PlotWindow` [s] (about 30 frames per second)."""
@@ -47,59 +44,6 @@ def require_display(what: str) -> None:
             '(DISPLAY and WAYLAND_DISPLAY are unset). Use render_mode="rgb_array" for '
             "headless top-down images."
         )
-
-
-class TopDownView:
-    """Top-down frames of the arena in a private PyBullet DIRECT client.
-
-    ``physics`` (a :class:`sim.physics.PhysicsParams`) supplies the wet patches to draw;
-    ``size`` is the image side [px]. The world is built once; each frame only moves the robots.
-    """
-
-    def __init__(self, config: GameConfig, physics: object | None, size: int) -> None:
-        from robots.description import load_description
-        from sim.physics import PhysicsParams, build_world, import_pybullet, quiet_output
-
-        self.size = size
-        self._pb = pb = import_pybullet()
-        self._robot = load_description()
-        with quiet_output():
-            self._client = pb.connect(pb.DIRECT)
-            start = (1.0, 1.0, 0.0)
-            self._world = build_world(
-                pb, self._client, config, physics or PhysicsParams(), self._robot, start, start
-            )
-        self._view, self._projection = top_down_camera(pb, config.arena * METRES_PER_UNIT)
-
-    def frame(self, truth: GameState) -> np.ndarray:
-        """The arena with both robots at their true poses [units, rad], as RGB uint8."""
-        from sim.physics import yaw_quaternion
-
-        pb, cid, m = self._pb, self._client, METRES_PER_UNIT
-        for body, pose in ((self._world.invader, truth.invader), (self._world.guard, truth.guard)):
-            pb.resetBasePositionAndOrientation(
-                body,
-                [pose.x * m, pose.y * m, self._robot.wheel_radius],
-                yaw_quaternion(pose.phi),
-                physicsClientId=cid,
-            )
-        _, _, rgba, _, _ = pb.getCameraImage(
-            self.size,
-            self.size,
-            viewMatrix=self._view,
-            projectionMatrix=self._projection,
-            renderer=pb.ER_TINY_RENDERER,
-            shadow=0,
-            physicsClientId=cid,
-        )
-        image = np.reshape(np.asarray(rgba, dtype=np.uint8), (self.size, self.size, 4))
-        return np.ascontiguousarray(image[:, :, :3])
-
-    def close(self) -> None:
-        """Disconnect the renderer's client (idempotent)."""
-        if self._client >= 0:
-            self._pb.disconnect(physicsClientId=self._client)
-            self._client = -1
 
 
 class PlotWindow:

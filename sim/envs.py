@@ -59,10 +59,11 @@ from learning.fuzzy import ACTIONS, DISTANCE_CENTRES, fuzzy_inputs
 from learning.study import TrainingRegion
 from sim.backend import Observation, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
-from sim.env_view import PlotWindow, TopDownView, require_display
+from sim.env_view import PlotWindow, require_display
 from sim.geometry import wrap_angle
 from sim.kinematics import steer
 from sim.policies import GUARDS, GameState, Pose, guard_heading
+from sim.render import TopDownView
 from sim.rules import OUTCOME_NAMES, RUNNING, TIMEOUT, outcome_after_step, payoff
 
 ENV_ID = "GuardingTerritory-v0"

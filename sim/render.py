@@ -17,6 +17,7 @@ from robots.description import load_description
 from sim.atomic import atomic_path
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics import PhysicsParams, build_world, import_pybullet, quiet_output, yaw_quaternion
+from sim.policies import GameState, Pose
 from sim.record import GameRecord
 
 CAMERA_HEIGHT = 25.0
@@ -26,6 +27,62 @@ MARGIN = 0.4
 """Floor shown beyond the walls' inner faces on each side [m]."""
 TRAIL_RGB = {"invader": (200, 30, 25), "guard": (25, 75, 220)}
 """Trail colours (the chassis colours, darker)."""
+
+
+class TopDownView:
+    """Top-down frames of the arena in a private PyBullet DIRECT client.
+
+    ``physics`` (a :class:`sim.physics.PhysicsParams`) supplies the wet patches to draw;
+    ``size`` is the image side [px]; ``urdf`` replaces the packaged robot. The world is built
+    once; each frame only moves the robots. The GIFs and the environments' ``rgb_array``
+    frames are drawn by it.
+    """
+
+    def __init__(
+        self,
+        config: GameConfig,
+        physics: PhysicsParams | None,
+        size: int,
+        urdf: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self.size = size
+        self._pb = pb = import_pybullet()
+        self._robot = load_description(urdf)
+        with quiet_output():
+            self._client = pb.connect(pb.DIRECT)
+            start = (1.0, 1.0, 0.0)
+            self._world = build_world(
+                pb, self._client, config, physics or PhysicsParams(), self._robot, start, start
+            )
+        self.view_matrix, self.projection = top_down_camera(pb, config.arena * METRES_PER_UNIT)
+
+    def frame(self, truth: GameState) -> np.ndarray:
+        """The arena with both robots at their true poses [units, rad], as RGB uint8."""
+        pb, cid, m = self._pb, self._client, METRES_PER_UNIT
+        for body, pose in ((self._world.invader, truth.invader), (self._world.guard, truth.guard)):
+            pb.resetBasePositionAndOrientation(
+                body,
+                [pose.x * m, pose.y * m, self._robot.wheel_radius],
+                yaw_quaternion(pose.phi),
+                physicsClientId=cid,
+            )
+        _, _, rgba, _, _ = pb.getCameraImage(
+            self.size,
+            self.size,
+            viewMatrix=self.view_matrix,
+            projectionMatrix=self.projection,
+            renderer=pb.ER_TINY_RENDERER,
+            shadow=0,
+            physicsClientId=cid,
+        )
+        image = np.reshape(np.asarray(rgba, dtype=np.uint8), (self.size, self.size, 4))
+        return np.ascontiguousarray(image[:, :, :3])
+
+    def close(self) -> None:
+        """Disconnect the renderer's client (idempotent)."""
+        if self._client >= 0:
+            self._pb.disconnect(physicsClientId=self._client)
+            self._client = -1
 
 
 def record_gif(
@@ -51,45 +108,23 @@ def record_gif(
     if fps <= 0 or speedup <= 0 or size < 32:
         raise ValueError("record_gif: need fps > 0, speedup > 0 and size >= 32 px")
     config = config or GameConfig()
-    params = params or PhysicsParams()
-    robot = load_description(urdf)
     traj = record.trajectory
     stride = max(1, round(speedup / (fps * record.dt)))
     rows = list(range(0, len(traj), stride))
     if rows[-1] != len(traj) - 1:
         rows.append(len(traj) - 1)  # always show the final position
 
-    pb = import_pybullet()
-    with quiet_output():
-        client = pb.connect(pb.DIRECT)
+    view = TopDownView(config, params, size, urdf)
     try:
         m = METRES_PER_UNIT
-        world = build_world(
-            pb, client, config, params, robot, _metres(traj[0, :3]), _metres(traj[0, 3:6])
-        )
-        view, projection = top_down_camera(pb, config.arena * m)
-        to_pixels = _projector(view, projection, size)
+        to_pixels = _projector(view.view_matrix, view.projection, size)
         path_i = to_pixels(traj[:, 0] * m, traj[:, 1] * m)
         path_g = to_pixels(traj[:, 3] * m, traj[:, 4] * m)
         frames = []
         for row in rows:
-            for body, pose in ((world.invader, traj[row, :3]), (world.guard, traj[row, 3:6])):
-                x, y, phi = _metres(pose)
-                pb.resetBasePositionAndOrientation(
-                    body, [x, y, robot.wheel_radius], yaw_quaternion(phi), physicsClientId=client
-                )
-            _, _, rgba, _, _ = pb.getCameraImage(
-                size,
-                size,
-                viewMatrix=view,
-                projectionMatrix=projection,
-                renderer=pb.ER_TINY_RENDERER,
-                shadow=0,
-                physicsClientId=client,
-            )
-            image = Image.fromarray(
-                np.reshape(np.asarray(rgba, dtype=np.uint8), (size, size, 4))[:, :, :3]
-            )
+            pose = traj[row]
+            truth = GameState(Pose(*pose[:3]), Pose(*pose[3:6]))
+            image = Image.fromarray(view.frame(truth))
             draw = ImageDraw.Draw(image)
             if trails and row > 0:
                 draw.line([tuple(p) for p in path_i[: row + 1]], fill=TRAIL_RGB["invader"], width=2)
@@ -100,7 +135,7 @@ def record_gif(
             draw.text((6, 4), caption, fill=(0, 0, 0))
             frames.append(image.convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
     finally:
-        pb.disconnect(physicsClientId=client)
+        view.close()
 
     durations = [round(1000 / fps)] * len(frames)
     durations[-1] = 2000  # hold the final frame
@@ -109,10 +144,6 @@ def record_gif(
             tmp, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0
         )
     return len(frames)
-
-
-def _metres(pose) -> tuple[float, float, float]:
-    return float(pose[0]) * METRES_PER_UNIT, float(pose[1]) * METRES_PER_UNIT, float(pose[2])
 
 
 def top_down_camera(pb, side: float) -> tuple[list[float], list[float]]:
