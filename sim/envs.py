@@ -314,15 +314,10 @@ def _bind_rng(backend: object, rng: np.random.Generator) -> None:
     """Make the physics backend draw its start jitter and tracker noise from ``rng``.
 
     :class:`sim.physics.PhysicsBackend` keeps the generator it was built with; a seeded reset
-    makes a new one, so the backend and its tracker are re-pointed (a fresh tracker: it holds
-    no state across games).
+    makes a new one (:meth:`sim.physics.PhysicsBackend.use_rng`).
     """
-    if getattr(backend, "name", "") != "physics" or backend.rng is rng:  # type: ignore[attr-defined]
-        return
-    from sim.tracker import Tracker
-
-    backend.rng = rng  # type: ignore[attr-defined]
-    backend.tracker = Tracker(backend.params.tracker, rng)  # type: ignore[attr-defined]
+    if getattr(backend, "name", "") == "physics" and backend.rng is not rng:  # type: ignore[attr-defined]
+        backend.use_rng(rng)  # type: ignore[attr-defined]
 
 
 class Viewer:

@@ -549,6 +549,16 @@ class PhysicsBackend:
             self._pace()
         return _observation(truth, seen, contact)
 
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Draw the start jitter and tracker noise from ``rng`` from the next game on.
+
+        The tracker is made anew on it (it holds no state across games).
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng: must be a numpy.random.Generator")
+        self.rng = rng
+        self.tracker = Tracker(self.params.tracker, rng)
+
     def truth(self) -> GameState:
         """The robots' true poses now [units, rad], without stepping or sampling the tracker."""
         if self.world is None:
