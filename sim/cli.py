@@ -190,13 +190,9 @@ def physics_params_from_args(args: argparse.Namespace):
     if args.friction is not None:
         changes["floor_friction"] = args.friction
     tracker = {
-        name: getattr(args, flag)
-        for name, flag in (
-            ("position_noise", "position_noise"),
-            ("heading_noise", "heading_noise"),
-            ("latency", "latency"),
-        )
-        if getattr(args, flag) is not None
+        name: getattr(args, name)
+        for name in ("position_noise", "heading_noise", "latency")
+        if getattr(args, name) is not None
     }
     if tracker:
         changes["tracker"] = replace(params.tracker, **tracker)
