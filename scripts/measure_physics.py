@@ -223,13 +223,13 @@ def _closed_loop_payoff(params: PhysicsParams, guard: str, seed: int = 0) -> flo
         backend.close()
 
 
-def game_commands() -> np.ndarray:
-    """The turn-rate commands of the kinematic NE-vs-optimal game from the paper's start."""
+def kinematic_game() -> np.ndarray:
+    """The trajectory of the kinematic NE-vs-optimal game from the paper's start."""
     config = GameConfig()
     record = play_game(
         KinematicBackend(config), FixedInvader(config, "ne"), Guard(config, "optimal"), I0, G0
     )
-    return record.trajectory[:-1, 6:8]
+    return record.trajectory
 
 
 def wheels(repeats: int) -> None:
@@ -297,7 +297,8 @@ def _yaw_rate_spread(params: PhysicsParams, urdf: str | None) -> float:
 
 
 def substeps(repeats: int) -> None:
-    commands = game_commands()
+    game = kinematic_game()
+    commands = game[:-1, 6:8]
     n_steps = len(commands)
     print(
         f"2. Substeps per control period: open-loop replay of the kinematic NE-vs-optimal game's "
@@ -308,13 +309,7 @@ def substeps(repeats: int) -> None:
     # Compare up to the robots' first contact: a collision amplifies any difference.
     end = int(np.argmax(touch)) if touch.any() else len(commands)
     reference = reference[:end]
-    kinematic = play_game(
-        KinematicBackend(),
-        FixedInvader(GameConfig(), "ne"),
-        Guard(GameConfig(), "optimal"),
-        I0,
-        G0,
-    ).trajectory[1 : end + 1, :6]
+    kinematic = game[1 : end + 1, :6].copy()
     kinematic[:, [0, 1, 3, 4]] *= METRES_PER_UNIT
     print(
         f"{'substeps':>8s} {'physics Hz':>10s} {'max pos err mm':>14s} "
