@@ -22,8 +22,9 @@ from sim.backend import Backend, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
 from sim.game import play_game
 from sim.plotting import plot_games
-from sim.policies import GUARDS, Guard, Pose
+from sim.policies import GUARDS, Guard
 from sim.record import GameRecord
+from sim.rules import check_starts
 
 
 @dataclass
@@ -91,7 +92,7 @@ def evaluate_table(
         env = world(world_rng)
     else:
         env = make_backend(backend, config, rng=world_rng, params=params)
-    i0, g0 = _pose(invader_start), _pose(guard_start)
+    i0, g0 = check_starts(config, invader_start, guard_start)
     records = []
     try:
         for k in range(games):
@@ -102,10 +103,6 @@ def evaluate_table(
     finally:
         env.close()
     return Evaluation(getattr(env, "name", backend), guard, records, root.entropy)
-
-
-def _pose(start: tuple[float, ...]) -> Pose:
-    return Pose(*start) if len(start) == 3 else Pose(*start, 0.0)
 
 
 def write_evaluation(

@@ -81,6 +81,7 @@ from sim.game import play_game
 from sim.physics import PhysicsBackend, PhysicsParams
 from sim.policies import GUARDS, Guard, Pose
 from sim.record import GameRecord
+from sim.rules import check_starts
 
 BACKENDS = ("physics", "kinematic")
 """Backend names a session can run on."""
@@ -138,8 +139,9 @@ class SessionConfig:
         for name, kind in (("fql", FQLConfig), ("physics", PhysicsParams), ("game", GameConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: must be a {kind.__name__}")
-        for name in ("invader_start", "guard_start"):
-            object.__setattr__(self, name, _check_start(name, getattr(self, name), self.game))
+        starts = check_starts(self.game, self.invader_start, self.guard_start)
+        for name, pose in zip(("invader_start", "guard_start"), starts, strict=True):
+            object.__setattr__(self, name, tuple(pose))
         if self.qtable_init is None:
             if self.qtable_init_sha256 is not None:
                 raise ConfigError("qtable_init_sha256: given without qtable_init")
@@ -193,18 +195,6 @@ def _check_int(name: str, value: Any, low: int) -> None:
     if not isinstance(value, int) or isinstance(value, bool) or value < low:
         what = "a positive integer" if low == 1 else f"an integer >= {low}"
         raise ConfigError(f"{name}: must be {what}, got {value!r}")
-
-
-def _check_start(name: str, value: Any, game: GameConfig) -> tuple[float, float, float]:
-    try:
-        x, y, phi = (float(v) for v in value)
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name}: must be (x, y, heading), got {value!r}") from None
-    if not all(math.isfinite(v) for v in (x, y, phi)):
-        raise ConfigError(f"{name}: must be finite, got {value!r}")
-    if not (0.0 <= x <= game.arena and 0.0 <= y <= game.arena):
-        raise ConfigError(f"{name}: position must lie in [0, {game.arena:g}]^2, got ({x}, {y})")
-    return (x, y, phi)
 
 
 def _no_unknown(cls: type, data: dict[str, Any], prefix: str) -> None:

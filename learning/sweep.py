@@ -27,7 +27,9 @@ multiplier, the guard, a traction drop in the middle of a session. The file says
     measure = { frozen = { games = 100 }, online = { games = 100 } }
 
 Keys of a cell (``[base]``, a sweep's ``set`` and ``axes``; :data:`CONFIG_KEYS`):
-``backend`` (physics, kinematic), ``guard`` (optimal, irrational), ``floor_friction`` [-],
+``backend`` (physics, kinematic), ``guard`` (optimal, irrational), ``robot_contact``
+(``pass``: the chassis pass through each other and capture is the centre-distance rule, the
+default; ``capture``: a chassis touch also counts as capture), ``floor_friction`` [-],
 a wet patch ``patch_friction`` [-] with its extent ``patch_x_min``, ``patch_y_min``,
 ``patch_x_max``, ``patch_y_max`` [units], ``position_noise`` [m] and ``heading_noise`` [rad]
 (tracker std), ``latency_ms`` (whole 10 ms periods), ``wheel_separation`` (the drive's
@@ -70,7 +72,7 @@ import numpy as np
 from learning.online_outputs import LAST_N
 from learning.study import PRESETS
 from sim.config import MISSING, ConfigError, GameConfig, config_differences, is_number
-from sim.physics import PhysicsParams, WetPatch
+from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.policies import GUARDS
 
 try:
@@ -155,6 +157,11 @@ _A = _GAME.arena
 CONFIG_KEYS: dict[str, Key] = {
     "backend": Key("physics", _choice(BACKENDS), "physics robots or ideal unicycles", False),
     "guard": Key("optimal", _choice(tuple(GUARDS)), "guard strategy (paper 3.1, 3.2)", False),
+    "robot_contact": Key(
+        _PHYSICS.robot_contact,
+        _choice(ROBOT_CONTACT),
+        "pass: the chassis pass through each other; capture: a touch is capture",
+    ),
     "floor_friction": Key(
         _PHYSICS.floor_friction, _number(0, 10), "tyre-floor friction coefficient [-]"
     ),
@@ -624,6 +631,7 @@ def physics_params(params: dict[str, Any], floor_friction: float | None = None) 
             ),
         )
     physics = PhysicsParams(
+        robot_contact=params["robot_contact"],
         floor_friction=params["floor_friction"] if floor_friction is None else floor_friction,
         patches=patches,
         substeps=params["substeps"],

@@ -27,8 +27,8 @@ from sim.config import (
     ConfigError,
     GameConfig,
 )
-from sim.geometry import distance
 from sim.policies import FIXED_INVADERS, GUARDS, Pose
+from sim.rules import check_starts
 
 
 class UsageError(Exception):
@@ -65,28 +65,12 @@ def _finite(text: str) -> float:
 def check_start(
     config: GameConfig, invader: tuple[float, float], guard: tuple[float, float]
 ) -> None:
-    """Raise :class:`UsageError` unless both starts are legal for a game under ``config``."""
-    for flag, (x, y) in (("--invader-start", invader), ("--guard-start", guard)):
-        if not (math.isfinite(x) and math.isfinite(y)):
-            raise UsageError(f"{flag}: coordinates must be finite numbers, got {x},{y}")
-        if not (0.0 <= x <= config.arena and 0.0 <= y <= config.arena):
-            raise UsageError(
-                f"{flag}: ({x:g}, {y:g}) is outside the arena; allowed 0 <= x, y <= "
-                f"{config.arena:g}"
-            )
-        d = distance(x, y, config.territory_x, config.territory_y)
-        if d <= config.territory_radius:
-            raise UsageError(
-                f"{flag}: ({x:g}, {y:g}) is inside the territory; the distance to "
-                f"({config.territory_x:g}, {config.territory_y:g}) must exceed "
-                f"{config.territory_radius:g}"
-            )
-    d = distance(*invader, *guard)
-    if d <= config.capture_distance:
-        raise UsageError(
-            f"--guard-start: the players start {d:g} apart, within the capture distance; "
-            f"allowed distance > {config.capture_distance:g}"
-        )
+    """Raise :class:`ConfigError` naming the flag unless both starts are legal under ``config``.
+
+    The invader must start outside the territory; the guard anywhere in the arena (the
+    territory included) more than the capture distance from the invader.
+    """
+    check_starts(config, invader, guard, names=("--invader-start", "--guard-start"))
 
 
 def _print_json(obj: object) -> None:
@@ -144,6 +128,12 @@ def _add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
         help="wheel-separation multiplier, in (0, 10] (overrides --drive)",
     )
     g.add_argument(
+        "--robot-contact",
+        choices=["pass", "capture"],
+        help="the chassis pass through each other and capture is the 2-unit centre rule "
+        "(pass, the default), or they collide and a touch also counts as capture (capture)",
+    )
+    g.add_argument(
         "--friction",
         type=_friction,
         metavar="MU",
@@ -189,6 +179,8 @@ def physics_params_from_args(args: argparse.Namespace):
         changes["wheel_separation"] = UNCALIBRATED_WHEEL_SEPARATION
     if args.friction is not None:
         changes["floor_friction"] = args.friction
+    if args.robot_contact is not None:
+        changes["robot_contact"] = args.robot_contact
     tracker = {
         name: getattr(args, name)
         for name in ("position_noise", "heading_noise", "latency")
@@ -199,7 +191,14 @@ def physics_params_from_args(args: argparse.Namespace):
     return replace(params, **changes)
 
 
-_PHYSICS_FLAGS = ("wheel_separation", "friction", "position_noise", "heading_noise", "latency")
+_PHYSICS_FLAGS = (
+    "wheel_separation",
+    "robot_contact",
+    "friction",
+    "position_noise",
+    "heading_noise",
+    "latency",
+)
 
 
 def _check_backend_args(args: argparse.Namespace) -> None:

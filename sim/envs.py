@@ -62,9 +62,16 @@ from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, 
 from sim.env_view import PlotWindow, require_display
 from sim.geometry import wrap_angle
 from sim.kinematics import steer
-from sim.policies import GUARDS, GameState, Pose, guard_heading
+from sim.policies import GUARDS, GameState, guard_heading
 from sim.render import TopDownView
-from sim.rules import OUTCOME_NAMES, RUNNING, TIMEOUT, outcome_after_step, payoff
+from sim.rules import (
+    OUTCOME_NAMES,
+    RUNNING,
+    TIMEOUT,
+    check_starts,
+    outcome_after_step,
+    payoff,
+)
 
 ENV_ID = "GuardingTerritory-v0"
 """Gymnasium id of :class:`GuardingTerritoryEnv`."""
@@ -87,20 +94,6 @@ def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
     if value not in allowed:
         raise ConfigError(f"{name}: must be one of {', '.join(allowed)}, got {value!r}")
     return value  # type: ignore[return-value]
-
-
-def _pose(name: str, value: object, config: GameConfig) -> Pose:
-    """A start pose from ``(x, y)`` or ``(x, y, phi)`` [units, rad], inside the arena."""
-    try:
-        values = [float(v) for v in value]  # type: ignore[union-attr]
-    except (TypeError, ValueError):
-        raise ConfigError(f"{name}: must be (x, y) or (x, y, phi), got {value!r}") from None
-    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
-        raise ConfigError(f"{name}: must be 2 or 3 finite numbers, got {value!r}")
-    x, y = values[:2]
-    if not (0.0 <= x <= config.arena and 0.0 <= y <= config.arena):
-        raise ConfigError(f"{name}: ({x:g}, {y:g}) lies outside the arena [0, {config.arena:g}]^2")
-    return Pose(x, y, values[2] if len(values) == 3 else 0.0)
 
 
 # -- observations and actions ----------------------------------------------------------------
@@ -188,6 +181,7 @@ class Match:
         config: GameConfig | None = None,
         *,
         physics: object | None = None,
+        robot_contact: str | None = None,
         gui: bool = False,
         region: TrainingRegion | None = None,
         invader_start: object = (*DEFAULT_INVADER_START, 0.0),
@@ -199,12 +193,15 @@ class Match:
         self.weights = _weights(*weights)
         """``(K, J)`` of eq. (12) [-]; the paper's 2 and 1."""
         self.backend_name = check_choice("backend", backend, ("kinematic", "physics"))
+        if robot_contact is not None:
+            if self.backend_name != "physics":
+                raise ConfigError("robot_contact: only with backend='physics'")
+            from sim.physics import PhysicsParams
+
+            physics = replace(physics or PhysicsParams(), robot_contact=robot_contact)
         self.physics = physics
         self.region = region or TrainingRegion()
-        self.starts = (
-            _pose("invader_start", invader_start, self.config),
-            _pose("guard_start", guard_start, self.config),
-        )
+        self.starts = check_starts(self.config, invader_start, guard_start)
         self.start = check_choice("start", start, STARTS)
         self._p = self.config.kernel()
         # A placeholder generator: the real one is bound at every reset.
@@ -228,10 +225,9 @@ class Match:
         invader, guard = self.starts
         if check_choice("start", options.get("start", self.start), STARTS) == "random":
             invader, guard = self.region.draw(rng)
-        if "invader_start" in options:
-            invader = _pose("invader_start", options["invader_start"], self.config)
-        if "guard_start" in options:
-            guard = _pose("guard_start", options["guard_start"], self.config)
+        invader, guard = check_starts(
+            self.config, options.get("invader_start", invader), options.get("guard_start", guard)
+        )
         _bind_rng(self.backend, rng)
         self.obs = self.backend.reset(invader, guard)
         self.steps = 0
@@ -385,7 +381,9 @@ class GuardingTerritoryEnv(gym.Env):
     """The invader's side of the game as a Gymnasium environment (see the module docstring).
 
     ``config`` the rules (``time_limit`` [s] replaces its time limit); ``physics`` a
-    :class:`sim.physics.PhysicsParams` for the physics backend; ``reward_k``/``reward_j`` the
+    :class:`sim.physics.PhysicsParams` for the physics backend; ``robot_contact`` replaces
+    its rule for the two chassis (``"pass"``, the default: capture is the centre-distance
+    rule alone; ``"capture"``: a touch is capture); ``reward_k``/``reward_j`` the
     K and J of eq. (12); ``render_size`` the side of ``rgb_array`` frames [px].
     """
 
@@ -407,6 +405,7 @@ class GuardingTerritoryEnv(gym.Env):
         config: GameConfig | None = None,
         time_limit: float | None = None,
         physics: object | None = None,
+        robot_contact: str | None = None,
         render_mode: str | None = None,
         render_size: int = 360,
     ) -> None:
@@ -419,6 +418,7 @@ class GuardingTerritoryEnv(gym.Env):
             backend,
             config,
             physics=physics,
+            robot_contact=robot_contact,
             gui=gui_wanted(backend, render_mode),
             region=region,
             invader_start=invader_start,

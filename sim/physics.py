@@ -10,7 +10,9 @@ walls, optional low-traction ("wet") patches and two robots from the URDF. Each 
 (``config.dt``) the wheel-velocity controllers (:mod:`sim.drive`) turn both players' commands
 into wheel speeds, PyBullet takes ``params.substeps`` fixed steps, and the tracker
 (:mod:`sim.tracker`) samples both poses: the players see only the tracker, the rules see the
-truth and robot-robot contact.
+truth. By default the two chassis pass through each other and capture is the referee's
+centre-distance rule alone (``PhysicsParams.robot_contact = "pass"``); under the touch rule
+(``"capture"``) they collide and a touch also counts as capture.
 
 Units: the interface is in game units and radians, like every backend; inside, metres
 (``METRES_PER_UNIT``). The robot's figures come from its URDF; everything else physical is in
@@ -51,15 +53,20 @@ INVADER_RGBA = (0.85, 0.12, 0.10, 1.0)
 GUARD_RGBA = (0.10, 0.30, 0.90, 1.0)
 """Chassis colour of the guard (blue)."""
 
-# Collision groups: wheels touch only the ground; chassis touch walls, ground and each other,
-# so the robots' contact shape is exactly the chassis box (the envelope).
+# Collision groups: wheels touch only the ground; chassis touch walls and ground, and each
+# other only under the touch rule, so the robots' contact shape is exactly the chassis box
+# (the envelope).
 _GROUND, _WALL, _CHASSIS, _WHEEL = 1, 2, 4, 8
 _MASKS = {
     _GROUND: _CHASSIS | _WHEEL,
     _WALL: _CHASSIS,
-    _CHASSIS: _GROUND | _WALL | _CHASSIS,
+    _CHASSIS: _GROUND | _WALL,
     _WHEEL: _GROUND,
 }
+
+ROBOT_CONTACT = ("pass", "capture")
+"""How the two robots' chassis meet: ``pass`` (they pass through each other; capture is the
+centre-distance rule alone, the default) or ``capture`` (they collide, and a touch is capture)."""
 
 CONTACT_MARGIN = 0.05
 """Slack added to the robots' bounding-circle distance before contact is queried [m]."""
@@ -120,6 +127,11 @@ class PhysicsParams:
     """Standard deviation of the start heading's placement error [rad] (about 1 degree)."""
     solver_iterations: int = 10
     """Constraint-solver iterations per physics step [-], in [1, 1000]; see docs/physics.md."""
+    robot_contact: str = "pass"
+    """``pass``: the chassis pass through each other and capture is the referee's rule alone,
+    true centres within the capture distance (the lab's rule; two Husky envelopes touch while
+    their centres are still 2.4-3.6 units apart, so colliding bodies would end every game
+    early). ``capture``: the chassis collide and a touch also counts as capture."""
 
     def __post_init__(self) -> None:
         _check_friction("floor_friction", self.floor_friction)
@@ -129,6 +141,11 @@ class PhysicsParams:
             raise ConfigError("patches: must be a tuple of WetPatch")
         _check_int("substeps", self.substeps, 1, 100)
         _check_int("solver_iterations", self.solver_iterations, 1, 1000)
+        if self.robot_contact not in ROBOT_CONTACT:
+            raise ConfigError(
+                f"robot_contact: must be one of {', '.join(ROBOT_CONTACT)}, "
+                f"got {self.robot_contact!r}"
+            )
         if not (is_number(self.wheel_separation) and 0.0 < self.wheel_separation <= 10.0):
             raise ConfigError(
                 f"wheel_separation: must lie in (0, 10], got {self.wheel_separation!r}"
@@ -307,8 +324,8 @@ def build_world(
         floor=floor,
         walls=walls,
         patches=patches,
-        invader=_robot(pb, client, robot, invader, _ground(params, invader), INVADER_RGBA, visuals),
-        guard=_robot(pb, client, robot, guard, _ground(params, guard), GUARD_RGBA, visuals),
+        invader=_robot(pb, client, robot, invader, params, INVADER_RGBA, visuals),
+        guard=_robot(pb, client, robot, guard, params, GUARD_RGBA, visuals),
     )
 
 
@@ -407,9 +424,10 @@ def _territory_marker(pb, client, config: GameConfig, visual) -> int:
 
 
 def _robot(
-    pb, client, robot: RobotDescription, pose, ground: float, rgba, visuals: bool = True
+    pb, client, robot: RobotDescription, pose, params: PhysicsParams, rgba, visuals: bool = True
 ) -> int:
     x, y, phi = pose
+    ground = _ground(params, pose)
     cid = {"physicsClientId": client}
     looks = pb.URDF_ENABLE_CACHED_GRAPHICS_SHAPES if visuals else pb.URDF_IGNORE_VISUAL_SHAPES
     body = pb.loadURDF(
@@ -421,7 +439,8 @@ def _robot(
     )
     # PyBullet damps every body by default; a robot on wheels has no such drag.
     pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, **cid)
-    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, _MASKS[_CHASSIS], **cid)
+    chassis_mask = _MASKS[_CHASSIS] | (_CHASSIS if params.robot_contact == "capture" else 0)
+    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, chassis_mask, **cid)
     for j in range(pb.getNumJoints(body, **cid)):
         pb.changeDynamics(body, j, linearDamping=0.0, angularDamping=0.0, **cid)
         pb.setCollisionFilterGroupMask(body, j, _WHEEL, _MASKS[_WHEEL], **cid)
@@ -485,7 +504,9 @@ class PhysicsBackend:
         self._phi = (0.0, 0.0)
         length, width, _ = self.robot.chassis_size
         reach = 2.0 * math.hypot(length / 2, width / 2) + CONTACT_MARGIN
-        self._contact_range_sq = reach * reach
+        # Under the pass rule no contact query ever runs: a negative range is never reached.
+        touch = self.params.robot_contact == "capture"
+        self._contact_range_sq = reach * reach if touch else -1.0
         self._wall_clock = 0.0
 
     # -- Backend interface -------------------------------------------------------------------

@@ -84,6 +84,7 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         config: GameConfig | None = None,
         time_limit: float | None = None,
         physics: object | None = None,
+        robot_contact: str | None = None,
         render_mode: str | None = None,
         render_size: int = 360,
     ) -> None:
@@ -94,6 +95,7 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
             backend,
             with_time_limit(config, time_limit),
             physics=physics,
+            robot_contact=robot_contact,
             gui=gui_wanted(backend, render_mode),
             region=region,
             invader_start=invader_start,

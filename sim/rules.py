@@ -1,10 +1,14 @@
-"""Termination order and payoff (SPEC 1, paper eq. 1)."""
+"""Legal starts, termination order and payoff (paper eq. 1)."""
 
 from __future__ import annotations
 
+import math
+
 from numba.extending import register_jitable
 
+from sim.config import ConfigError, GameConfig
 from sim.geometry import distance
+from sim.policies import Pose
 
 RUNNING = 0
 CAPTURED = 1
@@ -38,3 +42,52 @@ def outcome_after_step(
 def payoff(ix: float, iy: float, p) -> float:
     """Distance from the invader to the territory centre [units] (paper eq. 1)."""
     return distance(ix, iy, p.territory_x, p.territory_y)
+
+
+def start_pose(name: str, value: object, config: GameConfig) -> Pose:
+    """A start pose from ``(x, y)`` or ``(x, y, phi)`` [units, rad], finite, inside the arena.
+
+    Raises :class:`ConfigError` naming ``name`` otherwise; a missing heading is 0.
+    """
+    try:
+        values = [float(v) for v in value]  # type: ignore[union-attr]
+    except (TypeError, ValueError):
+        raise ConfigError(f"{name}: must be (x, y) or (x, y, phi), got {value!r}") from None
+    if len(values) not in (2, 3) or not all(math.isfinite(v) for v in values):
+        raise ConfigError(f"{name}: must be 2 or 3 finite numbers, got {value!r}")
+    x, y = values[:2]
+    if not (0.0 <= x <= config.arena and 0.0 <= y <= config.arena):
+        raise ConfigError(
+            f"{name}: ({x:g}, {y:g}) is outside the arena; allowed 0 <= x, y <= {config.arena:g}"
+        )
+    return Pose(x, y, values[2] if len(values) == 3 else 0.0)
+
+
+def check_starts(
+    config: GameConfig,
+    invader: object,
+    guard: object,
+    names: tuple[str, str] = ("invader_start", "guard_start"),
+) -> tuple[Pose, Pose]:
+    """The two start poses of a legal game, or a :class:`ConfigError` naming the bad one.
+
+    Both players inside the arena and more than the capture distance apart; the invader
+    outside the territory. The guard may start anywhere else, on or inside the territory
+    included: it guards it. ``names`` are what the messages call the two starts.
+    """
+    i = start_pose(names[0], invader, config)
+    g = start_pose(names[1], guard, config)
+    d = distance(i.x, i.y, config.territory_x, config.territory_y)
+    if d <= config.territory_radius:
+        raise ConfigError(
+            f"{names[0]}: ({i.x:g}, {i.y:g}) is inside the territory; the distance to "
+            f"({config.territory_x:g}, {config.territory_y:g}) must exceed "
+            f"{config.territory_radius:g}"
+        )
+    d = distance(i.x, i.y, g.x, g.y)
+    if d <= config.capture_distance:
+        raise ConfigError(
+            f"{names[1]}: the players start {d:g} apart, within the capture distance; "
+            f"allowed distance > {config.capture_distance:g}"
+        )
+    return i, g

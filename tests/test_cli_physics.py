@@ -73,6 +73,17 @@ def test_evaluate_is_deterministic(tmp_path, capsys, qtable):
     assert a["payoffs"] == b["payoffs"]
 
 
+def test_robot_contact_on_the_command_line(tmp_path, capsys):
+    # The NE game on the robots: the touch rule ends it by contact, far from the territory.
+    base = ["play", "--backend", "physics", "--json"]
+    payoffs = {}
+    for rule in ("pass", "capture"):
+        code, out, _ = run([*base, "--robot-contact", rule, "--out", tmp_path / rule], capsys)
+        assert code == 0
+        payoffs[rule] = json.loads(out)["payoff"]
+    assert payoffs["pass"] < 4.3 and payoffs["capture"] > 4.8
+
+
 def test_play_physics_with_a_recording(tmp_path, capsys):
     gif = tmp_path / "game.gif"
     code, out, err = run(
@@ -93,6 +104,8 @@ BAD = [
     (["play", "--backend", "physics", "--latency", "200"], "--latency"),
     (["play", "--backend", "physics", "--wheel-separation", "0"], "--wheel-separation"),
     (["play", "--friction", "0.5"], "--friction"),
+    (["play", "--backend", "physics", "--robot-contact", "touch"], "--robot-contact"),
+    (["play", "--robot-contact", "capture"], "--robot-contact"),
     (["play", "--record", "x.png"], "--record"),
     (["evaluate", "--qtable", "missing.npz", "--guard", "optimal"], "missing.npz"),
     (["online", "--guard", "optimal", "--games", "0"], "--games"),
@@ -168,7 +181,9 @@ def test_train_on_the_physics_robots(tmp_path, capsys):
     s = json.loads(stdout)
     assert s["backend"] == "physics" and len(s["final_payoffs"]) == 2
     assert sorted(p.parent.name for p in out.rglob("*.npz")) == ["run-00", "run-01"]
-    assert s["ne_payoff"] > 4.5  # on the robots contact ends the NE game early (SPEC 4)
+    # The centre-distance rule: the NE invader scores on the robots about what it does on the
+    # model (3.976); a game, not a mean, so the bound is loose.
+    assert 3.9 < s["ne_payoff"] < 4.3
     # One worker gives the same study: every random draw is seeded per simulation.
     code, stdout, _ = run([*args[:-5], "--workers", 1, "--out", tmp_path / "u", "--json"], capsys)
     assert json.loads(stdout)["final_payoffs"] == s["final_payoffs"]

@@ -48,11 +48,22 @@ def test_play_options(tmp_path, capsys):
     assert summary["outcome"] == "reached"
 
 
+@pytest.mark.parametrize("guard_start", ["20,15", "20,16.9", "22,15"])
+def test_the_guard_may_start_on_or_inside_the_territory(tmp_path, capsys, guard_start):
+    # It guards it: only the invader must start outside.
+    out = tmp_path / "play"
+    args = ["play", "--guard-start", guard_start, "--out", str(out), "--json"]
+    assert main(args) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["guard_start"][:2] == [float(v) for v in guard_start.split(",")]
+    assert summary["outcome"] in ("captured", "timeout")
+
+
 BAD = [
     (["--invader-start", "31,5"], "--invader-start", "outside the arena"),
     (["--guard-start", "5,-1"], "--guard-start", "outside the arena"),
     (["--invader-start", "19,15"], "--invader-start", "inside the territory"),
-    (["--guard-start", "20,16"], "--guard-start", "inside the territory"),
+    (["--invader-start", "20,15", "--guard-start", "5,25"], "--invader-start", "territory"),
     (["--guard-start", "6,6"], "--guard-start", "capture distance"),
     (["--invader-start", "nan,5"], "--invader-start", "finite"),
     (["--invader-start", "5"], "--invader-start", "X,Y"),

@@ -196,6 +196,13 @@ def test_reset_options_choose_the_starts():
     assert 6 <= obs[0] <= 10 and 6 <= obs[1] <= 15 and 0 <= obs[3] <= 10 and 20 <= obs[4] <= 30
     with pytest.raises(ValueError, match="arena"):
         env.reset(options={"invader_start": (40, 5)})
+    # The guard may start in the territory it guards; the invader may not.
+    obs, _ = env.reset(options={"guard_start": (20, 15)})
+    assert list(obs[3:5]) == [20.0, 15.0]
+    with pytest.raises(ValueError, match=r"invader_start.*territory"):
+        env.reset(options={"invader_start": (19, 15)})
+    with pytest.raises(ValueError, match=r"guard_start.*capture distance"):
+        GuardingTerritoryEnv(guard_start=(6, 6))
 
 
 @pytest.mark.parametrize(("backend", "obs", "act"), VARIANTS)
@@ -250,3 +257,34 @@ def test_physics_params_are_passed_through():
     # Ideal tracker, no jitter: the invader sees the paper's test start (metres and back).
     np.testing.assert_allclose(obs, GuardingTerritoryEnv().reset(seed=0)[0], atol=1e-9)
     env.close()
+
+
+def test_robot_contact_is_a_parameter_of_both_environments():
+    def ne_payoff(**kw):
+        env = GuardingTerritoryEnv(
+            backend="physics",
+            physics=PhysicsParams.ideal(),
+            observation="state",
+            action="continuous",
+            **kw,
+        )
+        obs, _ = env.reset(seed=0)
+        p = env.config.kernel()
+        done = False
+        while not done:
+            ix, iy, _, gx, gy, _ = obs
+            heading = fixed_invader_heading(INVADER_NE, ix, iy, gx, gy, p)
+            obs, _, terminated, truncated, info = env.step(np.array([heading]))
+            done = terminated or truncated
+        env.close()
+        return info["payoff"]
+
+    # The touch rule ends the game by contact, far from where the centre rule does.
+    assert ne_payoff(robot_contact="capture") > ne_payoff() + 0.5
+    assert parallel_env(backend="physics", robot_contact="capture").match.physics.robot_contact == (
+        "capture"
+    )
+    with pytest.raises(ValueError, match="robot_contact"):
+        GuardingTerritoryEnv(robot_contact="capture")  # kinematic: there are no bodies
+    with pytest.raises(ValueError, match="robot_contact: must be one of pass, capture"):
+        GuardingTerritoryEnv(backend="physics", robot_contact="touch")

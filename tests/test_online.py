@@ -292,7 +292,9 @@ def test_games_must_be_a_positive_integer(games):
         ({"seed": -1}, "seed"),
         ({"first_epoch": -1}, "first_epoch"),
         ({"invader_start": (40.0, 5.0, 0.0)}, "invader_start"),
-        ({"guard_start": (5.0, 25.0)}, "guard_start"),
+        ({"guard_start": (5.0, 6.0, 0.0)}, "guard_start"),
+        ({"invader_start": (19.0, 15.0, 0.0)}, "invader_start"),
+        ({"guard_start": (5.0, 25.0, 0.0, 1.0)}, "guard_start"),
         ({"qtable_init": "/nonexistent/table.npz"}, "qtable_init"),
     ],
 )

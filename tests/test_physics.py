@@ -136,18 +136,55 @@ def measure_start(params):
     return t.x - 15.0
 
 
-# -- rules: contact is capture -----------------------------------------------------------------
+# -- rules: the centre-distance rule by default, the touch rule as an option -------------------
 
 
-def test_robot_contact_counts_as_capture():
-    # Nose to nose 1.2 m apart, closing at 0.77 m/s: the bodies (0.99 m long) touch while the
-    # centres are still ~3.6 units apart, well beyond the 2-unit capture distance.
-    start_i, start_g = Pose(13.0, 15.0, 0.0), Pose(13.0 + 1.2 / METRES_PER_UNIT, 15.0, math.pi)
-    with backend() as b:
-        record = play_game(b, FixedInvader(C, "straight"), Guard(C, "irrational"), start_i, start_g)
+def nose_to_nose():
+    # 1.2 m apart, closing at 0.77 m/s: the bodies (0.99 m long) touch while the centres are
+    # still ~3.6 units apart, well beyond the 2-unit capture distance.
+    return Pose(13.0, 15.0, 0.0), Pose(13.0 + 1.2 / METRES_PER_UNIT, 15.0, math.pi)
+
+
+def test_under_the_touch_rule_robot_contact_counts_as_capture():
+    with backend(PhysicsParams.ideal(robot_contact="capture")) as b:
+        record = play_game(b, FixedInvader(C, "straight"), Guard(C, "irrational"), *nose_to_nose())
     assert record.outcome == "captured"
     final = record.trajectory[-1]
     assert math.hypot(final[0] - final[3], final[1] - final[4]) > C.capture_distance + 1.0
+
+
+def test_by_default_capture_is_the_centre_distance_rule_alone():
+    b = backend()
+    assert b.params.robot_contact == "pass"
+
+    def no_query():
+        raise AssertionError("a contact query ran under the pass rule")
+
+    b._touching = no_query  # under the pass rule the contact query never runs
+    with b:
+        record = play_game(b, FixedInvader(C, "straight"), Guard(C, "irrational"), *nose_to_nose())
+    assert record.outcome == "captured"
+    final = record.trajectory[-1]
+    closing = (C.invader_speed + C.guard_speed) * C.dt  # one step's approach [units]
+    d = math.hypot(final[0] - final[3], final[1] - final[4])
+    assert C.capture_distance - closing <= d <= C.capture_distance
+
+
+@pytest.mark.parametrize("rule", ["pass", "capture"])
+def test_the_chassis_pass_through_each_other_only_under_the_pass_rule(rule):
+    # Driven straight at each other for 5 s, with no referee: under the pass rule both robots
+    # keep their speed and swap sides; under the touch rule the bodies collide and stop short.
+    start_i, start_g = nose_to_nose()
+    with backend(PhysicsParams.ideal(robot_contact=rule)) as b:
+        b.reset(start_i, start_g)
+        for _ in range(500):
+            obs = b.step(0.0, 0.0)
+    i, g = obs.truth
+    if rule == "pass":
+        assert i.x > start_g.x and g.x < start_i.x
+        assert obs.contact is False
+    else:
+        assert i.x < g.x
 
 
 # -- determinism and the tracker -----------------------------------------------------------------
@@ -173,9 +210,11 @@ def test_reset_rebuilds_the_world_completely():
     assert first.trajectory.tobytes() == second.trajectory.tobytes()
 
 
-def test_a_restored_world_gives_the_bits_of_a_fresh_one_whatever_came_before():
-    # One start on a wet patch (the robot stands on its film), one ending in body contact.
-    params = PhysicsParams.ideal(patches=(WetPatch(3.0, 3.0, 8.0, 8.0, 0.3),))
+@pytest.mark.parametrize("rule", ["pass", "capture"])
+def test_a_restored_world_gives_the_bits_of_a_fresh_one_whatever_came_before(rule):
+    # One start on a wet patch (the robot stands on its film), one ending in capture (by body
+    # contact under the touch rule).
+    params = PhysicsParams.ideal(patches=(WetPatch(3.0, 3.0, 8.0, 8.0, 0.3),), robot_contact=rule)
     starts = [(I0, G0), (Pose(7.0, 7.0, 0.4), Pose(8.0, 12.0, -1.5)), (I0, Pose(9.0, 12.0, -2.0))]
 
     def games(b, order):

@@ -140,6 +140,18 @@ def test_physics_keys_become_physics_params(tmp_path):
     assert physics_params(drop, floor_friction=0.3).floor_friction == 0.3
     # A patch whose friction is not given has the WetPatch default.
     assert physics_params(spec.cells[0].params).patches[0].friction == 0.2
+    # The referee's centre-distance rule by default; the touch rule is an axis like any other.
+    assert p.robot_contact == "pass"
+    both = 'patch_friction = [0.1, 0.6], robot_contact = ["pass", "capture"]'
+    rules = load_study(
+        write(tmp_path, PHYSICS.replace("patch_friction = [0.1, 0.6]", both), "rules.toml")
+    )
+    assert [physics_params(c.params).robot_contact for c in rules.cells[2:]] == [
+        "pass",
+        "pass",
+        "capture",
+        "capture",
+    ] * 2
 
 
 def merged(base, changes):
@@ -171,6 +183,11 @@ BAD = [
     ({"base": {"position_noise": -0.1}}, "position_noise: must lie in [0, 1]"),
     ({"base": {"wheel_separation": 0}}, "wheel_separation: must lie in (0, 10]"),
     ({"axes": {"guard": ["sleepy"]}}, "guard: must be one of optimal, irrational"),
+    ({"axes": {"robot_contact": ["touch"]}}, "robot_contact: must be one of pass, capture"),
+    (
+        {"base": {"backend": "kinematic", "robot_contact": "capture"}},
+        "robot_contact only apply to the physics backend",
+    ),
     ({"base": {"substeps": 2.5}}, "substeps: must be an integer in [1, 100]"),
     ({"base": {"floor_friction": True}}, "must be a number, got True"),
     ({"base": {"time_limit": float("nan")}}, "time_limit: must be a number, got nan"),
