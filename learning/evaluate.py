@@ -8,23 +8,28 @@ make the games differ, as the paper's ten lab games did.
 
 from __future__ import annotations
 
+import importlib
 import io
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from learning.pool import default_workers, run_tasks
 from learning.qtable import QTable
 from sim import atomic
 from sim.backend import Backend, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
 from sim.game import play_game
-from sim.plotting import plot_games
 from sim.policies import GUARDS, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
+
+if TYPE_CHECKING:
+    from sim.physics import PhysicsParams
 
 
 @dataclass
@@ -66,49 +71,117 @@ def evaluate_table(
     backend: str = "kinematic",
     games: int = 10,
     seed: int | np.random.SeedSequence = 0,
-    params: object | None = None,
+    params: PhysicsParams | None = None,
     config: GameConfig | None = None,
     invader_start: tuple[float, ...] = DEFAULT_INVADER_START,
     guard_start: tuple[float, ...] = DEFAULT_GUARD_START,
     progress: Callable[[int, int], None] | None = None,
     world: Callable[[np.random.Generator], Backend] | None = None,
+    workers: int = 1,
 ) -> Evaluation:
     """Play ``table`` greedily ``games`` times against ``guard`` on ``backend``.
 
     ``params`` is a :class:`sim.physics.PhysicsParams` for the physics backend; ``world``,
-    if given, builds the backend from the world generator instead (e.g. an online session's
-    jittered setup). Starts are ``(x, y)`` or ``(x, y, heading)`` [units, rad]. Two random
-    streams are spawned from ``seed`` (an int or a ``SeedSequence``): the invader's
-    tie-breaking and the world (start jitter, tracker noise).
+    if given, builds the backend from a world generator instead (e.g. an online session's
+    jittered setup). Starts are ``(x, y)`` or ``(x, y, heading)`` [units, rad]. Game ``k``
+    draws from its own two streams, spawned from child ``k`` of ``seed`` (an int or a
+    ``SeedSequence``): the invader's tie-breaking and the world (start jitter, tracker
+    noise). So a game does not depend on the games before it, and ``workers`` processes
+    (:mod:`learning.pool`; each builds its world once) give the very games one process does.
+    ``world`` needs ``workers=1`` (a builder function does not cross into other processes).
     """
     if guard not in GUARDS:
         raise ConfigError(f"guard: must be one of {', '.join(GUARDS)}, got {guard!r}")
     if not isinstance(games, int) or games < 1:
         raise ConfigError(f"games: must be a positive integer, got {games!r}")
+    if not isinstance(workers, int) or workers < 1:
+        raise ConfigError(f"workers: must be a positive integer, got {workers!r}")
+    if world is not None and workers != 1:
+        raise ConfigError("workers: a world builder plays in this process only (workers=1)")
     config = config or GameConfig()
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
-    invader_rng, world_rng = (np.random.Generator(np.random.PCG64(s)) for s in root.spawn(2))
-    if world is not None:
-        env = world(world_rng)
-    else:
-        env = make_backend(backend, config, rng=world_rng, params=params)
-    i0, g0 = check_starts(config, invader_start, guard_start)
-    records = []
-    try:
-        for k in range(games):
-            invader = table.greedy_invader(config, invader_rng)
-            records.append(play_game(env, invader, Guard(config, guard), i0, g0))
-            if progress is not None:
-                progress(k + 1, games)
-    finally:
-        env.close()
-    return Evaluation(getattr(env, "name", backend), guard, records, root.entropy)
+    check_starts(config, invader_start, guard_start)
+    plan = _Plan(table, guard, backend, params, config, invader_start, guard_start, root)
+    n = default_workers(games, workers)
+    if n == 1:
+        name, records = plan.play(range(games), world, progress)
+        return Evaluation(name, guard, records, root.entropy)
+    chunks = [range(k, games, n) for k in range(n)]
+    by_game: dict[int, GameRecord] = {}
+    name = backend
+    # Matplotlib loads while the workers play: write_evaluation needs it next.
+    load_plotting = partial(importlib.import_module, "sim.plotting")
+    for i, (played_on, records) in run_tasks(
+        plan.play, chunks, n, short=True, meanwhile=load_plotting
+    ):
+        name = played_on
+        by_game.update(zip(chunks[i], records, strict=True))
+        if progress is not None:
+            progress(len(by_game), games)
+    return Evaluation(name, guard, [by_game[k] for k in range(games)], root.entropy)
+
+
+def game_streams(
+    root: np.random.SeedSequence, k: int
+) -> tuple[np.random.Generator, np.random.Generator]:
+    """The invader's and the world's generators of game ``k`` of an evaluation from ``root``."""
+    child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, k))
+    invader, world = child.spawn(2)
+    return np.random.Generator(np.random.PCG64(invader)), np.random.Generator(
+        np.random.PCG64(world)
+    )
+
+
+@dataclass(frozen=True)
+class _Plan:
+    """The games of one evaluation, playable in any process (everything in it pickles)."""
+
+    table: QTable
+    guard: str
+    backend: str
+    params: PhysicsParams | None
+    config: GameConfig
+    invader_start: tuple[float, ...]
+    guard_start: tuple[float, ...]
+    root: np.random.SeedSequence
+
+    def play(
+        self,
+        games: Sequence[int],
+        world: Callable[[np.random.Generator], Backend] | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> tuple[str, list[GameRecord]]:
+        """Play the games numbered ``games`` in one world; ``(backend name, records)``."""
+        config = self.config
+        i0, g0 = check_starts(config, self.invader_start, self.guard_start)
+        records: list[GameRecord] = []
+        env: Backend | None = None
+        try:
+            for k in games:
+                invader_rng, world_rng = game_streams(self.root, k)
+                if env is None:
+                    env = world(world_rng) if world is not None else self._backend(world_rng)
+                else:
+                    env.use_rng(world_rng)
+                invader = self.table.greedy_invader(config, invader_rng)
+                records.append(play_game(env, invader, Guard(config, self.guard), i0, g0))
+                if progress is not None:
+                    progress(len(records), len(games))
+        finally:
+            if env is not None:
+                env.close()
+        return (env.name if env is not None else self.backend), records
+
+    def _backend(self, rng: np.random.Generator) -> Backend:
+        return make_backend(self.backend, self.config, rng=rng, params=self.params)
 
 
 def write_evaluation(
     evaluation: Evaluation, out: Path, config: GameConfig | None = None, title: str = ""
 ) -> dict[str, Any]:
     """Write ``games.csv``, ``trajectories.png`` (all games overlaid) and ``summary.json``."""
+    from sim.plotting import plot_games  # matplotlib: only when a figure is drawn
+
     config = config or GameConfig()
     summary = evaluation.summary()
     buf = io.StringIO()

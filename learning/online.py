@@ -260,6 +260,10 @@ class JitteredKinematicBackend(KinematicBackend):
         self._sigma = np.array([pos, pos, params.start_heading_jitter] * 2)
         self.rng = rng
 
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Draw the start jitter from ``rng`` from the next game on."""
+        self.rng = rng
+
     def reset(self, invader: Pose, guard: Pose) -> Observation:
         start = np.array([*invader, *guard], dtype=np.float64)
         if np.any(self._sigma > 0.0):

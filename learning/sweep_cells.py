@@ -139,6 +139,9 @@ class CheckedBackend:
         self._check(obs)
         return obs
 
+    def use_rng(self, rng: np.random.Generator) -> None:
+        self.inner.use_rng(rng)
+
     def close(self) -> None:
         self.inner.close()
 

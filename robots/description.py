@@ -4,14 +4,23 @@ The URDF is the one source of the robot's physical figures. This module finds it
 *name* (the joints, links and collision elements listed below), never by their order in the
 file, and derives the rest: the wheel radius from the tyre's collision shape, the track and
 wheelbase from the wheel joints' origins, the mass from the links' inertials.
+
+Parsing needs yourdfpy, whose import (trimesh, scipy.spatial) takes about a second: longer than
+ten physics games. So each description read is also stored in a small JSON cache, keyed by the
+sha256 of the URDF's bytes, of this module's source and of yourdfpy's version; a changed file
+is parsed afresh, and a missing or unreadable cache only costs the parse.
 """
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 import os
+import tempfile
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from importlib import metadata
 from pathlib import Path
 
 import numpy as np
@@ -71,17 +80,83 @@ class RobotDescription:
         return self.left_wheel_joints + self.right_wheel_joints
 
 
-def load_description(path: str | os.PathLike[str] | None = None) -> RobotDescription:
+CACHE_ENV = "TERRITORY_CACHE_DIR"
+"""Environment variable naming the cache directory (default ``$XDG_CACHE_HOME`` or
+``~/.cache``, then ``guarding-territory/robots``); an empty value turns the cache off."""
+
+
+def load_description(
+    path: str | os.PathLike[str] | None = None, cache: bool = True
+) -> RobotDescription:
     """Read a robot description; ``None`` reads the packaged Husky URDF.
 
-    Raises :class:`~sim.config.ConfigError` naming the file and what is missing or wrong.
+    With ``cache`` a description parsed before from the same bytes comes from the cache (see
+    the module docstring). Raises :class:`~sim.config.ConfigError` naming the file and what is
+    missing or wrong.
     """
-    import yourdfpy  # heavy (trimesh); only the physics backend needs it
-
     file = Path(path) if path is not None else urdf_path()
     where = f"robot URDF {file}"
     if not file.is_file():
         raise ConfigError(f"{where}: no such file")
+    entry = _cache_entry(file.read_bytes()) if cache else None
+    if entry is not None:
+        stored = _read_cached(entry)
+        if stored is not None:
+            return RobotDescription(urdf_path=str(file), **stored)
+    description = _parse(file, where)
+    if entry is not None:
+        _write_cached(entry, description)
+    return description
+
+
+def _cache_dir() -> Path | None:
+    configured = os.environ.get(CACHE_ENV)
+    if configured is not None:
+        return Path(configured) / "robots" if configured else None
+    base = os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache"
+    return Path(base) / "guarding-territory" / "robots"
+
+
+def _cache_entry(urdf: bytes) -> Path | None:
+    directory = _cache_dir()
+    if directory is None:
+        return None
+    h = hashlib.sha256(urdf)
+    h.update(Path(__file__).read_bytes())
+    try:
+        h.update(metadata.version("yourdfpy").encode())
+    except metadata.PackageNotFoundError:
+        return None
+    return directory / f"{h.hexdigest()}.json"
+
+
+def _read_cached(entry: Path) -> dict | None:
+    try:
+        data = json.loads(entry.read_text())
+        data.pop("urdf_path")
+        for name in ("chassis_size", "left_wheel_joints", "right_wheel_joints"):
+            data[name] = tuple(data[name])
+        RobotDescription(urdf_path="", **data)  # the fields still fit
+        return data
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return None
+
+
+def _write_cached(entry: Path, description: RobotDescription) -> None:
+    # A cache: written atomically (a reader sees all of it or nothing), failures ignored.
+    try:
+        entry.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=entry.parent, prefix=".tmp-", suffix=".json")
+        with os.fdopen(fd, "w") as fh:
+            json.dump(asdict(description), fh)
+        os.replace(tmp, entry)
+    except OSError:
+        pass
+
+
+def _parse(file: Path, where: str) -> RobotDescription:
+    import yourdfpy  # heavy (trimesh): imported only to parse a file not in the cache
+
     try:
         # Check well-formedness first: yourdfpy falls back to a forgiving parser and then
         # fails with a bare KeyError, which says nothing useful.

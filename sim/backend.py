@@ -31,9 +31,14 @@ class Backend(Protocol):
     """Advances both players one control period at a time (``config.dt``)."""
 
     config: GameConfig
+    name: str
+    """The backend's name (one of :data:`BACKENDS`)."""
 
     def reset(self, invader: Pose, guard: Pose) -> Observation:
         """Start a new game with the players at the given poses [units, rad]."""
+
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Draw every random number of the games to come from ``rng``."""
 
     def step(self, invader_omega: float, guard_omega: float) -> Observation:
         """Advance one control period with the given turn-rate commands [rad/s]."""
@@ -64,6 +69,9 @@ class KinematicBackend:
         new_g = Pose(*euler_step(g.x, g.y, g.phi, c.guard_speed, guard_omega, c.dt, c.arena))
         self._state = GameState(new_i, new_g)
         return Observation(self._state, self._state)
+
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Nothing to draw: the ideal model is deterministic."""
 
     def close(self) -> None:
         self._state = None

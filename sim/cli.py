@@ -520,6 +520,8 @@ class _progress:
     def __init__(self, total: int, unit: str, desc: str) -> None:
         from tqdm import tqdm
 
+        # No monitor thread: a process with one thread may fork its workers (learning.pool).
+        tqdm.monitor_interval = 0
         self._bar = tqdm(
             total=total, unit=unit, desc=desc, disable=not sys.stderr.isatty(), leave=False
         )
@@ -558,6 +560,13 @@ def _add_evaluate(sub: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="output directory (default: runs/evaluate-BACKEND-GUARD)",
     )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="processes the games are shared out over (default: all cores; the games are "
+        "the same whatever the number)",
+    )
     _add_backend_args(p, gui=False)
     p.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     p.set_defaults(handler=_run_evaluate)
@@ -573,7 +582,14 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     out = args.out or Path(f"runs/evaluate-{args.backend}-{args.guard}")
     with _progress(total=args.games, unit="game", desc="evaluate") as bar:
         evaluation = evaluate_table(
-            table, args.guard, args.backend, args.games, args.seed, params, progress=bar.to
+            table,
+            args.guard,
+            args.backend,
+            args.games,
+            args.seed,
+            params,
+            progress=bar.to,
+            workers=args.workers or os.cpu_count() or 1,
         )
     summary = write_evaluation(evaluation, out)
     summary["qtable"] = str(args.qtable)

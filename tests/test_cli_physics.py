@@ -187,3 +187,21 @@ def test_train_on_the_physics_robots(tmp_path, capsys):
     # One worker gives the same study: every random draw is seeded per simulation.
     code, stdout, _ = run([*args[:-5], "--workers", 1, "--out", tmp_path / "u", "--json"], capsys)
     assert json.loads(stdout)["final_payoffs"] == s["final_payoffs"]
+
+
+def test_evaluation_games_are_the_same_on_any_number_of_processes(qtable):
+    from learning.evaluate import evaluate_table
+    from learning.qtable import load_qtable
+    from sim.config import GameConfig
+
+    table, short = load_qtable(qtable), GameConfig(time_limit=3.0)
+
+    def trajectories(games, workers):
+        ev = evaluate_table(table, "optimal", "physics", games, 5, config=short, workers=workers)
+        return [r.trajectory.tobytes() for r in ev.records]
+
+    one = trajectories(3, 1)
+    assert trajectories(3, 2) == one
+    # Each game has its own streams: the first games of a longer evaluation are the same.
+    assert trajectories(4, 2)[:3] == one
+    assert len(set(one)) == 3  # start jitter and tracker noise differ from game to game

@@ -1,5 +1,6 @@
 """The robot URDF: package data, figures read back by name, clear errors for bad files."""
 
+import sys
 import xml.etree.ElementTree as ET
 
 import pytest
@@ -103,3 +104,27 @@ def test_missing_limit_is_named(tmp_path):
     bad.write_text(text)
     with pytest.raises(ConfigError, match=r"needs <limit effort=\.\.\. velocity=\.\.\.>"):
         load_description(bad)
+
+
+def test_the_cache_is_keyed_by_the_file_and_equals_a_fresh_parse(tmp_path, monkeypatch):
+    monkeypatch.setenv("TERRITORY_CACHE_DIR", str(tmp_path / "cache"))
+    fresh = load_description(cache=False)
+    first = load_description()
+    assert first == fresh and len(list((tmp_path / "cache").rglob("*.json"))) == 1
+    # From the cache: yourdfpy is not imported at all (None in sys.modules makes import fail).
+    monkeypatch.setitem(sys.modules, "yourdfpy", None)
+    assert load_description() == fresh
+    # Another file (here: a larger tyre) is parsed afresh, not taken from the cache.
+    tree = ET.parse(URDF)
+    for sphere in tree.getroot().iter("sphere"):
+        sphere.set("radius", "0.2")
+    other = tmp_path / "big-tyres.urdf"
+    tree.write(other)
+    with pytest.raises(ImportError):
+        load_description(other)
+    monkeypatch.delitem(sys.modules, "yourdfpy")
+    assert load_description(other).wheel_radius == 0.2
+    # A damaged cache entry is ignored and rewritten.
+    for entry in (tmp_path / "cache").rglob("*.json"):
+        entry.write_text("{not json")
+    assert load_description() == fresh
