@@ -44,7 +44,7 @@ import math
 import os
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field, fields, replace
 from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
@@ -91,6 +91,13 @@ CHECKPOINT_VERSION = 1
 """Version of the checkpoint's state layout; bumped when it changes incompatibly."""
 _INVADER_STREAM, _WORLD_STREAM, _EVALUATION_STREAM = 0, 1, 2  # SeedSequence children
 
+ONLINE_SCHEDULES = ("paper", "finetune")
+"""Named online schedules of the learning factors (:attr:`SessionConfig.schedule`)."""
+FINETUNE = LearningSchedule(
+    alpha0=0.01, alpha_decay=1.0, gamma0=0.0, gamma_decay=1.0, epsilon0=0.0, epsilon_decay=1.0
+)
+"""The ``finetune`` schedule: constant small learning rate, no discount, no exploration."""
+
 
 @dataclass(frozen=True)
 class SessionConfig:
@@ -110,6 +117,10 @@ class SessionConfig:
     """Epoch ``j`` of eq. (13) used for the first game [-]."""
     decay: bool = True
     """Game ``k`` uses ``j = first_epoch + k``; ``False`` keeps ``j = first_epoch`` throughout."""
+    schedule: str = "paper"
+    """How the learning factors move from game to game (:data:`ONLINE_SCHEDULES`):
+    ``paper``, eq. (13) of ``fql.schedule`` with the game as the epoch; ``finetune``, the
+    gentle schedule :data:`FINETUNE` for a table trained beforehand (needs ``qtable_init``)."""
     qtable_init: str | None = None
     """Q-table file to start from (warm start); ``None`` starts from a zero table. Stored as
     an absolute path."""
@@ -136,6 +147,15 @@ class SessionConfig:
         _check_int("first_epoch", self.first_epoch, 0)
         if not isinstance(self.decay, bool):
             raise ConfigError(f"decay: must be True or False, got {self.decay!r}")
+        if self.schedule not in ONLINE_SCHEDULES:
+            raise ConfigError(
+                f"schedule: must be one of {', '.join(ONLINE_SCHEDULES)}, got {self.schedule!r}"
+            )
+        if self.schedule == "finetune" and self.qtable_init is None:
+            raise ConfigError(
+                "schedule: finetune refines a trained table; give one to start from "
+                "(qtable_init, territory online --qtable-init FILE)"
+            )
         for name, kind in (("fql", FQLConfig), ("physics", PhysicsParams), ("game", GameConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: must be a {kind.__name__}")
@@ -159,7 +179,9 @@ class SessionConfig:
         return self.first_epoch + k if self.decay else self.first_epoch
 
     def factors(self, k: int) -> StepFactors:
-        """Learning factors of game ``k = 0, 1, ...`` (paper eq. 13 at :meth:`epoch`)."""
+        """Learning factors of game ``k = 0, 1, ...`` (the :attr:`schedule` at :meth:`epoch`)."""
+        if self.schedule == "finetune":
+            return replace(self.fql, schedule=FINETUNE).factors(self.epoch(k))
         return self.fql.factors(self.epoch(k))
 
     def to_dict(self) -> dict[str, Any]:
@@ -521,7 +543,11 @@ def load_session_config(out: str | os.PathLike[str]) -> SessionConfig:
 
 def _resume(config: SessionConfig, out: Path) -> _State:
     payload, arrays = read_checkpoint(out)
-    differences = _differences(payload["config"], config.to_dict())
+    try:  # in today's form: a setting added since the checkpoint was written has its default
+        stored = SessionConfig.from_dict(payload["config"]).to_dict()
+    except ConfigError:
+        stored = payload["config"]
+    differences = _differences(stored, config.to_dict())
     if differences:
         raise ConfigError(
             f"resume: the settings differ from the checkpoint's in {out}: "

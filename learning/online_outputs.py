@@ -146,6 +146,7 @@ def session_summary(
     return {
         "guard": config.guard,
         "backend": config.backend,
+        "schedule": config.schedule,
         "seed": config.seed,
         "games": config.games,
         "games_played": len(log),
@@ -259,7 +260,8 @@ def plot_payoff_per_game(
     tail = payoffs[-LAST_N:]
     start = "zero table" if config.qtable_init is None else "warm start"
     ax.set_title(
-        f"Online learning vs {config.guard} guard ({config.backend}, {start}); "
+        f"Online learning vs {config.guard} guard ({config.backend}, {start}, "
+        f"{config.schedule} schedule); "
         f"last {tail.size}: {tail.mean():.2f} +- {tail.std():.2f}",
         fontsize=10,
     )

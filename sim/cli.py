@@ -633,6 +633,26 @@ def _add_online(sub: argparse._SubParsersAction) -> None:
         help="sim-trained table whose level on the same setup is drawn in the "
         "payoff figure (default: --qtable-init, if given)",
     )
+    p.add_argument(
+        "--schedule",
+        choices=["paper", "finetune"],
+        help="learning factors per game: paper, eq. (13) with the game as the epoch (default "
+        "from a zero table); finetune, small steps without exploration for a trained table "
+        "(default with --qtable-init)",
+    )
+    p.add_argument(
+        "--replicates",
+        type=_int_at_least(1),
+        metavar="N",
+        help="play N independent sessions (seeds spawned from --seed), each in --out/session-NN, "
+        "and aggregate them: level with its 95%% interval, reach counts, one figure",
+    )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="processes the replicate sessions run on (default: all cores)",
+    )
     p.add_argument("--seed", type=_non_negative_int, default=0, help="root seed (default: 0)")
     p.add_argument(
         "--out",
@@ -643,7 +663,8 @@ def _add_online(sub: argparse._SubParsersAction) -> None:
     p.add_argument(
         "--resume",
         action="store_true",
-        help="continue the interrupted session in --out (same settings)",
+        help="continue the interrupted session (or every unfinished replicate) in --out "
+        "(same settings)",
     )
     _add_backend_args(p, gui=False)
     p.set_defaults(backend="physics")
@@ -656,11 +677,15 @@ def session_from_args(args: argparse.Namespace):
     from learning.online import SessionConfig
 
     physics = physics_params_from_args(args)
+    schedule = args.schedule or ("finetune" if args.qtable_init else "paper")
+    if schedule == "finetune" and args.qtable_init is None:
+        raise UsageError("--schedule: finetune refines a trained table; give --qtable-init FILE")
     return SessionConfig(
         guard=args.guard,
         backend=args.backend,
         games=args.games,
         seed=args.seed,
+        schedule=schedule,
         qtable_init=str(args.qtable_init) if args.qtable_init else None,
         physics=physics,
     )
@@ -673,12 +698,16 @@ def _run_online(args: argparse.Namespace) -> int:
     _check_backend_args(args)
     if args.qtable_init is not None and not args.qtable_init.is_file():
         raise UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
+    if args.workers is not None and args.replicates is None:
+        raise UsageError("--workers: only with --replicates")
     config = session_from_args(args)
     out = args.out or Path(f"runs/online-{config.backend}-{config.guard}")
     reference = args.reference_qtable or args.qtable_init
     level = None
     if reference is not None:
         level = float(evaluate_qtable(load_qtable(reference), config).mean())
+    if args.replicates is not None:
+        return _run_replicates(args, config, out, level)
     with _progress(total=config.games, unit="game", desc="online") as bar:
 
         def progress(done: int, total: int, running: float) -> None:
@@ -698,10 +727,41 @@ def _run_online(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | None) -> int:
+    from learning.replicates import run_replicates
+
+    total = config.games * args.replicates
+    with _progress(total=total, unit="game", desc=f"online x{args.replicates}") as bar:
+        result = run_replicates(
+            config,
+            args.replicates,
+            out,
+            resume=args.resume,
+            workers=args.workers,
+            progress=bar.to,
+            reference_level=level,
+        )
+    s = result.summary
+    if args.json:
+        _print_json(s)
+    else:
+        streaks = ", ".join(str(v) for v in s["reached_streaks_at_end"])
+        print(
+            f"{s['replicates']} online sessions vs the {config.guard} guard on the "
+            f"{config.backend} backend ({config.schedule} schedule), {config.games} games each: "
+            f"last {s['last_n']} payoffs {s['level_text']} (mean +- 95% interval over the "
+            f"sessions; NE {s['ne_payoff']:.3f}); reached {s['reached']} of {s['reached_of']} "
+            f"games, streaks at the end {streaks}"
+        )
+        print(f"wrote {out}/")
+    return 0
+
+
 def _online_line(summary: dict, config) -> str:
     return (
         f"online session vs the {config.guard} guard on the {config.backend} backend, "
-        f"{summary['games_played']} games: last {summary['last_n']} payoffs "
+        f"{summary['games_played']} games ({config.schedule} schedule): last "
+        f"{summary['last_n']} payoffs "
         f"{summary['last_mean']:.3f} +- {summary['last_std']:.3f} (NE {summary['ne_payoff']:.3f}); "
         f"reached {summary['reached']}, {summary['reached_streak_at_end']} in a row at the end"
     )

@@ -1,0 +1,396 @@
+"""Replicate online sessions: one setup played as N independent sessions, and their aggregate.
+
+An online session is a random draw (its exploration, the start jitter, the tracker noise), so a
+statement about online learning rests on several sessions. :func:`run_replicates` plays
+``replicates`` sessions of one :class:`learning.online.SessionConfig`, each with its own seed,
+on local worker processes (:mod:`learning.pool`), each in its own subdirectory with every
+guarantee of a single session (checkpoint after every game, exact resume), and writes the
+aggregate beside them::
+
+    replicates.json      the setup: the session config (its seed is the root), N, the seeds
+    session-00/ ...      one complete session directory per replicate (learning.online)
+    sessions.csv         one row per session: seed, last-20 level, reach counts and streaks
+    summary.json         the level's mean over the sessions with its 95 % interval, reach
+                         counts, streaks, games to the final level, every session's numbers
+    payoff_per_game.png  every session's payoff curve, their mean and its 95 % band
+
+Seeds: replicate ``r`` plays the session of seed ``replicate_seeds(seed, N)[r]``, a 63-bit
+integer drawn from child ``r`` of ``SeedSequence(seed)``: each session can be replayed alone
+with ``territory online --seed``. The sessions do not depend on how many workers play them.
+
+``resume=True`` continues every unfinished session (those with a checkpoint resume from it,
+those without start) and leaves the finished ones as they are.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.online import SessionConfig, run_session
+from learning.online_outputs import CHECKPOINT, LAST_N, OWN_FILES
+from learning.pool import default_workers, run_tasks
+from learning.stats import format_interval, mean_interval
+from sim import atomic
+from sim.config import ConfigError, config_differences
+
+MARKER = "replicates.json"
+SESSIONS_CSV = "sessions.csv"
+SUMMARY = "summary.json"
+FIGURE = "payoff_per_game.png"
+FORMAT = "territory-online-replicates"
+MAX_REPLICATES = 1000
+"""Most sessions one aggregate holds [-]."""
+
+SESSION_COLUMNS = (
+    "replicate",
+    "seed",
+    "games_played",
+    "last_mean",
+    "last_std",
+    "reached",
+    "reached_streak_at_end",
+    "longest_reached_streak",
+    "games_to_final_level",
+)
+"""Columns of ``sessions.csv``: replicate number, its seed, games played, the mean and std of
+its last :data:`learning.online_outputs.LAST_N` payoffs [units], games reached, the reach
+streak at the end and the longest, and the games to its final level."""
+
+
+def replicate_seeds(seed: int, replicates: int) -> list[int]:
+    """Seeds of the replicate sessions, from the children of ``SeedSequence(seed)`` (63 bits)."""
+    children = np.random.SeedSequence(seed).spawn(replicates)
+    return [int(c.generate_state(1, np.uint64)[0] >> np.uint64(1)) for c in children]
+
+
+def session_dir(out: Path, replicate: int) -> Path:
+    """Directory of replicate ``replicate`` inside the aggregate ``out``."""
+    return out / f"session-{replicate:02d}"
+
+
+@dataclass
+class ReplicatesResult:
+    """The aggregate as it stands."""
+
+    config: SessionConfig
+    """The setup; its ``seed`` is the root of the replicates' seeds."""
+    seeds: list[int]
+    summaries: list[dict[str, Any]]
+    """Every session's ``summary.json`` (``learning.online_outputs.session_summary``)."""
+    payoffs: list[np.ndarray]
+    """Every session's payoff per game [units]."""
+    summary: dict[str, Any]
+    """The contents of the aggregate's ``summary.json``."""
+    out: Path
+
+
+Progress = Callable[[int, int], None]
+"""``progress(games_played, games_in_all)`` over every session of the aggregate."""
+
+
+def run_replicates(
+    config: SessionConfig,
+    replicates: int,
+    out: str | os.PathLike[str],
+    resume: bool = False,
+    workers: int | None = None,
+    progress: Progress | None = None,
+    reference_level: float | None = None,
+) -> ReplicatesResult:
+    """Play (or, with ``resume``, continue) ``replicates`` sessions of ``config`` into ``out``.
+
+    A new aggregate refuses a directory holding one (or a single session's files); ``resume``
+    refuses a directory without one and one made with other settings, naming what differs
+    (all as :class:`ConfigError`, before anything runs). ``workers`` processes at most
+    (default: all cores). ``reference_level``: the sim-trained table's level on the same
+    setup [units], drawn in every figure.
+    """
+    if not isinstance(replicates, int) or isinstance(replicates, bool):
+        raise ConfigError(f"replicates: must be an integer in [1, {MAX_REPLICATES}]")
+    if not 1 <= replicates <= MAX_REPLICATES:
+        raise ConfigError(f"replicates: must lie in [1, {MAX_REPLICATES}], got {replicates}")
+    out = Path(out)
+    seeds = replicate_seeds(config.seed, replicates)
+    marker = {
+        "format": FORMAT,
+        "version": 1,
+        "replicates": replicates,
+        "seeds": seeds,
+        "config": config.to_dict(),
+    }
+    _check_out(out, marker, resume)
+    out.mkdir(parents=True, exist_ok=True)
+    with atomic.exclusive_dir(out, "replicate sessions"):
+        _check_out(out, marker, resume)  # again, now that no other process can start here
+        if not (out / MARKER).exists():
+            atomic.write_json(out / MARKER, marker)
+        tasks = [
+            _Task(replace(config, seed=s), str(session_dir(out, r)), r, reference_level)
+            for r, s in enumerate(seeds)
+        ]
+        results = _play(tasks, workers, progress, config.games)
+        summaries = [results[r]["summary"] for r in range(replicates)]
+        payoffs = [np.array(results[r]["payoffs"]) for r in range(replicates)]
+        summary = aggregate(config, seeds, summaries, payoffs, reference_level)
+        summary["files"] = {
+            name: str(out / name) for name in (MARKER, SESSIONS_CSV, SUMMARY, FIGURE)
+        }
+        summary["sessions_dirs"] = [str(session_dir(out, r)) for r in range(replicates)]
+        atomic.write_text(out / SESSIONS_CSV, sessions_csv_text(summary["sessions"]))
+        plot_replicates(out / FIGURE, config, payoffs, summary, reference_level)
+        atomic.write_json(out / SUMMARY, summary)
+    return ReplicatesResult(config, seeds, summaries, payoffs, summary, out)
+
+
+@dataclass(frozen=True)
+class _Task:
+    config: SessionConfig
+    out: str
+    replicate: int
+    reference_level: float | None
+
+
+_GAMES_DONE = None  # a worker's view of the shared per-session game counters
+
+
+def _share_counters(counters) -> None:
+    global _GAMES_DONE
+    _GAMES_DONE = counters
+
+
+def _run_one(task: _Task) -> dict[str, Any]:
+    """Play (or resume) one replicate session; its summary and payoffs."""
+    out = Path(task.out)
+
+    def count(done: int, total: int, running: float) -> None:
+        if _GAMES_DONE is not None:
+            _GAMES_DONE[task.replicate] = done
+
+    result = run_session(
+        task.config,
+        out,
+        resume=(out / CHECKPOINT).is_file(),
+        progress=count,
+        reference_level=task.reference_level,
+    )
+    return {"summary": result.summary, "payoffs": [float(p) for p in result.payoffs]}
+
+
+def _play(
+    tasks: list[_Task], workers: int | None, progress: Progress | None, games: int
+) -> dict[int, dict[str, Any]]:
+    import multiprocessing
+
+    total = games * len(tasks)
+    n = default_workers(len(tasks), workers)
+    # Shared counters: the workers report every game, the driver polls them for the progress.
+    counters = multiprocessing.get_context("spawn").Array("i", len(tasks), lock=False)
+    results: dict[int, dict[str, Any]] = {}
+    stream = run_tasks(_run_one, tasks, n, initializer=_share_counters, initargs=(counters,))
+    if progress is not None:
+        progress(0, total)
+    for i, result in stream:
+        results[tasks[i].replicate] = result
+        counters[tasks[i].replicate] = len(result["payoffs"])
+        if progress is not None:
+            progress(int(sum(counters)), total)
+    return results
+
+
+def _check_out(out: Path, marker: dict[str, Any], resume: bool) -> None:
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"out: {out} exists and is not a directory")
+    path = out / MARKER
+    if path.is_file():
+        try:
+            stored = json.loads(path.read_text())
+        except ValueError:
+            raise ConfigError(f"out: {path} is unreadable; choose another directory") from None
+        if not isinstance(stored, dict) or stored.get("format") != FORMAT:
+            raise ConfigError(f"out: {path} is not a replicate-sessions file of this tool")
+        differences = [
+            f"{'.'.join(p)}: {a!r} -> {b!r}" for p, a, b in config_differences(stored, marker)
+        ]
+        if differences:
+            shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
+            raise ConfigError(
+                f"resume: {out} holds replicate sessions with other settings ({shown}); "
+                "resume with the original settings or choose another directory"
+            )
+        if not resume:
+            raise ConfigError(
+                f"out: {out} already holds {marker['replicates']} replicate sessions; continue "
+                "them with resume (territory online --resume) or choose another directory"
+            )
+        return
+    if resume:
+        raise ConfigError(
+            f"resume: nothing to resume, {out} holds no replicate sessions ({MARKER}); "
+            "start them without resume"
+        )
+    if out.is_dir():
+        present = [name for name in OWN_FILES if (out / name).exists()]
+        if present:
+            raise ConfigError(
+                f"out: {out} holds a single online session ({', '.join(present)}); "
+                "choose another directory"
+            )
+        if any(p.name.startswith("session-") for p in out.iterdir()):
+            raise ConfigError(f"out: {out} holds session directories but no {MARKER}")
+
+
+# -- the aggregate ---------------------------------------------------------------------------
+
+
+def aggregate(
+    config: SessionConfig,
+    seeds: list[int],
+    summaries: list[dict[str, Any]],
+    payoffs: list[np.ndarray],
+    reference_level: float | None = None,
+) -> dict[str, Any]:
+    """The aggregate's summary: the level over sessions with its 95 % interval, and more.
+
+    ``level`` is over the sessions' last-:data:`LAST_N` means (the session is the unit: games
+    within a session are not independent draws). Reach figures count games over all sessions
+    and give the streaks per session.
+    """
+    rows = []
+    for r, (seed, s) in enumerate(zip(seeds, summaries, strict=True)):
+        rows.append({"replicate": r, "seed": seed, **{k: s[k] for k in SESSION_COLUMNS[2:]}})
+    level = mean_interval(row["last_mean"] for row in rows)
+    settled = [row["games_to_final_level"] for row in rows]
+    games = sum(len(p) for p in payoffs)
+    return {
+        "guard": config.guard,
+        "backend": config.backend,
+        "schedule": config.schedule,
+        "games": config.games,
+        "replicates": len(rows),
+        "seed": config.seed,
+        "qtable_init": config.qtable_init,
+        "last_n": min(LAST_N, config.games),
+        "level": level,
+        "level_text": format_interval(level, 3),
+        "reached": int(sum(row["reached"] for row in rows)),
+        "reached_of": int(games),
+        "reached_streaks_at_end": [row["reached_streak_at_end"] for row in rows],
+        "longest_reached_streaks": [row["longest_reached_streak"] for row in rows],
+        "sessions_ending_on_a_streak_over_10": int(
+            sum(row["reached_streak_at_end"] > 10 for row in rows)
+        ),
+        "games_to_final_level": settled,
+        "games_to_final_level_mean": (
+            float(np.mean([g for g in settled if g is not None]))
+            if any(g is not None for g in settled)
+            else None
+        ),
+        "ne_payoff": summaries[0]["ne_payoff"] if summaries else None,
+        "reference_level": reference_level,
+        "sessions": rows,
+        "wall_s": float(sum(s["wall_s"] for s in summaries)),
+    }
+
+
+def sessions_csv_text(rows: list[dict[str, Any]]) -> str:
+    """``sessions.csv``: :data:`SESSION_COLUMNS`, floats in shortest round-trip form."""
+    buf = io.StringIO()
+    buf.write(",".join(SESSION_COLUMNS) + "\n")
+    for row in rows:
+        buf.write(",".join(_cell(row[c]) for c in SESSION_COLUMNS) + "\n")
+    return buf.getvalue()
+
+
+def _cell(value: Any) -> str:
+    if value is None:
+        return ""
+    return repr(value) if isinstance(value, float) else str(value)
+
+
+def payoff_band(payoffs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Per game over the sessions: mean payoff and its 95 % t interval ``(mean, low, high)``.
+
+    Over the games every session has played; with one session the band is the curve itself.
+    """
+    n = min(len(p) for p in payoffs)
+    stack = np.array([p[:n] for p in payoffs])
+    mean = stack.mean(axis=0)
+    if len(payoffs) < 2:
+        return mean, mean, mean
+    from scipy import stats
+
+    half = (
+        stats.t.ppf(0.975, len(payoffs) - 1) * stack.std(axis=0, ddof=1) / math.sqrt(len(payoffs))
+    )
+    return mean, mean - half, mean + half
+
+
+def plot_replicates(
+    path: Path,
+    config: SessionConfig,
+    payoffs: list[np.ndarray],
+    summary: dict[str, Any],
+    reference_level: float | None,
+    label: str = "FQL invader, learning",
+) -> None:
+    """Every session's payoff per game (faint), their mean and its 95 % band (Figs. 19/21)."""
+    from sim.plotting import new_figure, save_figure
+
+    fig = new_figure(7.0, 4.5)
+    ax = fig.add_subplot()
+    draw_replicates(ax, payoffs, "tab:red", label)
+    if summary.get("ne_payoff") is not None:
+        ne = summary["ne_payoff"]
+        ax.axhline(ne, color="k", ls="--", lw=1.2, label=f"NE invader ({ne:.3f})")
+    if reference_level is not None:
+        ax.axhline(
+            reference_level,
+            color="tab:purple",
+            ls="-.",
+            lw=1.2,
+            label=f"sim-trained table, frozen ({reference_level:.3f})",
+        )
+    ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
+    start = "zero table" if config.qtable_init is None else "from a table"
+    ax.set_title(
+        f"Online vs {config.guard} guard ({config.backend}, {start}, {config.schedule} "
+        f"schedule), {len(payoffs)} sessions; last {summary['last_n']}: "
+        f"{summary['level_text']}",
+        fontsize=9,
+    )
+    ax.set_xlabel("game")
+    ax.set_ylabel("payoff [units]")
+    ax.set_xlim(0.5, config.games + 0.5)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=8)
+    save_figure(fig, path)
+
+
+def draw_replicates(ax, payoffs: list[np.ndarray], colour: str, label: str) -> None:
+    """Draw the sessions' curves, their mean and its 95 % band on ``ax``."""
+    for p in payoffs:
+        ax.plot(np.arange(1, len(p) + 1), p, color=colour, lw=0.5, alpha=0.25)
+    mean, low, high = payoff_band(payoffs)
+    games = np.arange(1, mean.size + 1)
+    ax.fill_between(games, low, high, color=colour, alpha=0.2, lw=0)
+    ax.plot(games, mean, color=colour, lw=1.8, label=f"{label}: mean of {len(payoffs)}, 95 % band")
+
+
+__all__ = [
+    "ReplicatesResult",
+    "aggregate",
+    "payoff_band",
+    "plot_replicates",
+    "replicate_seeds",
+    "run_replicates",
+    "session_dir",
+]

@@ -1,0 +1,48 @@
+"""Statements about random draws: the mean of independent replicates with its interval.
+
+A session, a training run or a physics game is a random draw; a claim about its level rests on
+several independent replicates. :func:`mean_interval` gives their mean, standard deviation and
+the Student-t 95 % confidence interval of the mean, the figures every table prints beside a
+mean of replicates.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Iterable
+from typing import Any
+
+import numpy as np
+from scipy import stats
+
+
+def mean_interval(values: Iterable[float], confidence: float = 0.95) -> dict[str, Any]:
+    """``n``, ``mean``, ``sd`` (``ddof = 1``) and the t interval ``ci_low``, ``ci_high``.
+
+    ``half_width`` is the interval's half width. With fewer than two values the spread and
+    the interval are ``None`` (JSON ``null``): one draw says nothing about its spread.
+    """
+    x = np.asarray(list(values), dtype=np.float64)
+    n = int(x.size)
+    mean = float(x.mean()) if n else math.nan
+    if n < 2:
+        none = dict.fromkeys(("sd", "half_width", "ci_low", "ci_high"))
+        return {"n": n, "mean": mean, **none}
+    sd = float(x.std(ddof=1))
+    half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1) * sd / math.sqrt(n))
+    return {
+        "n": n,
+        "mean": mean,
+        "sd": sd,
+        "half_width": half,
+        "ci_low": mean - half,
+        "ci_high": mean + half,
+    }
+
+
+def format_interval(summary: dict[str, Any], digits: int = 2) -> str:
+    """``"4.77 +- 0.27 (n = 10)"``: the mean and the half width of its 95 % interval."""
+    mean, half, n = summary["mean"], summary["half_width"], summary["n"]
+    if half is None:
+        return f"{mean:.{digits}f} (n = {n})"
+    return f"{mean:.{digits}f} +- {half:.{digits}f} (n = {n})"
