@@ -24,7 +24,7 @@ from sim import atomic
 from sim.backend import Backend, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
 from sim.game import play_game
-from sim.policies import GUARDS, Guard
+from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
 
@@ -66,7 +66,7 @@ class Evaluation:
 
 
 def evaluate_table(
-    table: QTable,
+    table: QTable | str,
     guard: str,
     backend: str = "kinematic",
     games: int = 10,
@@ -81,6 +81,9 @@ def evaluate_table(
 ) -> Evaluation:
     """Play ``table`` greedily ``games`` times against ``guard`` on ``backend``.
 
+    ``table`` is a Q-table or the name of a fixed invader (``ne``, the benchmark, or
+    ``straight``), for the benchmark's level on the same setup.
+
     ``params`` is a :class:`sim.physics.PhysicsParams` for the physics backend; ``world``,
     if given, builds the backend from a world generator instead (e.g. an online session's
     jittered setup). Starts are ``(x, y)`` or ``(x, y, heading)`` [units, rad]. Game ``k``
@@ -92,6 +95,10 @@ def evaluate_table(
     """
     if guard not in GUARDS:
         raise ConfigError(f"guard: must be one of {', '.join(GUARDS)}, got {guard!r}")
+    if isinstance(table, str) and table not in FIXED_INVADERS:
+        raise ConfigError(
+            f"invader: must be a Q-table or one of {', '.join(FIXED_INVADERS)}, got {table!r}"
+        )
     if not isinstance(games, int) or games < 1:
         raise ConfigError(f"games: must be a positive integer, got {games!r}")
     if not isinstance(workers, int) or workers < 1:
@@ -136,7 +143,7 @@ def game_streams(
 class _Plan:
     """The games of one evaluation, playable in any process (everything in it pickles)."""
 
-    table: QTable
+    table: QTable | str
     guard: str
     backend: str
     params: PhysicsParams | None
@@ -163,7 +170,10 @@ class _Plan:
                     env = world(world_rng) if world is not None else self._backend(world_rng)
                 else:
                     env.use_rng(world_rng)
-                invader = self.table.greedy_invader(config, invader_rng)
+                if isinstance(self.table, str):
+                    invader = FixedInvader(config, self.table)
+                else:
+                    invader = self.table.greedy_invader(config, invader_rng)
                 records.append(play_game(env, invader, Guard(config, self.guard), i0, g0))
                 if progress is not None:
                     progress(len(records), len(games))

@@ -37,7 +37,7 @@ import numpy as np
 
 from learning.online import SessionConfig, run_session
 from learning.online_outputs import CHECKPOINT, LAST_N, OWN_FILES
-from learning.pool import default_workers, run_tasks
+from learning.pool import run_tasks
 from learning.stats import format_interval, mean_interval
 from sim import atomic
 from sim.config import ConfigError, config_differences
@@ -114,66 +114,132 @@ def run_replicates(
     (default: all cores). ``reference_level``: the sim-trained table's level on the same
     setup [units], drawn in every figure.
     """
-    if not isinstance(replicates, int) or isinstance(replicates, bool):
-        raise ConfigError(f"replicates: must be an integer in [1, {MAX_REPLICATES}]")
-    if not 1 <= replicates <= MAX_REPLICATES:
-        raise ConfigError(f"replicates: must lie in [1, {MAX_REPLICATES}], got {replicates}")
-    out = Path(out)
-    seeds = replicate_seeds(config.seed, replicates)
-    marker = {
-        "format": FORMAT,
-        "version": 1,
-        "replicates": replicates,
-        "seeds": seeds,
-        "config": config.to_dict(),
-    }
-    _check_out(out, marker, resume)
-    out.mkdir(parents=True, exist_ok=True)
-    with atomic.exclusive_dir(out, "replicate sessions"):
-        _check_out(out, marker, resume)  # again, now that no other process can start here
-        if not (out / MARKER).exists():
-            atomic.write_json(out / MARKER, marker)
-        tasks = [
-            _Task(replace(config, seed=s), str(session_dir(out, r)), r, reference_level)
-            for r, s in enumerate(seeds)
-        ]
-        results = _play(tasks, workers, progress, config.games)
-        summaries = [results[r]["summary"] for r in range(replicates)]
-        payoffs = [np.array(results[r]["payoffs"]) for r in range(replicates)]
-        summary = aggregate(config, seeds, summaries, payoffs, reference_level)
-        summary["files"] = {
-            name: str(out / name) for name in (MARKER, SESSIONS_CSV, SUMMARY, FIGURE)
-        }
-        summary["sessions_dirs"] = [str(session_dir(out, r)) for r in range(replicates)]
-        atomic.write_text(out / SESSIONS_CSV, sessions_csv_text(summary["sessions"]))
-        plot_replicates(out / FIGURE, config, payoffs, summary, reference_level)
-        atomic.write_json(out / SUMMARY, summary)
-    return ReplicatesResult(config, seeds, summaries, payoffs, summary, out)
+    batch = ReplicateSet(config, replicates, Path(out), reference_level)
+    batch.check(resume)
+    batch.out.mkdir(parents=True, exist_ok=True)
+    with atomic.exclusive_dir(batch.out, "replicate sessions"):
+        batch.check(resume)  # again, now that no other process can start here
+        batch.start()
+        tasks = batch.tasks()
+        counters = game_counters(len(tasks))
+        total = config.games * len(tasks)
+        if progress is not None:
+            progress(0, total)
+        results = {}
+        for i, result in run_tasks(
+            play_session, tasks, workers, initializer=share_counters, initargs=(counters,)
+        ):
+            results[tasks[i].replicate] = result
+            counters[tasks[i].slot] = len(result["payoffs"])
+            if progress is not None:
+                progress(int(sum(counters)), total)
+        return batch.finish(results)
 
 
 @dataclass(frozen=True)
-class _Task:
+class SessionTask:
+    """One replicate session, ready for a worker process."""
+
     config: SessionConfig
     out: str
     replicate: int
     reference_level: float | None
+    slot: int = 0
+    """Its entry in the shared game counters (:func:`game_counters`)."""
+
+
+@dataclass(frozen=True)
+class ReplicateSet:
+    """One aggregate of replicate sessions: its checks, its tasks, its summary and files.
+
+    :func:`run_replicates` plays one; ``territory reproduce`` plays several in one pool.
+    """
+
+    config: SessionConfig
+    replicates: int
+    out: Path
+    reference_level: float | None = None
+
+    def __post_init__(self) -> None:
+        n = self.replicates
+        if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_REPLICATES:
+            raise ConfigError(f"replicates: must be an integer in [1, {MAX_REPLICATES}], got {n!r}")
+
+    @property
+    def seeds(self) -> list[int]:
+        return replicate_seeds(self.config.seed, self.replicates)
+
+    def marker(self) -> dict[str, Any]:
+        """What ``replicates.json`` holds (and a resume must match)."""
+        return {
+            "format": FORMAT,
+            "version": 1,
+            "replicates": self.replicates,
+            "seeds": self.seeds,
+            "config": self.config.to_dict(),
+        }
+
+    def check(self, resume: bool) -> None:
+        """Raise :class:`ConfigError` unless :attr:`out` may receive (or continue) this set."""
+        _check_out(self.out, self.marker(), resume)
+
+    def start(self) -> None:
+        """Write the marker (the directory exists)."""
+        if not (self.out / MARKER).exists():
+            atomic.write_json(self.out / MARKER, self.marker())
+
+    def tasks(self, first_slot: int = 0) -> list[SessionTask]:
+        """One task per replicate (a finished one only reloads its session)."""
+        return [
+            SessionTask(
+                replace(self.config, seed=s),
+                str(session_dir(self.out, r)),
+                r,
+                self.reference_level,
+                first_slot + r,
+            )
+            for r, s in enumerate(self.seeds)
+        ]
+
+    def finish(self, results: dict[int, dict[str, Any]]) -> ReplicatesResult:
+        """Write the aggregate from every replicate's :func:`play_session` result."""
+        summaries = [results[r]["summary"] for r in range(self.replicates)]
+        payoffs = [np.array(results[r]["payoffs"]) for r in range(self.replicates)]
+        summary = aggregate(self.config, self.seeds, summaries, payoffs, self.reference_level)
+        out = self.out
+        summary["files"] = {
+            name: str(out / name) for name in (MARKER, SESSIONS_CSV, SUMMARY, FIGURE)
+        }
+        summary["sessions_dirs"] = [str(session_dir(out, r)) for r in range(self.replicates)]
+        atomic.write_text(out / SESSIONS_CSV, sessions_csv_text(summary["sessions"]))
+        plot_replicates(out / FIGURE, self.config, payoffs, summary, self.reference_level)
+        atomic.write_json(out / SUMMARY, summary)
+        return ReplicatesResult(self.config, self.seeds, summaries, payoffs, summary, out)
 
 
 _GAMES_DONE = None  # a worker's view of the shared per-session game counters
 
 
-def _share_counters(counters) -> None:
+def game_counters(n: int):
+    """``n`` integers shared with the worker processes: games played by each session."""
+    import multiprocessing
+
+    return multiprocessing.get_context("spawn").Array("i", n, lock=False)
+
+
+def share_counters(counters) -> None:
+    """Pool initializer: sessions in this worker report their games into ``counters``."""
     global _GAMES_DONE
     _GAMES_DONE = counters
 
 
-def _run_one(task: _Task) -> dict[str, Any]:
-    """Play (or resume) one replicate session; its summary and payoffs."""
+def play_session(task: SessionTask) -> dict[str, Any]:
+    """Play (or resume, or reload if finished) one replicate session: summary and payoffs."""
     out = Path(task.out)
 
     def count(done: int, total: int, running: float) -> None:
         if _GAMES_DONE is not None:
-            _GAMES_DONE[task.replicate] = done
+            _GAMES_DONE[task.slot] = done
 
     result = run_session(
         task.config,
@@ -183,27 +249,6 @@ def _run_one(task: _Task) -> dict[str, Any]:
         reference_level=task.reference_level,
     )
     return {"summary": result.summary, "payoffs": [float(p) for p in result.payoffs]}
-
-
-def _play(
-    tasks: list[_Task], workers: int | None, progress: Progress | None, games: int
-) -> dict[int, dict[str, Any]]:
-    import multiprocessing
-
-    total = games * len(tasks)
-    n = default_workers(len(tasks), workers)
-    # Shared counters: the workers report every game, the driver polls them for the progress.
-    counters = multiprocessing.get_context("spawn").Array("i", len(tasks), lock=False)
-    results: dict[int, dict[str, Any]] = {}
-    stream = run_tasks(_run_one, tasks, n, initializer=_share_counters, initargs=(counters,))
-    if progress is not None:
-        progress(0, total)
-    for i, result in stream:
-        results[tasks[i].replicate] = result
-        counters[tasks[i].replicate] = len(result["payoffs"])
-        if progress is not None:
-            progress(int(sum(counters)), total)
-    return results
 
 
 def _check_out(out: Path, marker: dict[str, Any], resume: bool) -> None:
@@ -386,11 +431,16 @@ def draw_replicates(ax, payoffs: list[np.ndarray], colour: str, label: str) -> N
 
 
 __all__ = [
+    "ReplicateSet",
     "ReplicatesResult",
+    "SessionTask",
     "aggregate",
+    "game_counters",
     "payoff_band",
+    "play_session",
     "plot_replicates",
     "replicate_seeds",
     "run_replicates",
     "session_dir",
+    "share_counters",
 ]

@@ -4,17 +4,20 @@ Stages (each writes into its own sub-directory of ``out``):
 
 1. ``train-optimal/``, ``train-irrational/``: the kinematic train-test study (Algorithm 2),
    10 simulations of 400 epochs per guard, with the reach test (paper 6, Figs. 8-14).
-2. ``sim-to-real/``: the sim-trained table of each study's median run (the paper used one
-   representative table), played greedily for 10 games on the kinematic model and on the
-   physics robots, calibrated and uncalibrated drive (paper 7.1, Figs. 16/17).
-3. ``online-optimal/``, ``online-irrational/``: online learning on the robots from a zero
-   table, 100 games vs the optimal guard and 50 vs the irrational guard (paper 7.2,
-   Figs. 18-21); ``online-optimal-warm/``: the same 100 games from the sim-trained table.
-4. ``report.md`` (every table and figure) and ``report.json``.
+2. ``sim-to-real/``: **every** table of both studies played greedily for 10 games on the
+   kinematic model, on the robots under the referee's centre-distance rule (calibrated and
+   uncalibrated drive) and on the robots under the touch rule; the NE invader on the same
+   setups (paper 7.1, Figs. 16/17 for the median run's table).
+3. ``online-*/``: replicate online sessions (paper 7.2, Figs. 18-21), 5 per setup: from a zero
+   table with the paper's schedule vs both guards on the robots and on the model, under the
+   touch rule (3 each), and fine-tuned from the median run's table on the robots.
+4. ``report.md`` (every table and figure, and which paper figures the simulation reproduces)
+   and ``report.json``.
 
-Stages that already finished with the same settings are reused (a study rewrites the same
-numbers, an online session resumes), so an interrupted reproduction continues where it
-stopped. ``quick`` shrinks every stage for a first look.
+Stages 2 and 3 share one pool of worker processes (:mod:`learning.pool`), longest tasks first.
+An interrupted reproduction continues where it stopped: the studies rewrite the same numbers,
+finished evaluations are reused from ``sim-to-real/units/``, sessions resume from their
+checkpoints. ``quick`` shrinks every stage.
 """
 
 from __future__ import annotations
@@ -23,28 +26,42 @@ import math
 import sys
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
-from learning.evaluate import sim_to_real as evaluate_sim_to_real
-from learning.online import SessionConfig, run_session
+import numpy as np
+
+from learning import sim_to_real as s2r
+from learning.online import SessionConfig
 from learning.outputs import prepare_study_dir, write_study
-from learning.qtable import load_qtable
+from learning.pool import run_tasks
+from learning.replicates import (
+    ReplicateSet,
+    SessionTask,
+    draw_replicates,
+    game_counters,
+    play_session,
+    share_counters,
+)
+from learning.stats import mean_interval
 from learning.study import preset, run_study
 from sim import atomic
+from sim.physics import PhysicsParams
+from sim.plotting import new_figure, save_figure
 
 PAPER = {
-    "ne_optimal": 3.96,
-    "fql_optimal": 4.43,
+    "ne_optimal": "3.96",
+    "fql_optimal": "4.43",
+    "gap": "+0.27 (4.43 -> 4.7)",
     "reach_test": "10 / 10",
     "fql_irrational": "converges to reaching",
-    "robots_optimal": "4.7 +- 0.5",
+    "robots_optimal": "4.7 +- 0.5 sd",
     "robots_irrational": "always reached (< 2)",
-    "online_optimal": "3.82 +- 0.23",
+    "online_optimal": "3.82 +- 0.23 sd",
     "online_irrational": "> 10 reached in a row by the end",
 }
-"""The paper's figures (SPEC tables) the report compares with."""
+"""The paper's figures the report compares with."""
 
 
 @dataclass(frozen=True)
@@ -56,10 +73,57 @@ class Budget:
     eval_games: int = 10
     online_optimal: int = 100
     online_irrational: int = 50
+    replicates: int = 5
+    """Replicate sessions per online setup [-]."""
+    touch_replicates: int = 3
+    """Replicate sessions per online setup under the touch rule [-]."""
 
 
 FULL = Budget()
-QUICK = Budget(runs=4, epochs=120, eval_games=3, online_optimal=20, online_irrational=12)
+QUICK = Budget(
+    runs=4,
+    epochs=120,
+    eval_games=3,
+    online_optimal=20,
+    online_irrational=12,
+    replicates=2,
+    touch_replicates=2,
+)
+
+WORLDS = {
+    "robots": ("physics", PhysicsParams()),
+    "model": ("kinematic", PhysicsParams()),
+    "touch": ("physics", PhysicsParams(robot_contact="capture")),
+}
+"""Where online sessions run: the robots (centre-distance rule), the kinematic model (with
+the same start jitter), the robots under the touch rule."""
+
+
+def session_sets(
+    out: Path, budget: Budget, seed: int, tables: dict[str, str]
+) -> dict[str, ReplicateSet]:
+    """The online stage: ``{name: replicate set}``; ``tables[guard]`` is the median table."""
+    sets = {}
+    games = {"optimal": budget.online_optimal, "irrational": budget.online_irrational}
+    for guard, n in games.items():
+        for world, (backend, physics) in WORLDS.items():
+            reps = budget.touch_replicates if world == "touch" else budget.replicates
+            name = f"{world}-{guard}"
+            config = SessionConfig(
+                guard=guard, backend=backend, games=n, seed=seed, physics=physics
+            )
+            sets[name] = ReplicateSet(config, reps, out / f"online-{name}")
+        name = f"finetune-{guard}"
+        config = SessionConfig(
+            guard=guard,
+            backend="physics",
+            games=n,
+            seed=seed,
+            schedule="finetune",
+            qtable_init=tables[guard],
+        )
+        sets[name] = ReplicateSet(config, budget.replicates, out / f"online-{name}")
+    return sets
 
 
 def run_reproduce(
@@ -68,194 +132,467 @@ def run_reproduce(
     seed: int = 0,
     log: Callable[[str], None] | None = None,
     budget: Budget | None = None,
+    workers: int | None = None,
 ) -> dict[str, Any]:
     """Run every stage into ``out``; return the report (also written as report.json/.md).
 
-    ``budget`` overrides the stage sizes (``quick`` picks :data:`QUICK`, else :data:`FULL`).
+    ``budget`` overrides the stage sizes (``quick`` picks :data:`QUICK`, else :data:`FULL`);
+    ``workers`` processes share stages 2 and 3 (default: all cores).
     """
     budget = budget or (QUICK if quick else FULL)
     quick = quick or budget != FULL
     say = log or (lambda text: print(text, file=sys.stderr, flush=True))
     started = time.perf_counter()
-    report: dict[str, Any] = {"quick": quick, "seed": seed, "budget": budget.__dict__}
-    stages = 8
-
-    def stage(k: int, text: str) -> float:
-        say(f"[{k}/{stages}] {text} ...")
-        return time.perf_counter()
-
-    studies = {}
-    for k, guard in enumerate(("optimal", "irrational"), start=1):
-        t = stage(k, f"kinematic study vs the {guard} guard ({budget.runs} x {budget.epochs})")
-        config = preset("paper", guard=guard, runs=budget.runs, epochs=budget.epochs, seed=seed)
-        directory = out / f"train-{guard}"
-        prepare_study_dir(directory, config, force=False)
-        studies[guard] = write_study(run_study(config), directory)
-        say(f"      mean {studies[guard]['mean']:.3f} in {time.perf_counter() - t:.1f} s")
-    report["studies"] = studies
-
-    t = stage(3, f"sim-to-real: median-run tables, {budget.eval_games} games per setup")
-    tables = {g: load_qtable(_median_table(studies[g])) for g in ("optimal", "irrational")}
-    sim_to_real = evaluate_sim_to_real(tables, budget.eval_games, seed, out / "sim-to-real")
-    report["sim_to_real"] = sim_to_real
-    say(f"      done in {time.perf_counter() - t:.1f} s")
-
-    online: dict[str, Any] = {}
-    sessions = {
-        "optimal": ("optimal", budget.online_optimal, None),
-        "irrational": ("irrational", budget.online_irrational, None),
-        "optimal-warm": ("optimal", budget.online_optimal, _median_table(studies["optimal"])),
-    }
-    for k, (name, (guard, games, init)) in enumerate(sessions.items(), start=4):
-        what = "warm start from the sim-trained table" if init else "zero table"
-        t = stage(k, f"online session vs the {guard} guard on the robots, {games} games, {what}")
-        config = SessionConfig(
-            guard=guard, backend="physics", games=games, seed=seed, qtable_init=init
-        )
-        reference = sim_to_real[f"physics-{guard}"]["mean"]
-        directory = out / f"online-{name}"
-        resume = (directory / "checkpoint.npz").is_file()
-        result = run_session(config, directory, resume=resume, reference_level=reference)
-        online[name] = {**result.summary, "dir": str(directory)}
-        say(
-            f"      last {online[name]['last_n']}: {online[name]['last_mean']:.3f} "
-            f"in {time.perf_counter() - t:.1f} s"
-        )
-    report["online"] = online
-
-    stage(7, "benchmarks for the report")
-    report["headline"] = headline(report)
-    report["wall_s"] = time.perf_counter() - started
-    stage(8, "writing report.md and report.json")
-    atomic.write_json(out / "report.json", report)
-    atomic.write_text(out / "report.md", render_markdown(report, out))
+    out.mkdir(parents=True, exist_ok=True)
+    report: dict[str, Any] = {"quick": quick, "seed": seed, "budget": asdict(budget)}
+    with atomic.exclusive_dir(out, "a reproduction"):
+        studies = {}
+        for k, guard in enumerate(("optimal", "irrational"), start=1):
+            t = time.perf_counter()
+            size = f"{budget.runs} x {budget.epochs}"
+            say(f"[{k}/4] kinematic training vs the {guard} guard ({size})")
+            config = preset("paper", guard=guard, runs=budget.runs, epochs=budget.epochs, seed=seed)
+            directory = out / f"train-{guard}"
+            prepare_study_dir(directory, config, force=False)
+            studies[guard] = write_study(run_study(config, workers=workers), directory)
+            s = studies[guard]
+            say(f"      final test payoff {s['mean']:.3f} +- {s['std']:.3f} sd, {_took(t)}")
+        report["studies"] = studies
+        report.update(_evaluate_and_learn(out, budget, seed, studies, workers, say))
+        say("[4/4] writing report.md and report.json")
+        report["headline"] = headline(report)
+        report["checks"] = checks(report)
+        report["wall_s"] = time.perf_counter() - started
+        atomic.write_json(out / "report.json", report)
+        plot_online_comparison(out / "online-comparison.png", report)
+        atomic.write_text(out / "report.md", render_markdown(report))
     return report
 
 
-def _median_table(summary: dict[str, Any]) -> str:
-    return summary["qtables"][summary["median_run"]]
+def _took(start: float) -> str:
+    return f"{time.perf_counter() - start:.1f} s"
+
+
+def _evaluate_and_learn(
+    out: Path,
+    budget: Budget,
+    seed: int,
+    studies: dict[str, dict[str, Any]],
+    workers: int | None,
+    say: Callable[[str], None],
+) -> dict[str, Any]:
+    """Stages 2 and 3 on one pool: sim-to-real units and replicate sessions."""
+    t = time.perf_counter()
+    s2r_dir = out / "sim-to-real"
+    tables = {g: s["qtables"] for g, s in studies.items()}
+    median = {g: s["median_run"] for g, s in studies.items()}
+    units = s2r.units(tables, median, budget.eval_games, seed, s2r_dir)
+    done = {u.key: r for u in units if (r := s2r.cached(s2r_dir, u)) is not None}
+    sets = session_sets(out, budget, seed, {g: tables[g][median[g]] for g in tables})
+    sessions: list[SessionTask] = []
+    for batch in sets.values():
+        resume = (batch.out / "replicates.json").is_file()
+        batch.check(resume)
+        batch.out.mkdir(parents=True, exist_ok=True)
+        batch.start()
+        sessions += batch.tasks(first_slot=len(sessions))
+    todo = [u for u in units if u.key not in done]
+    physics_games = sum(u.games for u in todo if u.setup != "kinematic")
+    say(
+        f"[3/4] sim-to-real: {len(units)} evaluations of {budget.eval_games} games "
+        f"({len(done)} stored); online: {len(sessions)} sessions in {len(sets)} sets, "
+        f"{physics_games} physics evaluation games to play"
+    )
+    tasks: list[Any] = sorted(sessions, key=_session_cost, reverse=True) + todo
+    counters = game_counters(max(1, len(sessions)))
+    finished: dict[str, dict[int, dict[str, Any]]] = {name: {} for name in sets}
+    owner = {task.out: name for name, batch in sets.items() for task in batch.tasks()}
+    for i, result in run_tasks(
+        _run_task, tasks, workers, initializer=share_counters, initargs=(counters,)
+    ):
+        task = tasks[i]
+        if isinstance(task, s2r.Unit):
+            s2r.store(s2r_dir, result)
+            done[task.key] = result
+            if len(done) == len(units):
+                say(f"      sim-to-real done, {_took(t)}")
+            continue
+        name = owner[task.out]
+        finished[name][task.replicate] = result
+        if len(finished[name]) == sets[name].replicates:
+            level = mean_interval(np.mean(r["payoffs"][-20:]) for r in finished[name].values())
+            say(
+                f"      online {name}: last 20 {level['mean']:.3f} +- "
+                f"{level['half_width'] or 0:.3f} over {level['n']} sessions, {_took(t)}"
+            )
+    summary = s2r.summarise([done[u.key] for u in units], median)
+    atomic.write_text(s2r_dir / "tables.csv", s2r.tables_csv_text(summary))
+    s2r.plot_gaps(s2r_dir / "gaps.png", summary)
+    online = {}
+    for name, batch in sets.items():
+        reference = _reference(summary, name, batch.config.guard)
+        result = replace(batch, reference_level=reference).finish(finished[name])
+        online[name] = {**result.summary, "dir": str(batch.out)}
+    return {"sim_to_real": summary, "online": online}
+
+
+def _run_task(task: s2r.Unit | SessionTask) -> dict[str, Any]:
+    if isinstance(task, s2r.Unit):
+        return s2r.evaluate_unit(task)
+    return play_session(task)
+
+
+def _session_cost(task: SessionTask) -> float:
+    # A physics game costs several kinematic ones; games under the touch rule end earlier.
+    c = task.config
+    per_game = 1.0 if c.backend == "physics" else 0.15
+    if c.physics.robot_contact == "capture":
+        per_game *= 0.6
+    return c.games * per_game
+
+
+def _reference(summary: dict[str, Any], name: str, guard: str) -> float | None:
+    # The median table's frozen level on the set's own world.
+    setup = {"robots": "physics", "model": "kinematic", "touch": "physics-touch"}.get(
+        name.split("-")[0], "physics"
+    )
+    entry = summary["guards"].get(guard, {}).get(setup)
+    return None if entry is None or entry["median_table"] is None else entry["median_table"]["mean"]
+
+
+# -- the report ------------------------------------------------------------------------------
 
 
 def _pm(mean: float, std: float) -> str:
-    return f"{mean:.2f} +- {std:.2f}"
+    return f"{mean:.2f} +- {std:.2f} sd"
+
+
+def _ci(s: dict[str, Any], digits: int = 2) -> str:
+    if s["half_width"] is None:
+        return f"{s['mean']:.{digits}f} (n = {s['n']})"
+    return f"{s['mean']:.{digits}f} +- {s['half_width']:.{digits}f} (95% CI, n = {s['n']})"
 
 
 def headline(report: dict[str, Any]) -> list[dict[str, str]]:
-    """The paper-vs-project table: one row per result of SPEC's tables."""
-    s_opt, s_irr = report["studies"]["optimal"], report["studies"]["irrational"]
-    r = report["sim_to_real"]
-    o_opt, o_irr = report["online"]["optimal"], report["online"]["irrational"]
-    warm = report["online"]["optimal-warm"]
-    reach = s_opt["reach_test"]
-    rows = [
-        ("NE invader vs optimal guard", PAPER["ne_optimal"], f"{s_opt['ne_payoff']:.3f}"),
+    """The paper-vs-project table: paper, model, robots (centre rule), robots (touch rule)."""
+    so, si = report["studies"]["optimal"], report["studies"]["irrational"]
+    st = report["sim_to_real"]
+    go, gi = st["guards"]["optimal"], st["guards"]["irrational"]
+    ne = st["ne"]["optimal"]
+    on = report["online"]
+    rows: list[tuple[str, str, str, str, str]] = []
+
+    def ne_cell(setup: str) -> str:
+        e = ne[setup]
+        return f"{e['mean']:.3f} +- {e['std']:.3f} sd ({e['games']} games)"
+
+    rows.append(
         (
-            "FQL vs optimal guard, final test payoff (kinematic)",
+            "NE invader vs optimal guard",
+            PAPER["ne_optimal"],
+            f"{so['ne_payoff']:.3f}",
+            ne_cell("physics"),
+            ne_cell("physics-touch"),
+        )
+    )
+    final = mean_interval(so["final_payoffs"])
+    rows.append(
+        (
+            f"FQL vs optimal guard, {so['runs']} trained tables",
             PAPER["fql_optimal"],
-            _pm(s_opt["mean"], s_opt["std"]),
-        ),
+            _ci(final),
+            _ci(go["physics"]["level"]),
+            _ci(go["physics-touch"]["level"]),
+        )
+    )
+
+    def gap_cell(entry: dict[str, Any]) -> str:
+        return (
+            f"{entry['gap']['mean']:+.2f} +- {entry['gap']['half_width'] or 0:.2f}; "
+            f"{entry['within']} / {len(entry['gaps'])} within {s2r.WITHIN}"
+        )
+
+    rows.append(
+        (
+            "per table: robots minus model, vs optimal guard",
+            PAPER["gap"],
+            "-",
+            gap_cell(go["physics"]),
+            gap_cell(go["physics-touch"]),
+        )
+    )
+    reach = so["reach_test"]
+    rows.append(
         (
             "reach test from (7, 7), final tables",
             PAPER["reach_test"],
             f"{reach['reached']} / {reach['of']}",
-        ),
+            "-",
+            "-",
+        )
+    )
+
+    def kept(entry: dict[str, Any]) -> str:
+        share = entry["reach_kept"]
+        if entry["reaching_tables"] == 0 or math.isnan(share):
+            return "no table reaches on the model"
+        return f"{100 * share:.0f} % of games reached by the {entry['reaching_tables']} tables"
+
+    rows.append(
         (
-            "FQL vs irrational guard (kinematic)",
+            "FQL vs irrational guard",
             PAPER["fql_irrational"],
-            f"{s_irr['runs_reaching']} / {s_irr['runs']} runs reach; "
-            f"{_pm(s_irr['mean'], s_irr['std'])}",
-        ),
+            f"{si['runs_reaching']} / {si['runs']} tables reach",
+            kept(gi["physics"]),
+            kept(gi["physics-touch"]),
+        )
+    )
+
+    def median(entry: dict[str, Any]) -> dict[str, Any]:
+        return entry["median_table"]
+
+    rows.append(
         (
-            "sim-trained table on the robots vs optimal guard",
+            "median table vs optimal guard, 10 games",
             PAPER["robots_optimal"],
-            _pm(r["physics-optimal"]["mean"], r["physics-optimal"]["std"])
-            + f" (kinematic {r['kinematic-optimal']['mean']:.2f})",
-        ),
+            f"{median(go['kinematic'])['mean']:.2f}",
+            _pm(median(go["physics"])["mean"], median(go["physics"])["std"]),
+            _pm(median(go["physics-touch"])["mean"], median(go["physics-touch"])["std"]),
+        )
+    )
+
+    def reached(e: dict[str, Any]) -> str:
+        return f"{e['reached']} / {e['games']} reached; {_pm(e['mean'], e['std'])}"
+
+    rows.append(
         (
-            "sim-trained table on the robots vs irrational guard",
+            "median table vs irrational guard",
             PAPER["robots_irrational"],
-            f"{r['physics-irrational']['reached']} / {r['physics-irrational']['games']} reached; "
-            + _pm(r["physics-irrational"]["mean"], r["physics-irrational"]["std"])
-            + f" (kinematic: {r['kinematic-irrational']['reached']} / "
-            f"{r['kinematic-irrational']['games']} reached)",
-        ),
+            reached(median(gi["kinematic"])),
+            reached(median(gi["physics"])),
+            reached(median(gi["physics-touch"])),
+        )
+    )
+    o = on["robots-optimal"]
+    rows.append(
         (
-            f"online vs optimal guard, last {o_opt['last_n']} of {o_opt['games']} games",
+            f"online vs optimal guard, last {o['last_n']} of {o['games']} games (zero table)",
             PAPER["online_optimal"],
-            _pm(o_opt["last_mean"], o_opt["last_std"]),
-        ),
+            _ci(on["model-optimal"]["level"]),
+            _ci(o["level"]),
+            _ci(on["touch-optimal"]["level"]),
+        )
+    )
+
+    def streaks(s: dict[str, Any]) -> str:
+        return (
+            f"{s['sessions_ending_on_a_streak_over_10']} / {s['replicates']} end on > 10 in a "
+            f"row (streaks at the end {', '.join(map(str, s['reached_streaks_at_end']))}); "
+            f"{s['reached']} / {s['reached_of']} reached"
+        )
+
+    o = on["robots-irrational"]
+    rows.append(
         (
-            f"online vs irrational guard, {o_irr['games']} games",
+            f"online vs irrational guard, {o['games']} games (zero table)",
             PAPER["online_irrational"],
-            f"{o_irr['reached_streak_at_end']} in a row at the end "
-            f"(longest {o_irr['longest_reached_streak']}, {o_irr['reached']} reached)",
+            streaks(on["model-irrational"]),
+            streaks(o),
+            streaks(on["touch-irrational"]),
+        )
+    )
+    f = on["finetune-optimal"]
+    rows.append(
+        (
+            f"fine-tuned from the median table vs optimal, last {f['last_n']} games",
+            "(not run)",
+            "-",
+            f"{_ci(f['level'])}; frozen {f['reference_level']:.2f}",
+            "-",
+        )
+    )
+    f = on["finetune-irrational"]
+    rows.append(
+        (
+            f"fine-tuned from the median table vs irrational, {f['games']} games",
+            "(not run)",
+            "-",
+            f"{f['reached']} / {f['reached_of']} reached; last {f['last_n']} {_ci(f['level'])}",
+            "-",
+        )
+    )
+    cols = ("result", "paper", "model", "robots", "robots, touch rule")
+    return [dict(zip(cols, row, strict=True)) for row in rows]
+
+
+def checks(report: dict[str, Any]) -> list[dict[str, Any]]:
+    """Which of the paper's lab results the simulated robots reproduce, each a stated test."""
+    st, on = report["sim_to_real"], report["online"]
+    ne = st["ne"]["optimal"]
+    ne_model = report["studies"]["optimal"]["ne_payoff"]
+    go, gi = st["guards"]["optimal"]["physics"], st["guards"]["irrational"]["physics"]
+    touch_ne = ne["physics-touch"]["mean"]
+    model, robots = on["model-optimal"]["level"], on["robots-optimal"]["level"]
+    ft = on["finetune-optimal"]
+    rows = [
+        (
+            "NE invader on the robots within 0.15 of the model",
+            f"{ne['physics']['mean']:.3f} vs {ne_model:.3f}",
+            abs(ne["physics"]["mean"] - ne_model) <= 0.15,
         ),
         (
-            "online from the sim-trained table vs optimal, last games",
-            "(not run)",
-            _pm(warm["last_mean"], warm["last_std"])
-            + f"; within 0.2 of its level after {_games(warm['games_to_final_level'])} games "
-            f"(zero start: {_games(o_opt['games_to_final_level'])})",
+            "touch rule: the NE invader scores > 4.8 (contact ends the game early)",
+            f"{touch_ne:.3f}",
+            touch_ne > 4.8,
+        ),
+        (
+            "tables vs optimal: robots minus model, mean in [-0.1, +0.5] (paper +0.27)",
+            f"{go['gap']['mean']:+.3f}",
+            -0.1 <= go["gap"]["mean"] <= 0.5,
+        ),
+        (
+            f"tables vs optimal: at least 80 % within {s2r.WITHIN} of the model",
+            f"{go['within']} / {len(go['gaps'])}",
+            go["within"] >= 0.8 * len(go["gaps"]),
+        ),
+        (
+            "tables that reach on the model reach on the robots in >= 80 % of games",
+            "no such table" if gi["reaching_tables"] == 0 else f"{100 * gi['reach_kept']:.0f} %",
+            gi["reaching_tables"] > 0 and gi["reach_kept"] >= 0.8,
+        ),
+        (
+            "online vs optimal: the robots' level within 0.5 of the model's",
+            f"{robots['mean']:.3f} vs {model['mean']:.3f}",
+            abs(robots["mean"] - model["mean"]) <= 0.5,
+        ),
+        (
+            "fine-tuning vs optimal: no worse than the frozen table + 0.1",
+            f"{ft['level']['mean']:.3f} vs {ft['reference_level']:.3f}",
+            ft["level"]["mean"] <= ft["reference_level"] + 0.1,
         ),
     ]
-    return [{"result": a, "paper": str(b), "this project": c} for a, b, c in rows]
+    return [{"check": a, "value": b, "holds": bool(c)} for a, b, c in rows]
 
 
-def _games(value: int | None) -> str:
-    return "-" if value is None else str(value)
-
-
-def render_markdown(report: dict[str, Any], out: Path) -> str:
-    """``report.md``: the headline table, every stage's numbers and figures."""
+def render_markdown(report: dict[str, Any]) -> str:
+    """``report.md``: the headline table, the checks, every stage's numbers and figures."""
     lines = ["# Guarding a territory: the paper reproduced", ""]
     if report["quick"]:
         lines += ["**Quick run**: reduced budget, not comparable with the paper.", ""]
-    lines += [_table(report["headline"], ("result", "paper", "this project")), ""]
-    lines += ["## Kinematic train-test study (paper 6)", ""]
+    lines += [
+        "`a +- b sd`: mean and standard deviation over games; `a +- b (95% CI, n)`: mean and "
+        "the half width of its 95 % t interval over n independent draws (trained tables, "
+        "sessions or games). *model*: the ideal kinematic unicycles; *robots*: the "
+        "physics robots under the referee's rule (capture when the centres are within 2 "
+        "units; the chassis pass through each other); *touch rule*: the chassis collide and a "
+        "touch also counts as capture.",
+        "",
+        _table(report["headline"], tuple(report["headline"][0])),
+        "",
+        "## What the simulation reproduces",
+        "",
+        _table(
+            [{**c, "holds": "yes" if c["holds"] else "**no**"} for c in report["checks"]],
+            ("check", "value", "holds"),
+        ),
+        "",
+        "![online learning, every world](online-comparison.png)",
+        "",
+        "## Kinematic training (paper 6)",
+        "",
+    ]
     for guard, s in report["studies"].items():
         base = f"train-{guard}"
         lines += [
             f"### vs the {guard} guard",
             "",
             f"{s['runs']} simulations x {s['epochs']} epochs, final test payoff "
-            f"{_pm(s['mean'], s['std'])}, NE benchmark {s['ne_payoff']:.3f}, reach test "
-            f"{s['reach_test']['reached']} / {s['reach_test']['of']}, {s['wall_s']:.1f} s.",
+            f"{_ci(mean_interval(s['final_payoffs']))}, NE benchmark {s['ne_payoff']:.3f}, "
+            f"reach test {s['reach_test']['reached']} / {s['reach_test']['of']}, "
+            f"{s['wall_s']:.1f} s.",
             "",
             f"![payoff curve]({base}/payoff_curve.png)",
             f"![first test epoch]({base}/first_test_epoch.png)",
             f"![final test epoch]({base}/final_test_epoch.png)",
             "",
         ]
-    lines += ["## Sim-to-real (paper 7.1)", ""]
-    rows = [
-        {
-            "setup": name,
-            "payoff": _pm(e["mean"], e["std"]),
-            "reached": f"{e['reached']} / {e['games']}",
-            "outcomes": ", ".join(sorted(set(e["outcomes"]))),
-        }
-        for name, e in report["sim_to_real"].items()
+    st = report["sim_to_real"]
+    lines += [
+        "## Sim-to-real, every table (paper 7.1)",
+        "",
+        f"Each table {report['budget']['eval_games']} games per setup; gap = robots minus "
+        "model, per table. Every row: `sim-to-real/tables.csv`.",
+        "",
+        "![gaps](sim-to-real/gaps.png)",
+        "",
     ]
-    lines += [_table(rows, ("setup", "payoff", "reached", "outcomes")), ""]
-    for name in report["sim_to_real"]:
-        lines.append(f"![{name}](sim-to-real/{name}/trajectories.png)")
-    lines += ["", "## Online learning on the robots (paper 7.2)", ""]
+    for guard, setups in st["guards"].items():
+        rows = []
+        for setup, e in setups.items():
+            gap = "-" if "gap" not in e else _ci(e["gap"])
+            rows.append(
+                {
+                    "setup": setup,
+                    "tables' level": _ci(e["level"]),
+                    "gap to the model": gap,
+                    f"within {s2r.WITHIN}": "-" if "within" not in e else f"{e['within']}",
+                    "games reached": f"{e['reached']} / {e['games']}",
+                    "NE invader": f"{st['ne'][guard][setup]['mean']:.3f}",
+                }
+            )
+        lines += [f"### vs the {guard} guard", "", _table(rows, tuple(rows[0])), ""]
+        lines += [f"![{setup}](sim-to-real/{setup}-{guard}/trajectories.png)" for setup in setups]
+        lines.append("")
+    lines += ["## Online learning (paper 7.2)", ""]
+    rows = []
     for name, o in report["online"].items():
         reference = o.get("reference_level")
-        ref = "" if reference is None or math.isnan(reference) else f", sim-trained {reference:.3f}"
-        lines += [
-            f"### {name}",
-            "",
-            f"{o['games_played']} games: last {o['last_n']} {_pm(o['last_mean'], o['last_std'])}"
-            f" (NE {o['ne_payoff']:.3f}{ref}); reached {o['reached']}, "
-            f"{o['reached_streak_at_end']} in a row at the end; {o['wall_s']:.1f} s.",
-            "",
-            f"![payoff per game](online-{name}/payoff_per_game.png)",
-            f"![last game](online-{name}/last_game.png)",
-            "",
-        ]
-    lines.append(f"Wall time of the whole reproduction: {report['wall_s']:.1f} s.")
+        rows.append(
+            {
+                "set": name,
+                "schedule": o["schedule"],
+                "sessions": str(o["replicates"]),
+                f"last {o['last_n']}": _ci(o["level"]),
+                "frozen median table": "-" if reference is None else f"{reference:.3f}",
+                "reached": f"{o['reached']} / {o['reached_of']}",
+                "streaks at the end": ", ".join(map(str, o["reached_streaks_at_end"])),
+            }
+        )
+    lines += [_table(rows, tuple(rows[0])), ""]
+    for name in report["online"]:
+        lines.append(f"![{name}](online-{name}/payoff_per_game.png)")
+    lines += ["", f"Wall time of the whole reproduction: {report['wall_s']:.1f} s."]
     return "\n".join(lines) + "\n"
+
+
+def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
+    """Payoff per game vs each guard: the model, the robots, the touch rule, fine-tuning."""
+    colours = {"model": "tab:gray", "robots": "tab:red", "touch": "tab:orange"}
+    colours["finetune"] = "tab:purple"
+    fig = new_figure(12.0, 4.6)
+    for i, guard in enumerate(("optimal", "irrational"), start=1):
+        ax = fig.add_subplot(1, 2, i)
+        for world, colour in colours.items():
+            o = report["online"][f"{world}-{guard}"]
+            payoffs = [np.array(_payoffs(Path(d))) for d in o["sessions_dirs"]]
+            draw_replicates(ax, payoffs, colour, f"{world} ({o['schedule']})")
+        ne = report["online"][f"robots-{guard}"]["ne_payoff"]
+        ax.axhline(ne, color="k", ls="--", lw=1.0, label=f"NE invader, model ({ne:.2f})")
+        ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
+        ax.set_xlabel("game")
+        ax.set_ylabel("payoff [units]")
+        ax.set_title(f"online learning vs the {guard} guard", fontsize=10)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
+    save_figure(fig, path)
+
+
+def _payoffs(session: Path) -> list[float]:
+    import csv
+
+    with open(session / "games.csv", newline="") as fh:
+        return [float(row["payoff"]) for row in csv.DictReader(fh)]
 
 
 def _table(rows: list[dict[str, str]], columns: tuple[str, ...]) -> str:

@@ -789,6 +789,12 @@ def _add_reproduce(sub: argparse._SubParsersAction) -> None:
         metavar="DIR",
         help="output directory (default: runs/reproduce or runs/reproduce-quick)",
     )
+    p.add_argument(
+        "--workers",
+        type=_positive_int,
+        metavar="N",
+        help="processes the evaluations and online sessions share (default: all cores)",
+    )
     p.add_argument("--json", action="store_true", help="print report.json's content")
     p.set_defaults(handler=_run_reproduce)
 
@@ -797,7 +803,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     from learning.reproduce import headline_text, run_reproduce
 
     out = args.out or Path("runs/reproduce-quick" if args.quick else "runs/reproduce")
-    report = run_reproduce(out, quick=args.quick, seed=args.seed)
+    report = run_reproduce(out, quick=args.quick, seed=args.seed, workers=args.workers)
     if args.json:
         _print_json(report)
     else:

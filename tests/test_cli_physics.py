@@ -145,17 +145,33 @@ def test_online_cli_and_resume_refusals(tmp_path, capsys, qtable):
 
 
 def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
-    tiny = Budget(runs=2, epochs=4, eval_games=1, online_optimal=2, online_irrational=2)
+    tiny = Budget(
+        runs=2,
+        epochs=4,
+        eval_games=1,
+        online_optimal=2,
+        online_irrational=2,
+        replicates=2,
+        touch_replicates=1,
+    )
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 9 and report["quick"]
+    assert len(report["headline"]) == 11 and report["quick"]
+    assert [c["holds"] in (True, False) for c in report["checks"]] == [True] * 7
     text = (tmp_path / "r" / "report.md").read_text()
-    assert "| result | paper | this project |" in text and "payoff_curve.png" in text
-    assert json.loads((tmp_path / "r" / "report.json").read_text())["budget"]["runs"] == 2
-    assert any(line.startswith("[8/8]") for line in lines)
-    # Run again: finished stages are reused, sessions resume (and play nothing new).
+    assert "| result | paper | model | robots | robots, touch rule |" in text
+    assert "payoff_curve.png" in text and "sim-to-real/gaps.png" in text
+    for name in ("robots-optimal", "model-irrational", "touch-optimal", "finetune-optimal"):
+        assert (tmp_path / "r" / f"online-{name}" / "summary.json").is_file()
+    assert (tmp_path / "r" / "online-comparison.png").stat().st_size > 10_000
+    # Run again: every evaluation is reused, every session reloaded, the report the same.
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert again["online"]["optimal"]["last_mean"] == report["online"]["optimal"]["last_mean"]
+    assert again["headline"] == report["headline"]
+    assert json.loads((tmp_path / "r" / "report.json").read_text())["budget"]["runs"] == 2
+    assert any(line.startswith("[4/4]") for line in lines)
+    # The rerun played no evaluation: 2 guards x 4 setups x (2 tables + the NE invader).
+    assert [line for line in lines if "evaluations of" in line][-1].count("24 evaluations") == 1
+    assert "(24 stored)" in [line for line in lines if "evaluations of" in line][-1]
 
 
 def test_train_on_the_physics_robots(tmp_path, capsys):

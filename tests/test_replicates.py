@@ -91,7 +91,7 @@ def test_refusals(three, tmp_path):
         run_replicates(CONFIG, 4, three.out, resume=True)
     with pytest.raises(ConfigError, match="nothing to resume"):
         run_replicates(CONFIG, 3, tmp_path / "none", resume=True)
-    with pytest.raises(ConfigError, match="replicates: must lie in"):
+    with pytest.raises(ConfigError, match="replicates: must be an integer in"):
         run_replicates(CONFIG, 0, tmp_path / "zero")
     single = run_session(CONFIG, tmp_path / "single")
     with pytest.raises(ConfigError, match="single online session"):

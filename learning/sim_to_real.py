@@ -1,0 +1,270 @@
+"""Sim-to-real over every table of a training (paper 7.1), on the model and on the robots.
+
+Each kinematic-trained Q-table is played greedily on the model it was trained on and on the
+physics robots.
+
+The paper tested one table on its lab robots; a table is one draw of a training run, so here
+every table of both trainings is tested, on every :data:`SETUPS` entry, for the same number of
+games each, and the gap (robots minus model) is summarised over the tables. The NE invader is
+played on the same setups as the benchmark.
+
+Each evaluation is one :class:`Unit`: picklable, with its own seed, so the units can be shared
+out over worker processes (:mod:`learning.pool`) in any order and give the same numbers. The
+physics setups of one table use the same seed, so their games see the same start jitter and
+tracker noise draws (paired comparisons).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.evaluate import evaluate_table, write_evaluation
+from learning.qtable import load_qtable
+from learning.stats import mean_interval
+from sim import atomic
+
+SETUPS: dict[str, dict[str, Any]] = {
+    "kinematic": {},
+    "physics": {"robot_contact": "pass"},
+    "physics-uncalibrated": {"robot_contact": "pass", "wheel_separation": 1.0},
+    "physics-touch": {"robot_contact": "capture"},
+}
+"""Where a table is tested: the ideal model it was trained on; the robots under the referee's
+centre-distance rule (the default), calibrated drive; the same with the uncalibrated drive
+(``s = 1``); the robots under the touch rule (a chassis contact is capture)."""
+PHYSICS_SETUPS = tuple(name for name in SETUPS if name != "kinematic")
+WITHIN = 0.6
+"""A table's physics payoff within this of its kinematic one counts as close [units]."""
+
+
+@dataclass(frozen=True)
+class Unit:
+    """One evaluation: a table (or the NE invader) vs a guard on a setup, ``games`` games."""
+
+    guard: str
+    setup: str
+    games: int
+    seed: tuple[int, ...]
+    """Entropy and spawn key of its root ``SeedSequence``."""
+    table: str | None = None
+    """Path of the Q-table; ``None`` plays the NE invader."""
+    run: int | None = None
+    """The training run the table comes from."""
+    out: str | None = None
+    """Directory to write its games and figure to (the representative tables only)."""
+
+    @property
+    def key(self) -> str:
+        who = "ne" if self.table is None else f"run-{self.run:02d}"
+        return f"{self.guard}-{who}-{self.setup}"
+
+    def params(self):
+        """The physics parameters of its setup (``None`` on the kinematic model)."""
+        if self.setup == "kinematic":
+            return None
+        from sim.physics import PhysicsParams
+
+        return PhysicsParams(**SETUPS[self.setup])
+
+
+def evaluate_unit(unit: Unit) -> dict[str, Any]:
+    """Play one unit; its summary (``learning.evaluate.Evaluation.summary`` and the unit)."""
+    invader = "ne" if unit.table is None else load_qtable(unit.table)
+    backend = "kinematic" if unit.setup == "kinematic" else "physics"
+    entropy, *key = unit.seed
+    seed = np.random.SeedSequence(entropy, spawn_key=tuple(key))
+    evaluation = evaluate_table(invader, unit.guard, backend, unit.games, seed, unit.params())
+    if unit.out is not None:
+        who = "NE invader" if unit.table is None else f"table of run {unit.run}"
+        title = f"{who} vs {unit.guard} guard, {unit.setup}"
+        summary = write_evaluation(evaluation, Path(unit.out), title=title)
+    else:
+        summary = evaluation.summary()
+    return {**summary, "unit": asdict(unit)}
+
+
+def units(
+    tables: dict[str, list[str]],
+    median: dict[str, int],
+    games: int,
+    seed: int,
+    out: Path | None = None,
+    setups: Iterable[str] = tuple(SETUPS),
+) -> list[Unit]:
+    """Every table of each guard on every setup, and the NE invader on every setup.
+
+    ``tables[guard]`` lists the table files of a training in run order; ``median[guard]``
+    names the representative run, whose games (and the NE invader's) are written to
+    ``out/SETUP-GUARD/`` and ``out/ne-SETUP-GUARD/``.
+    """
+    found = []
+    for g, (guard, paths) in enumerate(tables.items()):
+        for setup in setups:
+            ne_out = None if out is None else str(out / f"ne-{setup}-{guard}")
+            found.append(Unit(guard, setup, games, (seed, g, len(paths)), None, None, ne_out))
+            for run, path in enumerate(paths):
+                keep = out is not None and run == median[guard]
+                where = str(out / f"{setup}-{guard}") if keep else None
+                found.append(Unit(guard, setup, games, (seed, g, run), path, run, where))
+    return found
+
+
+def cached(out: Path, unit: Unit) -> dict[str, Any] | None:
+    """The stored result of ``unit`` in ``out/units/``, if it was made with the same settings."""
+    path = out / "units" / f"{unit.key}.json"
+    try:
+        stored = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    if not isinstance(stored, dict) or stored.get("unit") != json.loads(json.dumps(asdict(unit))):
+        return None
+    return stored
+
+
+def store(out: Path, result: dict[str, Any]) -> None:
+    """Keep one unit's result (atomically) for a rerun to reuse."""
+    unit = Unit(**{**result["unit"], "seed": tuple(result["unit"]["seed"])})
+    atomic.write_json(out / "units" / f"{unit.key}.json", result)
+
+
+def summarise(results: Iterable[dict[str, Any]], median: dict[str, int]) -> dict[str, Any]:
+    """Per guard and setup: every table's level, the gaps to the model, reach figures.
+
+    ``gap`` is over the tables: physics mean payoff minus the kinematic one, with its 95 %
+    interval; ``within`` counts tables whose gap is within :data:`WITHIN`. Against the
+    irrational guard ``reach_kept`` is the share of games reached on a setup by the tables
+    that reach on the model.
+    """
+    by: dict[tuple[str, str], dict[int, dict[str, Any]]] = {}
+    ne: dict[str, dict[str, Any]] = {}
+    for r in results:
+        u = r["unit"]
+        if u["run"] is None:
+            ne.setdefault(u["guard"], {})[u["setup"]] = _brief(r)
+        else:
+            by.setdefault((u["guard"], u["setup"]), {})[u["run"]] = r
+    out: dict[str, Any] = {"ne": ne, "median_run": median, "guards": {}}
+    for guard in dict.fromkeys(g for g, _ in by):
+        model = by.get((guard, "kinematic"), {})
+        reaching = [run for run, r in model.items() if r["reached"] == r["games"]]
+        setups: dict[str, Any] = {}
+        for (g, setup), runs in by.items():
+            if g != guard:
+                continue
+            tables = [{"run": run, **_brief(runs[run])} for run in sorted(runs)]
+            entry: dict[str, Any] = {
+                "tables": tables,
+                "level": mean_interval(t["mean"] for t in tables),
+                "median_table": _brief(runs[median[guard]]) if median[guard] in runs else None,
+                "reached": int(sum(t["reached"] for t in tables)),
+                "games": int(sum(t["games"] for t in tables)),
+            }
+            if setup != "kinematic" and model:
+                gaps = [runs[run]["mean"] - model[run]["mean"] for run in sorted(runs)]
+                entry["gaps"] = gaps
+                entry["gap"] = mean_interval(gaps)
+                entry["within"] = int(sum(abs(d) <= WITHIN for d in gaps))
+                kept = [runs[run] for run in reaching if run in runs]
+                entry["reaching_tables"] = len(kept)
+                played = sum(r["games"] for r in kept)
+                entry["reach_kept"] = (
+                    sum(r["reached"] for r in kept) / played if played else math.nan
+                )
+            setups[setup] = entry
+        out["guards"][guard] = setups
+    return out
+
+
+def _brief(summary: dict[str, Any]) -> dict[str, Any]:
+    return {
+        "mean": summary["mean"],
+        "std": summary["std"],
+        "reached": summary["reached"],
+        "games": summary["games"],
+        "outcomes": sorted(set(summary["outcomes"])),
+    }
+
+
+TABLE_COLUMNS = ("guard", "run", "setup", "mean", "std", "reached", "games", "gap")
+"""Columns of ``tables.csv``: one row per table and setup (the NE invader as run ``ne``)."""
+
+
+def tables_csv_text(summary: dict[str, Any]) -> str:
+    """Every table on every setup, and the NE invader, as CSV (:data:`TABLE_COLUMNS`)."""
+    lines = [",".join(TABLE_COLUMNS)]
+    for guard, setups in summary["guards"].items():
+        for setup, entry in setups.items():
+            gaps = entry.get("gaps")
+            for i, t in enumerate(entry["tables"]):
+                gap = "" if gaps is None else repr(gaps[i])
+                lines.append(
+                    f"{guard},{t['run']},{setup},{t['mean']!r},{t['std']!r},"
+                    f"{t['reached']},{t['games']},{gap}"
+                )
+    for guard, setups in summary["ne"].items():
+        for setup, t in setups.items():
+            lines.append(
+                f"{guard},ne,{setup},{t['mean']!r},{t['std']!r},{t['reached']},{t['games']},"
+            )
+    return "\n".join(lines) + "\n"
+
+
+def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
+    """Per table: its physics payoff against its kinematic one, every physics setup."""
+    from sim.plotting import new_figure, save_figure
+
+    guards = list(summary["guards"])
+    fig = new_figure(5.0 * len(guards), 4.6)
+    markers = {"physics": "o", "physics-uncalibrated": "s", "physics-touch": "^"}
+    for i, guard in enumerate(guards, start=1):
+        ax = fig.add_subplot(1, len(guards), i)
+        setups = summary["guards"][guard]
+        model = [t["mean"] for t in setups["kinematic"]["tables"]]
+        for setup, marker in markers.items():
+            if setup not in setups:
+                continue
+            entry = setups[setup]
+            values = [t["mean"] for t in entry["tables"]]
+            gap = entry["gap"]
+            ax.plot(
+                model,
+                values,
+                marker,
+                ms=6,
+                alpha=0.8,
+                label=f"{setup}: gap {gap['mean']:+.2f} +- {gap['half_width'] or 0:.2f}",
+            )
+        low = min(model + [t["mean"] for s in setups.values() for t in s["tables"]]) - 0.2
+        high = max(model + [t["mean"] for s in setups.values() for t in s["tables"]]) + 0.2
+        ax.plot([low, high], [low, high], "k-", lw=0.8, label="robots = model")
+        ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
+        ax.set_xlim(low, high)
+        ax.set_ylim(low, high)
+        ax.set_xlabel("kinematic model: payoff [units]")
+        ax.set_ylabel("robots: mean payoff [units]")
+        ax.set_title(f"vs the {guard} guard: each table, model vs robots", fontsize=9)
+        ax.grid(True, alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.subplots_adjust(left=0.08, right=0.98, wspace=0.25)
+    save_figure(fig, path)
+
+
+__all__ = [
+    "PHYSICS_SETUPS",
+    "SETUPS",
+    "Unit",
+    "cached",
+    "evaluate_unit",
+    "plot_gaps",
+    "store",
+    "summarise",
+    "tables_csv_text",
+    "units",
+]
