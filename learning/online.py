@@ -96,7 +96,19 @@ ONLINE_SCHEDULES = ("paper", "finetune")
 FINETUNE = LearningSchedule(
     alpha0=0.01, alpha_decay=1.0, gamma0=0.0, gamma_decay=1.0, epsilon0=0.0, epsilon_decay=1.0
 )
-"""The ``finetune`` schedule: constant small learning rate, no discount, no exploration."""
+"""Learning factors of the ``finetune`` schedule's learning games: a constant small learning
+rate, no discount (the trained table's values are the one-step rewards of eq. 12: its
+discount had decayed to nothing long before training ended) and no exploration."""
+FINETUNE_PROBE = 10
+"""Games the ``finetune`` schedule first plays the table frozen, to measure its level [-]."""
+FINETUNE_WINDOW = 20
+"""Learning games whose mean payoff is compared with the frozen level [-]."""
+FINETUNE_MARGIN = 0.05
+"""Least margin [units] by which a window's mean may exceed the frozen level before the table
+is put back and frozen for the rest of the session; more when the probe games spread."""
+FINETUNE_SPREAD = 3.0
+"""The margin is at least this many standard errors of the difference of the two means
+(from the probe games' spread): chance alone seldom moves a window so far [-]."""
 
 
 @dataclass(frozen=True)
@@ -119,8 +131,9 @@ class SessionConfig:
     """Game ``k`` uses ``j = first_epoch + k``; ``False`` keeps ``j = first_epoch`` throughout."""
     schedule: str = "paper"
     """How the learning factors move from game to game (:data:`ONLINE_SCHEDULES`):
-    ``paper``, eq. (13) of ``fql.schedule`` with the game as the epoch; ``finetune``, the
-    gentle schedule :data:`FINETUNE` for a table trained beforehand (needs ``qtable_init``)."""
+    ``paper``, eq. (13) of ``fql.schedule`` with the game as the epoch; ``finetune``, for a
+    table trained beforehand (needs ``qtable_init``): frozen games to measure its level, then
+    gentle greedy learning that is undone if it does worse (:func:`finetune_phase`)."""
     qtable_init: str | None = None
     """Q-table file to start from (warm start); ``None`` starts from a zero table. Stored as
     an absolute path."""
@@ -417,12 +430,18 @@ def _play(
     try:
         for k in range(state.done, config.games):
             start = time.perf_counter()
-            factors = config.factors(k)
+            factors, phase = config.factors(k), "learn"
+            if config.schedule == "finetune":
+                phase = finetune_phase([row["payoff"] for row in state.log])
+                if phase != "learn":
+                    factors = config.fql.greedy()
+                if phase == "frozen" and state.log[-1]["phase"] == "learn":
+                    state.q[:] = load_init_table(config).q  # the fall-back: the table as given
             # The invader updates state.q in place as it plays (eq. 9).
             invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
             record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
             now = time.perf_counter()
-            state.log.append(_log_row(k, config.epoch(k), factors, record, now - start))
+            state.log.append(_log_row(k, config.epoch(k), factors, phase, record, now - start))
             state.last_game = record
             state.wall_s = earlier_runs + (now - run_start)
             _checkpoint(out, config, state)  # the commit point of game k
@@ -434,12 +453,40 @@ def _play(
     return summary
 
 
-def _log_row(k: int, epoch: int, f: StepFactors, rec: GameRecord, wall: float) -> dict[str, Any]:
+def finetune_phase(payoffs: list[float]) -> str:
+    """What the ``finetune`` schedule does in the game after those with ``payoffs`` [units].
+
+    ``probe`` for the first :data:`FINETUNE_PROBE` games: the table plays frozen, and their
+    mean is its level on this world. Then ``learn`` (:data:`FINETUNE` factors) as long as the
+    mean of every :data:`FINETUNE_WINDOW` consecutive learning games stays within a margin of
+    that level: :data:`FINETUNE_MARGIN`, or :data:`FINETUNE_SPREAD` standard errors of the
+    difference of the two means if that is more (the probe games' spread stands for both).
+    Once a window is worse, ``frozen``: the table as it was given, without learning, for the
+    rest of the session. So fine-tuning cannot leave the invader much worse than the table it
+    started from, whatever the world does to the one-step rewards it learns from; a false
+    alarm costs only the gain.
+    """
+    k, p, w = len(payoffs), FINETUNE_PROBE, FINETUNE_WINDOW
+    if k < p:
+        return "probe"
+    probe = np.asarray(payoffs[:p], dtype=np.float64)
+    spread = float(probe.std(ddof=1)) * math.sqrt(1.0 / p + 1.0 / w)
+    limit = float(probe.mean()) + max(FINETUNE_MARGIN, FINETUNE_SPREAD * spread)
+    for end in range(p + w, k + 1):
+        if float(np.mean(payoffs[end - w : end])) > limit:
+            return "frozen"
+    return "learn"
+
+
+def _log_row(
+    k: int, epoch: int, f: StepFactors, phase: str, rec: GameRecord, wall: float
+) -> dict[str, Any]:
     start = rec.trajectory[0]
     return {
         "game": k + 1,
         "payoff": float(rec.payoff),
         "outcome": rec.outcome,
+        "phase": phase,
         # steps * dt, rounded off its float noise (15.290000000000001 -> 15.29) [s].
         "duration_s": round(rec.duration_s, 9),
         "steps": int(rec.steps),
@@ -561,7 +608,8 @@ def _resume(config: SessionConfig, out: Path) -> _State:
             raise ValueError(f"q has {q.dtype} shape {q.shape}")
         invader_rng = _restore_generator(payload["rng"]["invader"])
         world_rng = _restore_generator(payload["rng"]["world"])
-        log = list(payload["log"])
+        # Sessions logged before the schedules had phases learned in every game.
+        log = [{"phase": "learn", **row} for row in payload["log"]]
         if payload["games_done"] != len(log) or len(log) > config.games:
             raise ValueError(f"games_done {payload['games_done']} vs {len(log)} log rows")
         last = payload["last_game"]

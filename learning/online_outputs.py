@@ -47,6 +47,7 @@ GAME_COLUMNS = (
     "game",
     "payoff",
     "outcome",
+    "phase",
     "duration_s",
     "steps",
     "epoch",
@@ -62,7 +63,8 @@ GAME_COLUMNS = (
     "wall_s",
     "wall_end_utc",
 )
-"""Columns of ``games.csv``: game number (1-based), payoff [units], outcome, game time [s],
+"""Columns of ``games.csv``: game number (1-based), payoff [units], outcome, the schedule's
+phase (``learn``; fine-tuning also ``probe`` and ``frozen``), game time [s],
 control steps, epoch ``j`` and factors of eq. (13), the jittered start poses [units, rad];
 ``wall*`` columns are wall-clock figures and the only ones that differ between reruns."""
 

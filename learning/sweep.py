@@ -37,7 +37,10 @@ multiplier ``s``), ``substeps``, ``start_position_jitter`` [m], ``start_heading_
 [rad], ``time_limit`` [s], and a traction drop ``drop_game`` (the first game on the new
 floor; 0: none) with ``drop_friction`` [-]. Measurement options: ``games``,
 ``summary_last`` (the per-cell summary is over the last N games; 0: all; online default 20),
-``warm_start`` (online: start from the sim-trained table). ``checks.max_tilt_deg`` (default
+``warm_start`` (online: start from the sim-trained table), ``schedule`` (online: ``paper``,
+eq. 13 with the game as the epoch, or ``finetune``, which needs ``warm_start``; after a
+traction drop a fine-tuned session starts over from the table it has learned: it probes its
+level on the new floor first). ``checks.max_tilt_deg`` (default
 30) is where a chassis counts as tipped over. With ``train``, the table is trained on the
 kinematic model per guard the frozen cells play against (or vs ``train.guard``).
 
@@ -69,6 +72,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.online import ONLINE_SCHEDULES
 from learning.online_outputs import LAST_N
 from learning.study import PRESETS
 from sim.config import MISSING, ConfigError, GameConfig, config_differences, is_number
@@ -198,7 +202,7 @@ PATCH_KEYS = ("patch_friction", "patch_x_min", "patch_y_min", "patch_x_max", "pa
 
 _MEASURE_KEYS = {
     "frozen": {"games": 10, "summary_last": 0},
-    "online": {"games": 100, "summary_last": LAST_N, "warm_start": False},
+    "online": {"games": 100, "summary_last": LAST_N, "warm_start": False, "schedule": "paper"},
 }
 """Options of each measurement and their defaults. ``summary_last``: the per-cell summary is
 over the last N games (0: all games); an online session's default is the paper's last 20."""
@@ -483,6 +487,15 @@ def _measures(data: Any, where: str) -> dict[str, dict[str, Any]]:
             raise ConfigError(f"{prefix}summary_last: {error} (0: all games)")
         if "warm_start" in options and not isinstance(options["warm_start"], bool):
             raise ConfigError(f"{prefix}warm_start: must be true or false")
+        if "schedule" in options:
+            error = _choice(ONLINE_SCHEDULES)(options["schedule"])
+            if error:
+                raise ConfigError(f"{prefix}schedule: {error}")
+            if options["schedule"] == "finetune" and not options["warm_start"]:
+                raise ConfigError(
+                    f"{prefix}schedule: finetune refines the sim-trained table; "
+                    "set warm_start = true"
+                )
         out[kind] = options
     return out
 

@@ -272,6 +272,7 @@ def _online(task: CellTask) -> list[dict[str, Any]]:
                 friction,
                 qtable_init=None if init is None else str(init),
                 first_epoch=first - 1,
+                schedule=cell.options["schedule"],
             )
             out = Path(tmp) / f"session-{part}"
             result = run_session(

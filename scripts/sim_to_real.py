@@ -1,9 +1,9 @@
-"""Sim-to-real (paper 7.1): kinematic-trained Q-tables played on the kinematic model and on
-the physics robots, calibrated and uncalibrated drive, 10 games each, beside the paper.
+"""Sim-to-real (paper 7.1) over every table: kinematic-trained Q-tables played greedily on the
+model, on the robots (referee's centre rule; calibrated and uncalibrated drive) and on the robots
+under the touch rule, 10 games each, with the NE invader beside, against the paper.
 
-Trains the two tables first (paper preset, 10 x 400 epochs; the run with the median final
-payoff is used, as the paper used one representative table, its Figs. 9/13) unless
-``--qtable-optimal``/``--qtable-irrational`` are given.
+Trains the two studies first (paper preset, 10 x 400 epochs) unless ``--train-optimal`` /
+``--train-irrational`` name the directories of earlier ``territory train`` runs.
 
     python scripts/sim_to_real.py [--games 10] [--seed 0] [--out runs/sim-to-real]
 """
@@ -11,44 +11,55 @@ payoff is used, as the paper used one representative table, its Figs. 9/13) unle
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from pathlib import Path
 
-from learning.evaluate import sim_to_real
-from learning.qtable import QTable, load_qtable
+from learning import sim_to_real as s2r
+from learning.outputs import write_study
+from learning.pool import run_tasks
+from learning.stats import format_interval
 from learning.study import preset, run_study
 
 PAPER = {
-    "kinematic-optimal": "4.43 (simulation)",
-    "physics-optimal": "4.7 +- 0.5 (lab robots)",
-    "kinematic-irrational": "reaches (simulation)",
-    "physics-irrational": "always reached, < 2 (lab robots)",
+    ("optimal", "kinematic"): "4.43 (simulation)",
+    ("optimal", "physics"): "4.7 +- 0.5 (lab robots)",
+    ("irrational", "kinematic"): "reaches (simulation)",
+    ("irrational", "physics"): "always reached, < 2 (lab robots)",
 }
 
 
-def tables(seed: int, paths: dict[str, Path | None], runs: int, epochs: int) -> dict[str, QTable]:
-    """The given tables, or the median run's of a fresh study per guard."""
-    out = {}
-    for guard, path in paths.items():
-        if path is not None:
-            out[guard] = load_qtable(path)
-            continue
-        result = run_study(preset("paper", guard=guard, seed=seed, runs=runs, epochs=epochs))
-        out[guard] = result.median_table()
-    return out
+def trained(guard: str, given: Path | None, seed: int, out: Path, runs: int, epochs: int) -> dict:
+    """The summary of a training (``qtables``, ``median_run``), run now unless given."""
+    if given is not None:
+        return json.loads((given / "summary.json").read_text())
+    config = preset("paper", guard=guard, seed=seed, runs=runs, epochs=epochs)
+    return write_study(run_study(config), out / f"train-{guard}")
 
 
 def run(
     games: int = 10,
     seed: int = 0,
     out: Path | None = None,
-    paths: dict[str, Path | None] | None = None,
+    given=None,
+    workers=None,
     runs: int = 10,
     epochs: int = 400,
-) -> dict[str, dict]:
-    """Evaluate; return ``{"SETUP-GUARD": summary}``."""
-    paths = paths or {"optimal": None, "irrational": None}
-    return sim_to_real(tables(seed, paths, runs, epochs), games, seed, out)
+):
+    """Evaluate every table on every setup; return the summary of :func:`s2r.summarise`."""
+    out = out or Path("runs/sim-to-real")
+    given = given or {}
+    studies = {
+        g: trained(g, given.get(g), seed, out, runs, epochs) for g in ("optimal", "irrational")
+    }
+    tables = {g: s["qtables"] for g, s in studies.items()}
+    median = {g: s["median_run"] for g, s in studies.items()}
+    units = s2r.units(tables, median, games, seed, out)
+    results = [r for _, r in run_tasks(s2r.evaluate_unit, units, workers)]
+    summary = s2r.summarise(results, median)
+    (out / "tables.csv").write_text(s2r.tables_csv_text(summary))
+    s2r.plot_gaps(out / "gaps.png", summary)
+    return summary
 
 
 def main() -> None:
@@ -56,19 +67,41 @@ def main() -> None:
     parser.add_argument("--games", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/sim-to-real"))
-    parser.add_argument("--qtable-optimal", type=Path)
-    parser.add_argument("--qtable-irrational", type=Path)
+    parser.add_argument("--train-optimal", type=Path)
+    parser.add_argument("--train-irrational", type=Path)
+    parser.add_argument("--workers", type=int)
     args = parser.parse_args()
     start = time.perf_counter()
-    paths = {"optimal": args.qtable_optimal, "irrational": args.qtable_irrational}
-    results = run(args.games, args.seed, args.out, paths)
-    print(f"{'setup':34s} {'payoff':>16s} {'reached':>8s}   paper")
-    for key, s in results.items():
-        print(
-            f"{key:34s} {s['mean']:7.3f} +- {s['std']:5.3f} {s['reached']:4d}/{s['games']:<3d}"
-            f"   {PAPER.get(key, '-')}"
-        )
-    print(f"({time.perf_counter() - start:.1f} s; figures in {args.out}/)")
+    given = {"optimal": args.train_optimal, "irrational": args.train_irrational}
+    summary = run(args.games, args.seed, args.out, given, args.workers)
+    for guard, setups in summary["guards"].items():
+        print(f"vs the {guard} guard: per table (median run {summary['median_run'][guard]})")
+        print(f"  {'run':>3s}  " + "  ".join(f"{s:>20s}" for s in setups))
+        n = len(setups["kinematic"]["tables"])
+        for i in range(n):
+            cells = []
+            for e in setups.values():
+                t = e["tables"][i]
+                cells.append(f"{t['mean']:7.3f} +- {t['std']:.3f} {t['reached']:2d}r")
+            print(f"  {i:3d}  " + "  ".join(f"{c:>20s}" for c in cells))
+        for setup, e in setups.items():
+            line = f"  {setup:21s} tables' level {format_interval(e['level'], 3)}"
+            if "gap" in e:
+                line += (
+                    f"; gap to the model {format_interval(e['gap'], 3)}, "
+                    f"{e['within']} / {len(e['gaps'])} within {s2r.WITHIN}"
+                )
+                if guard == "irrational":
+                    share = e["reach_kept"]
+                    line += (
+                        f"; the {e['reaching_tables']} tables that reach on the model reach "
+                        f"in {100 * share:.0f} % of games"
+                    )
+            ne = summary["ne"][guard][setup]
+            line += f"; NE invader {ne['mean']:.3f} +- {ne['std']:.3f} sd"
+            paper = PAPER.get((guard, setup))
+            print(line + (f"   (paper: {paper})" if paper else ""))
+    print(f"({time.perf_counter() - start:.1f} s; tables.csv and figures in {args.out}/)")
 
 
 if __name__ == "__main__":

@@ -15,7 +15,15 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from learning.online import FINETUNE, SessionConfig, run_session
+from learning.online import (
+    FINETUNE,
+    FINETUNE_MARGIN,
+    FINETUNE_PROBE,
+    FINETUNE_WINDOW,
+    SessionConfig,
+    finetune_phase,
+    run_session,
+)
 from learning.qtable import QTable, save_qtable
 from learning.replicates import replicate_seeds, run_replicates, session_dir
 from learning.stats import mean_interval
@@ -196,6 +204,44 @@ def test_online_bad_input(tmp_path, capsys, monkeypatch, extra, phrase):
     err = capsys.readouterr().err
     assert code == 2 and phrase in err and err.count("\n") == 1 and "Traceback" not in err
     assert not (tmp_path / "runs").exists()
+
+
+def test_finetune_phases():
+    level = [4.0] * FINETUNE_PROBE
+    assert finetune_phase([]) == finetune_phase(level[:-1]) == "probe"
+    assert finetune_phase(level) == "learn"
+    good = level + [4.0 + FINETUNE_MARGIN] * (FINETUNE_WINDOW + 5)
+    assert finetune_phase(good) == "learn"
+    bad = level + [4.0] * 3 + [4.2] * FINETUNE_WINDOW
+    assert finetune_phase(bad[: FINETUNE_PROBE + 3 + 4]) == "learn"  # a window not yet full
+    assert finetune_phase(bad) == "frozen"
+    assert finetune_phase([*bad, 3.0, 3.0, 3.0]) == "frozen"  # for the rest of the session
+    # Probe games that spread widen the margin: the same +0.2 is then within chance.
+    spread = [3.7, 4.3] * (FINETUNE_PROBE // 2)
+    assert finetune_phase(spread + [4.2] * FINETUNE_WINDOW) == "learn"
+    assert finetune_phase(spread + [4.8] * FINETUNE_WINDOW) == "frozen"
+
+
+def test_finetune_session_probes_learns_and_falls_back_to_the_table(tmp_path, monkeypatch):
+    table = tmp_path / "table.npz"
+    trained = run_session(SessionConfig(backend="kinematic", games=30, seed=1), tmp_path / "t")
+    save_qtable(table, QTable(trained.q))
+    cfg = SessionConfig(
+        backend="kinematic", games=35, seed=2, schedule="finetune", qtable_init=str(table)
+    )
+    s = run_session(cfg, tmp_path / "ft")
+    phases = [row["phase"] for row in s.log]
+    assert phases[:FINETUNE_PROBE] == ["probe"] * FINETUNE_PROBE
+    assert all(row["alpha"] == 0.0 for row in s.log[:FINETUNE_PROBE])
+    assert {row["epsilon"] for row in s.log} == {0.0}
+    # Force the fall-back: any learning window counts as worse.
+    monkeypatch.setattr("learning.online.FINETUNE_MARGIN", -100.0)
+    monkeypatch.setattr("learning.online.FINETUNE_SPREAD", -100.0)
+    s = run_session(cfg, tmp_path / "fallback")
+    phases = [row["phase"] for row in s.log]
+    first = FINETUNE_PROBE + FINETUNE_WINDOW
+    assert phases[first:] == ["frozen"] * (35 - first) and phases[first - 1] == "learn"
+    assert np.array_equal(s.q, trained.q)  # the table as given, not learned any further
 
 
 def test_finetune_is_the_default_from_a_table_and_never_explores(tmp_path, capsys, three):

@@ -39,3 +39,21 @@ def test_bench_physics(learning):
     assert f["rtf"] > 1.0 and f["bare_rtf"] > f["rtf"] * 0.5
     assert f["breakdown_us"]["physics (stepSimulation)"] > 0.0
     assert f["steps"] == round(f["game_time_s"] / 0.01)
+
+
+def test_sim_to_real(tmp_path):
+    summary = load("sim_to_real").run(games=1, out=tmp_path, runs=2, epochs=3)
+    setups = summary["guards"]["optimal"]
+    assert list(setups) == ["kinematic", "physics", "physics-uncalibrated", "physics-touch"]
+    assert len(setups["physics"]["gaps"]) == 2 and (tmp_path / "gaps.png").is_file()
+    assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 4 * 3
+
+
+def test_finetune(tmp_path):
+    results = load("finetune").run(
+        2, 1, 0, tmp_path, guards=("optimal",), epochs=3, online_games={"optimal": 2}
+    )
+    assert len(results) == 3
+    row = results[("default robots", "optimal")]
+    assert row["finetune"]["schedule"] == "finetune" and row["zero"]["schedule"] == "paper"
+    assert row["finetune"]["level"]["n"] == 2

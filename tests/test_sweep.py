@@ -184,6 +184,8 @@ BAD = [
     ({"base": {"wheel_separation": 0}}, "wheel_separation: must lie in (0, 10]"),
     ({"axes": {"guard": ["sleepy"]}}, "guard: must be one of optimal, irrational"),
     ({"axes": {"robot_contact": ["touch"]}}, "robot_contact: must be one of pass, capture"),
+    ({"measure": {"online": {"schedule": "finetune"}}}, "set warm_start = true"),
+    ({"measure": {"online": {"schedule": "slow"}}}, "schedule: must be one of paper, finetune"),
     (
         {"base": {"backend": "kinematic", "robot_contact": "capture"}},
         "robot_contact only apply to the physics backend",
