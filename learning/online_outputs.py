@@ -115,14 +115,21 @@ def write_views(
 
 def games_csv_text(log: list[dict[str, Any]]) -> str:
     """The log as CSV: :data:`GAME_COLUMNS`, floats in shortest round-trip form (exact)."""
+    return rows_csv_text(log, GAME_COLUMNS)
+
+
+def rows_csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
+    """Rows as CSV: floats in shortest round-trip form (exact), ``None`` as an empty field."""
     buf = io.StringIO()
-    buf.write(",".join(GAME_COLUMNS) + "\n")
-    for row in log:
-        buf.write(",".join(_cell(row[c]) for c in GAME_COLUMNS) + "\n")
+    buf.write(",".join(columns) + "\n")
+    for row in rows:
+        buf.write(",".join(_cell(row[c]) for c in columns) + "\n")
     return buf.getvalue()
 
 
 def _cell(value: Any) -> str:
+    if value is None:
+        return ""
     return repr(value) if isinstance(value, float) else str(value)
 
 

@@ -24,7 +24,6 @@ those without start) and leaves the finished ones as they are.
 
 from __future__ import annotations
 
-import io
 import json
 import math
 import os
@@ -36,11 +35,11 @@ from typing import Any
 import numpy as np
 
 from learning.online import SessionConfig, run_session
-from learning.online_outputs import CHECKPOINT, LAST_N, OWN_FILES
+from learning.online_outputs import CHECKPOINT, LAST_N, OWN_FILES, rows_csv_text
 from learning.pool import run_tasks
 from learning.stats import format_interval, mean_interval
 from sim import atomic
-from sim.config import ConfigError, config_differences
+from sim.config import ConfigError, difference_lines
 
 MARKER = "replicates.json"
 SESSIONS_CSV = "sessions.csv"
@@ -262,9 +261,7 @@ def _check_out(out: Path, marker: dict[str, Any], resume: bool) -> None:
             raise ConfigError(f"out: {path} is unreadable; choose another directory") from None
         if not isinstance(stored, dict) or stored.get("format") != FORMAT:
             raise ConfigError(f"out: {path} is not a replicate-sessions file of this tool")
-        differences = [
-            f"{'.'.join(p)}: {a!r} -> {b!r}" for p, a, b in config_differences(stored, marker)
-        ]
+        differences = difference_lines(stored, marker)
         if differences:
             shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
             raise ConfigError(
@@ -348,17 +345,7 @@ def aggregate(
 
 def sessions_csv_text(rows: list[dict[str, Any]]) -> str:
     """``sessions.csv``: :data:`SESSION_COLUMNS`, floats in shortest round-trip form."""
-    buf = io.StringIO()
-    buf.write(",".join(SESSION_COLUMNS) + "\n")
-    for row in rows:
-        buf.write(",".join(_cell(row[c]) for c in SESSION_COLUMNS) + "\n")
-    return buf.getvalue()
-
-
-def _cell(value: Any) -> str:
-    if value is None:
-        return ""
-    return repr(value) if isinstance(value, float) else str(value)
+    return rows_csv_text(rows, SESSION_COLUMNS)
 
 
 def payoff_band(payoffs: list[np.ndarray]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -75,7 +75,7 @@ import numpy as np
 from learning.online import ONLINE_SCHEDULES
 from learning.online_outputs import LAST_N
 from learning.study import PRESETS
-from sim.config import MISSING, ConfigError, GameConfig, config_differences, is_number
+from sim.config import ConfigError, GameConfig, difference_lines, is_number
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.policies import GUARDS
 
@@ -669,14 +669,7 @@ def game_config(params: dict[str, Any]) -> GameConfig:
 
 def spec_differences(stored: Any, requested: Any) -> list[str]:
     """The leaves where two normalised studies differ, as ``key: stored -> requested``."""
-    lines = []
-    for path, a, b in config_differences(stored, requested):
-        name = ".".join(path)
-        if a is MISSING or b is MISSING:
-            lines.append(f"{name}: only in the {'new' if a is MISSING else 'stored'} study")
-        else:
-            lines.append(f"{name}: {a!r} -> {b!r}")
-    return lines
+    return difference_lines(stored, requested, "study")
 
 
 __all__ = [

@@ -147,6 +147,21 @@ def config_differences(stored: Any, requested: Any) -> list[tuple[tuple[str, ...
     return out
 
 
+def difference_lines(stored: Any, requested: Any, what: str = "settings") -> list[str]:
+    """:func:`config_differences` in words: ``key.path: stored -> requested`` per leaf.
+
+    A key only one side has is ``only in the new WHAT`` or ``only in the stored WHAT``.
+    """
+    lines = []
+    for path, a, b in config_differences(stored, requested):
+        name = ".".join(path)
+        if a is MISSING or b is MISSING:
+            lines.append(f"{name}: only in the {'new' if a is MISSING else 'stored'} {what}")
+        else:
+            lines.append(f"{name}: {a!r} -> {b!r}")
+    return lines
+
+
 DEFAULT_INVADER_START: tuple[float, float] = (5.0, 5.0)
 """The paper's test start of the invader [units] (paper 6)."""
 DEFAULT_GUARD_START: tuple[float, float] = (5.0, 25.0)

@@ -153,9 +153,8 @@ def test_human_window_follows_a_kinematic_game(monkeypatch):
     env.close()
 
 
-def test_fixed_ne_heading_through_the_env_matches_the_native_benchmark():
-    # The env's order of a step is the native loop's: the NE invader's payoff, to the bit.
-    env = GuardingTerritoryEnv(observation="state", action="continuous")
+def ne_episode(env):
+    """Play one episode with the NE heading (``observation="state"``, continuous actions)."""
     obs, _ = env.reset(seed=0)
     p = env.config.kernel()
     done = False
@@ -164,6 +163,13 @@ def test_fixed_ne_heading_through_the_env_matches_the_native_benchmark():
         heading = fixed_invader_heading(INVADER_NE, ix, iy, gx, gy, p)
         obs, _, terminated, truncated, info = env.step(np.array([heading]))
         done = terminated or truncated
+    return terminated, info
+
+
+def test_fixed_ne_heading_through_the_env_matches_the_native_benchmark():
+    # The env's order of a step is the native loop's: the NE invader's payoff, to the bit.
+    env = GuardingTerritoryEnv(observation="state", action="continuous")
+    terminated, info = ne_episode(env)
     assert info["payoff"] == ne_benchmark("optimal")
     assert terminated and info["outcome"] == "captured"
 
@@ -268,14 +274,7 @@ def test_robot_contact_is_a_parameter_of_both_environments():
             action="continuous",
             **kw,
         )
-        obs, _ = env.reset(seed=0)
-        p = env.config.kernel()
-        done = False
-        while not done:
-            ix, iy, _, gx, gy, _ = obs
-            heading = fixed_invader_heading(INVADER_NE, ix, iy, gx, gy, p)
-            obs, _, terminated, truncated, info = env.step(np.array([heading]))
-            done = terminated or truncated
+        _, info = ne_episode(env)
         env.close()
         return info["payoff"]
 
