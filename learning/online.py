@@ -10,11 +10,13 @@ from simulation, which the paper did not run; its path and sha256 are part of th
 
 Choices the paper leaves open (SPEC 3, 4):
 
-- **Learning factors.** Paper eq. (13) with the game index as the epoch: game ``k = 0, 1, ...``
-  plays with ``FQLConfig.factors(first_epoch + k)``, so a 100-game session decays ``alpha``
-  from 0.1 to 0.037 and ``epsilon`` from 0.3 to 0.002, as 100 training epochs would.
-  ``first_epoch`` shifts the schedule (e.g. to continue a warm start's decay); ``decay=False``
-  holds the factors at ``j = first_epoch`` for the whole session.
+- **Learning factors** (``schedule``). ``paper``: eq. (13) with the game index as the epoch:
+  game ``k = 0, 1, ...`` plays with ``FQLConfig.factors(first_epoch + k)``, so a 100-game
+  session decays ``alpha`` from 0.1 to 0.037 and ``epsilon`` from 0.3 to 0.002, as 100
+  training epochs would. ``first_epoch`` shifts the schedule (e.g. to continue a warm
+  start's decay); ``decay=False`` holds the factors at ``j = first_epoch`` for the whole
+  session. ``finetune``, for a trained table: :func:`finetune_phase` (probe games frozen,
+  then greedy learning at :data:`FINETUNE`, undone if it does worse).
 - **Start jitter.** Every game starts from the nominal poses plus the lab-like placement error
   of :class:`sim.physics.PhysicsParams` (``start_position_jitter`` [m] per coordinate,
   ``start_heading_jitter`` [rad], Gaussian). The physics backend jitters itself in its reset.
@@ -101,9 +103,9 @@ rate, no discount (the trained table's values are the one-step rewards of eq. 12
 discount had decayed to nothing long before training ended) and no exploration."""
 FINETUNE_PROBE = 10
 """Games the ``finetune`` schedule first plays the table frozen, to measure its level [-]."""
-FINETUNE_WINDOW = 20
+FINETUNE_WINDOW = 10
 """Learning games whose mean payoff is compared with the frozen level [-]."""
-FINETUNE_MARGIN = 0.05
+FINETUNE_MARGIN = 0.02
 """Least margin [units] by which a window's mean may exceed the frozen level before the table
 is put back and frozen for the rest of the session; more when the probe games spread."""
 FINETUNE_SPREAD = 3.0
@@ -192,10 +194,24 @@ class SessionConfig:
         return self.first_epoch + k if self.decay else self.first_epoch
 
     def factors(self, k: int) -> StepFactors:
-        """Learning factors of game ``k = 0, 1, ...`` (the :attr:`schedule` at :meth:`epoch`)."""
+        """Learning factors of game ``k = 0, 1, ...`` when it learns.
+
+        The :attr:`schedule` at :meth:`epoch`; :meth:`game_plan` says whether it learns.
+        """
         if self.schedule == "finetune":
             return replace(self.fql, schedule=FINETUNE).factors(self.epoch(k))
         return self.fql.factors(self.epoch(k))
+
+    def game_plan(self, k: int, payoffs: list[float]) -> tuple[StepFactors, str]:
+        """Factors and phase of game ``k`` after games that scored ``payoffs`` [units].
+
+        ``paper`` learns in every game; ``finetune`` follows :func:`finetune_phase` (its
+        ``probe`` and ``frozen`` games play greedily without learning).
+        """
+        if self.schedule != "finetune":
+            return self.factors(k), "learn"
+        phase = finetune_phase(payoffs)
+        return (self.factors(k) if phase == "learn" else self.fql.greedy()), phase
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (``session.json``, the checkpoint, the Q-table's metadata)."""
@@ -430,13 +446,9 @@ def _play(
     try:
         for k in range(state.done, config.games):
             start = time.perf_counter()
-            factors, phase = config.factors(k), "learn"
-            if config.schedule == "finetune":
-                phase = finetune_phase([row["payoff"] for row in state.log])
-                if phase != "learn":
-                    factors = config.fql.greedy()
-                if phase == "frozen" and state.log[-1]["phase"] == "learn":
-                    state.q[:] = load_init_table(config).q  # the fall-back: the table as given
+            factors, phase = config.game_plan(k, [row["payoff"] for row in state.log])
+            if phase == "frozen" and state.log[-1]["phase"] == "learn":
+                state.q[:] = load_init_table(config).q  # the fall-back: the table as given
             # The invader updates state.q in place as it plays (eq. 9).
             invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
             record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
