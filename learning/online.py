@@ -210,7 +210,7 @@ class SessionConfig:
         """
         if self.schedule != "finetune":
             return self.factors(k), "learn"
-        phase = finetune_phase(payoffs)
+        phase = finetune_phase(payoffs, self.game.territory_radius)
         return (self.factors(k) if phase == "learn" else self.fql.greedy()), phase
 
     def to_dict(self) -> dict[str, Any]:
@@ -447,7 +447,7 @@ def _play(
         for k in range(state.done, config.games):
             start = time.perf_counter()
             factors, phase = config.game_plan(k, [row["payoff"] for row in state.log])
-            if phase == "frozen" and state.log[-1]["phase"] == "learn":
+            if phase == "frozen" and state.log[-1]["phase"] == "learn":  # (not after a probe)
                 state.q[:] = load_init_table(config).q  # the fall-back: the table as given
             # The invader updates state.q in place as it plays (eq. 9).
             invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
@@ -465,14 +465,17 @@ def _play(
     return summary
 
 
-def finetune_phase(payoffs: list[float]) -> str:
+def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
     """What the ``finetune`` schedule does in the game after those with ``payoffs`` [units].
 
     ``probe`` for the first :data:`FINETUNE_PROBE` games: the table plays frozen, and their
-    mean is its level on this world. Then ``learn`` (:data:`FINETUNE` factors) as long as the
-    mean of every :data:`FINETUNE_WINDOW` consecutive learning games stays within a margin of
-    that level: :data:`FINETUNE_MARGIN`, or :data:`FINETUNE_SPREAD` standard errors of the
-    difference of the two means if that is more (the probe games' spread stands for both).
+    mean is its level on this world. If every probe game reached the territory (payoff <=
+    ``reached``, the territory radius), the table is already at the best payoff a game can
+    end with: ``frozen`` from then on, there is nothing to gain. Otherwise ``learn``
+    (:data:`FINETUNE` factors) as long as the mean of every :data:`FINETUNE_WINDOW`
+    consecutive learning games stays within a margin of that level: :data:`FINETUNE_MARGIN`,
+    or :data:`FINETUNE_SPREAD` standard errors of the difference of the two means if that is
+    more (the probe games' spread stands for both).
     Once a window is worse, ``frozen``: the table as it was given, without learning, for the
     rest of the session. So fine-tuning cannot leave the invader much worse than the table it
     started from, whatever the world does to the one-step rewards it learns from; a false
@@ -482,6 +485,8 @@ def finetune_phase(payoffs: list[float]) -> str:
     if k < p:
         return "probe"
     probe = np.asarray(payoffs[:p], dtype=np.float64)
+    if np.all(probe <= reached):
+        return "frozen"
     spread = float(probe.std(ddof=1)) * math.sqrt(1.0 / p + 1.0 / w)
     limit = float(probe.mean()) + max(FINETUNE_MARGIN, FINETUNE_SPREAD * spread)
     for end in range(p + w, k + 1):
