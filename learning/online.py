@@ -108,6 +108,8 @@ FINETUNE_WINDOW = 10
 FINETUNE_MARGIN = 0.02
 """Least margin [units] by which a window's mean may exceed the frozen level before the table
 is put back and frozen for the rest of the session; more when the probe games spread."""
+FINETUNE_REACHING = 0.8
+"""Share of probe games that reached the territory from which the table stays frozen [-]."""
 FINETUNE_SPREAD = 3.0
 """The margin is at least this many standard errors of the difference of the two means
 (from the probe games' spread): chance alone seldom moves a window so far [-]."""
@@ -469,9 +471,10 @@ def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
     """What the ``finetune`` schedule does in the game after those with ``payoffs`` [units].
 
     ``probe`` for the first :data:`FINETUNE_PROBE` games: the table plays frozen, and their
-    mean is its level on this world. If every probe game reached the territory (payoff <=
-    ``reached``, the territory radius), the table is already at the best payoff a game can
-    end with: ``frozen`` from then on, there is nothing to gain. Otherwise ``learn``
+    mean is its level on this world. If at least :data:`FINETUNE_REACHING` of the probe games
+    reached the territory (payoff <= ``reached``, the territory radius), the table is at or
+    next to the best payoff a game can end with: ``frozen`` from then on (learning from the
+    one-step rewards of eq. 12 only lost reached games there: measured). Otherwise ``learn``
     (:data:`FINETUNE` factors) as long as the mean of every :data:`FINETUNE_WINDOW`
     consecutive learning games stays within a margin of that level: :data:`FINETUNE_MARGIN`,
     or :data:`FINETUNE_SPREAD` standard errors of the difference of the two means if that is
@@ -485,7 +488,7 @@ def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
     if k < p:
         return "probe"
     probe = np.asarray(payoffs[:p], dtype=np.float64)
-    if np.all(probe <= reached):
+    if np.mean(probe <= reached) >= FINETUNE_REACHING:
         return "frozen"
     spread = float(probe.std(ddof=1)) * math.sqrt(1.0 / p + 1.0 / w)
     limit = float(probe.mean()) + max(FINETUNE_MARGIN, FINETUNE_SPREAD * spread)

@@ -395,8 +395,8 @@ def plot_replicates(
     start = "zero table" if config.qtable_init is None else "from a table"
     ax.set_title(
         f"Online vs {config.guard} guard ({config.backend}, {start}, {config.schedule} "
-        f"schedule), {len(payoffs)} sessions; last {summary['last_n']}: "
-        f"{summary['level_text']}",
+        f"schedule)\n{len(payoffs)} sessions; last {summary['last_n']} games: "
+        f"{summary['level_text']} (mean +- 95 % interval)",
         fontsize=9,
     )
     ax.set_xlabel("game")

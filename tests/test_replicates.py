@@ -220,9 +220,10 @@ def test_finetune_phases():
     spread = [3.7, 4.3] * (FINETUNE_PROBE // 2)
     assert finetune_phase(spread + [4.2] * FINETUNE_WINDOW) == "learn"
     assert finetune_phase(spread + [4.8] * FINETUNE_WINDOW) == "frozen"
-    # A table that reached the territory in every probe game has nothing to gain.
+    # A table that reaches the territory in most probe games has (next to) nothing to gain.
     assert finetune_phase([1.99] * FINETUNE_PROBE) == "frozen"
-    assert finetune_phase([1.99] * (FINETUNE_PROBE - 1) + [2.3]) == "learn"
+    assert finetune_phase([1.99] * 8 + [2.3] * 2) == "frozen"
+    assert finetune_phase([1.99] * 7 + [2.3] * 3) == "learn"
 
 
 def test_finetune_session_probes_learns_and_falls_back_to_the_table(tmp_path, monkeypatch):
