@@ -407,14 +407,18 @@ def plot_replicates(
     save_figure(fig, path)
 
 
-def draw_replicates(ax, payoffs: list[np.ndarray], colour: str, label: str) -> None:
-    """Draw the sessions' curves, their mean and its 95 % band on ``ax``."""
+def draw_replicates(ax, payoffs: list[np.ndarray], colour: str, label: str) -> np.ndarray:
+    """Draw the sessions' curves, their mean and its 95 % band on ``ax``; return the mean.
+
+    The band is cut at 0 (no payoff is negative).
+    """
     for p in payoffs:
         ax.plot(np.arange(1, len(p) + 1), p, color=colour, lw=0.5, alpha=0.25)
     mean, low, high = payoff_band(payoffs)
     games = np.arange(1, mean.size + 1)
-    ax.fill_between(games, low, high, color=colour, alpha=0.2, lw=0)
+    ax.fill_between(games, np.maximum(low, 0.0), high, color=colour, alpha=0.2, lw=0)
     ax.plot(games, mean, color=colour, lw=1.8, label=f"{label}: mean of {len(payoffs)}, 95 % band")
+    return mean
 
 
 __all__ = [

@@ -141,6 +141,7 @@ def run_reproduce(
     """
     budget = budget or (QUICK if quick else FULL)
     quick = quick or budget != FULL
+    out = Path(out).resolve()  # stored evaluations name their tables by absolute path
     say = log or (lambda text: print(text, file=sys.stderr, flush=True))
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
@@ -269,8 +270,14 @@ def _pm(mean: float, std: float) -> str:
 
 def _ci(s: dict[str, Any], digits: int = 2) -> str:
     if s["half_width"] is None:
-        return f"{s['mean']:.{digits}f} (n = {s['n']})"
-    return f"{s['mean']:.{digits}f} +- {s['half_width']:.{digits}f} (95% CI, n = {s['n']})"
+        return f"{s['mean']:.{digits}f} (n={s['n']})"
+    return f"{s['mean']:.{digits}f} +- {s['half_width']:.{digits}f} (n={s['n']})"
+
+
+LEGEND = (
+    "a +- b sd: mean and standard deviation over games; a +- b (n=N): mean and the half width "
+    "of its 95 % t interval over N independent draws (trained tables or sessions)."
+)
 
 
 def headline(report: dict[str, Any]) -> list[dict[str, str]]:
@@ -284,7 +291,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
 
     def ne_cell(setup: str) -> str:
         e = ne[setup]
-        return f"{e['mean']:.3f} +- {e['std']:.3f} sd ({e['games']} games)"
+        return f"{e['mean']:.3f} +- {e['std']:.3f} sd"
 
     rows.append(
         (
@@ -336,7 +343,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
         share = entry["reach_kept"]
         if entry["reaching_tables"] == 0 or math.isnan(share):
             return "no table reaches on the model"
-        return f"{100 * share:.0f} % of games reached by the {entry['reaching_tables']} tables"
+        return f"the {entry['reaching_tables']} reach in {100 * share:.0f} % of games"
 
     rows.append(
         (
@@ -362,7 +369,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
     )
 
     def reached(e: dict[str, Any]) -> str:
-        return f"{e['reached']} / {e['games']} reached; {_pm(e['mean'], e['std'])}"
+        return f"{e['reached']} / {e['games']} reached ({e['mean']:.2f})"
 
     rows.append(
         (
@@ -386,8 +393,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
 
     def streaks(s: dict[str, Any]) -> str:
         return (
-            f"{s['sessions_ending_on_a_streak_over_10']} / {s['replicates']} end on > 10 in a "
-            f"row (streaks at the end {', '.join(map(str, s['reached_streaks_at_end']))}); "
+            f"{s['sessions_ending_on_a_streak_over_10']} / {s['replicates']} end > 10 in a row; "
             f"{s['reached']} / {s['reached_of']} reached"
         )
 
@@ -417,7 +423,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             f"fine-tuned from the median table vs irrational, {f['games']} games",
             "(not run)",
             "-",
-            f"{f['reached']} / {f['reached_of']} reached; last {f['last_n']} {_ci(f['level'])}",
+            f"{f['reached']} / {f['reached_of']} reached; {_ci(f['level'])}",
             "-",
         )
     )
@@ -480,9 +486,7 @@ def render_markdown(report: dict[str, Any]) -> str:
     if report["quick"]:
         lines += ["**Quick run**: reduced budget, not comparable with the paper.", ""]
     lines += [
-        "`a +- b sd`: mean and standard deviation over games; `a +- b (95% CI, n)`: mean and "
-        "the half width of its 95 % t interval over n independent draws (trained tables, "
-        "sessions or games). *model*: the ideal kinematic unicycles; *robots*: the "
+        f"{LEGEND} *model*: the ideal kinematic unicycles; *robots*: the "
         "physics robots under the referee's rule (capture when the centres are within 2 "
         "units; the chassis pass through each other); *touch rule*: the chassis collide and a "
         "touch also counts as capture.",
@@ -572,12 +576,16 @@ def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
     fig = new_figure(12.0, 4.6)
     for i, guard in enumerate(("optimal", "irrational"), start=1):
         ax = fig.add_subplot(1, 2, i)
+        top = 0.0
         for world, colour in colours.items():
             o = report["online"][f"{world}-{guard}"]
             payoffs = [np.array(_payoffs(Path(d))) for d in o["sessions_dirs"]]
-            draw_replicates(ax, payoffs, colour, f"{world} ({o['schedule']})")
+            mean = draw_replicates(ax, payoffs, colour, f"{world} ({o['schedule']})")
+            top = max(top, float(mean.max()))
         ne = report["online"][f"robots-{guard}"]["ne_payoff"]
         ax.axhline(ne, color="k", ls="--", lw=1.0, label=f"NE invader, model ({ne:.2f})")
+        # A three-session band is wide: keep the means in view, not the band's tails.
+        ax.set_ylim(0.0, 1.15 * top)
         ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
         ax.set_xlabel("game")
         ax.set_ylabel("payoff [units]")
@@ -605,8 +613,14 @@ def headline_text(report: dict[str, Any]) -> str:
     """The headline table as aligned plain text (printed at the end of the command)."""
     rows = report["headline"]
     cols = list(rows[0])
+    legend = [
+        LEGEND,
+        "robots: centre-distance capture, the chassis pass through each other; "
+        "touch rule: a chassis contact is capture.",
+        "",
+    ]
     widths = [max(len(c), *(len(r[c]) for r in rows)) for c in cols]
-    out = ["  ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True))]
+    out = [*legend, "  ".join(c.ljust(w) for c, w in zip(cols, widths, strict=True))]
     out.append("  ".join("-" * w for w in widths))
     for r in rows:
         out.append("  ".join(r[c].ljust(w) for c, w in zip(cols, widths, strict=True)))
