@@ -236,6 +236,21 @@ def write_figures(
     )
 
 
+def draw_benchmarks(ax, ne_payoff: float | None, reference_level: float | None) -> None:
+    """Horizontal lines: the NE invader's payoff, the frozen table's level, the rim [units]."""
+    if ne_payoff is not None:
+        ax.axhline(ne_payoff, color="k", ls="--", lw=1.2, label=f"NE invader ({ne_payoff:.3f})")
+    if reference_level is not None:
+        ax.axhline(
+            reference_level,
+            color="tab:purple",
+            ls="-.",
+            lw=1.2,
+            label=f"sim-trained table, frozen, same backend ({reference_level:.3f})",
+        )
+    ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
+
+
 _OUTCOME_COLOURS = {"reached": "tab:green", "captured": "tab:blue", "timeout": "tab:gray"}
 
 
@@ -256,16 +271,7 @@ def plot_payoff_per_game(
         sel = np.array([row["outcome"] == outcome for row in log])
         if sel.any():
             ax.plot(games[sel], payoffs[sel], "o", ms=4, color=colour, label=outcome)
-    ax.axhline(ne_payoff, color="k", ls="--", lw=1.2, label=f"NE invader ({ne_payoff:.3f})")
-    if reference_level is not None:
-        ax.axhline(
-            reference_level,
-            color="tab:purple",
-            ls="-.",
-            lw=1.2,
-            label=f"sim-trained table, same backend ({reference_level:.3f})",
-        )
-    ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
+    draw_benchmarks(ax, ne_payoff, reference_level)
     tail = payoffs[-LAST_N:]
     start = "zero table" if config.qtable_init is None else "warm start"
     ax.set_title(

@@ -35,7 +35,13 @@ from typing import Any
 import numpy as np
 
 from learning.online import SessionConfig, run_session
-from learning.online_outputs import CHECKPOINT, LAST_N, OWN_FILES, rows_csv_text
+from learning.online_outputs import (
+    CHECKPOINT,
+    LAST_N,
+    OWN_FILES,
+    draw_benchmarks,
+    rows_csv_text,
+)
 from learning.pool import run_tasks
 from learning.stats import format_interval, mean_interval
 from sim import atomic
@@ -380,18 +386,7 @@ def plot_replicates(
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
     draw_replicates(ax, payoffs, "tab:red", label)
-    if summary.get("ne_payoff") is not None:
-        ne = summary["ne_payoff"]
-        ax.axhline(ne, color="k", ls="--", lw=1.2, label=f"NE invader ({ne:.3f})")
-    if reference_level is not None:
-        ax.axhline(
-            reference_level,
-            color="tab:purple",
-            ls="-.",
-            lw=1.2,
-            label=f"sim-trained table, frozen ({reference_level:.3f})",
-        )
-    ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
+    draw_benchmarks(ax, summary.get("ne_payoff"), reference_level)
     start = "zero table" if config.qtable_init is None else "from a table"
     ax.set_title(
         f"Online vs {config.guard} guard ({config.backend}, {start}, {config.schedule} "
