@@ -1,4 +1,4 @@
-"""Fuzzy Q-learning (paper eqs. 4-9, 12, 13; Algorithm 1; SPEC 3).
+"""Fuzzy Q-learning (paper eqs. 4-9, 12, 13; Algorithm 1; docs/rules.md §3).
 
 One control step is :func:`fql_act` (fuzzify, pick an action per firing rule, defuzzify the
 heading, value the choice) followed, once the world has moved, by :func:`fql_learn` (reward,

@@ -1,4 +1,4 @@
-"""Fuzzy inputs, triangular partitions and the 225-rule base (paper 4.1, eq. 5; SPEC 3).
+"""Fuzzy inputs, triangular partitions and the 225-rule base (paper 4.1, eq. 5; docs/rules.md §3).
 
 Inputs ``x = (theta, d1, d2)``: the line-of-sight angle to the territory in ``[0, 2 pi)`` and
 the Manhattan components of the invader-guard offset, clipped to the outer set centres.
@@ -62,7 +62,7 @@ def fuzzy_inputs(
     """``(theta [rad], d1 [units], d2 [units])`` from the invader, guard and territory positions.
 
     ``theta = atan2(y_T - y_I, x_T - x_I)`` in ``[0, 2 pi)``; ``d1 = x_G - x_I`` and
-    ``d2 = y_G - y_I`` clipped to ``[-d_limit, d_limit]`` (SPEC 3).
+    ``d2 = y_G - y_I`` clipped to ``[-d_limit, d_limit]`` (docs/rules.md §3).
     """
     theta = math.atan2(ty - iy, tx - ix)
     if theta < 0.0:

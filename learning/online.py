@@ -8,7 +8,7 @@ headings 0. :func:`run_session` plays such a *session*: ``games`` successive gam
 keeps its table across games. The table starts at zero or from a Q-table file (a warm start
 from simulation, which the paper did not run; its path and sha256 are part of the config).
 
-Choices the paper leaves open (SPEC 3, 4):
+Choices the paper leaves open (docs/rules.md §3, §4):
 
 - **Learning factors** (``schedule``). ``paper``: eq. (13) with the game index as the epoch:
   game ``k = 0, 1, ...`` plays with ``FQLConfig.factors(first_epoch + k)``, so a 100-game
@@ -122,7 +122,7 @@ class SessionConfig:
     guard: str = "optimal"
     """The guard strategy (paper 3.1 ``optimal``, 3.2 ``irrational``)."""
     backend: str = "physics"
-    """``physics`` (the Husky-like robots, SPEC 4) or ``kinematic`` (SPEC 1)."""
+    """``physics`` (the Husky-like robots, docs/rules.md §4) or ``kinematic`` (docs/rules.md §1)."""
     games: int = 100
     """Successive games in the session [-] (paper 7.2: 100 vs optimal, 50 vs irrational)."""
     seed: int = 0
@@ -285,7 +285,7 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> QTable:
     if not same_rules:
         raise ConfigError(
             f"qtable_init: {path} has shape {table.q.shape} over other fuzzy partitions; "
-            f"the session's rule base (SPEC 3) needs {expected}"
+            f"the session's rule base (docs/rules.md §3) needs {expected}"
         )
     if table.defuzz != config.fql.defuzz:
         raise ConfigError(

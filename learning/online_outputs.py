@@ -146,7 +146,7 @@ def session_summary(
     ``ddof = 0``). ``reached_streak_at_end`` is the run of consecutive reached games ending
     with the last one. ``games_to_final_level`` is the first game from which the moving
     average over :data:`LEVEL_WINDOW` games stays within :data:`LEVEL_TOLERANCE` of
-    ``last_mean`` (the warm- vs zero-start comparison of issue 5).
+    ``last_mean`` (how fast a warm start settles compared with a zero start).
     """
     payoffs = np.array([row["payoff"] for row in log], dtype=np.float64)
     reached = [row["outcome"] == "reached" for row in log]

@@ -1,4 +1,4 @@
-"""Study files: a base configuration plus axes to sweep, as declarative TOML (issue 6).
+"""Study files: a base configuration plus axes to sweep, as declarative TOML.
 
 A *study* asks how a sim-trained Q-table, or an invader learning online, fares as the world
 changes: floor friction, a wet patch, tracker noise and latency, the drive's wheel-separation
@@ -97,7 +97,7 @@ BACKENDS = ("physics", "kinematic")
 _PHYSICS = PhysicsParams()
 _GAME = GameConfig()
 _PERIOD_MS = _GAME.dt * 1000.0
-"""One control period [ms]: latencies are whole periods (SPEC 4)."""
+"""One control period [ms]: latencies are whole periods (docs/rules.md §4)."""
 
 
 # -- the configuration keys ------------------------------------------------------------------

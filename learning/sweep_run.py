@@ -1,4 +1,4 @@
-"""Running a study's cells on a local process pool or a Ray cluster, resumably (issue 6).
+"""Running a study's cells on a local process pool or a Ray cluster, resumably.
 
 :func:`run_sweep` checks the output directory, trains the sim-trained tables the study needs
 (or loads the given one), hands every unfinished cell to an executor and stores each cell's

@@ -6,7 +6,7 @@ from importlib import resources
 from pathlib import Path
 
 HUSKY = "husky"
-"""The Husky-like skid-steer robot of the physics backend (SPEC 4)."""
+"""The Husky-like skid-steer robot of the physics backend (docs/rules.md §4)."""
 
 
 def urdf_path(name: str = HUSKY) -> Path:

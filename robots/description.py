@@ -1,4 +1,4 @@
-"""What the drive controller needs to know about the robot, read from its URDF (SPEC 4).
+"""What the drive controller needs to know about the robot, read from its URDF (docs/rules.md §4).
 
 The URDF is the one source of the robot's physical figures. This module finds its elements by
 *name* (the joints, links and collision elements listed below), never by their order in the

@@ -38,7 +38,7 @@ I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
 
 
 def train_q_table(games: int, rng: np.random.Generator, config: GameConfig) -> np.ndarray:
-    """A Q-table from ``games`` kinematic training games against the optimal guard (SPEC 3)."""
+    """A Q-table from ``games`` kinematic training games vs the optimal guard (docs/rules.md §3)."""
     rule_base = default_rule_base()
     q = np.zeros((rule_base.n_rules, rule_base.n_actions))
     runner = CompiledGames(config, rule_base)

@@ -1,4 +1,4 @@
-"""Train the project's FQL invader through the Gymnasium interface (issue 7).
+"""Train the project's FQL invader through the Gymnasium interface.
 
 The paper's train-test study (Algorithm 2) for one simulation, written as a plain Gymnasium
 loop: ``gymnasium.make("GuardingTerritory-v0", action="continuous")`` is the world; the
@@ -14,7 +14,7 @@ test payoffs, same Q-table, for the same seed. Two things make that so:
   the environment is handed the learner's generator (``env.np_random = rng``) and draws the
   random starts from it; the stream is the one ``run_study`` gives simulation ``run_index``.
 - The native loop ends a game's bootstrapping at timeout as well as at capture or reaching
-  ("Q* taken as 0 when the step ended the game", SPEC 3), so ``done`` here is
+  ("Q* taken as 0 when the step ended the game", docs/rules.md §3), so ``done`` here is
   ``terminated or truncated``.
 
     python scripts/train_fql_gym.py --epochs 400 --guard optimal --seed 0 [--compare]

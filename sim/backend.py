@@ -48,7 +48,7 @@ class Backend(Protocol):
 
 
 class KinematicBackend:
-    """Both players as ideal unicycles integrated with explicit Euler (paper eq. 2, SPEC 1)."""
+    """Both players as ideal unicycles, explicit Euler (paper eq. 2, docs/rules.md §1)."""
 
     name = "kinematic"
 

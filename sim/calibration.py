@@ -1,4 +1,4 @@
-"""Drive measurements on the physics robot: the yaw rate it really reaches (SPEC 4).
+"""Drive measurements on the physics robot: the yaw rate it really reaches (docs/rules.md §4).
 
 A skid-steer robot turns slower than differential-drive kinematics say, because its wheels
 must slide sideways. :func:`measure_turn` drives one robot in a circle on the arena floor and

@@ -1,7 +1,7 @@
 """The game's one definition: arena, territory, capture, speeds, turn rates and time step.
 
-Everything here is in the paper's **units** (SPEC 1). The physics backend works in metres and
-converts with :data:`METRES_PER_UNIT`, the paper's lab mapping of 30 units onto 8.3 m.
+Everything here is in the paper's **units** (docs/rules.md §1). The physics backend works in
+metres and converts with :data:`METRES_PER_UNIT`, the paper's lab mapping of 30 units onto 8.3 m.
 """
 
 from __future__ import annotations
@@ -60,7 +60,7 @@ def kernel_params_from(values: np.ndarray) -> KernelParams:
 
 @dataclass(frozen=True)
 class GameConfig:
-    """The rules of the game (SPEC 1). Defaults are the paper's values."""
+    """The rules of the game (docs/rules.md §1). Defaults are the paper's values."""
 
     arena: float = 30.0
     """Side of the square arena ``[0, arena]^2`` [units]."""
@@ -100,7 +100,7 @@ class GameConfig:
 
     @property
     def speed_ratio(self) -> float:
-        """``k = v_G / v_I`` [-], the Apollonius ratio (SPEC 2)."""
+        """``k = v_G / v_I`` [-], the Apollonius ratio (docs/rules.md §2)."""
         return self.guard_speed / self.invader_speed
 
     @property

@@ -1,4 +1,4 @@
-"""The wheel-velocity controller of a skid-steer robot (SPEC 4).
+"""The wheel-velocity controller of a skid-steer robot (docs/rules.md §4).
 
 A unicycle command ``(v, omega)`` becomes one wheel speed per side by differential-drive
 inverse kinematics with a wheel-separation multiplier ``s`` for skid (Husky's stock controller

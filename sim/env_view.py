@@ -1,4 +1,4 @@
-"""What the environments' ``render()`` shows: a top-down image or a live window (issue 7).
+"""What the environments' ``render()`` shows: a top-down image or a live window.
 
 :class:`sim.render.TopDownView` draws the arena from above with PyBullet's software renderer
 (TinyRenderer, DIRECT mode: no display needed), the same scene as ``territory play --record``:

@@ -1,14 +1,14 @@
-"""The game as a Gymnasium environment for the invader (issue 7), on either backend.
+"""The game as a Gymnasium environment for the invader, on either backend.
 
 ``GuardingTerritory-v0`` (registered on import) is one game per episode: the invader is the
-agent, the guard (``optimal`` or ``irrational``, SPEC 2) is part of the environment. One
+agent, the guard (``optimal`` or ``irrational``, docs/rules.md §2) is part of the environment. One
 :meth:`~GuardingTerritoryEnv.step` is one control period (``config.dt``, 10 ms): the action is
 a desired global heading, which the shared steering rule (:func:`sim.kinematics.steer`) turns
 into a turn-rate command, exactly as every policy of the project does.
 
 - **Observation** (float64 :class:`~gymnasium.spaces.Box`): ``"fuzzy"`` (default), the paper's
   inputs ``(theta [rad] in [0, 2 pi], d1 [units], d2 [units])`` with ``d1, d2`` clipped to
-  ``[-20, 20]`` (SPEC 3); or ``"state"``, both poses ``[ix, iy, iphi, gx, gy, gphi]``
+  ``[-20, 20]`` (docs/rules.md §3); or ``"state"``, both poses ``[ix, iy, iphi, gx, gy, gphi]``
   [units, rad] with headings wrapped into ``(-pi, pi]``. float64, not float32, so a learner
   sees the very numbers the native training loop computes (``scripts/train_fql_gym.py``).
   On the physics backend the observation is what the tracker reports, as on the robots.
@@ -18,7 +18,7 @@ into a turn-rate command, exactly as every policy of the project does.
 - **Reward**: paper eq. (12), ``K (d_IT(t) - d_IT(t+1)) - J (d_IG(t) - d_IG(t+1))`` [units],
   from the poses the invader sees (as :class:`learning.fql.FQLInvader` learns online).
 - ``terminated`` on capture or reaching, ``truncated`` at ``config.time_limit`` (the rules are
-  checked on the true poses after every step, SPEC 1); ``info`` holds ``outcome``,
+  checked on the true poses after every step, docs/rules.md §1); ``info`` holds ``outcome``,
   ``payoff`` (paper eq. 1, the invader-territory distance [units], final once the episode
   ends), ``steps`` and ``time_s``.
 - **Starts**: the paper's test starts by default; ``start="random"`` draws them from the
@@ -86,7 +86,7 @@ ROLES = ("invader", "guard")
 RENDER_MODES = ("rgb_array", "human")
 """Supported render modes."""
 D_LIMIT = DISTANCE_CENTRES[-1]
-"""Clip of ``d1, d2`` [units]: the outer fuzzy set centres (SPEC 3)."""
+"""Clip of ``d1, d2`` [units]: the outer fuzzy set centres (docs/rules.md §3)."""
 
 
 def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
@@ -116,9 +116,9 @@ def observe(kind: str, seen: GameState, config: GameConfig, role: str = "invader
 
     ``fuzzy``: the paper's ``(theta, d1, d2)`` from the player's side: the bearing from the
     player to the territory in ``[0, 2 pi)`` and the opponent's offset from the player, clipped
-    to ``[-20, 20]`` units (for the invader exactly SPEC 3). ``state``: both poses in the fixed
-    order invader, guard, headings wrapped into ``(-pi, pi]``; positions are clipped to the
-    arena (only tracker noise could leave it, and the robots' centres never get that close).
+    to ``[-20, 20]`` units (for the invader exactly docs/rules.md §3). ``state``: both poses in
+    the fixed order invader, guard, headings wrapped into ``(-pi, pi]``; positions are clipped to
+    the arena (only tracker noise could leave it, and the robots' centres never get that close).
     """
     i, g = seen
     if kind == "fuzzy":
@@ -170,7 +170,7 @@ class Match:
     """One game at a time on a backend: starts, one control period from two headings, rules.
 
     Both players' commands come from the same observed (``seen``) state, the backend advances
-    one period, the rules are checked on the true poses (SPEC 1), the order of
+    one period, the rules are checked on the true poses (docs/rules.md §1), the order of
     :func:`sim.game.play_game`. ``rng`` is bound at every :meth:`reset`, so the backend's
     draws (physics start jitter, tracker noise) come from the caller's current generator.
     """

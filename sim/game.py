@@ -1,4 +1,4 @@
-"""The game runner: two policies on any backend, under the rules of SPEC 1.
+"""The game runner: two policies on any backend, under the rules of docs/rules.md §1.
 
 This is the readable, per-step Python loop. Training uses the compiled whole-game loop in
 :mod:`learning.kernel`; a test keeps the two identical.
@@ -24,7 +24,7 @@ def play_game(
     """Play one game to termination and return its record.
 
     Both policies choose from the same observed state; the backend advances both players one
-    control period; the rules are checked on the true poses after every step (SPEC 1).
+    control period; the rules are checked on the true poses after every step (docs/rules.md §1).
     """
     p = backend.config.kernel()
     obs = backend.reset(invader_start, guard_start)

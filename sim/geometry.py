@@ -1,4 +1,4 @@
-"""Apollonius geometry of the faster guard (SPEC 2, paper 3.1, Fig. 2).
+"""Apollonius geometry of the faster guard (docs/rules.md §2, paper 3.1, Fig. 2).
 
 With ``k = v_G / v_I > 1``, the points the invader at ``A`` reaches before the guard at ``B``
 (capture radius ignored) form the disk inside the Apollonius circle
@@ -69,7 +69,7 @@ def closest_interception_point(
     """The point ``P*`` of the invader's disk closest to the territory centre ``T`` [units].
 
     ``P* = T`` when ``T`` lies in the disk (the invader gets there first); otherwise ``P*`` is
-    where the segment from the disk centre to ``T`` crosses the circle (SPEC 2).
+    where the segment from the disk centre to ``T`` crosses the circle (docs/rules.md §2).
     """
     cx, cy, r = apollonius_circle(ax, ay, bx, by, k)
     dist = distance(cx, cy, tx, ty)

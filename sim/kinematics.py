@@ -17,7 +17,7 @@ from sim.geometry import wrap_angle
 def euler_step(
     x: float, y: float, phi: float, v: float, omega: float, dt: float, arena: float
 ) -> tuple[float, float, float]:
-    """One explicit-Euler step of paper eq. (2) with the border rule (SPEC 1).
+    """One explicit-Euler step of paper eq. (2) with the border rule (docs/rules.md §1).
 
     Position moves with the heading at the start of the step, then the heading turns:
     ``x += dt v cos(phi)``, ``y += dt v sin(phi)``, ``phi += dt omega``. A step that would
@@ -35,7 +35,7 @@ def euler_step(
 
 @register_jitable
 def steer(desired: float, phi: float, max_turn_rate: float, dt: float) -> float:
-    """Turn-rate command [rad/s] that steers heading ``phi`` towards ``desired`` [rad] (SPEC 1).
+    """Turn-rate command [rad/s] steering heading ``phi`` to ``desired`` [rad] (docs/rules.md §1).
 
     ``+max_turn_rate`` if the wrapped error exceeds half a step's turn, ``-max_turn_rate`` if
     it is below minus that, else 0: a bang-bang rule with a dead band of one step's turn.

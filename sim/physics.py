@@ -1,4 +1,4 @@
-"""The physics backend: two Husky-like robots in PyBullet (SPEC 4, paper 7).
+"""The physics backend: two Husky-like robots in PyBullet (docs/rules.md §4, paper 7).
 
 :class:`PhysicsBackend` implements :class:`sim.backend.Backend`. The world is built once, from
 scratch (``resetSimulation``), with the robots parked, and saved (``saveState``); each game

@@ -1,4 +1,4 @@
-"""Fixed strategies: the optimal and irrational guards, the NE and straight invaders (SPEC 2).
+"""Fixed strategies: optimal and irrational guards, NE and straight invaders (docs/rules.md §2).
 
 Every policy looks at the game state (both poses), picks a desired global heading and turns
 it into a turn-rate command with the shared steering rule (:func:`sim.kinematics.steer`).

@@ -1,4 +1,4 @@
-"""The game as a PettingZoo ``ParallelEnv``: invader and guard are both agents (issue 7).
+"""The game as a PettingZoo ``ParallelEnv``: invader and guard are both agents.
 
 For training a learning guard against a learning invader. Each :meth:`step` takes one action
 per agent, both chosen from the same state, and advances one control period (``config.dt``,

@@ -1,4 +1,4 @@
-"""A motion-capture stand-in: the poses the robots' controllers see (SPEC 4, paper 7).
+"""A motion-capture stand-in: the poses the robots' controllers see (docs/rules.md §4, paper 7).
 
 The lab's OptiTrack samples every robot at about 100 Hz and serves the poses over the network,
 a little late and a little noisy. :class:`Tracker` samples both robots once per control period,

@@ -1,4 +1,4 @@
-"""The NE benchmark against both guards from the paper's positions (SPEC 2), and determinism."""
+"""The NE benchmark vs both guards from the paper's positions (docs/rules.md §2), determinism."""
 
 import numpy as np
 import pytest

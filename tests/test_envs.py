@@ -1,4 +1,4 @@
-"""The Gymnasium and PettingZoo interfaces (issue 7): API checks, seeding, pickling, rendering."""
+"""The Gymnasium and PettingZoo interfaces: API checks, seeding, pickling, rendering."""
 
 import importlib
 import importlib.util

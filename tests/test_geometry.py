@@ -1,4 +1,4 @@
-"""Apollonius geometry (SPEC 2), property-based."""
+"""Apollonius geometry (docs/rules.md §2), property-based."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""The unicycle's explicit-Euler step, border rule and steering rule (SPEC 1)."""
+"""The unicycle's explicit-Euler step, border rule and steering rule (docs/rules.md §1)."""
 
 import math
 

@@ -1,4 +1,4 @@
-"""Termination order, payoff and the time limit (SPEC 1)."""
+"""Termination order, payoff and the time limit (docs/rules.md §1)."""
 
 import math
 

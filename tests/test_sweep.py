@@ -1,4 +1,4 @@
-"""Studies (issue 6): the study file and its bad input, a tiny study end to end, identical
+"""Studies: the study file and its bad input, a tiny study end to end, identical
 tables on the process pool, inline and on Ray, resume after a kill, game checks that fail
 their cell. Kinematic games except a few physics games of a few seconds."""
 

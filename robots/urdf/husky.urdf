@@ -1,6 +1,6 @@
 <?xml version="1.0"?>
 <!--
-  A four-wheeled skid-steer robot with the Clearpath Husky A200's figures (SPEC 4):
+  A four-wheeled skid-steer robot with the Clearpath Husky A200's figures (docs/rules.md §4):
   envelope 0.990 x 0.670 x 0.390 m, 50 kg, wheel radius 0.165 m, track 0.555 m,
   wheelbase 0.512 m, top speed 1.0 m/s. This file is the one source of the robot's physical
   figures; robots/description.py reads them back by element name. The measurements behind
