@@ -45,7 +45,7 @@ from learning.online_outputs import (
 from learning.pool import run_tasks
 from learning.stats import format_interval, mean_interval
 from sim import atomic
-from sim.config import ConfigError, difference_lines
+from sim.config import ConfigError, brief_differences, difference_lines
 
 MARKER = "replicates.json"
 SESSIONS_CSV = "sessions.csv"
@@ -269,7 +269,7 @@ def _check_out(out: Path, marker: dict[str, Any], resume: bool) -> None:
             raise ConfigError(f"out: {path} is not a replicate-sessions file of this tool")
         differences = difference_lines(stored, marker)
         if differences:
-            shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
+            shown = brief_differences(differences)
             raise ConfigError(
                 f"resume: {out} holds replicate sessions with other settings ({shown}); "
                 "resume with the original settings or choose another directory"

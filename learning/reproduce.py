@@ -191,12 +191,15 @@ def _evaluate_and_learn(
     done = {u.key: r for u in units if (r := s2r.cached(s2r_dir, u)) is not None}
     sets = session_sets(out, budget, seed, {g: tables[g][median[g]] for g in tables})
     sessions: list[SessionTask] = []
-    for batch in sets.values():
+    owner: dict[str, str] = {}  # session directory -> the name of its replicate set
+    for name, batch in sets.items():
         resume = (batch.out / "replicates.json").is_file()
         batch.check(resume)
         batch.out.mkdir(parents=True, exist_ok=True)
         batch.start()
-        sessions += batch.tasks(first_slot=len(sessions))
+        tasks_of_set = batch.tasks(first_slot=len(sessions))
+        owner.update((task.out, name) for task in tasks_of_set)
+        sessions += tasks_of_set
     todo = [u for u in units if u.key not in done]
     physics_games = sum(u.games for u in todo if u.setup != "kinematic")
     say(
@@ -207,7 +210,6 @@ def _evaluate_and_learn(
     tasks: list[Any] = sorted(sessions, key=_session_cost, reverse=True) + todo
     counters = game_counters(max(1, len(sessions)))
     finished: dict[str, dict[int, dict[str, Any]]] = {name: {} for name in sets}
-    owner = {task.out: name for name, batch in sets.items() for task in batch.tasks()}
     for i, result in run_tasks(
         _run_task, tasks, workers, initializer=share_counters, initargs=(counters,)
     ):

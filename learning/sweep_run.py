@@ -41,7 +41,7 @@ from learning.qtable import QTable, load_qtable, save_qtable
 from learning.sweep import StudySpec, spec_differences
 from learning.sweep_cells import CellResult, CellTask, run_cell
 from sim import atomic
-from sim.config import ConfigError
+from sim.config import ConfigError, brief_differences
 
 EXECUTORS = ("process", "ray", "inline")
 """Ways to run the cells (the command line offers ``process`` and ``ray``)."""
@@ -213,7 +213,7 @@ def prepare_out(out: Path, spec: StudySpec, resume: bool) -> None:
             raise ConfigError(f"out: {marker} is not a study file of this tool")
         differences = spec_differences(stored, spec.normal)
         if differences:
-            shown = "; ".join(differences[:4]) + ("; ..." if len(differences) > 4 else "")
+            shown = brief_differences(differences)
             raise ConfigError(
                 f"out: {out} holds a different study ({stored.get('name')!r}: {shown}); "
                 "choose another directory"

@@ -162,6 +162,11 @@ def difference_lines(stored: Any, requested: Any, what: str = "settings") -> lis
     return lines
 
 
+def brief_differences(lines: list[str], most: int = 4) -> str:
+    """The first ``most`` of :func:`difference_lines`, joined for a one-line message."""
+    return "; ".join(lines[:most]) + ("; ..." if len(lines) > most else "")
+
+
 DEFAULT_INVADER_START: tuple[float, float] = (5.0, 5.0)
 """The paper's test start of the invader [units] (paper 6)."""
 DEFAULT_GUARD_START: tuple[float, float] = (5.0, 25.0)
