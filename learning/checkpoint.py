@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from sim import atomic
-from sim.config import ConfigError
+from sim.validate import ConfigError
 
 _STATE = "state"
 _DIGEST = "sha256"

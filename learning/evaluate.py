@@ -21,12 +21,14 @@ import numpy as np
 from learning.pool import default_workers, run_tasks
 from learning.qtable import QTable
 from sim import atomic
-from sim.backend import Backend, make_backend
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
+from sim.backend import Backend
+from sim.backends import make_backend
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import play_game
 from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
+from sim.validate import ConfigError
 
 if TYPE_CHECKING:
     from sim.physics import PhysicsParams

@@ -18,10 +18,11 @@ from numba.extending import register_jitable
 
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules, fuzzy_inputs
 from sim import jit
-from sim.config import ConfigError, GameConfig, KernelParams, kernel_params_from
+from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.geometry import distance
 from sim.kinematics import steer
 from sim.policies import GameState
+from sim.validate import ConfigError
 
 ARITHMETIC = 0
 CIRCULAR = 1

@@ -19,11 +19,9 @@ Choices the paper leaves open (docs/rules.md §3, §4):
   then greedy learning at :data:`FINETUNE`, undone if it does worse).
 - **Start jitter.** Every game starts from the nominal poses plus the lab-like placement error
   of :class:`sim.physics.PhysicsParams` (``start_position_jitter`` [m] per coordinate,
-  ``start_heading_jitter`` [rad], Gaussian). The physics backend jitters itself in its reset.
-  On the kinematic backend :class:`JitteredKinematicBackend` applies the same figures, the
-  position one converted to units (``/ METRES_PER_UNIT``), with the same draws in the same
-  order (``standard_normal(6)`` scaled per ``ix, iy, iphi, gx, gy, gphi``); the kinematic
-  players see the true poses (no tracker).
+  ``start_heading_jitter`` [rad], Gaussian), drawn by :func:`sim.starts.start_jitter` on
+  both backends (on the kinematic one, :class:`sim.backend.JitteredKinematicBackend`, the
+  position figure converted to units); the kinematic players see the true poses (no tracker).
 - **Randomness.** Two generators spawned from ``SeedSequence(seed)``: child 0 for the invader
   (exploration and tie-breaks), child 1 for the world (start jitter, tracker noise). No global
   random state is used.
@@ -69,24 +67,23 @@ from learning.online_outputs import (
 from learning.qtable import QTable, QTableError, load_qtable
 from learning.study import ne_benchmark
 from sim import atomic
-from sim.backend import Backend, KinematicBackend, Observation
-from sim.config import (
-    DEFAULT_GUARD_START,
-    DEFAULT_INVADER_START,
-    METRES_PER_UNIT,
-    MISSING,
-    ConfigError,
-    GameConfig,
-    config_differences,
-)
+from sim.backend import Backend
+from sim.backends import BACKENDS, make_backend
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import play_game
-from sim.physics import PhysicsBackend, PhysicsParams
+from sim.physics import PhysicsParams
 from sim.policies import GUARDS, Guard, Pose
 from sim.record import GameRecord
 from sim.rules import check_starts
+from sim.validate import (
+    MISSING,
+    ConfigError,
+    check_choice,
+    check_int,
+    check_keys,
+    config_differences,
+)
 
-BACKENDS = ("physics", "kinematic")
-"""Backend names a session can run on."""
 CHECKPOINT_KIND = "territory-online-checkpoint"
 """``kind`` field of a session checkpoint's state."""
 CHECKPOINT_VERSION = 1
@@ -153,21 +150,14 @@ class SessionConfig:
     """The rules of the game."""
 
     def __post_init__(self) -> None:
-        if self.guard not in GUARDS:
-            raise ConfigError(f"guard: must be one of {', '.join(GUARDS)}, got {self.guard!r}")
-        if self.backend not in BACKENDS:
-            raise ConfigError(
-                f"backend: must be one of {', '.join(BACKENDS)}, got {self.backend!r}"
-            )
-        _check_int("games", self.games, 1)
-        _check_int("seed", self.seed, 0)
-        _check_int("first_epoch", self.first_epoch, 0)
+        check_choice("guard", self.guard, GUARDS)
+        check_choice("backend", self.backend, BACKENDS)
+        check_int("games", self.games, 1)
+        check_int("seed", self.seed, 0)
+        check_int("first_epoch", self.first_epoch, 0)
         if not isinstance(self.decay, bool):
             raise ConfigError(f"decay: must be True or False, got {self.decay!r}")
-        if self.schedule not in ONLINE_SCHEDULES:
-            raise ConfigError(
-                f"schedule: must be one of {', '.join(ONLINE_SCHEDULES)}, got {self.schedule!r}"
-            )
+        check_choice("schedule", self.schedule, ONLINE_SCHEDULES)
         if self.schedule == "finetune" and self.qtable_init is None:
             raise ConfigError(
                 "schedule: finetune refines a trained table; give one to start from "
@@ -244,18 +234,8 @@ class SessionConfig:
             raise ConfigError(f"session config: malformed ({err})") from None
 
 
-def _check_int(name: str, value: Any, low: int) -> None:
-    if not isinstance(value, int) or isinstance(value, bool) or value < low:
-        what = "a positive integer" if low == 1 else f"an integer >= {low}"
-        raise ConfigError(f"{name}: must be {what}, got {value!r}")
-
-
 def _no_unknown(cls: type, data: dict[str, Any], prefix: str) -> None:
-    unknown = sorted(set(data) - {f.name for f in fields(cls)})
-    if unknown:
-        raise ConfigError(
-            f"session config: unknown field(s) {', '.join(prefix + u for u in unknown)}"
-        )
+    check_keys("session config", data, [f.name for f in fields(cls)], prefix)
 
 
 def _json_normal(obj: Any) -> Any:
@@ -297,39 +277,11 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> QTable:
     return table
 
 
-class JitteredKinematicBackend(KinematicBackend):
-    """The kinematic model with the physics backend's start jitter (see the module docstring).
-
-    ``reset`` adds Gaussian noise to the start poses: ``start_position_jitter / METRES_PER_UNIT``
-    [units] on each coordinate and ``start_heading_jitter`` [rad] on each heading, drawn from
-    ``rng`` exactly as :class:`sim.physics.PhysicsBackend` draws it (no draw when both are 0).
-    """
-
-    name = "kinematic"
-
-    def __init__(self, config: GameConfig, params: PhysicsParams, rng: np.random.Generator):
-        super().__init__(config)
-        pos = params.start_position_jitter / METRES_PER_UNIT
-        self._sigma = np.array([pos, pos, params.start_heading_jitter] * 2)
-        self.rng = rng
-
-    def use_rng(self, rng: np.random.Generator) -> None:
-        """Draw the start jitter from ``rng`` from the next game on."""
-        self.rng = rng
-
-    def reset(self, invader: Pose, guard: Pose) -> Observation:
-        start = np.array([*invader, *guard], dtype=np.float64)
-        if np.any(self._sigma > 0.0):
-            start = start + self.rng.standard_normal(6) * self._sigma
-        ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
-        return super().reset(Pose(ix, iy, iphi), Pose(gx, gy, gphi))
-
-
-def make_backend(config: SessionConfig, rng: np.random.Generator) -> Backend:
+def session_backend(config: SessionConfig, rng: np.random.Generator) -> Backend:
     """The session's backend, drawing its start jitter (and tracker noise) from ``rng``."""
-    if config.backend == "physics":
-        return PhysicsBackend(config.game, config.physics, rng=rng)
-    return JitteredKinematicBackend(config.game, config.physics, rng)
+    return make_backend(
+        config.backend, config.game, rng=rng, params=config.physics, start_jitter=True
+    )
 
 
 @dataclass
@@ -391,7 +343,7 @@ def run_session(
     """Play (or, with ``resume``, continue) an online session into directory ``out``.
 
     ``world`` builds the backend from the session's config and world generator instead of
-    :func:`make_backend` (a study wraps it to check every game); it must play the same games.
+    :func:`session_backend` (a study wraps it to check every game); it must play the same games.
 
     A new session refuses a directory that already holds a session's files; ``resume``
     refuses a directory without a checkpoint, a corrupt or truncated checkpoint and one whose
@@ -426,7 +378,7 @@ def run_session(
         if progress is not None:
             progress(state.done, config.games, _running(state.log))
         if state.done < config.games:
-            summary = _play(config, out, state, progress, views, world or make_backend)
+            summary = _play(config, out, state, progress, views, world or session_backend)
         write_figures(out, config, state.log, state.last_game, **views)
     return SessionResult(config, state.q, state.log, state.last_game, summary, out)
 
@@ -703,7 +655,7 @@ def evaluate_qtable(table: QTable, config: SessionConfig, games: int = 10) -> np
     table left unchanged. Its random streams are SeedSequence(seed) child 2, apart from the
     session's. The mean is the ``reference_level`` of :func:`run_session`.
     """
-    _check_int("games", games, 1)
+    check_int("games", games, 1)
     if table.defuzz != config.fql.defuzz:
         raise ConfigError(
             f"table: trained with defuzz={table.defuzz!r}, the session uses {config.fql.defuzz!r}"
@@ -722,9 +674,9 @@ def evaluate_on_setup(
     """``table`` played greedily for ``games`` games on the setup of ``config``.
 
     Backend, guard, starts and jitter as the session would have them; ``world`` builds the
-    backend instead of :func:`make_backend` (a study wraps it to check every game).
+    backend instead of :func:`session_backend` (a study wraps it to check every game).
     """
-    build = world or make_backend
+    build = world or session_backend
     return evaluate_table(
         table,
         config.guard,
@@ -738,16 +690,14 @@ def evaluate_on_setup(
 
 
 __all__ = [
-    "BACKENDS",
-    "JitteredKinematicBackend",
     "SessionConfig",
     "SessionResult",
     "evaluate_on_setup",
     "evaluate_qtable",
     "load_init_table",
     "load_session_config",
-    "make_backend",
     "read_checkpoint",
     "run_session",
+    "session_backend",
     "session_summary",
 ]

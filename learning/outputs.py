@@ -26,8 +26,9 @@ import numpy as np
 from learning.qtable import QTable, save_qtable
 from learning.study import StudyConfig, StudyResult
 from sim import atomic
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
 from sim.rules import OUTCOME_NAMES
+from sim.validate import ConfigError
 
 MARKER = "study.json"
 _OWN_FILES = (

@@ -20,7 +20,8 @@ import numpy as np
 from learning.fql import DEFUZZ, FQLConfig, FQLInvader, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from sim import atomic
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
+from sim.validate import ConfigError
 
 SCHEMA_VERSION = 1
 """Version of the file layout; bumped when it changes incompatibly."""

@@ -45,7 +45,7 @@ from learning.online_outputs import (
 from learning.pool import run_tasks
 from learning.stats import format_interval, mean_interval
 from sim import atomic
-from sim.config import ConfigError, brief_differences, difference_lines
+from sim.validate import ConfigError, brief_differences, difference_lines
 
 MARKER = "replicates.json"
 SESSIONS_CSV = "sessions.csv"

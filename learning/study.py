@@ -25,12 +25,15 @@ from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.kernel import CompiledGames
 from learning.qtable import QTable
-from sim.backend import BACKENDS, Backend, KinematicBackend, make_backend
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
+from sim.backend import Backend, KinematicBackend
+from sim.backends import BACKENDS, make_backend
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import play_game
 from sim.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
 from sim.record import GameRecord
 from sim.rules import OUTCOME_NAMES
+from sim.starts import TrainingRegion
+from sim.validate import ConfigError
 
 REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
 """Invader start of the reach test (paper Fig. 11) [units]; the guard starts at (5, 25)."""
@@ -40,29 +43,6 @@ _WORLD_STREAM = 1 << 20
 """Spawn index of a physics simulation's world stream (far from any index a study uses)."""
 REACH_TEST_SEED = 0
 """Seed of the reach test's tie-breaking: the same as ``territory play``'s default."""
-
-
-@dataclass(frozen=True)
-class TrainingRegion:
-    """Where training games start (paper 6, Fig. 7) [units]; both headings are 0."""
-
-    invader_x: tuple[float, float] = (6.0, 10.0)
-    invader_y: tuple[float, float] = (6.0, 15.0)
-    guard_x: tuple[float, float] = (0.0, 10.0)
-    guard_y: tuple[float, float] = (20.0, 30.0)
-
-    def draw(self, rng: np.random.Generator) -> tuple[Pose, Pose]:
-        """Uniform random starts: invader x, y, then guard x, y (four ``rng.random()`` draws)."""
-        ix = _uniform(rng, self.invader_x)
-        iy = _uniform(rng, self.invader_y)
-        gx = _uniform(rng, self.guard_x)
-        gy = _uniform(rng, self.guard_y)
-        return Pose(ix, iy, 0.0), Pose(gx, gy, 0.0)
-
-
-def _uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
-    lo, hi = bounds
-    return lo + (hi - lo) * rng.random()
 
 
 @dataclass(frozen=True)

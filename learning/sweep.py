@@ -75,9 +75,10 @@ import numpy as np
 from learning.online import ONLINE_SCHEDULES
 from learning.online_outputs import LAST_N
 from learning.study import PRESETS
-from sim.config import ConfigError, GameConfig, difference_lines, is_number
+from sim.config import GameConfig
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.policies import GUARDS
+from sim.validate import ConfigError, difference_lines, is_number
 
 try:
     import tomllib
@@ -624,7 +625,7 @@ def physics_params(params: dict[str, Any], floor_friction: float | None = None) 
     On the kinematic backend only the start jitter matters (the sessions' jittered kinematic
     model); the rest stays at the defaults.
     """
-    from sim.tracker import TrackerParams
+    from sim.physics.tracker import TrackerParams
 
     jitter = {
         "start_position_jitter": params["start_position_jitter"],

@@ -6,7 +6,7 @@ from the driver. It returns one row per game (:data:`ROW_FIELDS`), or the reason
 the driver stores rows as each cell finishes.
 
 - **frozen**: :func:`learning.evaluate.evaluate_table` plays the table greedily (paper 7.1)
-  on the same backend an online session uses (:func:`learning.online.make_backend`: the
+  on the same backend an online session uses (:func:`learning.online.session_backend`: the
   physics robots, or the kinematic model with the same start jitter). Without a traction
   drop the cell is exactly ``territory evaluate --seed SEED`` on that setup.
 - **online**: :func:`learning.online.run_session` from a zero table (paper 7.2) or, with
@@ -39,9 +39,9 @@ from learning.online import SessionConfig, run_session
 from learning.qtable import QTable, save_qtable
 from learning.sweep import Cell, game_config, physics_params
 from sim.backend import Backend, Observation
-from sim.config import ConfigError
 from sim.policies import Pose
 from sim.record import GameRecord
+from sim.validate import ConfigError
 
 ROW_FIELDS = (
     "game",
@@ -216,7 +216,7 @@ def _frozen(task: CellTask) -> list[dict[str, Any]]:
         config = _session_config(task, games, seed, friction)
 
         def world(cfg: SessionConfig, rng: np.random.Generator, first=first) -> CheckedBackend:
-            return CheckedBackend(online.make_backend(cfg, rng), task.max_tilt_deg, first)
+            return CheckedBackend(online.session_backend(cfg, rng), task.max_tilt_deg, first)
 
         evaluation = online.evaluate_on_setup(table, config, games, seed, world)
         for k, record in enumerate(evaluation.records):
@@ -279,7 +279,7 @@ def _online(task: CellTask) -> list[dict[str, Any]]:
                 config,
                 out,
                 world=lambda cfg, rng, first=first: CheckedBackend(
-                    online.make_backend(cfg, rng), task.max_tilt_deg, first
+                    online.session_backend(cfg, rng), task.max_tilt_deg, first
                 ),
             )
             for row in result.log:

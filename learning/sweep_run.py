@@ -41,7 +41,7 @@ from learning.qtable import QTable, load_qtable, save_qtable
 from learning.sweep import StudySpec, spec_differences
 from learning.sweep_cells import CellResult, CellTask, run_cell
 from sim import atomic
-from sim.config import ConfigError, brief_differences
+from sim.validate import ConfigError, brief_differences
 
 EXECUTORS = ("process", "ray", "inline")
 """Ways to run the cells (the command line offers ``process`` and ``ray``)."""

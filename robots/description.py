@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from robots import urdf_path
-from sim.config import ConfigError
+from sim.validate import ConfigError
 
 BASE_LINK = "base_link"
 """The chassis link; its pose is the robot's pose."""

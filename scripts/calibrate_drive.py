@@ -18,13 +18,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from sim.calibration import measure_turn
 from sim.config import GameConfig
 from sim.physics import (
     DEFAULT_WHEEL_SEPARATION,
     UNCALIBRATED_WHEEL_SEPARATION,
     PhysicsParams,
 )
+from sim.physics.calibration import measure_turn
 
 OMEGA = 0.5
 """Commanded turn rate [rad/s] (the game's only non-zero magnitude)."""

@@ -31,10 +31,10 @@ import numpy as np
 from robots import urdf_path
 from robots.description import TYRE_COLLISION
 from sim.backend import KinematicBackend
-from sim.calibration import measure_turn
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.game import play_game
 from sim.physics import PhysicsBackend, PhysicsParams, WetPatch
+from sim.physics.calibration import measure_turn
 from sim.policies import FixedInvader, Guard, Pose
 
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)

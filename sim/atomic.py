@@ -79,7 +79,7 @@ def exclusive_dir(directory: Path, what: str) -> Iterator[None]:
     A second process that tries to run ``what`` (a session, a study) there gets a
     :class:`sim.config.ConfigError` instead of writing alongside the first.
     """
-    from sim.config import ConfigError
+    from sim.validate import ConfigError
 
     if fcntl is None:  # pragma: no cover - not POSIX: no protection
         yield

@@ -1,4 +1,4 @@
-"""The backend interface and its first implementation, the ideal kinematic model.
+"""The backend interface and the ideal kinematic model (:mod:`sim.backends` builds any by name).
 
 A backend owns the world: it places both players, advances them by one control period from
 their turn-rate commands, and reports their poses. The game rules (termination, payoff) and
@@ -11,9 +11,10 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
 from sim.kinematics import euler_step
 from sim.policies import GameState, Pose
+from sim.starts import start_jitter
 
 
 class Observation(NamedTuple):
@@ -77,31 +78,33 @@ class KinematicBackend:
         self._state = None
 
 
-BACKENDS = ("kinematic", "physics")
-"""Names of the backends :func:`make_backend` builds."""
+class JitteredKinematicBackend(KinematicBackend):
+    """The kinematic model with the lab's start placement error (as the physics backend has).
 
-
-def make_backend(
-    name: str,
-    config: GameConfig | None = None,
-    *,
-    rng: np.random.Generator | None = None,
-    params: object | None = None,
-    gui: bool = False,
-) -> Backend:
-    """Build a backend by name.
-
-    ``kinematic`` ignores ``rng``, ``params`` and ``gui``. ``physics`` needs ``rng`` (start
-    jitter, tracker noise) and takes a :class:`sim.physics.PhysicsParams` (default: the
-    calibrated lab); PyBullet is imported only then.
+    ``reset`` adds Gaussian noise to the start poses: ``position_jitter`` [units] on each
+    coordinate and ``heading_jitter`` [rad] on each heading, drawn from ``rng`` by
+    :func:`sim.starts.start_jitter`, as the physics backend draws it (no draw when both are 0).
     """
-    config = config or GameConfig()
-    if name == "kinematic":
-        return KinematicBackend(config)
-    if name == "physics":
-        from sim.physics import PhysicsBackend
 
-        if rng is None:
-            raise ConfigError("rng: the physics backend needs a numpy.random.Generator")
-        return PhysicsBackend(config, params, rng=rng, gui=gui)  # type: ignore[arg-type]
-    raise ConfigError(f"backend: must be one of {', '.join(BACKENDS)}, got {name!r}")
+    def __init__(
+        self,
+        config: GameConfig,
+        position_jitter: float,
+        heading_jitter: float,
+        rng: np.random.Generator,
+    ) -> None:
+        super().__init__(config)
+        self._jitter = (position_jitter, heading_jitter)
+        self.rng = rng
+
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Draw the start jitter from ``rng`` from the next game on."""
+        self.rng = rng
+
+    def reset(self, invader: Pose, guard: Pose) -> Observation:
+        start = np.array([*invader, *guard], dtype=np.float64)
+        noise = start_jitter(self.rng, *self._jitter)
+        if noise is not None:
+            start = start + noise
+        ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
+        return super().reset(Pose(ix, iy, iphi), Pose(gx, gy, gphi))

@@ -21,14 +21,10 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from sim import atomic
-from sim.config import (
-    DEFAULT_GUARD_START,
-    DEFAULT_INVADER_START,
-    ConfigError,
-    GameConfig,
-)
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.policies import FIXED_INVADERS, GUARDS, Pose
 from sim.rules import check_starts
+from sim.validate import ConfigError
 
 
 class UsageError(Exception):
@@ -106,7 +102,7 @@ def _separation(text: str) -> float:
 
 
 def _add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
-    from sim.backend import BACKENDS
+    from sim.backends import BACKENDS
 
     g = p.add_argument_group("backend (the physics options apply to --backend physics)")
     g.add_argument(
@@ -301,7 +297,7 @@ def _add_play(sub: argparse._SubParsersAction) -> None:
 def _run_play(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from sim.backend import make_backend
+    from sim.backends import make_backend
     from sim.game import play_game
     from sim.plotting import plot_game
     from sim.policies import Guard
@@ -342,7 +338,7 @@ def _run_play(args: argparse.Namespace) -> int:
     record.to_csv(files["record"])
     plot_game(record, config, files["plot"], title=f"{args.invader} invader vs {args.guard} guard")
     if args.record is not None:
-        from sim.render import record_gif
+        from sim.physics.view import record_gif
 
         record_gif(record, args.record, config, params)
     atomic.write_json(files["summary"], summary)

@@ -8,10 +8,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from numba.extending import register_jitable
+
+from sim.validate import ConfigError
 
 METRES_PER_UNIT: float = 8.3 / 30.0
 """Length of one game unit in the lab [m/unit] (30 units = 8.3 m, paper 7)."""
@@ -21,15 +23,6 @@ INVADER_SPEED_MPS: float = 0.35
 
 GUARD_SPEED_RATIO: float = 1.2
 """Guard speed over invader speed [-]: the guard is 20 % faster (paper 3, eq. 15)."""
-
-
-class ConfigError(ValueError):
-    """A configuration value is out of its allowed range; the message names the field."""
-
-
-def is_number(value: object) -> bool:
-    """``value`` is a finite int or float (not a bool): what a numeric setting accepts."""
-    return isinstance(value, (int, float)) and not isinstance(value, bool) and math.isfinite(value)
 
 
 class KernelParams(NamedTuple):
@@ -122,49 +115,6 @@ class GameConfig:
             dt=self.dt,
             max_steps=self.max_steps,
         )
-
-
-MISSING = object()
-"""Stands for a key one side of :func:`config_differences` does not have."""
-
-
-def config_differences(stored: Any, requested: Any) -> list[tuple[tuple[str, ...], Any, Any]]:
-    """The leaves where two JSON-ready configs differ: ``(key path, stored, requested)``.
-
-    Keys are visited in first-seen order; a key only one side has gives :data:`MISSING` on
-    the other. Callers word the differences for their users.
-    """
-    out: list[tuple[tuple[str, ...], Any, Any]] = []
-
-    def walk(a: Any, b: Any, path: tuple[str, ...]) -> None:
-        if isinstance(a, dict) and isinstance(b, dict):
-            for key in dict.fromkeys([*a, *b]):
-                walk(a.get(key, MISSING), b.get(key, MISSING), (*path, str(key)))
-        elif a is MISSING or b is MISSING or a != b:
-            out.append((path, a, b))
-
-    walk(stored, requested, ())
-    return out
-
-
-def difference_lines(stored: Any, requested: Any, what: str = "settings") -> list[str]:
-    """:func:`config_differences` in words: ``key.path: stored -> requested`` per leaf.
-
-    A key only one side has is ``only in the new WHAT`` or ``only in the stored WHAT``.
-    """
-    lines = []
-    for path, a, b in config_differences(stored, requested):
-        name = ".".join(path)
-        if a is MISSING or b is MISSING:
-            lines.append(f"{name}: only in the {'new' if a is MISSING else 'stored'} {what}")
-        else:
-            lines.append(f"{name}: {a!r} -> {b!r}")
-    return lines
-
-
-def brief_differences(lines: list[str], most: int = 4) -> str:
-    """The first ``most`` of :func:`difference_lines`, joined for a one-line message."""
-    return "; ".join(lines[:most]) + ("; ..." if len(lines) > most else "")
 
 
 DEFAULT_INVADER_START: tuple[float, float] = (5.0, 5.0)

@@ -56,14 +56,14 @@ except ImportError as err:  # pragma: no cover - exercised by a test that hides 
 
 from learning.fql import position_reward
 from learning.fuzzy import ACTIONS, DISTANCE_CENTRES, fuzzy_inputs
-from learning.study import TrainingRegion
-from sim.backend import Observation, make_backend
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, ConfigError, GameConfig
+from sim.backend import Observation
+from sim.backends import make_backend
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.env_view import PlotWindow, require_display
 from sim.geometry import wrap_angle
 from sim.kinematics import steer
+from sim.physics.view import TopDownView
 from sim.policies import GUARDS, GameState, guard_heading
-from sim.render import TopDownView
 from sim.rules import (
     OUTCOME_NAMES,
     RUNNING,
@@ -72,6 +72,8 @@ from sim.rules import (
     outcome_after_step,
     payoff,
 )
+from sim.starts import TrainingRegion
+from sim.validate import ConfigError
 
 ENV_ID = "GuardingTerritory-v0"
 """Gymnasium id of :class:`GuardingTerritoryEnv`."""

@@ -32,7 +32,6 @@ except ImportError as err:  # pragma: no cover - exercised by a test that hides 
         "sim.pz_env needs the optional PettingZoo dependency: pip install .[gym]"
     ) from err
 
-from learning.study import TrainingRegion
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.envs import (
     ACTION_KINDS,
@@ -49,6 +48,7 @@ from sim.envs import (
     viewer,
     with_time_limit,
 )
+from sim.starts import TrainingRegion
 
 PZ_NAME = "guarding_territory_v0"
 """PettingZoo name of :class:`GuardingTerritoryParallelEnv`."""

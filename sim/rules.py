@@ -6,9 +6,10 @@ import math
 
 from numba.extending import register_jitable
 
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
 from sim.geometry import distance
 from sim.policies import Pose
+from sim.validate import ConfigError
 
 RUNNING = 0
 CAPTURED = 1

@@ -21,7 +21,8 @@ from learning.fql import (
     top_up,
 )
 from learning.fuzzy import default_rule_base
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
+from sim.validate import ConfigError
 
 RB = default_rule_base()
 P = GameConfig().kernel()

@@ -21,10 +21,11 @@ from learning.online import SessionConfig, evaluate_qtable, load_session_config,
 from learning.online_outputs import CHECKPOINT, GAME_COLUMNS, OWN_FILES, session_summary
 from learning.qtable import QTable, load_qtable, save_qtable
 from sim.backend import KinematicBackend
-from sim.config import METRES_PER_UNIT, ConfigError, GameConfig
+from sim.config import METRES_PER_UNIT, GameConfig
 from sim.game import play_game
 from sim.physics import PhysicsParams, WetPatch
 from sim.policies import Guard, Pose
+from sim.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 KILL_GAMES = 70  # about 4 s of kinematic games: long enough to be killed mid-session
@@ -350,7 +351,7 @@ def test_config_round_trip():
     )
     assert SessionConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
     assert cfg.factors(0) == cfg.factors(7) == cfg.fql.factors(400)
-    with pytest.raises(ConfigError, match="unknown field"):
+    with pytest.raises(ConfigError, match="unknown key"):
         SessionConfig.from_dict({**cfg.to_dict(), "gmaes": 3})
 
 

@@ -8,9 +8,7 @@ import numpy as np
 import pytest
 
 from sim.backend import KinematicBackend
-from sim.calibration import measure_turn
-from sim.config import METRES_PER_UNIT, ConfigError, GameConfig
-from sim.drive import wheel_speeds
+from sim.config import METRES_PER_UNIT, GameConfig
 from sim.game import play_game
 from sim.physics import (
     DEFAULT_WHEEL_SEPARATION,
@@ -19,8 +17,11 @@ from sim.physics import (
     PhysicsParams,
     WetPatch,
 )
+from sim.physics.calibration import measure_turn
+from sim.physics.drive import wheel_speeds
+from sim.physics.tracker import TrackerParams
 from sim.policies import FixedInvader, Guard, Pose
-from sim.tracker import TrackerParams
+from sim.validate import ConfigError
 
 C = GameConfig()
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
@@ -305,7 +306,7 @@ def test_step_before_reset_is_an_error():
 
 
 def test_importing_pybullet_keeps_stdout_and_stderr_clean():
-    code = "from sim.physics import import_pybullet; import_pybullet(); print('ok')"
+    code = "from sim.physics.world import import_pybullet; import_pybullet(); print('ok')"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout == "ok\n"
     assert "build time" not in done.stderr

@@ -11,7 +11,7 @@ from robots.description import (
     RIGHT_WHEEL_JOINTS,
     load_description,
 )
-from sim.config import ConfigError
+from sim.validate import ConfigError
 
 URDF = urdf_path()
 

@@ -8,9 +8,9 @@ from sim.backend import KinematicBackend
 from sim.config import GameConfig
 from sim.game import play_game
 from sim.physics import PhysicsBackend, PhysicsParams, WetPatch
+from sim.physics.view import record_gif
 from sim.policies import FixedInvader, Guard, Pose
 from sim.record import GameRecord
-from sim.render import record_gif
 
 C = GameConfig()
 

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from sim.config import ConfigError
-from sim.tracker import Tracker, TrackerParams
+from sim.physics.tracker import Tracker, TrackerParams
+from sim.validate import ConfigError
 
 POSE = (1.0, 2.0, 0.5, 3.0, 4.0, -1.0)
 

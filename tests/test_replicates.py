@@ -28,7 +28,7 @@ from learning.qtable import QTable, save_qtable
 from learning.replicates import replicate_seeds, run_replicates, session_dir
 from learning.stats import mean_interval
 from sim.cli import main
-from sim.config import ConfigError
+from sim.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 CONFIG = SessionConfig(backend="kinematic", games=5, seed=3)

@@ -5,10 +5,11 @@ import math
 import pytest
 
 from sim.backend import KinematicBackend
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
 from sim.game import play_game
 from sim.policies import FixedInvader, Guard, Pose
 from sim.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, outcome_after_step, payoff
+from sim.validate import ConfigError
 
 P = GameConfig().kernel()
 

@@ -25,9 +25,10 @@ from learning.sweep_cells import CheckedBackend, GameCheckError, check_record
 from learning.sweep_run import run_sweep
 from sim.backend import KinematicBackend, Observation
 from sim.cli import main
-from sim.config import ConfigError, GameConfig
+from sim.config import GameConfig
 from sim.policies import GameState, Pose
 from sim.record import GameRecord
+from sim.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -333,14 +334,14 @@ def test_cells_are_the_sessions_and_evaluations_they_claim(tiny):
     assert [float(r["payoff"]) for r in table if r["cell"] == "2"] == list(session.payoffs)
     frozen = spec.cells[4]
     assert frozen.measure == "frozen" and frozen.params["guard"] == "irrational"
-    from learning.online import make_backend
+    from learning.online import session_backend
 
     evaluation = evaluate_table(
         load_qtable(out / "qtables" / "irrational.npz"),
         "irrational",
         games=3,
         seed=frozen.seed,
-        world=lambda rng: make_backend(config, rng),
+        world=lambda rng: session_backend(config, rng),
     )
     assert [float(r["payoff"]) for r in table if r["cell"] == "4"] == list(evaluation.payoffs)
 

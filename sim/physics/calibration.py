@@ -14,8 +14,9 @@ from dataclasses import dataclass, replace
 
 from robots.description import RobotDescription, load_description
 from sim.config import METRES_PER_UNIT, GameConfig
-from sim.drive import WheelDrive
-from sim.physics import PhysicsParams, build_world, import_pybullet, quiet_output
+from sim.physics import PhysicsParams
+from sim.physics.drive import WheelDrive
+from sim.physics.world import build_world, heading_from_quaternion, import_pybullet, quiet_output
 
 SETTLE_S = 2.0
 """Time left out before the yaw rate is averaged [s] (the start transient)."""
@@ -83,14 +84,12 @@ def measure_turn(
             for _ in range(params.substeps):
                 pb.stepSimulation(physicsClientId=client)
             (x, y, _), q = pb.getBasePositionAndOrientation(world.invader, physicsClientId=client)
-            yaw = pb.getEulerFromQuaternion(q)[2]
-            if previous is not None:
-                heading += (yaw - previous[2] + math.pi) % (2 * math.pi) - math.pi
-                if k >= settle:
-                    path += math.hypot(x - previous[0], y - previous[1])
+            heading = heading_from_quaternion(q, heading)
+            if previous is not None and k >= settle:
+                path += math.hypot(x - previous[0], y - previous[1])
             if k == settle - 1:
                 phi0 = heading
-            previous = (x, y, yaw)
+            previous = (x, y)
         elapsed = window * config.dt
         return TurnMeasurement(
             speed=speed,

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.config import ConfigError
+from sim.validate import ConfigError
 
 NOISE_BLOCK = 1024
 """Control periods of noise drawn from the generator at a time (one call, not one per step)."""

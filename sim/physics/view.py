@@ -16,7 +16,8 @@ import numpy as np
 from robots.description import load_description
 from sim.atomic import atomic_path
 from sim.config import METRES_PER_UNIT, GameConfig
-from sim.physics import PhysicsParams, build_world, import_pybullet, quiet_output, yaw_quaternion
+from sim.physics import PhysicsParams
+from sim.physics.world import build_world, import_pybullet, quiet_output, yaw_quaternion
 from sim.policies import GameState, Pose
 from sim.record import GameRecord
 

@@ -1,0 +1,52 @@
+"""The backends by name: the one place a backend is built.
+
+``kinematic`` is the ideal model (:class:`sim.backend.KinematicBackend`); ``physics`` the two
+robots in PyBullet (:class:`sim.physics.PhysicsBackend`, imported only when asked for).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sim.backend import Backend, JitteredKinematicBackend, KinematicBackend
+from sim.config import METRES_PER_UNIT, GameConfig
+from sim.physics.params import PhysicsParams
+from sim.validate import ConfigError, check_choice
+
+BACKENDS = ("kinematic", "physics")
+"""Names of the backends :func:`make_backend` builds."""
+
+
+def make_backend(
+    name: str,
+    config: GameConfig | None = None,
+    *,
+    rng: np.random.Generator | None = None,
+    params: PhysicsParams | None = None,
+    gui: bool = False,
+    start_jitter: bool = False,
+) -> Backend:
+    """Build a backend by name.
+
+    ``physics`` needs ``rng`` (start jitter, tracker noise) and takes ``params`` (default: the
+    calibrated lab); PyBullet is imported only then. ``kinematic`` ignores ``gui`` and, unless
+    ``start_jitter``, ``rng`` and ``params``; with ``start_jitter`` it adds the start placement
+    error of ``params`` (converted to units), drawn from ``rng``, as the physics backend does.
+    """
+    config = config or GameConfig()
+    check_choice("backend", name, BACKENDS)
+    if name == "kinematic" and not start_jitter:
+        return KinematicBackend(config)
+    if rng is None:
+        raise ConfigError(f"rng: the {name} backend needs a numpy.random.Generator")
+    params = params or PhysicsParams()
+    if name == "kinematic":
+        return JitteredKinematicBackend(
+            config,
+            params.start_position_jitter / METRES_PER_UNIT,
+            params.start_heading_jitter,
+            rng,
+        )
+    from sim.physics.backend import PhysicsBackend
+
+    return PhysicsBackend(config, params, rng=rng, gui=gui)

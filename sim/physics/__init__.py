@@ -1,0 +1,38 @@
+"""The physics backend: two Husky-like robots in PyBullet (docs/rules.md §4, docs/physics.md).
+
+- :mod:`sim.physics.params`: :class:`PhysicsParams`, everything physical but the robot.
+- :mod:`sim.physics.world`: building the PyBullet world; PyBullet plumbing.
+- :mod:`sim.physics.backend`: :class:`PhysicsBackend`, the game's backend on that world.
+- :mod:`sim.physics.drive`: the wheel-velocity controller of a skid-steer robot.
+- :mod:`sim.physics.tracker`: the motion-capture stand-in the players see the world through.
+- :mod:`sim.physics.calibration`: measuring the yaw rate the drive really reaches.
+- :mod:`sim.physics.view`: top-down camera images and GIFs of a game.
+
+PyBullet itself is imported only when a world is built.
+"""
+
+from __future__ import annotations
+
+from sim.physics.backend import PhysicsBackend
+from sim.physics.params import (
+    DEFAULT_SUBSTEPS,
+    DEFAULT_WHEEL_SEPARATION,
+    ROBOT_CONTACT,
+    UNCALIBRATED_WHEEL_SEPARATION,
+    PhysicsParams,
+    WetPatch,
+    check_patches,
+)
+from sim.physics.tracker import TrackerParams
+
+__all__ = [
+    "DEFAULT_SUBSTEPS",
+    "DEFAULT_WHEEL_SEPARATION",
+    "ROBOT_CONTACT",
+    "UNCALIBRATED_WHEEL_SEPARATION",
+    "PhysicsBackend",
+    "PhysicsParams",
+    "TrackerParams",
+    "WetPatch",
+    "check_patches",
+]
