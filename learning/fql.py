@@ -16,10 +16,10 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
-from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules, fuzzy_inputs
+from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
 from sim import jit
 from sim.config import GameConfig, KernelParams, kernel_params_from
-from sim.geometry import distance
+from sim.inputs import position_reward, state_inputs
 from sim.kinematics import steer
 from sim.policies import GameState
 from sim.validate import ConfigError
@@ -272,41 +272,6 @@ def greedy_value(q: np.ndarray, idx: np.ndarray, w: np.ndarray, n: int) -> float
 
 
 @register_jitable
-def reward(d_it0: float, d_it1: float, d_ig0: float, d_ig1: float, k: float, j: float) -> float:
-    """``r = K (d_IT(t) - d_IT(t+1)) - J (d_IG(t) - d_IG(t+1))`` (eq. 12); distances [units]."""
-    return k * (d_it0 - d_it1) - j * (d_ig0 - d_ig1)
-
-
-@register_jitable
-def position_reward(
-    ix0: float,
-    iy0: float,
-    gx0: float,
-    gy0: float,
-    ix1: float,
-    iy1: float,
-    gx1: float,
-    gy1: float,
-    tx: float,
-    ty: float,
-    k: float,
-    j: float,
-) -> float:
-    """:func:`reward` of a step, from positions [units].
-
-    Invader and guard at ``t`` (``0``) and ``t + 1`` (``1``); territory centre ``(tx, ty)``.
-    """
-    return reward(
-        distance(ix0, iy0, tx, ty),
-        distance(ix1, iy1, tx, ty),
-        distance(ix0, iy0, gx0, gy0),
-        distance(ix1, iy1, gx1, gy1),
-        k,
-        j,
-    )
-
-
-@register_jitable
 def fql_act(
     q: np.ndarray,
     rb: RuleBase,
@@ -327,7 +292,7 @@ def fql_act(
     """
     n = fired
     if n < 0:
-        theta, d1, d2 = fuzzy_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
+        theta, d1, d2 = state_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
         n = fire_rules(theta, d1, d2, rb, ws.idx, ws.w)
     heading, q_taken = act_on_rules(q, rb, f, ws, n)
     return n, heading, q_taken
@@ -371,7 +336,7 @@ def fql_learn(
     q_next = 0.0
     m = -1
     if not done:
-        theta, d1, d2 = fuzzy_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
+        theta, d1, d2 = state_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
         m = fire_rules(theta, d1, d2, rb, ws.idx_next, ws.w_next)
         q_next = greedy_value(q, ws.idx_next, ws.w_next, m)
     update_rules(q, f, ws, n, q_taken, r, q_next)

@@ -1,9 +1,10 @@
-"""Fuzzy inputs, triangular partitions and the 225-rule base (paper 4.1, eq. 5; docs/rules.md §3).
+"""Triangular partitions and the 225-rule base (paper 4.1, eq. 5; docs/rules.md §3).
 
-Inputs ``x = (theta, d1, d2)``: the line-of-sight angle to the territory in ``[0, 2 pi)`` and
-the Manhattan components of the invader-guard offset, clipped to the outer set centres.
-Each input has a triangular partition of unity; at most two sets fire per input, so at most
-``2^3 = 8`` of the 225 rules fire, and only those are evaluated (:func:`fire_rules`).
+The inputs ``x = (theta, d1, d2)`` are the game's (:func:`sim.inputs.state_inputs`): the
+line-of-sight angle to the territory in ``[0, 2 pi)`` and the Manhattan components of the
+invader-guard offset, clipped to the outer set centres. Each input has a triangular partition
+of unity; at most two sets fire per input, so at most ``2^3 = 8`` of the 225 rules fire, and
+only those are evaluated (:func:`fire_rules`).
 :func:`firing_strengths_dense` is the plain 225-rule form the tests compare against.
 """
 
@@ -15,12 +16,15 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
+from sim.inputs import D_LIMIT, HEADINGS
+
 THETA_CENTRES: tuple[float, ...] = tuple(k * math.pi / 4.0 for k in range(9))
 """Centres of the 9 angle sets ZE, SS, SM, SL, MS, MM, ML, LS, LM [rad] (paper 4.1)."""
-DISTANCE_CENTRES: tuple[float, ...] = (-20.0, -10.0, 0.0, 10.0, 20.0)
-"""Centres of the 5 sets LN, SN, ZE, SP, LP of d1 and d2 [units] (paper 4.1)."""
-ACTIONS: tuple[float, ...] = tuple(k * math.pi / 4.0 for k in (-3, -2, -1, 0, 1, 2, 3, 4))
-"""The action set A: desired global headings [rad] (paper 4.2)."""
+DISTANCE_CENTRES: tuple[float, ...] = (-D_LIMIT, -D_LIMIT / 2, 0.0, D_LIMIT / 2, D_LIMIT)
+"""Centres of the 5 sets LN, SN, ZE, SP, LP of d1 and d2 [units] (paper 4.1): -20 to 20, the
+outer ones at the inputs' clip."""
+ACTIONS: tuple[float, ...] = HEADINGS
+"""The action set A: the eight desired global headings [rad] (paper 4.2)."""
 MAX_FIRING = 8
 """At most this many rules fire at once (2 sets per input, 3 inputs)."""
 
@@ -53,23 +57,6 @@ def default_rule_base() -> RuleBase:
         d_centres=np.array(DISTANCE_CENTRES, dtype=np.float64),
         actions=np.array(ACTIONS, dtype=np.float64),
     )
-
-
-@register_jitable
-def fuzzy_inputs(
-    ix: float, iy: float, gx: float, gy: float, tx: float, ty: float, d_limit: float
-) -> tuple[float, float, float]:
-    """``(theta [rad], d1 [units], d2 [units])`` from the invader, guard and territory positions.
-
-    ``theta = atan2(y_T - y_I, x_T - x_I)`` in ``[0, 2 pi)``; ``d1 = x_G - x_I`` and
-    ``d2 = y_G - y_I`` clipped to ``[-d_limit, d_limit]`` (docs/rules.md §3).
-    """
-    theta = math.atan2(ty - iy, tx - ix)
-    if theta < 0.0:
-        theta += 2.0 * math.pi
-    d1 = min(max(gx - ix, -d_limit), d_limit)
-    d2 = min(max(gy - iy, -d_limit), d_limit)
-    return theta, d1, d2
 
 
 @register_jitable

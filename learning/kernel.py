@@ -23,12 +23,12 @@ from learning.fql import (
     fql_act,
     fql_learn,
     new_workspace,
-    position_reward,
     top_up,
 )
 from learning.fuzzy import RuleBase, default_rule_base
 from sim import jit
 from sim.config import GameConfig, KernelParams
+from sim.inputs import position_reward
 from sim.kinematics import euler_step, steer
 from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, guard_heading, pose_array
 from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer

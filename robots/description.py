@@ -26,7 +26,6 @@ from pathlib import Path
 import numpy as np
 
 from robots import urdf_path
-from sim.validate import ConfigError
 
 BASE_LINK = "base_link"
 """The chassis link; its pose is the robot's pose."""
@@ -40,6 +39,10 @@ RIGHT_WHEEL_JOINTS: tuple[str, str] = ("front_right_wheel_joint", "rear_right_wh
 """Wheel joints of the right side, front first."""
 
 _TOLERANCE = 1e-9  # [m]: left and right, front and rear must mirror each other exactly
+
+
+class DescriptionError(ValueError):
+    """A robot's URDF is missing, malformed or lacks what the simulation needs (named)."""
 
 
 @dataclass(frozen=True)
@@ -91,13 +94,13 @@ def load_description(
     """Read a robot description; ``None`` reads the packaged Husky URDF.
 
     With ``cache`` a description parsed before from the same bytes comes from the cache (see
-    the module docstring). Raises :class:`~sim.config.ConfigError` naming the file and what is
+    the module docstring). Raises :class:`DescriptionError` naming the file and what is
     missing or wrong.
     """
     file = Path(path) if path is not None else urdf_path()
     where = f"robot URDF {file}"
     if not file.is_file():
-        raise ConfigError(f"{where}: no such file")
+        raise DescriptionError(f"{where}: no such file")
     entry = _cache_entry(file.read_bytes()) if cache else None
     if entry is not None:
         stored = _read_cached(entry)
@@ -165,7 +168,7 @@ def _parse(file: Path, where: str) -> RobotDescription:
             str(file), build_scene_graph=False, load_meshes=False, load_collision_meshes=False
         ).robot
     except (ET.ParseError, ValueError, KeyError, TypeError, AttributeError) as err:
-        raise ConfigError(f"{where}: not a valid URDF ({type(err).__name__}: {err})") from err
+        raise DescriptionError(f"{where}: not a valid URDF ({type(err).__name__}: {err})") from err
     return _describe(robot, str(file), where)
 
 
@@ -173,10 +176,10 @@ def _describe(robot, file: str, where: str) -> RobotDescription:
     joints = {j.name: j for j in robot.joints}
     links = {link.name: link for link in robot.links}
     if BASE_LINK not in links:
-        raise ConfigError(f"{where}: no link named {BASE_LINK!r}")
+        raise DescriptionError(f"{where}: no link named {BASE_LINK!r}")
     chassis = _collision(links[BASE_LINK], CHASSIS_COLLISION, where)
     if chassis.geometry.box is None:
-        raise ConfigError(f"{where}: collision {CHASSIS_COLLISION!r} must be a <box>")
+        raise DescriptionError(f"{where}: collision {CHASSIS_COLLISION!r} must be a <box>")
     size = tuple(float(s) for s in chassis.geometry.box.size)
 
     origins = {}
@@ -186,28 +189,30 @@ def _describe(robot, file: str, where: str) -> RobotDescription:
     for name in LEFT_WHEEL_JOINTS + RIGHT_WHEEL_JOINTS:
         joint = joints.get(name)
         if joint is None:
-            raise ConfigError(f"{where}: no joint named {name!r} (found: {', '.join(joints)})")
+            raise DescriptionError(f"{where}: no joint named {name!r} (found: {', '.join(joints)})")
         if joint.type != "continuous":
-            raise ConfigError(f"{where}: joint {name!r} must be continuous, is {joint.type!r}")
+            raise DescriptionError(f"{where}: joint {name!r} must be continuous, is {joint.type!r}")
         if joint.limit is None or joint.limit.effort is None or joint.limit.velocity is None:
-            raise ConfigError(f"{where}: joint {name!r} needs <limit effort=... velocity=...>")
+            raise DescriptionError(f"{where}: joint {name!r} needs <limit effort=... velocity=...>")
         limits.add((float(joint.limit.effort), float(joint.limit.velocity)))
         origins[name] = np.asarray(joint.origin, dtype=float)[:3, 3]
         if joint.child not in links:
-            raise ConfigError(f"{where}: joint {name!r} names a missing link {joint.child!r}")
+            raise DescriptionError(f"{where}: joint {name!r} names a missing link {joint.child!r}")
         tyre = _collision(links[joint.child], TYRE_COLLISION, where)
         shape, radius = _tyre(tyre, joint.child, where)
         shapes.add(shape)
         radii.add(radius)
     if len(radii) != 1 or len(shapes) != 1 or len(limits) != 1:
-        raise ConfigError(f"{where}: all four wheels must share tyre shape, radius and limits")
+        raise DescriptionError(f"{where}: all four wheels must share tyre shape, radius and limits")
     (effort, velocity), radius = limits.pop(), radii.pop()
 
     fl, rl = (origins[n] for n in LEFT_WHEEL_JOINTS)
     fr, rr = (origins[n] for n in RIGHT_WHEEL_JOINTS)
     track, wheelbase = fl[1] - fr[1], fl[0] - rl[0]
     if abs((rl[1] - rr[1]) - track) > _TOLERANCE or abs((fr[0] - rr[0]) - wheelbase) > _TOLERANCE:
-        raise ConfigError(f"{where}: wheel joints must form a rectangle (front/rear, left/right)")
+        raise DescriptionError(
+            f"{where}: wheel joints must form a rectangle (front/rear, left/right)"
+        )
 
     mass = sum(link.inertial.mass for link in robot.links if link.inertial is not None)
     values = {
@@ -221,7 +226,7 @@ def _describe(robot, file: str, where: str) -> RobotDescription:
     }
     for label, value in values.items():
         if not (math.isfinite(value) and value > 0.0):
-            raise ConfigError(f"{where}: {label} must be > 0, got {value!r}")
+            raise DescriptionError(f"{where}: {label} must be > 0, got {value!r}")
     return RobotDescription(
         urdf_path=file,
         wheel_radius=radius,
@@ -241,7 +246,7 @@ def _collision(link, name: str, where: str):
     for collision in link.collisions:
         if collision.name == name:
             return collision
-    raise ConfigError(f"{where}: link {link.name!r} has no <collision name={name!r}>")
+    raise DescriptionError(f"{where}: link {link.name!r} has no <collision name={name!r}>")
 
 
 def _tyre(collision, link: str, where: str) -> tuple[str, float]:
@@ -250,4 +255,4 @@ def _tyre(collision, link: str, where: str) -> tuple[str, float]:
         return "sphere", float(geometry.sphere.radius)
     if geometry.cylinder is not None:
         return "cylinder", float(geometry.cylinder.radius)
-    raise ConfigError(f"{where}: link {link!r} tyre must be a <sphere> or <cylinder>")
+    raise DescriptionError(f"{where}: link {link!r} tyre must be a <sphere> or <cylinder>")

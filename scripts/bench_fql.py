@@ -19,17 +19,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from learning.study import StudyConfig, run_simulation, run_study
+from learning.training import TrainingConfig, run_simulation, run_training
 
 
-def _simulate(config: StudyConfig, engine: str, epochs: int):
+def _simulate(config: TrainingConfig, engine: str, epochs: int):
     seed = np.random.SeedSequence(config.seed).spawn(1)[0]
     return run_simulation(config, 0, seed, engine=engine, epochs=epochs)
 
 
 def run(epochs: int = 5, seconds: float = 2.0, study: bool = True) -> dict[str, float]:
     """Measure; return the figures."""
-    config = StudyConfig(guard="optimal")
+    config = TrainingConfig(guard="optimal")
     reference = _simulate(config, "compiled", epochs)  # also loads the compiled code
     steps = repeats = 0
     start = time.perf_counter()
@@ -55,7 +55,7 @@ def run(epochs: int = 5, seconds: float = 2.0, study: bool = True) -> dict[str, 
         "ratio": compiled / plain,
     }
     if study:
-        result = run_study(config)
+        result = run_training(config)
         total = sum(s.steps for s in result.simulations)
         figures.update(
             study_wall_s=result.wall_s,

@@ -29,10 +29,10 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
+from learning.experiments.study import parse_study
+from learning.experiments.study_run import run_study
 from learning.qtable import QTable, save_qtable
-from learning.study import preset, run_study
-from learning.sweep import parse_study
-from learning.sweep_run import run_sweep
+from learning.training import preset, run_training
 
 
 def study(qtable: Path, cells: int, games: int, time_limit: float, backend: str) -> dict:
@@ -70,7 +70,7 @@ def run(
     with tempfile.TemporaryDirectory(prefix="bench-sweep-") as tmp:
         root = Path(tmp)
         if backend == "physics":  # the frozen cells' table (the online cells start at zero)
-            trained = run_study(preset("paper", guard="optimal", runs=1, epochs=400), workers=1)
+            trained = run_training(preset("paper", guard="optimal", runs=1, epochs=400), workers=1)
             save_qtable(root / "table.npz", QTable(trained.simulations[0].q))
         spec = parse_study(study(root / "table.npz", cells, games, time_limit, backend), root=root)
         times: dict[int, list[float]] = {n: [] for n in workers}
@@ -81,7 +81,7 @@ def run(
             for n in workers:
                 out = root / f"workers-{n}-{k}"
                 start = time.perf_counter()
-                result = run_sweep(spec, out, executor="process", workers=n)
+                result = run_study(spec, out, executor="process", workers=n)
                 times[n].append(time.perf_counter() - start)
                 cells_phase[n].append(result.summary["timing"]["cells_wall_s"])
                 if not result.complete:

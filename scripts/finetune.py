@@ -15,12 +15,12 @@ import argparse
 import time
 from pathlib import Path
 
-from learning.evaluate import evaluate_table
-from learning.online import SessionConfig
-from learning.outputs import write_study
-from learning.replicates import run_replicates
-from learning.stats import format_interval, mean_interval
-from learning.study import preset, run_study
+from learning.experiments.evaluate import evaluate_table
+from learning.experiments.replicates import run_replicates
+from learning.experiments.session_config import SessionConfig
+from learning.experiments.stats import format_interval, mean_interval
+from learning.experiments.training_outputs import write_training
+from learning.training import preset, run_training
 from sim.physics import PhysicsParams
 
 WORLDS = {
@@ -44,8 +44,8 @@ def run(
     results = {}
     online_games = online_games or GAMES
     for guard in guards:
-        study = run_study(preset("paper", guard=guard, seed=seed, epochs=epochs))
-        train = write_study(study, out / f"train-{guard}")
+        study = run_training(preset("paper", guard=guard, seed=seed, epochs=epochs))
+        train = write_training(study, out / f"train-{guard}")
         table_path = train["qtables"][train["median_run"]]
         for w, (world, physics) in enumerate(WORLDS.items()):
             frozen = evaluate_table(

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import math
 
-from learning.study import REACH_TEST_INVADER, ne_benchmark
+from learning.training import REACH_TEST_INVADER, ne_benchmark
 from sim.backend import KinematicBackend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import play_game

@@ -15,11 +15,11 @@ import json
 import time
 from pathlib import Path
 
-from learning import sim_to_real as s2r
-from learning.outputs import write_study
-from learning.pool import run_tasks
-from learning.stats import format_interval
-from learning.study import preset, run_study
+from learning.experiments import sim_to_real as s2r
+from learning.experiments.pool import run_tasks
+from learning.experiments.stats import format_interval
+from learning.experiments.training_outputs import write_training
+from learning.training import preset, run_training
 
 PAPER = {
     ("optimal", "kinematic"): "4.43 (simulation)",
@@ -34,7 +34,7 @@ def trained(guard: str, given: Path | None, seed: int, out: Path, runs: int, epo
     if given is not None:
         return json.loads((given / "summary.json").read_text())
     config = preset("paper", guard=guard, seed=seed, runs=runs, epochs=epochs)
-    return write_study(run_study(config), out / f"train-{guard}")
+    return write_training(run_training(config), out / f"train-{guard}")
 
 
 def run(

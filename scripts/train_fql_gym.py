@@ -7,12 +7,12 @@ rewards (eq. 12) and uses the FQL step functions of :mod:`learning.fql`. Epoch `
 training game from the paper's training region with the learning factors of eq. (13), then one
 greedy test game from the test starts.
 
-It reproduces ``learning.study.run_simulation`` (the compiled native loop) bit for bit: same
+It reproduces ``learning.training.run_simulation`` (the compiled native loop) bit for bit: same
 test payoffs, same Q-table, for the same seed. Two things make that so:
 
 - Algorithm 2 draws the training starts and the learner's exploration from one stream, so
   the environment is handed the learner's generator (``env.np_random = rng``) and draws the
-  random starts from it; the stream is the one ``run_study`` gives simulation ``run_index``.
+  random starts from it; the stream is the one ``run_training`` gives simulation ``run_index``.
 - The native loop ends a game's bootstrapping at timeout as well as at capture or reaching
   ("Q* taken as 0 when the step ended the game", docs/rules.md §3), so ``done`` here is
   ``terminated or truncated``.
@@ -40,7 +40,7 @@ from learning.fql import (
     update_rules,
 )
 from learning.fuzzy import default_rule_base, fire_rules
-from learning.study import StudyConfig, preset, run_simulation
+from learning.training import TrainingConfig, preset, run_simulation
 from sim.envs import ENV_ID
 
 
@@ -125,7 +125,7 @@ def run(
     run_index: int = 0,
 ) -> TrainResult:
     """Train one simulation through Gymnasium; ``territory train`` settings and seeding."""
-    config: StudyConfig = study_config(guard, epochs, seed, preset_name, run_index)
+    config: TrainingConfig = study_config(guard, epochs, seed, preset_name, run_index)
     stream = np.random.SeedSequence(config.seed).spawn(config.runs)[run_index]
     rng = np.random.Generator(np.random.PCG64(stream))
     env = gym.make(
@@ -160,7 +160,7 @@ def native(
     preset_name: str = "paper",
     run_index: int = 0,
 ):
-    """The same simulation on the native compiled loop (``learning.study.run_simulation``)."""
+    """The same simulation on the native compiled loop (``learning.training.run_simulation``)."""
     config = study_config(guard, epochs, seed, preset_name, run_index)
     stream = np.random.SeedSequence(config.seed).spawn(config.runs)[run_index]
     return run_simulation(config, run_index, stream)

@@ -1,6 +1,6 @@
 """What the environments' ``render()`` shows: a top-down image or a live window.
 
-:class:`sim.render.TopDownView` draws the arena from above with PyBullet's software renderer
+:class:`sim.physics.view.TopDownView` draws the arena from above with PyBullet's software renderer
 (TinyRenderer, DIRECT mode: no display needed), the same scene as ``territory play --record``:
 grey floor and walls, the green territory, any wet patches, the red invader and the blue
 guard, posed from the true state. A frame is a ``(size, size, 3)`` uint8 RGB array, row 0 at

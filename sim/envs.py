@@ -13,7 +13,7 @@ into a turn-rate command, exactly as every policy of the project does.
   sees the very numbers the native training loop computes (``scripts/train_fql_gym.py``).
   On the physics backend the observation is what the tracker reports, as on the robots.
 - **Action**: ``"discrete"`` (default), ``Discrete(8)`` indexing the paper's headings
-  :data:`learning.fuzzy.ACTIONS`; or ``"continuous"``, a heading [rad] as a float64
+  :data:`sim.inputs.HEADINGS`; or ``"continuous"``, a heading [rad] as a float64
   ``Box(-pi, pi, (1,))`` (any finite value is accepted: the steering rule wraps it).
 - **Reward**: paper eq. (12), ``K (d_IT(t) - d_IT(t+1)) - J (d_IG(t) - d_IG(t+1))`` [units],
   from the poses the invader sees (as :class:`learning.fql.FQLInvader` learns online).
@@ -22,7 +22,7 @@ into a turn-rate command, exactly as every policy of the project does.
   ``payoff`` (paper eq. 1, the invader-territory distance [units], final once the episode
   ends), ``steps`` and ``time_s``.
 - **Starts**: the paper's test starts by default; ``start="random"`` draws them from the
-  paper's training region (:class:`learning.study.TrainingRegion`). Per episode,
+  paper's training region (:class:`sim.starts.TrainingRegion`). Per episode,
   ``reset(options={"start": "fixed" | "random", "invader_start": (x, y[, phi]),
   "guard_start": (x, y[, phi])})`` overrides them; other option keys are ignored.
 - **Randomness**: ``reset(seed=...)`` seeds the one generator (``self.np_random``) that
@@ -54,13 +54,12 @@ except ImportError as err:  # pragma: no cover - exercised by a test that hides 
         "sim.envs needs the optional Gymnasium dependency: pip install .[gym]"
     ) from err
 
-from learning.fql import position_reward
-from learning.fuzzy import ACTIONS, DISTANCE_CENTRES, fuzzy_inputs
 from sim.backend import Observation
 from sim.backends import make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.env_view import PlotWindow, require_display
 from sim.geometry import wrap_angle
+from sim.inputs import D_LIMIT, HEADINGS, position_reward, state_inputs
 from sim.kinematics import steer
 from sim.physics.view import TopDownView
 from sim.policies import GUARDS, GameState, guard_heading
@@ -80,15 +79,13 @@ ENV_ID = "GuardingTerritory-v0"
 OBSERVATIONS = ("fuzzy", "state")
 """Observation kinds: the paper's inputs (theta, d1, d2) or both poses."""
 ACTION_KINDS = ("discrete", "continuous")
-"""Action kinds: an index into the 8 headings of :data:`ACTIONS` or a heading [rad]."""
+"""Action kinds: an index into the 8 headings of :data:`HEADINGS` or a heading [rad]."""
 STARTS = ("fixed", "random")
 """Start kinds: the given (default: the paper's test) poses or the paper's training region."""
 ROLES = ("invader", "guard")
 """The two players."""
 RENDER_MODES = ("rgb_array", "human")
 """Supported render modes."""
-D_LIMIT = DISTANCE_CENTRES[-1]
-"""Clip of ``d1, d2`` [units]: the outer fuzzy set centres (docs/rules.md §3)."""
 
 
 def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
@@ -126,7 +123,7 @@ def observe(kind: str, seen: GameState, config: GameConfig, role: str = "invader
     if kind == "fuzzy":
         me, other = (i, g) if role == "invader" else (g, i)
         return np.array(
-            fuzzy_inputs(
+            state_inputs(
                 me.x, me.y, other.x, other.y, config.territory_x, config.territory_y, D_LIMIT
             ),
             dtype=np.float64,
@@ -148,7 +145,7 @@ def observe(kind: str, seen: GameState, config: GameConfig, role: str = "invader
 def action_space(kind: str) -> spaces.Space:
     """``Discrete(8)`` (the paper's headings) or a float64 heading ``Box(-pi, pi, (1,))`` [rad]."""
     if check_choice("action", kind, ACTION_KINDS) == "discrete":
-        return spaces.Discrete(len(ACTIONS))
+        return spaces.Discrete(len(HEADINGS))
     return spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float64)
 
 
@@ -156,9 +153,9 @@ def heading_of(kind: str, action: Any) -> float:
     """The desired global heading [rad] an action stands for."""
     if kind == "discrete":
         index = int(action)
-        if not 0 <= index < len(ACTIONS):
-            raise ValueError(f"action: must be an index in [0, {len(ACTIONS)}), got {action!r}")
-        return ACTIONS[index]
+        if not 0 <= index < len(HEADINGS):
+            raise ValueError(f"action: must be an index in [0, {len(HEADINGS)}), got {action!r}")
+        return HEADINGS[index]
     values = np.asarray(action, dtype=np.float64).reshape(-1)
     if values.size != 1 or not math.isfinite(values[0]):
         raise ValueError(f"action: must be one finite heading [rad], got {action!r}")

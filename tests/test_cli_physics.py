@@ -5,15 +5,15 @@ import json
 import pytest
 from PIL import Image
 
+from learning.cli import main
+from learning.experiments.reproduce import Budget, run_reproduce
 from learning.qtable import QTable, save_qtable
-from learning.reproduce import Budget, run_reproduce
-from learning.study import preset, run_study
-from sim.cli import main
+from learning.training import preset, run_training
 
 
 @pytest.fixture(scope="module")
 def qtable(tmp_path_factory):
-    result = run_study(preset("paper", guard="optimal", runs=1, epochs=20))
+    result = run_training(preset("paper", guard="optimal", runs=1, epochs=20))
     path = tmp_path_factory.mktemp("q") / "qtable.npz"
     save_qtable(path, QTable(result.simulations[0].q))
     return path
@@ -206,7 +206,7 @@ def test_train_on_the_physics_robots(tmp_path, capsys):
 
 
 def test_evaluation_games_are_the_same_on_any_number_of_processes(qtable):
-    from learning.evaluate import evaluate_table
+    from learning.experiments.evaluate import evaluate_table
     from learning.qtable import load_qtable
     from sim.config import GameConfig
 

@@ -7,7 +7,7 @@ import sys
 
 import pytest
 
-from sim.cli import main
+from learning.cli import main
 
 
 def test_play_json_and_files(tmp_path, capsys):
@@ -91,7 +91,7 @@ def test_console_script_bad_input_has_no_traceback(tmp_path):
         [
             sys.executable,
             "-m",
-            "sim.cli",
+            "learning.cli",
             "play",
             "--invader-start",
             "40,40",

@@ -14,7 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
-from learning.study import ne_benchmark
+from learning.training import ne_benchmark
 from sim.env_view import DisplayError
 from sim.envs import ENV_ID, GuardingTerritoryEnv
 from sim.physics import PhysicsParams

@@ -6,7 +6,7 @@ import pytest
 from learning.fql import FQLConfig, FQLInvader
 from learning.fuzzy import default_rule_base
 from learning.kernel import CompiledGames
-from learning.study import StudyConfig, run_simulation
+from learning.training import TrainingConfig, run_simulation
 from sim.backend import KinematicBackend
 from sim.config import GameConfig
 from sim.game import play_game
@@ -36,7 +36,7 @@ def test_a_seeded_training_game_is_identical(guard, defuzz, compiled_steps):
 
 
 def test_a_short_simulation_is_identical():
-    config = StudyConfig(guard="optimal", runs=1, epochs=3)
+    config = TrainingConfig(guard="optimal", runs=1, epochs=3)
     seed = np.random.SeedSequence(3)
     fast = run_simulation(config, 0, seed, engine="compiled")
     plain = run_simulation(config, 0, seed, engine="plain")

@@ -16,12 +16,12 @@ from learning.fql import (
     fql_act,
     fql_learn,
     new_workspace,
-    reward,
     select_actions,
     top_up,
 )
 from learning.fuzzy import default_rule_base
 from sim.config import GameConfig
+from sim.inputs import reward
 from sim.validate import ConfigError
 
 RB = default_rule_base()

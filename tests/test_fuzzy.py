@@ -13,9 +13,9 @@ from learning.fuzzy import (
     default_rule_base,
     fire_rules,
     firing_strengths_dense,
-    fuzzy_inputs,
     memberships,
 )
+from sim.inputs import state_inputs
 
 RB = default_rule_base()
 thetas = st.floats(0.0, 2.0 * math.pi, exclude_max=True, allow_nan=False)
@@ -91,9 +91,9 @@ def test_partition_of_unity(theta, d1, d2):
 
 
 def test_inputs():
-    theta, d1, d2 = fuzzy_inputs(5.0, 5.0, 5.0, 25.0, 20.0, 15.0, 20.0)
+    theta, d1, d2 = state_inputs(5.0, 5.0, 5.0, 25.0, 20.0, 15.0, 20.0)
     assert theta == pytest.approx(math.atan2(10.0, 15.0))
     assert (d1, d2) == (0.0, 20.0)
-    theta, d1, d2 = fuzzy_inputs(25.0, 20.0, 0.0, 0.0, 20.0, 15.0, 20.0)
+    theta, d1, d2 = state_inputs(25.0, 20.0, 0.0, 0.0, 20.0, 15.0, 20.0)
     assert theta == pytest.approx(math.atan2(-5.0, -5.0) + 2 * math.pi)  # into [0, 2 pi)
     assert (d1, d2) == (-20.0, -20.0)  # clipped

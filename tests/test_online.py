@@ -14,11 +14,12 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from learning.checkpoint import file_sha256, load_checkpoint
+from learning.experiments.checkpoint import file_sha256, load_checkpoint
+from learning.experiments.online import evaluate_qtable, load_session_config, run_session
+from learning.experiments.online_outputs import CHECKPOINT, GAME_COLUMNS, OWN_FILES, session_summary
+from learning.experiments.session_config import SessionConfig
 from learning.fql import FQLInvader
 from learning.fuzzy import RuleBase, default_rule_base
-from learning.online import SessionConfig, evaluate_qtable, load_session_config, run_session
-from learning.online_outputs import CHECKPOINT, GAME_COLUMNS, OWN_FILES, session_summary
 from learning.qtable import QTable, load_qtable, save_qtable
 from sim.backend import KinematicBackend
 from sim.config import METRES_PER_UNIT, GameConfig
@@ -142,7 +143,8 @@ def test_sigkill_mid_session_then_resume_gives_the_uninterrupted_result(tmp_path
     out = tmp_path / "killed"
     code = (
         "from pathlib import Path\n"
-        "from learning.online import SessionConfig, run_session\n"
+        "from learning.experiments.online import run_session\n"
+        "from learning.experiments.session_config import SessionConfig\n"
         f"run_session(SessionConfig.from_dict({cfg.to_dict()!r}), Path({str(out)!r}))\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)

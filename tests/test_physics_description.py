@@ -9,9 +9,9 @@ from robots import urdf_path
 from robots.description import (
     LEFT_WHEEL_JOINTS,
     RIGHT_WHEEL_JOINTS,
+    DescriptionError,
     load_description,
 )
-from sim.validate import ConfigError
 
 URDF = urdf_path()
 
@@ -79,14 +79,14 @@ def test_parsing_does_not_depend_on_element_order(tmp_path):
 
 def test_missing_urdf_names_the_path(tmp_path):
     missing = tmp_path / "nope.urdf"
-    with pytest.raises(ConfigError, match=r"nope\.urdf.*no such file"):
+    with pytest.raises(DescriptionError, match=r"nope\.urdf.*no such file"):
         load_description(missing)
 
 
 def test_broken_xml_is_a_config_error(tmp_path):
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='base_link'>")
-    with pytest.raises(ConfigError, match=r"broken\.urdf.*not a valid URDF"):
+    with pytest.raises(DescriptionError, match=r"broken\.urdf.*not a valid URDF"):
         load_description(broken)
 
 
@@ -94,7 +94,7 @@ def test_missing_wheel_joint_is_named(tmp_path):
     text = URDF.read_text().replace("rear_right_wheel_joint", "rear_right_axle")
     bad = tmp_path / "renamed.urdf"
     bad.write_text(text)
-    with pytest.raises(ConfigError, match="no joint named 'rear_right_wheel_joint'"):
+    with pytest.raises(DescriptionError, match="no joint named 'rear_right_wheel_joint'"):
         load_description(bad)
 
 
@@ -102,7 +102,7 @@ def test_missing_limit_is_named(tmp_path):
     text = URDF.read_text().replace('<limit effort="60.0" velocity="6.0606"/>', "", 1)
     bad = tmp_path / "nolimit.urdf"
     bad.write_text(text)
-    with pytest.raises(ConfigError, match=r"needs <limit effort=\.\.\. velocity=\.\.\.>"):
+    with pytest.raises(DescriptionError, match=r"needs <limit effort=\.\.\. velocity=\.\.\.>"):
         load_description(bad)
 
 

@@ -15,19 +15,19 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from learning.online import (
+from learning.cli import main
+from learning.experiments.online import run_session
+from learning.experiments.replicates import replicate_seeds, run_replicates, session_dir
+from learning.experiments.session_config import (
     FINETUNE,
     FINETUNE_MARGIN,
     FINETUNE_PROBE,
     FINETUNE_WINDOW,
     SessionConfig,
     finetune_phase,
-    run_session,
 )
+from learning.experiments.stats import mean_interval
 from learning.qtable import QTable, save_qtable
-from learning.replicates import replicate_seeds, run_replicates, session_dir
-from learning.stats import mean_interval
-from sim.cli import main
 from sim.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -129,8 +129,8 @@ def test_sigkill_then_resume_gives_the_uninterrupted_aggregate(three, tmp_path):
     reference = run_replicates(config, 3, tmp_path / "reference", workers=2)
     out = tmp_path / "killed"
     code = (
-        "from learning.online import SessionConfig\n"
-        "from learning.replicates import run_replicates\n"
+        "from learning.experiments.session_config import SessionConfig\n"
+        "from learning.experiments.replicates import run_replicates\n"
         f"run_replicates(SessionConfig.from_dict({config.to_dict()!r}), 3, {str(out)!r}, "
         "workers=2)\n"
     )
@@ -239,8 +239,8 @@ def test_finetune_session_probes_learns_and_falls_back_to_the_table(tmp_path, mo
     assert all(row["alpha"] == 0.0 for row in s.log[:FINETUNE_PROBE])
     assert {row["epsilon"] for row in s.log} == {0.0}
     # Force the fall-back: any learning window counts as worse.
-    monkeypatch.setattr("learning.online.FINETUNE_MARGIN", -100.0)
-    monkeypatch.setattr("learning.online.FINETUNE_SPREAD", -100.0)
+    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_MARGIN", -100.0)
+    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_SPREAD", -100.0)
     s = run_session(cfg, tmp_path / "fallback")
     phases = [row["phase"] for row in s.log]
     first = FINETUNE_PROBE + FINETUNE_WINDOW

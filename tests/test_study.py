@@ -1,4 +1,4 @@
-"""The train-test study: determinism, independence from the number of workers, the CLI."""
+"""Training (train-test): determinism, independence from the number of workers, the CLI."""
 
 import csv
 import json
@@ -6,16 +6,16 @@ import json
 import numpy as np
 import pytest
 
+from learning.cli import main
 from learning.qtable import load_qtable
-from learning.study import StudyConfig, preset, reach_test, run_study
-from sim.cli import main
+from learning.training import TrainingConfig, preset, reach_test, run_training
 
-SMALL = StudyConfig(guard="optimal", runs=3, epochs=12, seed=5)
+SMALL = TrainingConfig(guard="optimal", runs=3, epochs=12, seed=5)
 
 
 def test_a_seeded_study_is_deterministic_and_worker_independent():
-    a = run_study(SMALL, workers=1)
-    b = run_study(SMALL, workers=2)
+    a = run_training(SMALL, workers=1)
+    b = run_training(SMALL, workers=2)
     assert np.array_equal(a.curves, b.curves)
     for sa, sb in zip(a.simulations, b.simulations, strict=True):
         assert np.array_equal(sa.q, sb.q)
@@ -24,13 +24,13 @@ def test_a_seeded_study_is_deterministic_and_worker_independent():
 
 
 def test_a_different_seed_gives_a_different_study():
-    a = run_study(SMALL, workers=2)
-    b = run_study(StudyConfig(guard="optimal", runs=3, epochs=12, seed=6), workers=2)
+    a = run_training(SMALL, workers=2)
+    b = run_training(TrainingConfig(guard="optimal", runs=3, epochs=12, seed=6), workers=2)
     assert not np.array_equal(a.curves, b.curves)
 
 
 def test_summary_benchmarks():
-    s = run_study(SMALL, workers=2).summary()
+    s = run_training(SMALL, workers=2).summary()
     assert s["ne_payoff"] == pytest.approx(3.9762474329310216)
     assert len(s["final_payoffs"]) == 3
     assert s["mean"] == pytest.approx(np.mean(s["final_payoffs"]))
@@ -39,7 +39,7 @@ def test_summary_benchmarks():
 
 def test_config_round_trip():
     cfg = preset("paper", guard="irrational", runs=2, defuzz="circular")
-    assert StudyConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
+    assert TrainingConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
 
 
 def run_cli(args, capsys):
@@ -73,7 +73,7 @@ def test_train_cli_writes_the_study(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["mean"] == s["mean"]
     table = load_qtable(out / "run-01/qtable.npz")
     assert table.meta["epochs"] == 10 and table.meta["seed"] == 1 and table.meta["run"] == 1
-    assert table.meta["study"]["guard"] == "optimal"
+    assert table.meta["training"]["guard"] == "optimal"
     # The train summary's reach test is exactly `territory play --invader fql ... 7,7`.
     code, stdout, _ = run_cli(
         [
@@ -107,7 +107,7 @@ def test_train_refuses_a_directory_holding_a_different_study(tmp_path, capsys):
     assert run_cli(base, capsys)[0] == 0
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     code, _, err = run_cli([*base, "--seed", "9"], capsys)
-    assert code == 2 and "--out" in err and "different study" in err
+    assert code == 2 and "--out" in err and "different training run" in err
     assert err.count("\n") == 1
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
     code, _, _ = run_cli([*base[:4], "1", *base[5:], "--seed", "9", "--force"], capsys)
@@ -121,7 +121,7 @@ def test_train_refuses_a_directory_of_other_files(tmp_path, capsys):
         ["train", "--guard", "optimal", "--runs", "1", "--epochs", "2", "--out", str(tmp_path)],
         capsys,
     )
-    assert code == 2 and "not a study" in err
+    assert code == 2 and "not a training run" in err
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
 
 
@@ -168,7 +168,7 @@ def test_play_fql_needs_a_good_qtable(tmp_path, capsys):
 
 
 def test_median_run_is_the_representative_table():
-    result = run_study(SMALL, workers=2)
+    result = run_training(SMALL, workers=2)
     finals = result.final_payoffs
     k = result.median_run
     assert sum(v < finals[k] for v in finals) <= (len(finals) - 1) // 2

@@ -16,15 +16,16 @@ import numpy as np
 import pytest
 from matplotlib.image import imread
 
-from learning import sweep_outputs as so
-from learning.evaluate import evaluate_table
-from learning.online import SessionConfig, run_session
+from learning.cli import main
+from learning.experiments import study_outputs as so
+from learning.experiments.evaluate import evaluate_table
+from learning.experiments.online import run_session
+from learning.experiments.session_config import SessionConfig
+from learning.experiments.study import CONFIG_KEYS, load_study, parse_study, physics_params
+from learning.experiments.study_cells import CheckedBackend, GameCheckError, check_record
+from learning.experiments.study_run import run_study
 from learning.qtable import QTable, load_qtable, save_qtable
-from learning.sweep import CONFIG_KEYS, load_study, parse_study, physics_params
-from learning.sweep_cells import CheckedBackend, GameCheckError, check_record
-from learning.sweep_run import run_sweep
 from sim.backend import KinematicBackend, Observation
-from sim.cli import main
 from sim.config import GameConfig
 from sim.policies import GameState, Pose
 from sim.record import GameRecord
@@ -238,7 +239,9 @@ BAD = [
 
 @pytest.mark.parametrize("changes, phrase", BAD)
 def test_bad_studies_are_refused_naming_the_key(changes, phrase):
-    from learning.sweep import tomllib  # the standard library's, or tomli on Python 3.10
+    from learning.experiments.study import (
+        tomllib,  # the standard library's, or tomli on Python 3.10
+    )
 
     data = merged(tomllib.loads(TINY), changes)
     with pytest.raises(ConfigError) as err:
@@ -334,7 +337,7 @@ def test_cells_are_the_sessions_and_evaluations_they_claim(tiny):
     assert [float(r["payoff"]) for r in table if r["cell"] == "2"] == list(session.payoffs)
     frozen = spec.cells[4]
     assert frozen.measure == "frozen" and frozen.params["guard"] == "irrational"
-    from learning.online import session_backend
+    from learning.experiments.online import session_backend
 
     evaluation = evaluate_table(
         load_qtable(out / "qtables" / "irrational.npz"),
@@ -372,7 +375,7 @@ def wet(tmp_path_factory):
     """The physics study run once, in this process."""
     root = tmp_path_factory.mktemp("wet")
     spec = load_study(write(root, PHYSICS))
-    return spec, run_sweep(spec, root / "out", executor="inline")
+    return spec, run_study(spec, root / "out", executor="inline")
 
 
 def test_physics_study_with_a_traction_drop_and_a_wet_patch(wet):
@@ -485,15 +488,15 @@ def test_resume_redoes_only_the_missing_cells(tiny, tmp_path):
     path, out = tiny
     spec = load_study(path)
     copy = tmp_path / "copy"
-    run_sweep(spec, copy, executor="inline")
+    run_study(spec, copy, executor="inline")
     for index in (1, 6):
         so.cell_path(copy, index).unlink()
-    result = run_sweep(spec, copy, executor="inline", resume=True)
+    result = run_study(spec, copy, executor="inline", resume=True)
     assert sorted(result.ran) == [1, 6] and result.reused == [0, 2, 3, 4, 5, 7]
     # In this process or on the pool's workers: the very same tables.
     for name in ("results.csv", "cells.csv"):
         assert (copy / name).read_bytes() == (out / name).read_bytes()
-    again = run_sweep(spec, copy, executor="inline", resume=True)
+    again = run_study(spec, copy, executor="inline", resume=True)
     assert again.ran == [] and again.complete
 
 
@@ -501,7 +504,7 @@ def test_a_killed_study_resumes_where_it_stopped(tiny, tmp_path):
     path, out = tiny
     killed = tmp_path / "killed"
     proc = subprocess.Popen(
-        [sys.executable, "-m", "sim.cli", "study", path, "--out", killed, "--workers", "1"],
+        [sys.executable, "-m", "learning.cli", "study", path, "--out", killed, "--workers", "1"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,  # its own process group: the kill reaches the pool worker too
@@ -517,7 +520,7 @@ def test_a_killed_study_resumes_where_it_stopped(tiny, tmp_path):
         proc.wait()
     stored = sorted(int(p.stem[1:]) for p in (killed / "cells").glob("c*.json"))
     assert 2 <= len(stored) < 8, stored
-    result = run_sweep(load_study(path), killed, executor="inline", resume=True)
+    result = run_study(load_study(path), killed, executor="inline", resume=True)
     assert sorted(result.ran) == sorted(set(range(8)) - set(stored))
     assert result.reused == stored
     assert (killed / "results.csv").read_bytes() == (out / "results.csv").read_bytes()

@@ -26,7 +26,6 @@ import time
 
 import numpy as np
 
-from robots.description import load_description
 from sim.backend import Observation
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics.drive import WheelDrive
@@ -39,6 +38,7 @@ from sim.physics.world import (
     heading_from_quaternion,
     import_pybullet,
     quiet_output,
+    robot_description,
     yaw_quaternion,
 )
 from sim.policies import GameState, Pose
@@ -77,7 +77,7 @@ class PhysicsBackend:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng: must be a numpy.random.Generator")
         check_patches(self.params, self.config)
-        self.robot = load_description(urdf)
+        self.robot = robot_description(urdf)
         self.rng = rng
         self.gui = gui
         self.pb = import_pybullet()

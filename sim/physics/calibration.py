@@ -12,11 +12,17 @@ import math
 import os
 from dataclasses import dataclass, replace
 
-from robots.description import RobotDescription, load_description
+from robots.description import RobotDescription
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics import PhysicsParams
 from sim.physics.drive import WheelDrive
-from sim.physics.world import build_world, heading_from_quaternion, import_pybullet, quiet_output
+from sim.physics.world import (
+    build_world,
+    heading_from_quaternion,
+    import_pybullet,
+    quiet_output,
+    robot_description,
+)
 
 SETTLE_S = 2.0
 """Time left out before the yaw rate is averaged [s] (the start transient)."""
@@ -64,7 +70,7 @@ def measure_turn(
     """
     config = config or GameConfig()
     params = replace(params or PhysicsParams(), wheel_separation=separation)
-    robot = robot or load_description(urdf)
+    robot = robot or robot_description(urdf)
     pb = import_pybullet()
     with quiet_output():
         client = pb.connect(pb.DIRECT)

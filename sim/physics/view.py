@@ -13,11 +13,16 @@ import os
 
 import numpy as np
 
-from robots.description import load_description
 from sim.atomic import atomic_path
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics import PhysicsParams
-from sim.physics.world import build_world, import_pybullet, quiet_output, yaw_quaternion
+from sim.physics.world import (
+    build_world,
+    import_pybullet,
+    quiet_output,
+    robot_description,
+    yaw_quaternion,
+)
 from sim.policies import GameState, Pose
 from sim.record import GameRecord
 
@@ -48,7 +53,7 @@ class TopDownView:
     ) -> None:
         self.size = size
         self._pb = pb = import_pybullet()
-        self._robot = load_description(urdf)
+        self._robot = robot_description(urdf)
         with quiet_output():
             self._client = pb.connect(pb.DIRECT)
             start = (1.0, 1.0, 0.0)

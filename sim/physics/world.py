@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from math import atan2
 from types import ModuleType
 
-from robots.description import RobotDescription
+from robots.description import DescriptionError, RobotDescription, load_description
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics.params import PhysicsParams, WetPatch, check_patches
+from sim.validate import ConfigError
 
 GRAVITY = 9.81
 """Gravitational acceleration [m/s^2]."""
@@ -94,6 +95,17 @@ def _flush_c_stdio() -> None:
         ctypes.CDLL(None).fflush(None)
     except (OSError, AttributeError):
         pass
+
+
+def robot_description(urdf: str | os.PathLike[str] | None = None) -> RobotDescription:
+    """The robot of ``urdf`` (default: the packaged one); a bad file is a :class:`ConfigError`.
+
+    The simulation's users see one kind of configuration error, whichever layer found it.
+    """
+    try:
+        return load_description(urdf)
+    except DescriptionError as err:
+        raise ConfigError(str(err)) from None
 
 
 @dataclass(frozen=True)

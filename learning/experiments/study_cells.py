@@ -5,11 +5,12 @@ evaluation or a warm start, the Q-table's array), so a worker on another machine
 from the driver. It returns one row per game (:data:`ROW_FIELDS`), or the reason it failed;
 the driver stores rows as each cell finishes.
 
-- **frozen**: :func:`learning.evaluate.evaluate_table` plays the table greedily (paper 7.1)
-  on the same backend an online session uses (:func:`learning.online.session_backend`: the
-  physics robots, or the kinematic model with the same start jitter). Without a traction
+- **frozen**: :func:`learning.experiments.evaluate.evaluate_table` plays the table greedily (paper
+7.1)
+  on the same backend an online session uses (:func:`learning.experiments.online.session_backend`:
+  the physics robots, or the kinematic model with the same start jitter). Without a traction
   drop the cell is exactly ``territory evaluate --seed SEED`` on that setup.
-- **online**: :func:`learning.online.run_session` from a zero table (paper 7.2) or, with
+- **online**: :func:`learning.experiments.online.run_session` from a zero table (paper 7.2) or, with
   ``warm_start``, from the table; its session directory is a temporary one, dropped after.
 - **traction drop** at game ``G``: games ``1 .. G-1`` on ``floor_friction``, games
   ``G .. N`` on ``drop_friction``. A frozen cell runs two evaluations (seeds ``seed`` and
@@ -34,10 +35,11 @@ from typing import Any
 
 import numpy as np
 
-from learning import online
-from learning.online import SessionConfig, run_session
+from learning.experiments import online
+from learning.experiments.online import run_session
+from learning.experiments.session_config import SessionConfig
+from learning.experiments.study import Cell, game_config, physics_params
 from learning.qtable import QTable, save_qtable
-from learning.sweep import Cell, game_config, physics_params
 from sim.backend import Backend, Observation
 from sim.policies import Pose
 from sim.record import GameRecord

@@ -9,9 +9,9 @@ games each, and the gap (robots minus model) is summarised over the tables. The 
 played on the same setups as the benchmark.
 
 Each evaluation is one :class:`Unit`: picklable, with its own seed, so the units can be shared
-out over worker processes (:mod:`learning.pool`) in any order and give the same numbers. The
-physics setups of one table use the same seed, so their games see the same start jitter and
-tracker noise draws (paired comparisons).
+out over worker processes (:mod:`learning.experiments.pool`) in any order and give the same
+numbers. The physics setups of one table use the same seed, so their games see the same start
+jitter and tracker noise draws (paired comparisons).
 """
 
 from __future__ import annotations
@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from learning.evaluate import evaluate_table, write_evaluation
+from learning.experiments.evaluate import evaluate_table, write_evaluation
+from learning.experiments.stats import mean_interval
 from learning.qtable import load_qtable
-from learning.stats import mean_interval
 from sim import atomic
 
 SETUPS: dict[str, dict[str, Any]] = {
@@ -75,7 +75,7 @@ class Unit:
 
 
 def evaluate_unit(unit: Unit) -> dict[str, Any]:
-    """Play one unit; its summary (``learning.evaluate.Evaluation.summary`` and the unit)."""
+    """Play one unit; its summary (an evaluation's summary and the unit)."""
     invader = "ne" if unit.table is None else load_qtable(unit.table)
     backend = "kinematic" if unit.setup == "kinematic" else "physics"
     entropy, *key = unit.seed

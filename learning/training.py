@@ -1,4 +1,4 @@
-"""The train-test study (paper Algorithm 2): N independent simulations of E epochs each.
+"""Training (paper Algorithm 2, train-test): N independent simulations of E epochs each.
 
 One *simulation* starts from a zero Q-table. Epoch ``j`` is one training game from random
 starts with the learning factors of eq. (13) at ``j``, then one greedy test game from the fixed
@@ -40,14 +40,14 @@ REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
 ENGINES = ("compiled", "plain", "physics")
 """How :func:`run_simulation` plays: compiled kinematic loop, plain Python, physics robots."""
 _WORLD_STREAM = 1 << 20
-"""Spawn index of a physics simulation's world stream (far from any index a study uses)."""
+"""Spawn index of a physics simulation's world stream (far from any index a training run uses)."""
 REACH_TEST_SEED = 0
 """Seed of the reach test's tie-breaking: the same as ``territory play``'s default."""
 
 
 @dataclass(frozen=True)
-class StudyConfig:
-    """Everything that defines a train-test study; two studies with equal configs are equal."""
+class TrainingConfig:
+    """Everything that defines a training run; two runs with equal configs are equal."""
 
     guard: str = "optimal"
     """The guard the invader trains and is tested against."""
@@ -97,7 +97,7 @@ class StudyConfig:
         return asdict(self)
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> StudyConfig:
+    def from_dict(cls, data: dict[str, Any]) -> TrainingConfig:
         """Inverse of :meth:`to_dict`."""
         fql = dict(data["fql"])
         fql["schedule"] = LearningSchedule(**fql["schedule"])
@@ -119,7 +119,7 @@ class StudyConfig:
         )
 
 
-def _improved() -> StudyConfig:
+def _improved() -> TrainingConfig:
     # Found by a random search over decay rates, epochs, training regions, defuzzification
     # and K (about 100 studies on seed 0, the best re-run on seeds 1 and 2); README, "Beating
     # the paper". A larger K/J moves the myopic heading the learner converges to towards the
@@ -133,17 +133,17 @@ def _improved() -> StudyConfig:
         epsilon0=0.3,
         epsilon_decay=0.99,
     )
-    return StudyConfig(preset="improved", fql=FQLConfig(schedule=schedule, reward_k=2.5))
+    return TrainingConfig(preset="improved", fql=FQLConfig(schedule=schedule, reward_k=2.5))
 
 
-PRESETS: dict[str, Callable[[], StudyConfig]] = {
-    "paper": lambda: StudyConfig(preset="paper"),
+PRESETS: dict[str, Callable[[], TrainingConfig]] = {
+    "paper": lambda: TrainingConfig(preset="paper"),
     "improved": _improved,
 }
-"""Named study settings: ``paper`` is the paper's; ``improved`` gets closer to NE."""
+"""Named training settings: ``paper`` is the paper's; ``improved`` gets closer to NE."""
 
 
-def preset(name: str, **overrides: Any) -> StudyConfig:
+def preset(name: str, **overrides: Any) -> TrainingConfig:
     """The named preset with some fields replaced (``guard``, ``runs``, ``epochs``, ...)."""
     if name not in PRESETS:
         raise ConfigError(f"preset: must be one of {', '.join(PRESETS)}, got {name!r}")
@@ -174,10 +174,10 @@ class SimulationResult:
 
 
 @dataclass
-class StudyResult:
-    """A whole study: every simulation plus the benchmarks it is compared with."""
+class TrainingResult:
+    """A whole training run: every simulation plus the benchmarks it is compared with."""
 
-    config: StudyConfig
+    config: TrainingConfig
     simulations: list[SimulationResult]
     ne_payoff: float
     """NE invader vs the same guard from the test starts [units]."""
@@ -208,7 +208,7 @@ class StudyResult:
         return int(order[(len(order) - 1) // 2])
 
     def median_table(self, meta: dict[str, Any] | None = None) -> QTable:
-        """A copy of the :attr:`median_run`'s final table, with the study's defuzzification."""
+        """A copy of the :attr:`median_run`'s final table, with the run's defuzzification."""
         q = self.simulations[self.median_run].q.copy()
         return QTable(q, defuzz=self.config.fql.defuzz, meta=meta or {})
 
@@ -253,7 +253,7 @@ class StudyResult:
 
 
 def run_simulation(
-    config: StudyConfig,
+    config: TrainingConfig,
     index: int,
     seed: np.random.SeedSequence,
     game: GameConfig | None = None,
@@ -261,7 +261,7 @@ def run_simulation(
     on_epoch: Callable[[int], None] | None = None,
     epochs: int | None = None,
 ) -> SimulationResult:
-    """Run simulation ``index`` of the study (Algorithm 2) from its own seed sequence.
+    """Run simulation ``index`` of the training run (Algorithm 2) from its own seed sequence.
 
     ``engine="plain"`` plays every game through the per-step Python runner instead of the
     compiled loop: the same numbers, far slower (benchmark baseline and equivalence
@@ -353,16 +353,16 @@ class _Player:
         return OUTCOME_NAMES.index(rec.outcome), rec.steps, rec.payoff, rec if record else None
 
 
-def run_study(
-    config: StudyConfig,
+def run_training(
+    config: TrainingConfig,
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     game: GameConfig | None = None,
-) -> StudyResult:
-    """Run all simulations of a study on ``workers`` threads (default: all cores).
+) -> TrainingResult:
+    """Run all simulations of a training run on ``workers`` threads (default: all cores).
 
     ``progress(done_epochs, total_epochs)`` is called from the calling thread about ten
-    times a second while the study runs.
+    times a second while the training runs.
     """
     game = game or GameConfig()
     workers = workers or os.cpu_count() or 1
@@ -382,7 +382,7 @@ def run_study(
     else:
         ne = ne_benchmark(config.guard, config.test_invader, config.test_guard, game)
         reach = [reach_test(t, game) for t in tables]
-    return StudyResult(
+    return TrainingResult(
         config=config, simulations=sims, ne_payoff=ne, reach_payoffs=reach, wall_s=wall
     )
 
@@ -449,10 +449,10 @@ def _physics_simulations(config, seeds, game, workers, progress, total):
 
 
 def _physics_benchmarks(
-    config: StudyConfig, tables: list[QTable], game: GameConfig
+    config: TrainingConfig, tables: list[QTable], game: GameConfig
 ) -> tuple[float, list[float]]:
     """NE benchmark and reach test on the physics robots (one game each, seeded)."""
-    from learning.evaluate import evaluate_table
+    from learning.experiments.evaluate import evaluate_table
     from sim.policies import FixedInvader
 
     world = make_backend(

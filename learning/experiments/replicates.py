@@ -2,13 +2,13 @@
 
 An online session is a random draw (its exploration, the start jitter, the tracker noise), so a
 statement about online learning rests on several sessions. :func:`run_replicates` plays
-``replicates`` sessions of one :class:`learning.online.SessionConfig`, each with its own seed,
-on local worker processes (:mod:`learning.pool`), each in its own subdirectory with every
-guarantee of a single session (checkpoint after every game, exact resume), and writes the
-aggregate beside them::
+``replicates`` sessions of one :class:`learning.experiments.online.SessionConfig`, each with its
+own seed, on local worker processes (:mod:`learning.experiments.pool`), each in its own
+subdirectory with every guarantee of a single session (checkpoint after every game, exact resume),
+and writes the aggregate beside them::
 
     replicates.json      the setup: the session config (its seed is the root), N, the seeds
-    session-00/ ...      one complete session directory per replicate (learning.online)
+    session-00/ ...      one complete session directory per replicate (learning.experiments.online)
     sessions.csv         one row per session: seed, last-20 level, reach counts and streaks
     summary.json         the level's mean over the sessions with its 95 % interval, reach
                          counts, streaks, games to the final level, every session's numbers
@@ -34,16 +34,17 @@ from typing import Any
 
 import numpy as np
 
-from learning.online import SessionConfig, run_session
-from learning.online_outputs import (
+from learning.experiments.online import run_session
+from learning.experiments.online_outputs import (
     CHECKPOINT,
     LAST_N,
     OWN_FILES,
     draw_benchmarks,
     rows_csv_text,
 )
-from learning.pool import run_tasks
-from learning.stats import format_interval, mean_interval
+from learning.experiments.pool import run_tasks
+from learning.experiments.session_config import SessionConfig
+from learning.experiments.stats import format_interval, mean_interval
 from sim import atomic
 from sim.validate import ConfigError, brief_differences, difference_lines
 
@@ -67,8 +68,8 @@ SESSION_COLUMNS = (
     "games_to_final_level",
 )
 """Columns of ``sessions.csv``: replicate number, its seed, games played, the mean and std of
-its last :data:`learning.online_outputs.LAST_N` payoffs [units], games reached, the reach
-streak at the end and the longest, and the games to its final level."""
+its last :data:`learning.experiments.online_outputs.LAST_N` payoffs [units], games reached, the
+reach streak at the end and the longest, and the games to its final level."""
 
 
 def replicate_seeds(seed: int, replicates: int) -> list[int]:
@@ -90,7 +91,8 @@ class ReplicatesResult:
     """The setup; its ``seed`` is the root of the replicates' seeds."""
     seeds: list[int]
     summaries: list[dict[str, Any]]
-    """Every session's ``summary.json`` (``learning.online_outputs.session_summary``)."""
+    """Every session's ``summary.json``
+    (``learning.experiments.online_outputs.session_summary``)."""
     payoffs: list[np.ndarray]
     """Every session's payoff per game [units]."""
     summary: dict[str, Any]

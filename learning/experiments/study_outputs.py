@@ -31,9 +31,9 @@ from typing import Any
 import numpy as np
 from scipy.stats import bootstrap
 
-from learning.online_outputs import games_to_level
-from learning.sweep import CONFIG_KEYS, Cell, StudySpec
-from learning.sweep_cells import ROW_FIELDS
+from learning.experiments.online_outputs import games_to_level
+from learning.experiments.study import CONFIG_KEYS, Cell, StudySpec
+from learning.experiments.study_cells import ROW_FIELDS
 from sim import atomic
 from sim.plotting import new_figure, save_figure
 
@@ -56,7 +56,7 @@ TABLE_COLUMNS = (
 )
 """Columns of the tidy table: the study, the cell (its sweep, number, replicate, measurement
 and every configuration key, empty where absent or not applicable), then the game
-(:data:`learning.sweep_cells.ROW_FIELDS`)."""
+(:data:`learning.experiments.study_cells.ROW_FIELDS`)."""
 
 STAT_COLUMNS = ("games", "summary_games", "mean", "std", "ci_low", "ci_high", "reached")
 """Per-cell statistics: games played, games summarised (the last ``summary_last``), mean and

@@ -1,11 +1,11 @@
-"""What a train-test study leaves on disk: tables, curves, summary and figures.
+"""What training (train-test) leaves on disk: tables, curves, summary and figures.
 
-Layout of a study directory::
+Layout of a training directory::
 
-    study.json            the StudyConfig (identifies the study; checked before reuse)
-    run-NN/qtable.npz     final Q-table of simulation NN (the only .npz files of a study)
+    training.json         the TrainingConfig (identifies the training run; checked before reuse)
+    run-NN/qtable.npz     final Q-table of simulation NN (the only .npz files of a training run)
     test_payoffs.csv      run, epoch, payoff, outcome of every test game
-    summary.json          headline numbers (StudyResult.summary)
+    summary.json          headline numbers (TrainingResult.summary)
     first_test_epoch.png  run 00's first test game (paper Fig. 8/12)
     final_test_epoch.png  run 00's last test game (paper Fig. 9/13)
     payoff_curve.png      mean test payoff +- 1 std with the NE benchmark (paper Fig. 10/14)
@@ -24,13 +24,13 @@ from typing import Any
 import numpy as np
 
 from learning.qtable import QTable, save_qtable
-from learning.study import StudyConfig, StudyResult
+from learning.training import TrainingConfig, TrainingResult
 from sim import atomic
 from sim.config import GameConfig
 from sim.rules import OUTCOME_NAMES
 from sim.validate import ConfigError
 
-MARKER = "study.json"
+MARKER = "training.json"
 _OWN_FILES = (
     MARKER,
     "test_payoffs.csv",
@@ -41,12 +41,12 @@ _OWN_FILES = (
 )
 
 
-def prepare_study_dir(out: Path, config: StudyConfig, force: bool) -> None:
-    """Check that ``out`` may receive this study; raise :class:`ConfigError` if not.
+def prepare_training_dir(out: Path, config: TrainingConfig, force: bool) -> None:
+    """Check that ``out`` may receive this training run; raise :class:`ConfigError` if not.
 
-    An empty or missing directory, or one holding the same study (same ``study.json``), is
-    fine. One holding a different study or other files is refused unless ``force``; then the
-    old study's own files (never anything else) are removed first.
+    An empty or missing directory, or one holding the same training run (same ``training.json``), is
+    fine. One holding a different training run or other files is refused unless ``force``; then the
+    old run's own files (never anything else) are removed first.
     """
     if not out.exists():
         return
@@ -66,7 +66,9 @@ def prepare_study_dir(out: Path, config: StudyConfig, force: bool) -> None:
     if same:
         return
     if not force:
-        what = "a different study" if marker.is_file() else "files that are not a study"
+        what = (
+            "a different training run" if marker.is_file() else "files that are not a training run"
+        )
         raise ConfigError(
             f"--out: {out} holds {what}; choose another directory or pass --force to replace it"
         )
@@ -77,8 +79,10 @@ def prepare_study_dir(out: Path, config: StudyConfig, force: bool) -> None:
             shutil.rmtree(entry)
 
 
-def write_study(result: StudyResult, out: Path, game: GameConfig | None = None) -> dict[str, Any]:
-    """Write every output of a finished study to ``out``; return the summary (with paths)."""
+def write_training(
+    result: TrainingResult, out: Path, game: GameConfig | None = None
+) -> dict[str, Any]:
+    """Write every output of a finished training run to ``out``; return the summary (with paths)."""
     from sim.plotting import plot_game  # matplotlib: imported only once there is a result
 
     game = game or GameConfig()
@@ -90,7 +94,7 @@ def write_study(result: StudyResult, out: Path, game: GameConfig | None = None) 
         path = out / f"run-{sim.index:02d}" / "qtable.npz"
         meta = {
             "trained_by": "territory train",
-            "study": cfg.to_dict(),
+            "training": cfg.to_dict(),
             "run": sim.index,
             "seed": cfg.seed,
             "epochs": cfg.epochs,
@@ -121,7 +125,7 @@ def write_study(result: StudyResult, out: Path, game: GameConfig | None = None) 
     return summary
 
 
-def _write_curves(result: StudyResult, path: Path) -> None:
+def _write_curves(result: TrainingResult, path: Path) -> None:
     buf = io.StringIO()
     buf.write("run,epoch,payoff,outcome\n")
     for sim in result.simulations:
@@ -130,7 +134,7 @@ def _write_curves(result: StudyResult, path: Path) -> None:
     atomic.write_text(path, buf.getvalue())
 
 
-def plot_payoff_curve(result: StudyResult, path: Path) -> None:
+def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     """Mean test payoff per epoch with a +-1 std band and the NE line (paper Fig. 10/14)."""
     from sim.plotting import new_figure, save_figure
 

@@ -72,9 +72,9 @@ from typing import Any
 
 import numpy as np
 
-from learning.online import ONLINE_SCHEDULES
-from learning.online_outputs import LAST_N
-from learning.study import PRESETS
+from learning.experiments.online_outputs import LAST_N
+from learning.experiments.session_config import ONLINE_SCHEDULES
+from learning.training import PRESETS
 from sim.config import GameConfig
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.policies import GUARDS
@@ -591,7 +591,7 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
     if "qtable" in data and "train" in data:
         raise ConfigError("give either qtable (a file) or train (settings), not both")
     if "qtable" in data:
-        from learning.checkpoint import file_sha256
+        from learning.experiments.checkpoint import file_sha256
         from learning.qtable import load_qtable
 
         value = data["qtable"]

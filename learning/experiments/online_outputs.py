@@ -3,7 +3,8 @@
 Layout of a session directory::
 
     checkpoint.npz       THE state: Q-table, generator states, game count, log, last game
-                         (learning.checkpoint: atomic, sha256-checked); resume reads only this
+                         (learning.experiments.checkpoint: atomic, sha256-checked); resume reads
+                         only this
     session.json         the SessionConfig
     games.csv            one row per game (GAME_COLUMNS), rewritten after every game
     qtable.npz           the current Q-table (learning.qtable format, with provenance)
@@ -31,7 +32,7 @@ from sim.plotting import new_figure, plot_game, save_figure
 from sim.record import GameRecord
 
 if TYPE_CHECKING:
-    from learning.online import SessionConfig
+    from learning.experiments.session_config import SessionConfig
 
 CHECKPOINT = "checkpoint.npz"
 CONFIG_FILE = "session.json"

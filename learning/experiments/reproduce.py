@@ -14,8 +14,8 @@ Stages (each writes into its own sub-directory of ``out``):
 4. ``report.md`` (every table and figure, and which paper figures the simulation reproduces)
    and ``report.json``.
 
-Stages 2 and 3 share one pool of worker processes (:mod:`learning.pool`), longest tasks first.
-An interrupted reproduction continues where it stopped: the studies rewrite the same numbers,
+Stages 2 and 3 share one pool of worker processes (:mod:`learning.experiments.pool`), longest tasks
+first. An interrupted reproduction continues where it stopped: the studies rewrite the same numbers,
 finished evaluations are reused from ``sim-to-real/units/``, sessions resume from their
 checkpoints. ``quick`` shrinks every stage.
 """
@@ -32,11 +32,9 @@ from typing import Any
 
 import numpy as np
 
-from learning import sim_to_real as s2r
-from learning.online import SessionConfig
-from learning.outputs import prepare_study_dir, write_study
-from learning.pool import run_tasks
-from learning.replicates import (
+from learning.experiments import sim_to_real as s2r
+from learning.experiments.pool import run_tasks
+from learning.experiments.replicates import (
     ReplicateSet,
     SessionTask,
     draw_replicates,
@@ -44,8 +42,10 @@ from learning.replicates import (
     play_session,
     share_counters,
 )
-from learning.stats import mean_interval
-from learning.study import preset, run_study
+from learning.experiments.session_config import SessionConfig
+from learning.experiments.stats import mean_interval
+from learning.experiments.training_outputs import prepare_training_dir, write_training
+from learning.training import preset, run_training
 from sim import atomic
 from sim.physics import PhysicsParams
 from sim.plotting import new_figure, save_figure
@@ -154,8 +154,8 @@ def run_reproduce(
             say(f"[{k}/4] kinematic training vs the {guard} guard ({size})")
             config = preset("paper", guard=guard, runs=budget.runs, epochs=budget.epochs, seed=seed)
             directory = out / f"train-{guard}"
-            prepare_study_dir(directory, config, force=False)
-            studies[guard] = write_study(run_study(config, workers=workers), directory)
+            prepare_training_dir(directory, config, force=False)
+            studies[guard] = write_training(run_training(config, workers=workers), directory)
             s = studies[guard]
             say(f"      final test payoff {s['mean']:.3f} +- {s['std']:.3f} sd, {_took(t)}")
         report["studies"] = studies

@@ -1,8 +1,8 @@
 """Running a study's cells on a local process pool or a Ray cluster, resumably.
 
-:func:`run_sweep` checks the output directory, trains the sim-trained tables the study needs
+:func:`run_study` checks the output directory, trains the sim-trained tables the study needs
 (or loads the given one), hands every unfinished cell to an executor and stores each cell's
-rows the moment it finishes (:func:`learning.sweep_outputs.store_cell`, atomic). An
+rows the moment it finishes (:func:`learning.experiments.study_outputs.store_cell`, atomic). An
 interrupted study run again with ``resume=True`` redoes only the cells without a stored result.
 Finally it writes the tidy table, the summaries and the figures from all stored cells.
 
@@ -36,10 +36,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from learning import sweep_outputs as so
+from learning.experiments import study_outputs as so
+from learning.experiments.study import StudySpec, spec_differences
+from learning.experiments.study_cells import CellResult, CellTask, run_cell
 from learning.qtable import QTable, load_qtable, save_qtable
-from learning.sweep import StudySpec, spec_differences
-from learning.sweep_cells import CellResult, CellTask, run_cell
 from sim import atomic
 from sim.validate import ConfigError, brief_differences
 
@@ -61,7 +61,8 @@ class SweepResult:
     spec: StudySpec
     out: Path
     rows: list[dict[str, Any]]
-    """The tidy table (:data:`learning.sweep_outputs.TABLE_COLUMNS`), finished cells only."""
+    """The tidy table (:data:`learning.experiments.study_outputs.TABLE_COLUMNS`), finished cells
+    only."""
     summary: dict[str, Any]
     """The contents of ``summary.json``."""
     ran: list[int] = field(default_factory=list)
@@ -99,7 +100,7 @@ def _import_ray():
     return ray
 
 
-def run_sweep(
+def run_study(
     spec: StudySpec,
     out: str | os.PathLike[str],
     executor: str = "process",
@@ -247,13 +248,13 @@ def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str,
     """The tables the cells play: ``{guard: table}``, or ``{"*": table}`` for a given file.
 
     With ``train`` each guard's table is trained on the kinematic model (paper Algorithm 2,
-    :func:`learning.study.run_study`) and cached in ``qtables/GUARD.npz``; with several runs
-    the median run's table is kept (:attr:`learning.study.StudyResult.median_run`).
+    :func:`learning.training.run_training`) and cached in ``qtables/GUARD.npz``; with several runs
+    the median run's table is kept (:attr:`learning.training.TrainingResult.median_run`).
     """
     if not spec.needs_table:
         return {}
     if spec.qtable_path is not None:
-        from learning.checkpoint import file_sha256
+        from learning.experiments.checkpoint import file_sha256
 
         if file_sha256(spec.qtable_path) != spec.normal["qtable"]["sha256"]:
             raise ConfigError(f"qtable: {spec.qtable_path} changed since the study was read")
@@ -262,7 +263,7 @@ def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str,
 
 
 def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> QTable:
-    from learning.study import preset, run_study
+    from learning.training import preset, run_training
 
     train = spec.train or {}
     path = out / so.TABLES_DIR / f"{guard}.npz"
@@ -275,13 +276,13 @@ def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> QTa
     config = preset(
         train["preset"], guard=guard, runs=train["runs"], epochs=train["epochs"], seed=train["seed"]
     )
-    result = run_study(config, workers=workers)
+    result = run_training(config, workers=workers)
     best = result.median_run  # the representative table, as the sim-to-real tests use
     table = result.median_table(
         {
             "trained_by": "territory study",
             "train": wanted,
-            "study": config.to_dict(),
+            "training": config.to_dict(),
             "run": best,
             "final_test_payoff": float(result.final_payoffs[best]),
         }

@@ -1,0 +1,305 @@
+"""What the subcommands share: the parser, the option types and checks, progress bars.
+
+Option types turn a bad value into argparse's one-line error naming the flag; the checks
+raise :class:`UsageError` for combinations no type can see (a physics option on the
+kinematic backend).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import sys
+from pathlib import Path
+
+from sim.config import GameConfig
+from sim.rules import check_starts
+
+
+class UsageError(Exception):
+    """A bad command-line value; the message is the one line the user sees."""
+
+
+class Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # type: ignore[override]
+        # argparse prints the whole usage block; one line is easier to read and to grep.
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def point(text: str) -> tuple[float, float]:
+    parts = text.split(",")
+    if len(parts) != 2:
+        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}")
+    try:
+        x, y = (float(v) for v in parts)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}") from None
+    return x, y
+
+
+def finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text!r}")
+    return value
+
+
+def check_start(
+    config: GameConfig, invader: tuple[float, float], guard: tuple[float, float]
+) -> None:
+    """Raise :class:`ConfigError` naming the flag unless both starts are legal under ``config``.
+
+    The invader must start outside the territory; the guard anywhere in the arena (the
+    territory included) more than the capture distance from the invader.
+    """
+    check_starts(config, invader, guard, names=("--invader-start", "--guard-start"))
+
+
+def print_json(obj: object) -> None:
+    sys.stdout.write(json.dumps(obj, indent=2) + "\n")
+
+
+def non_negative(text: str) -> float:
+    value = finite(text)
+    if value < 0.0:
+        raise argparse.ArgumentTypeError(f"must be >= 0, got {value:g}")
+    return value
+
+
+def friction(text: str) -> float:
+    value = finite(text)
+    if not 0.0 <= value <= 10.0:
+        raise argparse.ArgumentTypeError(f"friction coefficient must lie in [0, 10], got {value:g}")
+    return value
+
+
+def latency(text: str) -> int:
+    value = non_negative_int(text)
+    if value > 100:
+        raise argparse.ArgumentTypeError(f"must lie in [0, 100] control periods, got {value}")
+    return value
+
+
+def separation(text: str) -> float:
+    value = finite(text)
+    if not 0.0 < value <= 10.0:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 10], got {value:g}")
+    return value
+
+
+def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
+    from sim.backends import BACKENDS
+
+    g = p.add_argument_group("backend (the physics options apply to --backend physics)")
+    g.add_argument(
+        "--backend",
+        choices=BACKENDS,
+        default="kinematic",
+        help="ideal unicycles or PyBullet Husky-like robots (default: kinematic)",
+    )
+    g.add_argument(
+        "--drive",
+        choices=["calibrated", "uncalibrated"],
+        default="calibrated",
+        help="wheel-separation multiplier: the calibrated default or 1.0",
+    )
+    g.add_argument(
+        "--wheel-separation",
+        type=separation,
+        metavar="S",
+        help="wheel-separation multiplier, in (0, 10] (overrides --drive)",
+    )
+    g.add_argument(
+        "--robot-contact",
+        choices=["pass", "capture"],
+        help="the chassis pass through each other and capture is the 2-unit centre rule "
+        "(pass, the default), or they collide and a touch also counts as capture (capture)",
+    )
+    g.add_argument(
+        "--friction",
+        type=friction,
+        metavar="MU",
+        help="floor friction coefficient, in [0, 10] (default: 0.8)",
+    )
+    g.add_argument(
+        "--position-noise",
+        type=non_negative,
+        metavar="M",
+        help="tracker position noise, std [m] >= 0 (default: 0.001)",
+    )
+    g.add_argument(
+        "--heading-noise",
+        type=non_negative,
+        metavar="RAD",
+        help="tracker heading noise, std [rad] >= 0 (default: 0.005)",
+    )
+    g.add_argument(
+        "--latency",
+        type=latency,
+        metavar="N",
+        help="tracker latency in 10 ms control periods, in [0, 100] (default: 1)",
+    )
+    if gui:
+        g.add_argument(
+            "--gui",
+            action="store_true",
+            help="open the PyBullet window (needs a display; physics only)",
+        )
+
+
+def physics_params_from_args(args: argparse.Namespace):
+    """The :class:`sim.physics.PhysicsParams` the backend options describe."""
+    from dataclasses import replace
+
+    from sim.physics import UNCALIBRATED_WHEEL_SEPARATION, PhysicsParams
+
+    params = PhysicsParams()
+    changes: dict = {}
+    if args.wheel_separation is not None:
+        changes["wheel_separation"] = args.wheel_separation
+    elif args.drive == "uncalibrated":
+        changes["wheel_separation"] = UNCALIBRATED_WHEEL_SEPARATION
+    if args.friction is not None:
+        changes["floor_friction"] = args.friction
+    if args.robot_contact is not None:
+        changes["robot_contact"] = args.robot_contact
+    tracker = {
+        name: getattr(args, name)
+        for name in ("position_noise", "heading_noise", "latency")
+        if getattr(args, name) is not None
+    }
+    if tracker:
+        changes["tracker"] = replace(params.tracker, **tracker)
+    return replace(params, **changes)
+
+
+PHYSICS_FLAGS = (
+    "wheel_separation",
+    "robot_contact",
+    "friction",
+    "position_noise",
+    "heading_noise",
+    "latency",
+)
+
+
+def check_backend_args(args: argparse.Namespace) -> None:
+    if args.backend != "physics":
+        for name in PHYSICS_FLAGS:
+            if getattr(args, name) is not None:
+                flag = "--" + name.replace("_", "-")
+                raise UsageError(f"{flag}: only with --backend physics")
+        if args.drive != "calibrated":
+            raise UsageError("--drive: only with --backend physics")
+    check_gui(args)
+
+
+def check_gui(args: argparse.Namespace) -> None:
+    if getattr(args, "gui", False):
+        if args.backend != "physics":
+            raise UsageError("--gui: only with --backend physics")
+        if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
+            raise UsageError("--gui: needs a display, and DISPLAY is not set (run headless)")
+
+
+def int_at_least(low: int):
+    what = "a positive integer" if low == 1 else f"an integer >= {low}"
+
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"expected {what}, got {text!r}") from None
+        if value < low:
+            raise argparse.ArgumentTypeError(f"must be {what}, got {value}")
+        return value
+
+    return parse
+
+
+positive_int = int_at_least(1)
+non_negative_int = int_at_least(0)
+
+
+def decay_factor(text: str) -> float:
+    value = finite(text)
+    if not 0.0 < value <= 1.0:
+        raise argparse.ArgumentTypeError(f"must lie in (0, 1], got {value:g}")
+    return value
+
+
+class Progress:
+    """A tqdm bar on a terminal, silence otherwise; ``to(done, total)`` moves it."""
+
+    def __init__(self, total: int, unit: str, desc: str) -> None:
+        from tqdm import tqdm
+
+        # No monitor thread: a process with one thread may fork its workers
+        # (learning.experiments.pool).
+        tqdm.monitor_interval = 0
+        self._bar = tqdm(
+            total=total, unit=unit, desc=desc, disable=not sys.stderr.isatty(), leave=False
+        )
+
+    def to(self, done: int, total: int) -> None:
+        self._bar.update(done - self._bar.n)
+
+    def postfix(self, text: str) -> None:
+        self._bar.set_postfix_str(text, refresh=False)
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._bar.close()
+
+
+# -- options several subcommands declare -------------------------------------------------------
+
+
+def add_guard(p: argparse.ArgumentParser, default: str | None = None) -> None:
+    """``--guard {optimal,irrational}``: required unless ``default`` is given."""
+    from sim.policies import GUARDS
+
+    if default is None:
+        p.add_argument("--guard", choices=sorted(GUARDS), required=True, help="guard strategy")
+    else:
+        p.add_argument(
+            "--guard",
+            choices=sorted(GUARDS),
+            default=default,
+            help=f"guard strategy (default: {default})",
+        )
+
+
+def add_seed(p: argparse.ArgumentParser, help: str = "root seed (default: 0)") -> None:
+    """``--seed S``: an integer >= 0, default 0."""
+    p.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help=help)
+
+
+def add_out(p: argparse.ArgumentParser, default_text: str, default: Path | None = None) -> None:
+    """``--out DIR``; ``default_text`` says what the default is."""
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=default,
+        metavar="DIR",
+        help=f"output directory (default: {default_text})",
+    )
+
+
+def add_json(
+    p: argparse.ArgumentParser, help: str = "print the summary as one JSON object"
+) -> None:
+    """``--json``: print the summary as JSON instead of text."""
+    p.add_argument("--json", action="store_true", help=help)
+
+
+def add_workers(p: argparse.ArgumentParser, help: str) -> None:
+    """``--workers N``: a positive integer."""
+    p.add_argument("--workers", type=positive_int, metavar="N", help=help)

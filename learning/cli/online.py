@@ -1,0 +1,175 @@
+"""``territory online``."""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+from learning.cli.common import (
+    Progress,
+    UsageError,
+    add_backend_args,
+    add_guard,
+    add_json,
+    add_out,
+    add_seed,
+    add_workers,
+    check_backend_args,
+    int_at_least,
+    physics_params_from_args,
+    positive_int,
+    print_json,
+)
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "online",
+        help="learn online across successive games on the robots (paper 7.2)",
+        description="A session of successive games in which the FQL invader learns during "
+        "play and keeps its Q-table from game to game, every game from invader (5, 5) vs "
+        "guard (5, 25) with lab-like start jitter. Logs games.csv as it goes, keeps the "
+        "current table in qtable.npz and checkpoints after every game; --resume continues an "
+        "interrupted session exactly.",
+    )
+    add_guard(p)
+    p.add_argument("--games", type=positive_int, default=100, help="games (default: 100)")
+    p.add_argument(
+        "--qtable-init",
+        type=Path,
+        metavar="F",
+        help="start from this Q-table (warm start) instead of a zero table",
+    )
+    p.add_argument(
+        "--reference-qtable",
+        type=Path,
+        metavar="F",
+        help="sim-trained table whose level on the same setup is drawn in the "
+        "payoff figure (default: --qtable-init, if given)",
+    )
+    p.add_argument(
+        "--schedule",
+        choices=["paper", "finetune"],
+        help="learning factors per game: paper, eq. (13) with the game as the epoch (default "
+        "from a zero table); finetune, small steps without exploration for a trained table "
+        "(default with --qtable-init)",
+    )
+    p.add_argument(
+        "--replicates",
+        type=int_at_least(1),
+        metavar="N",
+        help="play N independent sessions (seeds spawned from --seed), each in --out/session-NN, "
+        "and aggregate them: level with its 95%% interval, reach counts, one figure",
+    )
+    add_workers(
+        p,
+        "processes the replicate sessions run on (default: all cores)",
+    )
+    add_seed(p)
+    add_out(p, "runs/online-BACKEND-GUARD")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted session (or every unfinished replicate) in --out "
+        "(same settings)",
+    )
+    add_backend_args(p, gui=False)
+    p.set_defaults(backend="physics")
+    add_json(p)
+    p.set_defaults(handler=_run_online)
+
+
+def session_from_args(args: argparse.Namespace):
+    """The :class:`learning.experiments.online.SessionConfig` the online arguments describe."""
+    from learning.experiments.session_config import SessionConfig
+
+    physics = physics_params_from_args(args)
+    schedule = args.schedule or ("finetune" if args.qtable_init else "paper")
+    if schedule == "finetune" and args.qtable_init is None:
+        raise UsageError("--schedule: finetune refines a trained table; give --qtable-init FILE")
+    return SessionConfig(
+        guard=args.guard,
+        backend=args.backend,
+        games=args.games,
+        seed=args.seed,
+        schedule=schedule,
+        qtable_init=str(args.qtable_init) if args.qtable_init else None,
+        physics=physics,
+    )
+
+
+def _run_online(args: argparse.Namespace) -> int:
+    from learning.experiments.online import evaluate_qtable, run_session
+    from learning.qtable import load_qtable
+
+    check_backend_args(args)
+    if args.qtable_init is not None and not args.qtable_init.is_file():
+        raise UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
+    if args.workers is not None and args.replicates is None:
+        raise UsageError("--workers: only with --replicates")
+    config = session_from_args(args)
+    out = args.out or Path(f"runs/online-{config.backend}-{config.guard}")
+    reference = args.reference_qtable or args.qtable_init
+    level = None
+    if reference is not None:
+        level = float(evaluate_qtable(load_qtable(reference), config).mean())
+    if args.replicates is not None:
+        return _run_replicates(args, config, out, level)
+    with Progress(total=config.games, unit="game", desc="online") as bar:
+
+        def progress(done: int, total: int, running: float) -> None:
+            bar.to(done, total)
+            if done and not math.isnan(running):
+                bar.postfix(f"payoff(last 20) {running:.3f}")
+
+        result = run_session(
+            config, out, resume=args.resume, progress=progress, reference_level=level
+        )
+    summary = result.summary
+    if args.json:
+        print_json(summary)
+    else:
+        print(_online_line(summary, config))
+        print(f"wrote {out}/")
+    return 0
+
+
+def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | None) -> int:
+    from learning.experiments.replicates import run_replicates
+
+    total = config.games * args.replicates
+    with Progress(total=total, unit="game", desc=f"online x{args.replicates}") as bar:
+        result = run_replicates(
+            config,
+            args.replicates,
+            out,
+            resume=args.resume,
+            workers=args.workers,
+            progress=bar.to,
+            reference_level=level,
+        )
+    s = result.summary
+    if args.json:
+        print_json(s)
+    else:
+        streaks = ", ".join(str(v) for v in s["reached_streaks_at_end"])
+        print(
+            f"{s['replicates']} online sessions vs the {config.guard} guard on the "
+            f"{config.backend} backend ({config.schedule} schedule), {config.games} games each: "
+            f"last {s['last_n']} payoffs {s['level_text']} (mean +- 95% interval over the "
+            f"sessions; NE {s['ne_payoff']:.3f}); reached {s['reached']} of {s['reached_of']} "
+            f"games, streaks at the end {streaks}"
+        )
+        print(f"wrote {out}/")
+    return 0
+
+
+def _online_line(summary: dict, config) -> str:
+    return (
+        f"online session vs the {config.guard} guard on the {config.backend} backend, "
+        f"{summary['games_played']} games ({config.schedule} schedule): last "
+        f"{summary['last_n']} payoffs "
+        f"{summary['last_mean']:.3f} +- {summary['last_std']:.3f} (NE {summary['ne_payoff']:.3f}); "
+        f"reached {summary['reached']}, {summary['reached_streak_at_end']} in a row at the end"
+    )

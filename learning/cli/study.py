@@ -1,0 +1,99 @@
+"""``territory study``."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from learning.cli.common import (
+    Progress,
+    UsageError,
+    add_json,
+    add_out,
+    add_workers,
+    print_json,
+)
+from sim.validate import ConfigError
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "study",
+        help="run a study file: sweeps over traction, tracker noise, latency, drive, ...",
+        description="Run every cell of a TOML study file (a base configuration, axes to "
+        "sweep, frozen-table and/or online measurements; the format is in docs/studies.md) "
+        "and write results.csv (one row per game), cells.csv and summary.json (mean, std, "
+        "95% bootstrap interval per cell) and the figures to --out. Each finished cell is "
+        "stored at once; --resume runs only the unfinished ones.",
+    )
+    p.add_argument("file", type=Path, metavar="FILE.toml", help="the study file")
+    p.add_argument(
+        "--executor",
+        choices=["process", "ray"],
+        default="process",
+        help="a local process pool (default) or Ray (pip install .[cluster])",
+    )
+    add_workers(
+        p,
+        "processes or Ray CPUs (default: all cores)",
+    )
+    p.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="Ray cluster to connect to, e.g. HOST:6379 (default: start a local one)",
+    )
+    add_out(p, "runs/study-NAME")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted study in --out: only unfinished cells run",
+    )
+    add_json(p)
+    p.set_defaults(handler=_run_study_file)
+
+
+def _run_study_file(args: argparse.Namespace) -> int:
+    import time
+
+    from learning.experiments.study import load_study
+    from learning.experiments.study_outputs import headline_lines
+    from learning.experiments.study_run import ExecutorError, check_executor, run_study
+
+    if args.address is not None and args.executor != "ray":
+        raise UsageError("--address: only with --executor ray")
+    try:
+        check_executor(args.executor, args.address)
+    except ConfigError as err:
+        raise UsageError(f"--executor: {err}") from None
+    spec = load_study(args.file)
+    out = args.out or Path(f"runs/study-{spec.name}")
+    start = time.perf_counter()
+    with Progress(total=len(spec.cells), unit="cell", desc=f"study {spec.name}") as bar:
+        try:
+            result = run_study(
+                spec,
+                out,
+                executor=args.executor,
+                workers=args.workers,
+                address=args.address,
+                resume=args.resume,
+                progress=bar.to,
+            )
+        except ExecutorError as err:
+            sys.stderr.write(f"territory study: error: {err}\n")
+            return 1
+    s = result.summary
+    if args.json:
+        print_json(s)
+    else:
+        print(
+            f"study {s['study']}: {s['finished']} of {s['cells']} cells finished "
+            f"({len(result.ran)} run now, {len(result.reused)} reused), {s['games']} games, "
+            f"{time.perf_counter() - start:.1f} s on the {s['timing']['executor']} executor"
+        )
+        print("\n".join(headline_lines(s)))
+        print(f"wrote {out}/")
+    for failure in s["failures"]:
+        sys.stderr.write(f"territory study: failed: {failure['error']}\n")
+    return 1 if s["failures"] else 0

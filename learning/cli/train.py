@@ -1,0 +1,128 @@
+"""``territory train``."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import threading
+from pathlib import Path
+
+from learning.cli.common import (
+    Progress,
+    add_backend_args,
+    add_guard,
+    add_json,
+    add_out,
+    add_seed,
+    add_workers,
+    check_backend_args,
+    decay_factor,
+    physics_params_from_args,
+    positive_int,
+    print_json,
+)
+
+
+def add(sub: argparse._SubParsersAction) -> None:
+    from learning.training import PRESETS
+
+    p = sub.add_parser(
+        "train",
+        help="train FQL invaders: train-test runs of paper Algorithm 2",
+        description="Train FQL invaders from zero Q-tables: --runs independent simulations "
+        "of --epochs (one training game from random starts, one greedy test game each). "
+        "Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and figures to --out.",
+    )
+    add_guard(p)
+    p.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default="paper",
+        help="training settings (default: paper, the paper's)",
+    )
+    p.add_argument("--runs", type=positive_int, help="independent simulations (default: 10)")
+    p.add_argument("--epochs", type=positive_int, help="epochs per simulation (default: 400)")
+    add_seed(p)
+    p.add_argument(
+        "--defuzz",
+        choices=["arithmetic", "circular"],
+        help="defuzzification (default: the preset's)",
+    )
+    for name in ("alpha", "gamma", "epsilon"):
+        p.add_argument(
+            f"--{name}-decay",
+            type=decay_factor,
+            metavar="F",
+            help=f"per-epoch decay of {name}, in (0, 1] (default: the preset's)",
+        )
+    add_workers(
+        p,
+        "threads, or processes on physics (default: all cores)",
+    )
+    add_backend_args(p, gui=False)
+    add_out(p, "runs/train-GUARD-PRESET, -physics on the robots")
+    p.add_argument(
+        "--force", action="store_true", help="replace a different training run already in --out"
+    )
+    add_json(p)
+    p.set_defaults(handler=_run_train)
+
+
+def training_from_args(args: argparse.Namespace):
+    """The TrainingConfig the train arguments describe (preset plus overrides)."""
+    from dataclasses import replace
+
+    from learning.training import preset
+
+    overrides = {"guard": args.guard, "seed": args.seed}
+    for name in ("runs", "epochs", "defuzz"):
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
+    if args.backend == "physics":
+        overrides["backend"] = "physics"
+        overrides["physics"] = physics_params_from_args(args)
+    config = preset(args.preset, **overrides)
+    decays = {
+        f"{n}_decay": getattr(args, f"{n}_decay")
+        for n in ("alpha", "gamma", "epsilon")
+        if getattr(args, f"{n}_decay") is not None
+    }
+    if decays:
+        schedule = replace(config.fql.schedule, **decays)
+        config = replace(config, fql=replace(config.fql, schedule=schedule))
+    return config
+
+
+def _run_train(args: argparse.Namespace) -> int:
+    from learning.experiments.training_outputs import prepare_training_dir, write_training
+    from learning.training import run_training
+
+    check_backend_args(args)
+    config = training_from_args(args)
+    suffix = "-physics" if config.backend == "physics" else ""
+    out = args.out or Path(f"runs/train-{config.guard}-{config.preset}{suffix}")
+    prepare_training_dir(out, config, args.force)
+    # Matplotlib loads while the simulations run (they release the GIL): off the critical path.
+    threading.Thread(target=importlib.import_module, args=("sim.plotting",), daemon=True).start()
+    with Progress(total=config.runs * config.epochs, unit="epoch", desc="train") as bar:
+        result = run_training(config, workers=args.workers, progress=bar.to)
+    summary = write_training(result, out)
+    if args.json:
+        print_json(summary)
+    else:
+        _print_train_summary(summary)
+    return 0
+
+
+def _print_train_summary(s: dict) -> None:
+    print(
+        f"FQL vs {s['guard']} guard ({s['preset']}, {s['defuzz']}, {s['backend']}), "
+        f"{s['runs']} runs x {s['epochs']} epochs in {s['wall_s']:.2f} s"
+    )
+    print(
+        f"  final test payoff : {s['mean']:.3f} +- {s['std']:.3f} (NE invader {s['ne_payoff']:.3f})"
+    )
+    print(f"  runs reaching     : {s['runs_reaching']} / {s['runs']}")
+    r = s["reach_test"]
+    print(f"  reach test (7,7)  : {r['reached']} / {r['of']} reached vs the optimal guard")
+    print(f"  wrote {Path(s['files']['curves']).parent}/")

@@ -1,0 +1,246 @@
+"""What defines an online session: :class:`SessionConfig` and its schedules of learning.
+
+A session's config is its identity: equal configs give identical sessions, a resumed session
+must have the config it was started with, and the config is stored in the session's
+directory, its checkpoint and its Q-table's metadata. The learning factors of each game come
+from here: the paper's eq. (13) schedule, or the fine-tuning schedule of
+:func:`finetune_phase`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.experiments.checkpoint import file_sha256
+from learning.fql import FQLConfig, LearningSchedule, StepFactors
+from learning.fuzzy import default_rule_base
+from learning.qtable import QTable, QTableError, load_qtable
+from sim.backends import BACKENDS
+from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.physics import PhysicsParams
+from sim.policies import GUARDS
+from sim.rules import check_starts
+from sim.validate import ConfigError, check_choice, check_int, check_keys
+
+ONLINE_SCHEDULES = ("paper", "finetune")
+"""Named online schedules of the learning factors (:attr:`SessionConfig.schedule`)."""
+FINETUNE = LearningSchedule(
+    alpha0=0.01, alpha_decay=1.0, gamma0=0.0, gamma_decay=1.0, epsilon0=0.0, epsilon_decay=1.0
+)
+"""Learning factors of the ``finetune`` schedule's learning games: a constant small learning
+rate, no discount (the trained table's values are the one-step rewards of eq. 12: its
+discount had decayed to nothing long before training ended) and no exploration."""
+FINETUNE_PROBE = 10
+"""Games the ``finetune`` schedule first plays the table frozen, to measure its level [-]."""
+FINETUNE_WINDOW = 10
+"""Learning games whose mean payoff is compared with the frozen level [-]."""
+FINETUNE_MARGIN = 0.02
+"""Least margin [units] by which a window's mean may exceed the frozen level before the table
+is put back and frozen for the rest of the session; more when the probe games spread."""
+FINETUNE_REACHING = 0.8
+"""Share of probe games that reached the territory from which the table stays frozen [-]."""
+FINETUNE_SPREAD = 3.0
+"""The margin is at least this many standard errors of the difference of the two means
+(from the probe games' spread): chance alone seldom moves a window so far [-]."""
+
+
+@dataclass(frozen=True)
+class SessionConfig:
+    """Everything that defines an online session; equal configs give identical sessions."""
+
+    guard: str = "optimal"
+    """The guard strategy (paper 3.1 ``optimal``, 3.2 ``irrational``)."""
+    backend: str = "physics"
+    """``physics`` (the Husky-like robots, docs/rules.md §4) or ``kinematic`` (docs/rules.md §1)."""
+    games: int = 100
+    """Successive games in the session [-] (paper 7.2: 100 vs optimal, 50 vs irrational)."""
+    seed: int = 0
+    """Root of the ``SeedSequence`` the invader's and the world's generators are spawned from."""
+    fql: FQLConfig = field(default_factory=FQLConfig)
+    """The learner: schedule of eq. (13), reward weights, defuzzification."""
+    first_epoch: int = 0
+    """Epoch ``j`` of eq. (13) used for the first game [-]."""
+    decay: bool = True
+    """Game ``k`` uses ``j = first_epoch + k``; ``False`` keeps ``j = first_epoch`` throughout."""
+    schedule: str = "paper"
+    """How the learning factors move from game to game (:data:`ONLINE_SCHEDULES`):
+    ``paper``, eq. (13) of ``fql.schedule`` with the game as the epoch; ``finetune``, for a
+    table trained beforehand (needs ``qtable_init``): frozen games to measure its level, then
+    gentle greedy learning that is undone if it does worse (:func:`finetune_phase`)."""
+    qtable_init: str | None = None
+    """Q-table file to start from (warm start); ``None`` starts from a zero table. Stored as
+    an absolute path."""
+    qtable_init_sha256: str | None = None
+    """sha256 of ``qtable_init``; computed from the file when not given."""
+    invader_start: tuple[float, float, float] = (*DEFAULT_INVADER_START, 0.0)
+    """Nominal invader start ``(x [units], y [units], heading [rad])``."""
+    guard_start: tuple[float, float, float] = (*DEFAULT_GUARD_START, 0.0)
+    """Nominal guard start ``(x [units], y [units], heading [rad])``."""
+    physics: PhysicsParams = field(default_factory=PhysicsParams)
+    """Physics parameters; their start jitter also applies on the kinematic backend."""
+    game: GameConfig = field(default_factory=GameConfig)
+    """The rules of the game."""
+
+    def __post_init__(self) -> None:
+        check_choice("guard", self.guard, GUARDS)
+        check_choice("backend", self.backend, BACKENDS)
+        check_int("games", self.games, 1)
+        check_int("seed", self.seed, 0)
+        check_int("first_epoch", self.first_epoch, 0)
+        if not isinstance(self.decay, bool):
+            raise ConfigError(f"decay: must be True or False, got {self.decay!r}")
+        check_choice("schedule", self.schedule, ONLINE_SCHEDULES)
+        if self.schedule == "finetune" and self.qtable_init is None:
+            raise ConfigError(
+                "schedule: finetune refines a trained table; give one to start from "
+                "(qtable_init, territory online --qtable-init FILE)"
+            )
+        for name, kind in (("fql", FQLConfig), ("physics", PhysicsParams), ("game", GameConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise ConfigError(f"{name}: must be a {kind.__name__}")
+        starts = check_starts(self.game, self.invader_start, self.guard_start)
+        for name, pose in zip(("invader_start", "guard_start"), starts, strict=True):
+            object.__setattr__(self, name, tuple(pose))
+        if self.qtable_init is None:
+            if self.qtable_init_sha256 is not None:
+                raise ConfigError("qtable_init_sha256: given without qtable_init")
+            return
+        if not isinstance(self.qtable_init, (str, Path)):
+            raise ConfigError(f"qtable_init: must be a file path, got {self.qtable_init!r}")
+        object.__setattr__(self, "qtable_init", str(Path(self.qtable_init).resolve()))
+        if self.qtable_init_sha256 is None:
+            # A new session: check the file now, so bad input fails before anything runs.
+            load_init_table(self, check_digest=False)
+            object.__setattr__(self, "qtable_init_sha256", file_sha256(self.qtable_init))
+
+    def epoch(self, k: int) -> int:
+        """Epoch ``j`` of eq. (13) for game ``k = 0, 1, ...`` of the session."""
+        return self.first_epoch + k if self.decay else self.first_epoch
+
+    def factors(self, k: int) -> StepFactors:
+        """Learning factors of game ``k = 0, 1, ...`` when it learns.
+
+        The :attr:`schedule` at :meth:`epoch`; :meth:`game_plan` says whether it learns.
+        """
+        if self.schedule == "finetune":
+            return replace(self.fql, schedule=FINETUNE).factors(self.epoch(k))
+        return self.fql.factors(self.epoch(k))
+
+    def game_plan(self, k: int, payoffs: list[float]) -> tuple[StepFactors, str]:
+        """Factors and phase of game ``k`` after games that scored ``payoffs`` [units].
+
+        ``paper`` learns in every game; ``finetune`` follows :func:`finetune_phase` (its
+        ``probe`` and ``frozen`` games play greedily without learning).
+        """
+        if self.schedule != "finetune":
+            return self.factors(k), "learn"
+        phase = finetune_phase(payoffs, self.game.territory_radius)
+        return (self.factors(k) if phase == "learn" else self.fql.greedy()), phase
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (``session.json``, the checkpoint, the Q-table's metadata)."""
+        return _json_normal(asdict(self))
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> SessionConfig:
+        """Inverse of :meth:`to_dict`; raises :class:`ConfigError` on unknown or bad fields."""
+        try:
+            d = dict(data)
+            _no_unknown(cls, d, "")
+            fql = dict(d.get("fql", {}))
+            _no_unknown(FQLConfig, fql, "fql.")
+            if "schedule" in fql:
+                _no_unknown(LearningSchedule, fql["schedule"], "fql.schedule.")
+                fql["schedule"] = LearningSchedule(**fql["schedule"])
+            d["fql"] = FQLConfig(**fql)
+            if "physics" in d:
+                d["physics"] = PhysicsParams.from_dict(d["physics"])
+            if "game" in d:
+                _no_unknown(GameConfig, d["game"], "game.")
+                d["game"] = GameConfig(**d["game"])
+            for name in ("invader_start", "guard_start"):
+                if name in d:
+                    d[name] = tuple(d[name])
+            return cls(**d)
+        except (TypeError, AttributeError) as err:
+            raise ConfigError(f"session config: malformed ({err})") from None
+
+
+def _no_unknown(cls: type, data: dict[str, Any], prefix: str) -> None:
+    check_keys("session config", data, [f.name for f in fields(cls)], prefix)
+
+
+def _json_normal(obj: Any) -> Any:
+    # Through JSON and back: tuples become lists, as they come back from a file.
+    return json.loads(json.dumps(obj))
+
+
+def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
+    """What the ``finetune`` schedule does in the game after those with ``payoffs`` [units].
+
+    ``probe`` for the first :data:`FINETUNE_PROBE` games: the table plays frozen, and their
+    mean is its level on this world. If at least :data:`FINETUNE_REACHING` of the probe games
+    reached the territory (payoff <= ``reached``, the territory radius), the table is at or
+    next to the best payoff a game can end with: ``frozen`` from then on (learning from the
+    one-step rewards of eq. 12 only lost reached games there: measured). Otherwise ``learn``
+    (:data:`FINETUNE` factors) as long as the mean of every :data:`FINETUNE_WINDOW`
+    consecutive learning games stays within a margin of that level: :data:`FINETUNE_MARGIN`,
+    or :data:`FINETUNE_SPREAD` standard errors of the difference of the two means if that is
+    more (the probe games' spread stands for both).
+    Once a window is worse, ``frozen``: the table as it was given, without learning, for the
+    rest of the session. So fine-tuning cannot leave the invader much worse than the table it
+    started from, whatever the world does to the one-step rewards it learns from; a false
+    alarm costs only the gain.
+    """
+    k, p, w = len(payoffs), FINETUNE_PROBE, FINETUNE_WINDOW
+    if k < p:
+        return "probe"
+    probe = np.asarray(payoffs[:p], dtype=np.float64)
+    if np.mean(probe <= reached) >= FINETUNE_REACHING:
+        return "frozen"
+    spread = float(probe.std(ddof=1)) * math.sqrt(1.0 / p + 1.0 / w)
+    limit = float(probe.mean()) + max(FINETUNE_MARGIN, FINETUNE_SPREAD * spread)
+    for end in range(p + w, k + 1):
+        if float(np.mean(payoffs[end - w : end])) > limit:
+            return "frozen"
+    return "learn"
+
+
+def load_init_table(config: SessionConfig, check_digest: bool = True) -> QTable:
+    """Load and check the warm-start table of ``config`` (raises :class:`ConfigError`).
+
+    It must fit the session's rule base and defuzzification; with ``check_digest`` its sha256
+    must still be the one recorded in the config.
+    """
+    path = config.qtable_init
+    if path is None:
+        raise ConfigError("qtable_init: the session starts from a zero table")
+    try:
+        table = load_qtable(path)
+    except QTableError as err:
+        raise ConfigError(f"qtable_init: {err}") from None
+    rb = default_rule_base()
+    expected = (rb.n_rules, rb.n_actions)
+    same_rules = table.q.shape == expected and all(
+        np.array_equal(getattr(table.rule_base, a), getattr(rb, a))
+        for a in ("theta_centres", "d_centres", "actions")
+    )
+    if not same_rules:
+        raise ConfigError(
+            f"qtable_init: {path} has shape {table.q.shape} over other fuzzy partitions; "
+            f"the session's rule base (docs/rules.md §3) needs {expected}"
+        )
+    if table.defuzz != config.fql.defuzz:
+        raise ConfigError(
+            f"qtable_init: {path} was trained with defuzz={table.defuzz!r}, but the session "
+            f"uses fql.defuzz={config.fql.defuzz!r}"
+        )
+    if check_digest and file_sha256(path) != config.qtable_init_sha256:
+        raise ConfigError(f"qtable_init: {path} changed since its sha256 was recorded")
+    return table
