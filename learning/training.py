@@ -28,10 +28,10 @@ from learning.qtable import QTable
 from sim.backend import Backend, KinematicBackend
 from sim.backends import BACKENDS, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.game import play_game
+from sim.game import game_streams, play_game
 from sim.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
 from sim.record import GameRecord
-from sim.rules import OUTCOME_NAMES
+from sim.rules import OUTCOME_NAMES, check_starts
 from sim.starts import TrainingRegion
 from sim.validate import ConfigError
 
@@ -452,7 +452,6 @@ def _physics_benchmarks(
     config: TrainingConfig, tables: list[QTable], game: GameConfig
 ) -> tuple[float, list[float]]:
     """NE benchmark and reach test on the physics robots (one game each, seeded)."""
-    from learning.experiments.evaluate import evaluate_table
     from sim.policies import FixedInvader
 
     world = make_backend(
@@ -468,21 +467,19 @@ def _physics_benchmarks(
         ).payoff
     finally:
         world.close()
-    reach = [
-        float(
-            evaluate_table(
-                t,
-                "optimal",
-                "physics",
-                1,
-                REACH_TEST_SEED,
-                config.physics,
-                game,
-                invader_start=REACH_TEST_INVADER,
-            ).payoffs[0]
-        )
-        for t in tables
-    ]
+    # The reach test: each table greedy, from REACH_TEST_INVADER, in game 0 of the streams
+    # of REACH_TEST_SEED (the game `territory evaluate --games 1` plays from that seed).
+    invader_start, guard_start = check_starts(game, REACH_TEST_INVADER, DEFAULT_GUARD_START)
+    reach = []
+    for table in tables:
+        invader_rng, world_rng = game_streams(np.random.SeedSequence(REACH_TEST_SEED), 0)
+        world = make_backend("physics", game, rng=world_rng, params=config.physics)
+        try:
+            invader = table.greedy_invader(game, invader_rng)
+            guard = Guard(game, "optimal")
+            reach.append(float(play_game(world, invader, guard, invader_start, guard_start).payoff))
+        finally:
+            world.close()
     return ne, reach
 
 

@@ -64,3 +64,18 @@ def play_game(
         steps=steps,
         dt=p.dt,
     )
+
+
+def game_streams(
+    root: np.random.SeedSequence, k: int
+) -> tuple[np.random.Generator, np.random.Generator]:
+    """The invader's and the world's generators of game ``k`` of a set of games from ``root``.
+
+    Child ``k`` of ``root``, split in two: a game's draws do not depend on the games before
+    it, so games may be played in any order or process and give the same bits.
+    """
+    child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, k))
+    invader, world = child.spawn(2)
+    return np.random.Generator(np.random.PCG64(invader)), np.random.Generator(
+        np.random.PCG64(world)
+    )

@@ -24,7 +24,7 @@ from sim import atomic
 from sim.backend import Backend
 from sim.backends import make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.game import play_game
+from sim.game import game_streams, play_game
 from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
@@ -128,17 +128,6 @@ def evaluate_table(
         if progress is not None:
             progress(len(by_game), games)
     return Evaluation(name, guard, [by_game[k] for k in range(games)], root.entropy)
-
-
-def game_streams(
-    root: np.random.SeedSequence, k: int
-) -> tuple[np.random.Generator, np.random.Generator]:
-    """The invader's and the world's generators of game ``k`` of an evaluation from ``root``."""
-    child = np.random.SeedSequence(root.entropy, spawn_key=(*root.spawn_key, k))
-    invader, world = child.spawn(2)
-    return np.random.Generator(np.random.PCG64(invader)), np.random.Generator(
-        np.random.PCG64(world)
-    )
 
 
 @dataclass(frozen=True)
