@@ -22,7 +22,7 @@ from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.inputs import position_reward, state_inputs
 from sim.kinematics import steer
 from sim.policies import GameState
-from sim.validate import ConfigError
+from sim.validate import check_choice, check_number
 
 ARITHMETIC = 0
 CIRCULAR = 1
@@ -66,13 +66,9 @@ class LearningSchedule:
 
     def __post_init__(self) -> None:
         for name in ("alpha0", "gamma0", "epsilon0"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 <= value <= 1.0):
-                raise ConfigError(f"{name}: must lie in [0, 1], got {value!r}")
+            check_number(name, getattr(self, name), 0.0, 1.0)
         for name in ("alpha_decay", "gamma_decay", "epsilon_decay"):
-            value = getattr(self, name)
-            if not (math.isfinite(value) and 0.0 < value <= 1.0):
-                raise ConfigError(f"{name}: must lie in (0, 1], got {value!r}")
+            check_number(name, getattr(self, name), 0.0, 1.0, low_open=True)
 
     def at(self, j: int) -> tuple[float, float, float]:
         """``(alpha, gamma, epsilon)`` at epoch (or game) ``j = 0, 1, ...``."""
@@ -97,11 +93,9 @@ class FQLConfig:
     """``arithmetic`` (paper eq. 4) or ``circular``."""
 
     def __post_init__(self) -> None:
-        if self.defuzz not in DEFUZZ:
-            raise ConfigError(f"defuzz: must be one of {', '.join(DEFUZZ)}, got {self.defuzz!r}")
+        check_choice("defuzz", self.defuzz, DEFUZZ)
         for name in ("reward_k", "reward_j"):
-            if not math.isfinite(getattr(self, name)) or getattr(self, name) < 0.0:
-                raise ConfigError(f"{name}: must be a finite number >= 0")
+            check_number(name, getattr(self, name), 0.0)
 
     def factors(self, j: int) -> StepFactors:
         """Learning factors for training game ``j``."""

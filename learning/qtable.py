@@ -21,7 +21,7 @@ from learning.fql import DEFUZZ, FQLConfig, FQLInvader, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from sim import atomic
 from sim.config import GameConfig
-from sim.validate import ConfigError
+from sim.validate import ConfigError, choice_error
 
 SCHEMA_VERSION = 1
 """Version of the file layout; bumped when it changes incompatibly."""
@@ -50,7 +50,7 @@ class QTable:
         if self.q.shape != expected:
             raise QTableError(f"q: shape {self.q.shape} does not fit the rule base {expected}")
         if self.defuzz not in DEFUZZ:
-            raise QTableError(f"defuzz: must be one of {', '.join(DEFUZZ)}, got {self.defuzz!r}")
+            raise QTableError(f"defuzz: {choice_error(self.defuzz, DEFUZZ)}")
 
     @classmethod
     def zeros(cls, defuzz: str = "arithmetic", rule_base: RuleBase | None = None) -> QTable:

@@ -29,11 +29,12 @@ from sim.backend import Backend, KinematicBackend
 from sim.backends import BACKENDS, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import game_streams, play_game
+from sim.physics import PhysicsParams
 from sim.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
 from sim.record import GameRecord
 from sim.rules import OUTCOME_NAMES, check_starts
 from sim.starts import TrainingRegion
-from sim.validate import ConfigError
+from sim.validate import ConfigError, check_choice, check_int
 
 REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
 """Invader start of the reach test (paper Fig. 11) [units]; the guard starts at (5, 25)."""
@@ -69,28 +70,19 @@ class TrainingConfig:
     """Name of the preset these settings came from (documentation only)."""
     backend: str = "kinematic"
     """Where the games are played: the ideal model, or the physics robots (headless)."""
-    physics: Any = None
-    """A :class:`sim.physics.PhysicsParams` for ``backend="physics"`` (None: the defaults)."""
+    physics: PhysicsParams | None = None
+    """The physics parameters for ``backend="physics"`` (None: the defaults)."""
 
     def __post_init__(self) -> None:
-        if self.guard not in GUARDS:
-            raise ConfigError(f"guard: must be one of {', '.join(GUARDS)}, got {self.guard!r}")
-        if self.backend not in BACKENDS:
-            raise ConfigError(
-                f"backend: must be one of {', '.join(BACKENDS)}, got {self.backend!r}"
-            )
+        check_choice("guard", self.guard, GUARDS)
+        check_choice("backend", self.backend, BACKENDS)
         if self.backend == "physics" and self.physics is None:
-            from sim.physics import PhysicsParams
-
             object.__setattr__(self, "physics", PhysicsParams())
         if self.backend == "kinematic" and self.physics is not None:
             raise ConfigError("physics: only with backend='physics'")
         for name in ("runs", "epochs"):
-            value = getattr(self, name)
-            if not isinstance(value, int) or value < 1:
-                raise ConfigError(f"{name}: must be a positive integer, got {value!r}")
-        if not isinstance(self.seed, int) or self.seed < 0:
-            raise ConfigError(f"seed: must be an integer >= 0, got {self.seed!r}")
+            check_int(name, getattr(self, name), 1)
+        check_int("seed", self.seed, 0)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (also stored in every Q-table's metadata)."""
@@ -104,8 +96,6 @@ class TrainingConfig:
         region = {k: tuple(v) for k, v in data["region"].items()}
         physics = data.get("physics")
         if physics is not None:
-            from sim.physics import PhysicsParams
-
             physics = PhysicsParams.from_dict(physics)
         return cls(
             **{
@@ -145,8 +135,7 @@ PRESETS: dict[str, Callable[[], TrainingConfig]] = {
 
 def preset(name: str, **overrides: Any) -> TrainingConfig:
     """The named preset with some fields replaced (``guard``, ``runs``, ``epochs``, ...)."""
-    if name not in PRESETS:
-        raise ConfigError(f"preset: must be one of {', '.join(PRESETS)}, got {name!r}")
+    check_choice("preset", name, PRESETS)
     base = PRESETS[name]()
     fql_overrides = {k: overrides.pop(k) for k in ("defuzz",) if k in overrides}
     if fql_overrides:
@@ -316,8 +305,7 @@ class _Player:
     def __init__(
         self, engine: str, game: GameConfig, rb: RuleBase, guard: str, world: Backend | None = None
     ) -> None:
-        if engine not in ENGINES:
-            raise ConfigError(f"engine: must be one of {', '.join(ENGINES)}, got {engine!r}")
+        check_choice("engine", engine, ENGINES)
         self._game = game
         self._rb = rb
         self._guard = guard

@@ -44,6 +44,9 @@ class Backend(Protocol):
     def step(self, invader_omega: float, guard_omega: float) -> Observation:
         """Advance one control period with the given turn-rate commands [rad/s]."""
 
+    def chassis(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        """Each body's ``(tilt from upright [rad], centre height [m])``, or ``None`` (no bodies)."""
+
     def close(self) -> None:
         """Release the backend's resources."""
 
@@ -73,6 +76,10 @@ class KinematicBackend:
 
     def use_rng(self, rng: np.random.Generator) -> None:
         """Nothing to draw: the ideal model is deterministic."""
+
+    def chassis(self) -> None:
+        """Ideal unicycles have no bodies to tip over."""
+        return None
 
     def close(self) -> None:
         self._state = None

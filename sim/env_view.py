@@ -30,15 +30,20 @@ class DisplayError(RuntimeError):
     """``render_mode="human"`` was asked for where no window can be opened."""
 
 
-def require_display(what: str) -> None:
-    """Raise :class:`DisplayError` unless a display is available for ``what``.
+def has_display() -> bool:
+    """A window can be opened here: the one display check of the project.
 
     On Linux a window needs an X11 or Wayland display (``DISPLAY`` or ``WAYLAND_DISPLAY``);
     elsewhere the desktop is assumed.
     """
-    if sys.platform.startswith("linux") and not (
+    return not sys.platform.startswith("linux") or bool(
         os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
-    ):
+    )
+
+
+def require_display(what: str) -> None:
+    """Raise :class:`DisplayError` unless a display is available for ``what``."""
+    if not has_display():
         raise DisplayError(
             f'render_mode="human" needs a display for {what}, and none was found '
             '(DISPLAY and WAYLAND_DISPLAY are unset). Use render_mode="rgb_array" for '

@@ -40,7 +40,7 @@ without any RL library in it.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from typing import Any, ClassVar
 
@@ -61,6 +61,7 @@ from sim.env_view import PlotWindow, require_display
 from sim.geometry import wrap_angle
 from sim.inputs import D_LIMIT, HEADINGS, position_reward, state_inputs
 from sim.kinematics import steer
+from sim.physics.params import PhysicsParams
 from sim.physics.view import TopDownView
 from sim.policies import GUARDS, GameState, guard_heading
 from sim.rules import (
@@ -72,7 +73,7 @@ from sim.rules import (
     payoff,
 )
 from sim.starts import TrainingRegion
-from sim.validate import ConfigError
+from sim.validate import ConfigError, check_choice, check_number
 
 ENV_ID = "GuardingTerritory-v0"
 """Gymnasium id of :class:`GuardingTerritoryEnv`."""
@@ -86,13 +87,6 @@ ROLES = ("invader", "guard")
 """The two players."""
 RENDER_MODES = ("rgb_array", "human")
 """Supported render modes."""
-
-
-def check_choice(name: str, value: object, allowed: tuple[str, ...]) -> str:
-    """``value`` if it is one of ``allowed``, else a :class:`ConfigError` naming ``name``."""
-    if value not in allowed:
-        raise ConfigError(f"{name}: must be one of {', '.join(allowed)}, got {value!r}")
-    return value  # type: ignore[return-value]
 
 
 # -- observations and actions ----------------------------------------------------------------
@@ -179,12 +173,12 @@ class Match:
         backend: str = "kinematic",
         config: GameConfig | None = None,
         *,
-        physics: object | None = None,
+        physics: PhysicsParams | None = None,
         robot_contact: str | None = None,
         gui: bool = False,
         region: TrainingRegion | None = None,
-        invader_start: object = (*DEFAULT_INVADER_START, 0.0),
-        guard_start: object = (*DEFAULT_GUARD_START, 0.0),
+        invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
+        guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
         start: str = "fixed",
         weights: tuple[float, float] = (2.0, 1.0),
     ) -> None:
@@ -195,8 +189,6 @@ class Match:
         if robot_contact is not None:
             if self.backend_name != "physics":
                 raise ConfigError("robot_contact: only with backend='physics'")
-            from sim.physics import PhysicsParams
-
             physics = replace(physics or PhysicsParams(), robot_contact=robot_contact)
         self.physics = physics
         self.region = region or TrainingRegion()
@@ -227,7 +219,7 @@ class Match:
         invader, guard = check_starts(
             self.config, options.get("invader_start", invader), options.get("guard_start", guard)
         )
-        _bind_rng(self.backend, rng)
+        self.backend.use_rng(rng)
         self.obs = self.backend.reset(invader, guard)
         self.steps = 0
         self.code = RUNNING
@@ -303,16 +295,6 @@ class Match:
         if self.backend_name == "physics":
             raise TypeError("an environment on the physics backend cannot be pickled (PyBullet)")
         return self.__dict__.copy()
-
-
-def _bind_rng(backend: object, rng: np.random.Generator) -> None:
-    """Make the physics backend draw its start jitter and tracker noise from ``rng``.
-
-    :class:`sim.physics.PhysicsBackend` keeps the generator it was built with; a seeded reset
-    makes a new one (:meth:`sim.physics.PhysicsBackend.use_rng`).
-    """
-    if getattr(backend, "name", "") == "physics" and backend.rng is not rng:  # type: ignore[attr-defined]
-        backend.use_rng(rng)  # type: ignore[attr-defined]
 
 
 class Viewer:
@@ -396,14 +378,14 @@ class GuardingTerritoryEnv(gym.Env):
         observation: str = "fuzzy",
         action: str = "discrete",
         start: str = "fixed",
-        invader_start: object = (*DEFAULT_INVADER_START, 0.0),
-        guard_start: object = (*DEFAULT_GUARD_START, 0.0),
+        invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
+        guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
         region: TrainingRegion | None = None,
         reward_k: float = 2.0,
         reward_j: float = 1.0,
         config: GameConfig | None = None,
         time_limit: float | None = None,
-        physics: object | None = None,
+        physics: PhysicsParams | None = None,
         robot_contact: str | None = None,
         render_mode: str | None = None,
         render_size: int = 360,
@@ -472,8 +454,7 @@ def with_time_limit(config: GameConfig | None, time_limit: float | None) -> Game
 
 def _weights(k: float, j: float) -> tuple[float, float]:
     for name, value in (("reward_k", k), ("reward_j", j)):
-        if not (isinstance(value, (int, float)) and math.isfinite(value)):
-            raise ConfigError(f"{name}: must be a finite number, got {value!r}")
+        check_number(name, value)
     return float(k), float(j)
 
 

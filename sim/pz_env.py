@@ -20,6 +20,7 @@ limit; ``infos`` carry ``outcome`` and ``payoff`` for each. :meth:`state` gives 
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
@@ -48,6 +49,7 @@ from sim.envs import (
     viewer,
     with_time_limit,
 )
+from sim.physics.params import PhysicsParams
 from sim.starts import TrainingRegion
 
 PZ_NAME = "guarding_territory_v0"
@@ -76,14 +78,14 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         observation: str = "fuzzy",
         action: str = "discrete",
         start: str = "fixed",
-        invader_start: object = (*DEFAULT_INVADER_START, 0.0),
-        guard_start: object = (*DEFAULT_GUARD_START, 0.0),
+        invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
+        guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
         region: TrainingRegion | None = None,
         reward_k: float = 2.0,
         reward_j: float = 1.0,
         config: GameConfig | None = None,
         time_limit: float | None = None,
-        physics: object | None = None,
+        physics: PhysicsParams | None = None,
         robot_contact: str | None = None,
         render_mode: str | None = None,
         render_size: int = 360,

@@ -1,6 +1,7 @@
 """The physics-facing commands: evaluate, play --backend/--record, online, reproduce."""
 
 import json
+import sys
 
 import pytest
 from PIL import Image
@@ -126,6 +127,8 @@ def test_bad_input(tmp_path, capsys, monkeypatch, args, phrase):
 
 def test_gui_without_a_display(tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.setattr(sys, "platform", "linux")
     code, _, err = run(["play", "--backend", "physics", "--gui", "--out", tmp_path / "g"], capsys)
     assert code == 2 and "--gui" in err and "display" in err
     assert not (tmp_path / "g").exists()

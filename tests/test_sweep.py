@@ -546,6 +546,12 @@ class _Scripted:
         state = GameState(Pose(ix, iy, 0.0), Pose(gx, gy, 0.0))
         return Observation(state, state)
 
+    def use_rng(self, rng):
+        pass
+
+    def chassis(self):
+        return None  # no bodies: only the pose checks apply
+
     def close(self):
         pass
 

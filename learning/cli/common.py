@@ -10,12 +10,16 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import os
 import sys
+from collections.abc import Callable
 from pathlib import Path
 
 from sim.config import GameConfig
+from sim.env_view import has_display
+from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
+from sim.physics.tracker import MAX_LATENCY
 from sim.rules import check_starts
+from sim.validate import integer_error, number_error
 
 
 class UsageError(Exception):
@@ -64,31 +68,32 @@ def print_json(obj: object) -> None:
     sys.stdout.write(json.dumps(obj, indent=2) + "\n")
 
 
-def non_negative(text: str) -> float:
-    value = finite(text)
-    if value < 0.0:
-        raise argparse.ArgumentTypeError(f"must be >= 0, got {value:g}")
-    return value
+def number_in(
+    low: float | None = None, high: float | None = None, low_open: bool = False
+) -> Callable[[str], float]:
+    """An option type: a finite number within the bounds (:func:`sim.validate.number_error`)."""
+
+    def parse(text: str) -> float:
+        value = finite(text)
+        error = number_error(value, low, high, low_open=low_open)
+        if error is not None:
+            raise argparse.ArgumentTypeError(error)
+        return value
+
+    return parse
 
 
-def friction(text: str) -> float:
-    value = finite(text)
-    if not 0.0 <= value <= 10.0:
-        raise argparse.ArgumentTypeError(f"friction coefficient must lie in [0, 10], got {value:g}")
-    return value
+non_negative = number_in(0.0)
+friction = number_in(*FRICTION_RANGE)
+separation = number_in(*WHEEL_SEPARATION_RANGE, low_open=True)
 
 
 def latency(text: str) -> int:
+    """Tracker latency [control periods]."""
     value = non_negative_int(text)
-    if value > 100:
-        raise argparse.ArgumentTypeError(f"must lie in [0, 100] control periods, got {value}")
-    return value
-
-
-def separation(text: str) -> float:
-    value = finite(text)
-    if not 0.0 < value <= 10.0:
-        raise argparse.ArgumentTypeError(f"must lie in (0, 10], got {value:g}")
+    error = integer_error(value, 0, MAX_LATENCY)
+    if error is not None:
+        raise argparse.ArgumentTypeError(error)
     return value
 
 
@@ -203,8 +208,10 @@ def check_gui(args: argparse.Namespace) -> None:
     if getattr(args, "gui", False):
         if args.backend != "physics":
             raise UsageError("--gui: only with --backend physics")
-        if not os.environ.get("DISPLAY") and sys.platform.startswith("linux"):
-            raise UsageError("--gui: needs a display, and DISPLAY is not set (run headless)")
+        if not has_display():
+            raise UsageError(
+                "--gui: needs a display, and DISPLAY and WAYLAND_DISPLAY are unset (run headless)"
+            )
 
 
 def int_at_least(low: int):

@@ -28,7 +28,7 @@ from sim.game import game_streams, play_game
 from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
-from sim.validate import ConfigError
+from sim.validate import ConfigError, check_choice, check_int
 
 if TYPE_CHECKING:
     from sim.physics import PhysicsParams
@@ -95,16 +95,13 @@ def evaluate_table(
     (:mod:`learning.experiments.pool`; each builds its world once) give the very games one process
     does. ``world`` needs ``workers=1`` (a builder function does not cross into other processes).
     """
-    if guard not in GUARDS:
-        raise ConfigError(f"guard: must be one of {', '.join(GUARDS)}, got {guard!r}")
+    check_choice("guard", guard, GUARDS)
     if isinstance(table, str) and table not in FIXED_INVADERS:
         raise ConfigError(
             f"invader: must be a Q-table or one of {', '.join(FIXED_INVADERS)}, got {table!r}"
         )
-    if not isinstance(games, int) or games < 1:
-        raise ConfigError(f"games: must be a positive integer, got {games!r}")
-    if not isinstance(workers, int) or workers < 1:
-        raise ConfigError(f"workers: must be a positive integer, got {workers!r}")
+    check_int("games", games, 1)
+    check_int("workers", workers, 1)
     if world is not None and workers != 1:
         raise ConfigError("workers: a world builder plays in this process only (workers=1)")
     config = config or GameConfig()

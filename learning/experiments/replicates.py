@@ -46,7 +46,7 @@ from learning.experiments.pool import run_tasks
 from learning.experiments.session_config import SessionConfig
 from learning.experiments.stats import format_interval, mean_interval
 from sim import atomic
-from sim.validate import ConfigError, brief_differences, difference_lines
+from sim.validate import ConfigError, brief_differences, check_int, difference_lines
 
 MARKER = "replicates.json"
 SESSIONS_CSV = "sessions.csv"
@@ -169,8 +169,7 @@ class ReplicateSet:
 
     def __post_init__(self) -> None:
         n = self.replicates
-        if not isinstance(n, int) or isinstance(n, bool) or not 1 <= n <= MAX_REPLICATES:
-            raise ConfigError(f"replicates: must be an integer in [1, {MAX_REPLICATES}], got {n!r}")
+        check_int("replicates", n, 1, MAX_REPLICATES)
 
     @property
     def seeds(self) -> list[int]:

@@ -59,7 +59,6 @@ part after a traction drop (63-bit integers, so a cell can be replayed by hand w
 
 from __future__ import annotations
 
-import difflib
 import hashlib
 import itertools
 import json
@@ -67,6 +66,7 @@ import math
 import os
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -77,8 +77,19 @@ from learning.experiments.session_config import ONLINE_SCHEDULES
 from learning.training import PRESETS
 from sim.config import GameConfig
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
+from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
+from sim.physics.tracker import MAX_LATENCY
 from sim.policies import GUARDS
-from sim.validate import ConfigError, difference_lines, is_number
+from sim.validate import (
+    ConfigError,
+    check_choice,
+    check_int,
+    choice_error,
+    difference_lines,
+    integer_error,
+    number_error,
+    unknown_keys_error,
+)
 
 try:
     import tomllib
@@ -105,37 +116,19 @@ _PERIOD_MS = _GAME.dt * 1000.0
 
 
 def _number(low: float, high: float, low_open: bool = False) -> Callable[[Any], str | None]:
-    def check(value: Any) -> str | None:
-        if not is_number(value):
-            return f"must be a number, got {value!r}"
-        if not (low < value if low_open else low <= value) or value > high:
-            bracket = "(" if low_open else "["
-            return f"must lie in {bracket}{low:g}, {high:g}], got {value!r}"
-        return None
-
-    return check
+    return partial(number_error, low=low, high=high, low_open=low_open)
 
 
 def _integer(low: int, high: int) -> Callable[[Any], str | None]:
-    def check(value: Any) -> str | None:
-        if not isinstance(value, int) or isinstance(value, bool) or not low <= value <= high:
-            return f"must be an integer in [{low}, {high}], got {value!r}"
-        return None
-
-    return check
+    return partial(integer_error, low=low, high=high)
 
 
 def _choice(allowed: tuple[str, ...]) -> Callable[[Any], str | None]:
-    def check(value: Any) -> str | None:
-        if value not in allowed:
-            return f"must be one of {', '.join(allowed)}, got {value!r}"
-        return None
-
-    return check
+    return partial(choice_error, allowed=allowed)
 
 
 def _latency(value: Any) -> str | None:
-    error = _number(0.0, 100 * _PERIOD_MS)(value)
+    error = _number(0.0, MAX_LATENCY * _PERIOD_MS)(value)
     if error:
         return error
     periods = value / _PERIOD_MS
@@ -168,9 +161,11 @@ CONFIG_KEYS: dict[str, Key] = {
         "pass: the chassis pass through each other; capture: a touch is capture",
     ),
     "floor_friction": Key(
-        _PHYSICS.floor_friction, _number(0, 10), "tyre-floor friction coefficient [-]"
+        _PHYSICS.floor_friction, _number(*FRICTION_RANGE), "tyre-floor friction coefficient [-]"
     ),
-    "patch_friction": Key(None, _number(0, 10), "wet patch friction [-] (absent: no patch)"),
+    "patch_friction": Key(
+        None, _number(*FRICTION_RANGE), "wet patch friction [-] (absent: no patch)"
+    ),
     "patch_x_min": Key(None, _number(0, _A), "wet patch left edge [units]"),
     "patch_y_min": Key(None, _number(0, _A), "wet patch bottom edge [units]"),
     "patch_x_max": Key(None, _number(0, _A), "wet patch right edge [units]"),
@@ -185,7 +180,9 @@ CONFIG_KEYS: dict[str, Key] = {
         round(_PHYSICS.tracker.latency * _PERIOD_MS), _latency, "tracker latency [ms]"
     ),
     "wheel_separation": Key(
-        _PHYSICS.wheel_separation, _number(0, 10, True), "wheel-separation multiplier s [-]"
+        _PHYSICS.wheel_separation,
+        _number(*WHEEL_SEPARATION_RANGE, True),
+        "wheel-separation multiplier s [-]",
     ),
     "substeps": Key(_PHYSICS.substeps, _integer(1, 100), "physics steps per period [-]"),
     "start_position_jitter": Key(
@@ -196,7 +193,7 @@ CONFIG_KEYS: dict[str, Key] = {
     ),
     "time_limit": Key(_GAME.time_limit, _number(0, 3600, True), "game time limit [s]", False),
     "drop_game": Key(0, _integer(0, 100_000), "first game on drop_friction (0: no drop) [-]"),
-    "drop_friction": Key(None, _number(0, 10), "floor friction from drop_game on [-]"),
+    "drop_friction": Key(None, _number(*FRICTION_RANGE), "floor friction from drop_game on [-]"),
 }
 """Every key a cell has, in the order of the result table's columns."""
 PATCH_KEYS = ("patch_friction", "patch_x_min", "patch_y_min", "patch_x_max", "patch_y_max")
@@ -346,11 +343,9 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
     if not isinstance(description, str):
         raise ConfigError(f"description: must be a string, got {description!r}")
     seed = data.get("seed", 0)
-    if not isinstance(seed, int) or isinstance(seed, bool) or seed < 0:
-        raise ConfigError(f"seed: must be an integer >= 0, got {seed!r}")
+    check_int("seed", seed, 0)
     replicates = data.get("replicates", 1)
-    if not isinstance(replicates, int) or isinstance(replicates, bool) or not 1 <= replicates:
-        raise ConfigError(f"replicates: must be a positive integer, got {replicates!r}")
+    check_int("replicates", replicates, 1)
     checks = _options(data.get("checks", {}), _CHECK_KEYS, "checks.")
     error = _number(0, 90, True)(checks["max_tilt_deg"])
     if error:
@@ -436,18 +431,10 @@ def _known(data: dict[str, Any], allowed: Any, prefix: str) -> None:
     ``prefix`` is ``"context: dotted.path."``: the context leads the message, the path is put
     before every key named.
     """
-    unknown = [k for k in data if k not in allowed]
-    if not unknown:
-        return
     context, _, path = prefix.rpartition(": ")
-    parts = []
-    for key in unknown:
-        close = difflib.get_close_matches(key, list(allowed), n=1)
-        parts.append(path + key + (f" (did you mean {path}{close[0]}?)" if close else ""))
-    raise ConfigError(
-        f"{context + ': ' if context else ''}unknown key{'s' if len(unknown) > 1 else ''} "
-        f"{', '.join(parts)}; allowed: {', '.join(path + a for a in allowed)}"
-    )
+    error = unknown_keys_error(data, allowed, path)
+    if error is not None:
+        raise ConfigError(f"{context}: {error}" if context else error)
 
 
 def _options(data: Any, defaults: dict[str, Any], prefix: str) -> dict[str, Any]:
@@ -603,12 +590,9 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
     if "train" not in data:
         return None, None, None
     train = _options(data["train"], _TRAIN_KEYS, "train.")
-    if train["guard"] is not None and train["guard"] not in GUARDS:
-        raise ConfigError(
-            f"train.guard: must be one of {', '.join(GUARDS)}, got {train['guard']!r}"
-        )
-    if train["preset"] not in PRESETS:
-        raise ConfigError(f"train.preset: must be one of {', '.join(PRESETS)}")
+    if train["guard"] is not None:
+        check_choice("train.guard", train["guard"], GUARDS)
+    check_choice("train.preset", train["preset"], PRESETS)
     for key, high in (("runs", 1000), ("epochs", 100_000), ("seed", 2**63 - 1)):
         error = _integer(0 if key == "seed" else 1, high)(train[key])
         if error:

@@ -121,12 +121,11 @@ class CheckedBackend:
     def __init__(self, inner: Backend, max_tilt_deg: float, first_game: int = 1) -> None:
         self.inner = inner
         self.config = inner.config
-        self.name = getattr(inner, "name", "backend")
+        self.name = inner.name
         self._max_tilt_rad = math.radians(max_tilt_deg)
         self._max_tilt = max_tilt_deg
         self._game = first_game - 1
         self._step = 0
-        self._physics = hasattr(inner, "pb") and hasattr(inner, "world")
 
     def reset(self, invader: Pose, guard: Pose) -> Observation:
         self._game += 1
@@ -154,11 +153,14 @@ class CheckedBackend:
                 self._fail(f"{who} pose is not finite {tuple(pose)}")
             if not (0.0 <= pose.x <= arena and 0.0 <= pose.y <= arena):
                 self._fail(f"{who} at ({pose.x:.3f}, {pose.y:.3f}) is outside [0, {arena:g}]^2")
-        if self._physics:
-            self._check_upright()
+        chassis = self.inner.chassis()
+        if chassis is not None:
+            self._check_upright(chassis)
 
-    def _check_upright(self) -> None:
-        chassis = self.inner.chassis()  # type: ignore[attr-defined]
+    def chassis(self) -> tuple[tuple[float, float], tuple[float, float]] | None:
+        return self.inner.chassis()
+
+    def _check_upright(self, chassis: tuple[tuple[float, float], tuple[float, float]]) -> None:
         for who, (tilt, z) in zip(("invader", "guard"), chassis, strict=True):
             if tilt > self._max_tilt_rad:
                 self._fail(

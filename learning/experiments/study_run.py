@@ -41,7 +41,7 @@ from learning.experiments.study import StudySpec, spec_differences
 from learning.experiments.study_cells import CellResult, CellTask, run_cell
 from learning.qtable import QTable, load_qtable, save_qtable
 from sim import atomic
-from sim.validate import ConfigError, brief_differences
+from sim.validate import ConfigError, brief_differences, check_choice, check_int
 
 EXECUTORS = ("process", "ray", "inline")
 """Ways to run the cells (the command line offers ``process`` and ``ray``)."""
@@ -84,8 +84,7 @@ Progress = Callable[[int, int], None]
 
 def check_executor(executor: str, address: str | None = None) -> None:
     """Raise :class:`ConfigError` now, before anything runs, if ``executor`` cannot be used."""
-    if executor not in EXECUTORS:
-        raise ConfigError(f"executor: must be one of {', '.join(EXECUTORS)}, got {executor!r}")
+    check_choice("executor", executor, EXECUTORS)
     if address is not None and executor != "ray":
         raise ConfigError("address: only with the ray executor")
     if executor == "ray":
@@ -119,8 +118,8 @@ def run_study(
     """
     out = Path(out)
     check_executor(executor, address)
-    if workers is not None and (not isinstance(workers, int) or workers < 1):
-        raise ConfigError(f"workers: must be a positive integer, got {workers!r}")
+    if workers is not None:
+        check_int("workers", workers, 1)
     prepare_out(out, spec, resume)
     start = time.perf_counter()
     unfinished = len(spec.cells) - (len(so.load_cells(out, spec)) if out.is_dir() else 0)

@@ -166,10 +166,13 @@ class PhysicsBackend:
     def use_rng(self, rng: np.random.Generator) -> None:
         """Draw the start jitter and tracker noise from ``rng`` from the next game on.
 
-        The tracker is made anew on it (it holds no state across games).
+        The tracker is made anew on it (it holds no state across games). The generator the
+        backend already draws from changes nothing: its tracker keeps its noise block.
         """
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng: must be a numpy.random.Generator")
+        if rng is self.rng:
+            return
         self.rng = rng
         self.tracker = Tracker(self.params.tracker, rng)
 

@@ -23,6 +23,10 @@ ROBOT_CONTACT = ("pass", "capture")
 """How the two robots' chassis meet: ``pass`` (they pass through each other; capture is the
 centre-distance rule alone, the default) or ``capture`` (they collide, and a touch is capture)."""
 
+FRICTION_RANGE = (0.0, 10.0)
+"""Allowed friction coefficients [-]: Bullet clamps a combined coefficient to 10."""
+WHEEL_SEPARATION_RANGE = (0.0, 10.0)
+"""Allowed wheel-separation multipliers ``s`` [-], open at 0."""
 DEFAULT_SUBSTEPS = 2
 """Physics steps per 10 ms control period (200 Hz); see docs/physics.md for the measurement."""
 DEFAULT_WHEEL_SEPARATION = 1.99
@@ -93,7 +97,9 @@ class PhysicsParams:
         check_int("substeps", self.substeps, 1, 100)
         check_int("solver_iterations", self.solver_iterations, 1, 1000)
         check_choice("robot_contact", self.robot_contact, ROBOT_CONTACT)
-        check_number("wheel_separation", self.wheel_separation, 0.0, 10.0, low_open=True)
+        check_number(
+            "wheel_separation", self.wheel_separation, *WHEEL_SEPARATION_RANGE, low_open=True
+        )
         if not isinstance(self.tracker, TrackerParams):
             raise ConfigError("tracker: must be a TrackerParams")
         for name in ("start_position_jitter", "start_heading_jitter"):
@@ -135,8 +141,7 @@ def check_patches(params: PhysicsParams, config: GameConfig) -> None:
 
 
 def _check_friction(name: str, value) -> None:
-    # Bullet clamps a combined coefficient to 10.
-    check_number(name, value, 0.0, 10.0)
+    check_number(name, value, *FRICTION_RANGE)
 
 
 def _known(cls, data: dict, where: str) -> dict:

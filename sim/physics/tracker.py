@@ -8,13 +8,14 @@ later. It works in metres and radians; the backend converts to game units.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
 
-from sim.validate import ConfigError
+from sim.validate import check_int, check_number
 
+MAX_LATENCY = 100
+"""Longest tracker delay [control periods] (1 s at 100 Hz)."""
 NOISE_BLOCK = 1024
 """Control periods of noise drawn from the generator at a time (one call, not one per step)."""
 
@@ -35,15 +36,8 @@ class TrackerParams:
 
     def __post_init__(self) -> None:
         for name in ("position_noise", "heading_noise"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0.0):
-                raise ConfigError(f"tracker.{name}: must be a finite number >= 0, got {value!r}")
-        if not isinstance(self.latency, int) or isinstance(self.latency, bool):
-            raise ConfigError(f"tracker.latency: must be an integer, got {self.latency!r}")
-        if not 0 <= self.latency <= 100:
-            raise ConfigError(
-                f"tracker.latency: must lie in [0, 100] control periods, got {self.latency}"
-            )
+            check_number(f"tracker.{name}", getattr(self, name), 0.0)
+        check_int("tracker.latency", self.latency, 0, MAX_LATENCY)
 
 
 class Tracker:
