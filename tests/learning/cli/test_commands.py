@@ -20,15 +20,9 @@ def qtable(tmp_path_factory):
     return path
 
 
-def run(args, capsys):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
 @pytest.mark.parametrize("backend", ["kinematic", "physics"])
-def test_evaluate_json(tmp_path, capsys, qtable, backend):
-    code, out, err = run(
+def test_evaluate_json(run_cli, tmp_path, qtable, backend):
+    code, out, err = run_cli(
         [
             "evaluate",
             "--qtable",
@@ -43,7 +37,6 @@ def test_evaluate_json(tmp_path, capsys, qtable, backend):
             tmp_path / "e",
             "--json",
         ],
-        capsys,
     )
     assert code == 0 and err == ""
     s = json.loads(out)
@@ -54,7 +47,7 @@ def test_evaluate_json(tmp_path, capsys, qtable, backend):
         assert s["payoffs"][0] != s["payoffs"][1]
 
 
-def test_evaluate_is_deterministic(tmp_path, capsys, qtable):
+def test_evaluate_is_deterministic(run_cli, tmp_path, capsys, qtable):
     args = [
         "evaluate",
         "--qtable",
@@ -69,26 +62,27 @@ def test_evaluate_is_deterministic(tmp_path, capsys, qtable):
         4,
         "--json",
     ]
-    a = json.loads(run([*args, "--out", tmp_path / "a"], capsys)[1])
-    b = json.loads(run([*args, "--out", tmp_path / "b"], capsys)[1])
+    a = json.loads(run_cli([*args, "--out", tmp_path / "a"])[1])
+    b = json.loads(run_cli([*args, "--out", tmp_path / "b"])[1])
     assert a["payoffs"] == b["payoffs"]
 
 
-def test_robot_contact_on_the_command_line(tmp_path, capsys):
+def test_robot_contact_on_the_command_line(run_cli, tmp_path, capsys):
     # The NE game on the robots: the touch rule ends it by contact, far from the territory.
     base = ["play", "--backend", "physics", "--json"]
     payoffs = {}
     for rule in ("pass", "capture"):
-        code, out, _ = run([*base, "--robot-contact", rule, "--out", tmp_path / rule], capsys)
+        code, out, _ = run_cli([*base, "--robot-contact", rule, "--out", tmp_path / rule])
         assert code == 0
         payoffs[rule] = json.loads(out)["payoff"]
     assert payoffs["pass"] < 4.3 and payoffs["capture"] > 4.8
 
 
-def test_play_physics_with_a_recording(tmp_path, capsys):
+@pytest.mark.slow
+def test_play_physics_with_a_recording(run_cli, tmp_path, capsys):
     gif = tmp_path / "game.gif"
-    code, out, err = run(
-        ["play", "--backend", "physics", "--record", gif, "--out", tmp_path / "p", "--json"], capsys
+    code, out, err = run_cli(
+        ["play", "--backend", "physics", "--record", gif, "--out", tmp_path / "p", "--json"]
     )
     assert code == 0 and err == ""
     s = json.loads(out)  # no PyBullet banner on stdout
@@ -125,28 +119,29 @@ def test_bad_input(tmp_path, capsys, monkeypatch, args, phrase):
     assert not (tmp_path / "runs").exists()
 
 
-def test_gui_without_a_display(tmp_path, capsys, monkeypatch):
+def test_gui_without_a_display(run_cli, tmp_path, capsys, monkeypatch):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(sys, "platform", "linux")
-    code, _, err = run(["play", "--backend", "physics", "--gui", "--out", tmp_path / "g"], capsys)
+    code, _, err = run_cli(["play", "--backend", "physics", "--gui", "--out", tmp_path / "g"])
     assert code == 2 and "--gui" in err and "display" in err
     assert not (tmp_path / "g").exists()
 
 
-def test_online_cli_and_resume_refusals(tmp_path, capsys, qtable):
+def test_online_cli_and_resume_refusals(run_cli, tmp_path, capsys, qtable):
     out = tmp_path / "s"
     base = ["online", "--guard", "optimal", "--backend", "kinematic", "--games", 3, "--out", out]
-    code, stdout, _ = run([*base, "--reference-qtable", qtable, "--json"], capsys)
+    code, stdout, _ = run_cli([*base, "--reference-qtable", qtable, "--json"])
     assert code == 0
     s = json.loads(stdout)
     assert s["games_played"] == 3 and s["reference_level"] is not None
-    code, _, err = run(base, capsys)  # a new session over an existing one
+    code, _, err = run_cli(base)  # a new session over an existing one
     assert code == 2 and "resume" in err
-    code, _, err = run([*base[:-1], tmp_path / "none", "--resume"], capsys)
+    code, _, err = run_cli([*base[:-1], tmp_path / "none", "--resume"])
     assert code == 2 and "nothing to resume" in err
 
 
+@pytest.mark.slow
 def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = Budget(
         runs=2,
@@ -177,7 +172,8 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert "(24 stored)" in [line for line in lines if "evaluations of" in line][-1]
 
 
-def test_train_on_the_physics_robots(tmp_path, capsys):
+@pytest.mark.slow
+def test_train_on_the_physics_robots(run_cli, tmp_path, capsys):
     out = tmp_path / "t"
     args = [
         "train",
@@ -195,7 +191,7 @@ def test_train_on_the_physics_robots(tmp_path, capsys):
         out,
         "--json",
     ]
-    code, stdout, err = run(args, capsys)
+    code, stdout, err = run_cli(args)
     assert code == 0 and err == ""
     s = json.loads(stdout)
     assert s["backend"] == "physics" and len(s["final_payoffs"]) == 2
@@ -204,7 +200,7 @@ def test_train_on_the_physics_robots(tmp_path, capsys):
     # model (3.976); a game, not a mean, so the bound is loose.
     assert 3.9 < s["ne_payoff"] < 4.3
     # One worker gives the same study: every random draw is seeded per simulation.
-    code, stdout, _ = run([*args[:-5], "--workers", 1, "--out", tmp_path / "u", "--json"], capsys)
+    code, stdout, _ = run_cli([*args[:-5], "--workers", 1, "--out", tmp_path / "u", "--json"])
     assert json.loads(stdout)["final_payoffs"] == s["final_payoffs"]
 
 

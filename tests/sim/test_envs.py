@@ -29,7 +29,7 @@ VARIANTS = [
 ]
 # check_env recommends a [-1, 1] action Box; the heading is in radians on purpose.
 EXPECTED = ("we recommend using a symmetric and normalized space",)
-SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 SHORT = 2.0  # time limit of physics variants [s], to keep the checks fast
 
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-SCRIPTS = Path(__file__).resolve().parent.parent / "scripts"
+SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
 
 def load(name):
@@ -41,6 +41,7 @@ def test_bench_physics(learning):
     assert f["steps"] == round(f["game_time_s"] / 0.01)
 
 
+@pytest.mark.slow
 def test_sim_to_real(tmp_path):
     summary = load("sim_to_real").run(games=1, out=tmp_path, runs=2, epochs=3)
     setups = summary["guards"]["optimal"]
@@ -49,6 +50,7 @@ def test_sim_to_real(tmp_path):
     assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 4 * 3
 
 
+@pytest.mark.slow
 def test_finetune(tmp_path):
     results = load("finetune").run(
         2, 1, 0, tmp_path, guards=("optimal",), epochs=3, online_games={"optimal": 2}

@@ -31,7 +31,7 @@ from sim.policies import GameState, Pose
 from sim.record import GameRecord
 from sim.validate import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 
 TINY = """\
 name = "tiny"
@@ -83,12 +83,6 @@ def write(tmp_path, text, name="study.toml"):
     path = tmp_path / name
     path.write_text(text)
     return path
-
-
-def run_cli(argv, capsys):
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 def rows(path):
@@ -349,6 +343,8 @@ def test_cells_are_the_sessions_and_evaluations_they_claim(tiny):
     assert [float(r["payoff"]) for r in table if r["cell"] == "4"] == list(evaluation.payoffs)
 
 
+@pytest.mark.slow
+@pytest.mark.ray
 def test_identical_tables_on_a_local_ray(tiny, tmp_path):
     pytest.importorskip("ray")
     path, out = tiny
@@ -426,22 +422,22 @@ def test_a_chained_session_continues_the_first_table_and_schedule(wet, tmp_path)
 # -- the output directory ---------------------------------------------------------------------
 
 
-def test_the_output_directory_is_checked_before_anything_runs(tiny, tmp_path, capsys):
+def test_the_output_directory_is_checked_before_anything_runs(run_cli, tiny, tmp_path, capsys):
     path, out = tiny
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
     other = write(tmp_path, TINY.replace("seed = 4", "seed = 9"), "other.toml")
-    code, _, err = run_cli(["study", other, "--out", out, "--resume"], capsys)
+    code, _, err = run_cli(["study", other, "--out", out, "--resume"])
     assert code == 2 and "holds a different study" in err and "seed: 4 -> 9" in err
     assert err.count("\n") == 1
-    code, _, err = run_cli(["study", path, "--out", out], capsys)
+    code, _, err = run_cli(["study", path, "--out", out])
     assert code == 2 and "already holds this study (8 of 8 cells finished)" in err
     assert "--resume" in err and err.count("\n") == 1
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
-    code, _, err = run_cli(["study", path, "--out", tmp_path / "none", "--resume"], capsys)
+    code, _, err = run_cli(["study", path, "--out", tmp_path / "none", "--resume"])
     assert code == 2 and "holds no study to resume" in err and not (tmp_path / "none").exists()
     (tmp_path / "notes").mkdir()
     (tmp_path / "notes" / "mine.txt").write_text("x")
-    code, _, err = run_cli(["study", path, "--out", tmp_path / "notes"], capsys)
+    code, _, err = run_cli(["study", path, "--out", tmp_path / "notes"])
     assert code == 2 and "not empty and holds no study" in err
     assert [p.name for p in (tmp_path / "notes").iterdir()] == ["mine.txt"]
 
@@ -454,28 +450,28 @@ def test_the_output_directory_is_checked_before_anything_runs(tiny, tmp_path, ca
         (["--executor", "dask"], "--executor"),
     ],
 )
-def test_study_command_bad_input(tmp_path, capsys, extra, phrase):
+def test_study_command_bad_input(run_cli, tmp_path, capsys, extra, phrase):
     path = write(tmp_path, TINY)
     out = tmp_path / "o"
     try:
-        code, _, err = run_cli(["study", path, "--out", out, *extra], capsys)
+        code, _, err = run_cli(["study", path, "--out", out, *extra])
     except SystemExit as exc:  # argparse's own errors
         code, err = exc.code, capsys.readouterr().err
     assert code == 2 and phrase in err and err.count("\n") == 1
     assert not out.exists()
 
 
-def test_bad_study_file_on_the_command_line(tmp_path, capsys):
+def test_bad_study_file_on_the_command_line(run_cli, tmp_path, capsys):
     path = write(tmp_path, TINY.replace("[axes]", "[axes]\nfloor_frict = [1.0]"))
-    code, _, err = run_cli(["study", path, "--out", tmp_path / "o"], capsys)
+    code, _, err = run_cli(["study", path, "--out", tmp_path / "o"])
     assert code == 2 and "unknown key axes.floor_frict" in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
 
 
-def test_missing_ray_names_the_extra(tmp_path, capsys, monkeypatch):
+def test_missing_ray_names_the_extra(run_cli, tmp_path, capsys, monkeypatch):
     monkeypatch.setitem(sys.modules, "ray", None)  # import ray -> ImportError
     code, _, err = run_cli(
-        ["study", write(tmp_path, TINY), "--executor", "ray", "--out", tmp_path / "o"], capsys
+        ["study", write(tmp_path, TINY), "--executor", "ray", "--out", tmp_path / "o"]
     )
     assert code == 2 and "pip install .[cluster]" in err and err.count("\n") == 1
     assert not (tmp_path / "o").exists()
@@ -484,6 +480,7 @@ def test_missing_ray_names_the_extra(tmp_path, capsys, monkeypatch):
 # -- resume -----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_resume_redoes_only_the_missing_cells(tiny, tmp_path):
     path, out = tiny
     spec = load_study(path)
@@ -500,6 +497,7 @@ def test_resume_redoes_only_the_missing_cells(tiny, tmp_path):
     assert again.ran == [] and again.complete
 
 
+@pytest.mark.slow
 def test_a_killed_study_resumes_where_it_stopped(tiny, tmp_path):
     path, out = tiny
     killed = tmp_path / "killed"
@@ -598,7 +596,8 @@ def test_check_record():
         check_record(GameRecord(traj, "timeout", 15.8, 2, 0.01), 30.0, 4)
 
 
-def test_a_tipped_robot_fails_its_cell_loudly_and_only_its_cell(tmp_path, capsys):
+@pytest.mark.slow
+def test_a_tipped_robot_fails_its_cell_loudly_and_only_its_cell(run_cli, tmp_path, capsys):
     """A tilt limit below the start-up pitch (about 1 degree) trips the tipped-over check."""
     text = """\
 checks = { max_tilt_deg = 0.5 }
@@ -615,7 +614,7 @@ name = "model"
 set = { backend = "kinematic" }
 """
     out = tmp_path / "out"
-    code, _, err = run_cli(["study", write(tmp_path, text), "--out", out, "--workers", "1"], capsys)
+    code, _, err = run_cli(["study", write(tmp_path, text), "--out", out, "--workers", "1"])
     assert code == 1
     lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("territory study: failed: cell 0 ")
@@ -628,6 +627,7 @@ set = { backend = "kinematic" }
     assert not so.cell_path(out, 0).exists() and so.cell_path(out, 1).exists()
 
 
+@pytest.mark.slow
 def test_bench_sweep_smoke():
     import importlib.util
 

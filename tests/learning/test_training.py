@@ -42,19 +42,12 @@ def test_config_round_trip():
     assert TrainingConfig.from_dict(json.loads(json.dumps(cfg.to_dict()))) == cfg
 
 
-def run_cli(args, capsys):
-    code = main(args)
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
-
-def test_train_cli_writes_the_study(tmp_path, capsys):
+def test_train_cli_writes_the_study(run_cli, tmp_path, capsys):
     out = tmp_path / "study"
     train = ["train", "--guard", "optimal", "--runs", "2", "--epochs", "10", "--seed", "1"]
     train += ["--out", str(out), "--json"]
     code, stdout, stderr = run_cli(
         train,
-        capsys,
     )
     assert code == 0
     assert stderr == ""  # no progress bar when stderr is not a terminal
@@ -88,7 +81,6 @@ def test_train_cli_writes_the_study(tmp_path, capsys):
             str(tmp_path / "reach"),
             "--json",
         ],
-        capsys,
     )
     assert code == 0
     assert json.loads(stdout)["payoff"] == s["reach_test"]["payoffs"][1]
@@ -96,30 +88,28 @@ def test_train_cli_writes_the_study(tmp_path, capsys):
     # Same study again into the same directory: allowed, same numbers.
     code, stdout, _ = run_cli(
         train,
-        capsys,
     )
     assert code == 0 and json.loads(stdout)["final_payoffs"] == s["final_payoffs"]
 
 
-def test_train_refuses_a_directory_holding_a_different_study(tmp_path, capsys):
+def test_train_refuses_a_directory_holding_a_different_study(run_cli, tmp_path, capsys):
     out = tmp_path / "study"
     base = ["train", "--guard", "optimal", "--runs", "2", "--epochs", "3", "--out", str(out)]
-    assert run_cli(base, capsys)[0] == 0
+    assert run_cli(base)[0] == 0
     before = {p: p.stat().st_mtime_ns for p in out.rglob("*")}
-    code, _, err = run_cli([*base, "--seed", "9"], capsys)
+    code, _, err = run_cli([*base, "--seed", "9"])
     assert code == 2 and "--out" in err and "different training run" in err
     assert err.count("\n") == 1
     assert {p: p.stat().st_mtime_ns for p in out.rglob("*")} == before
-    code, _, _ = run_cli([*base[:4], "1", *base[5:], "--seed", "9", "--force"], capsys)
+    code, _, _ = run_cli([*base[:4], "1", *base[5:], "--seed", "9", "--force"])
     assert code == 0
     assert sorted(p.parent.name for p in out.rglob("*.npz")) == ["run-00"]
 
 
-def test_train_refuses_a_directory_of_other_files(tmp_path, capsys):
+def test_train_refuses_a_directory_of_other_files(run_cli, tmp_path, capsys):
     (tmp_path / "notes.txt").write_text("mine")
     code, _, err = run_cli(
         ["train", "--guard", "optimal", "--runs", "1", "--epochs", "2", "--out", str(tmp_path)],
-        capsys,
     )
     assert code == 2 and "not a training run" in err
     assert [p.name for p in tmp_path.iterdir()] == ["notes.txt"]
@@ -155,13 +145,13 @@ def test_train_unknown_guard(capsys):
     assert exc.value.code == 2 and "--guard" in capsys.readouterr().err
 
 
-def test_play_fql_needs_a_good_qtable(tmp_path, capsys):
-    code, _, err = run_cli(["play", "--invader", "fql", "--out", str(tmp_path / "a")], capsys)
+def test_play_fql_needs_a_good_qtable(run_cli, tmp_path, capsys):
+    code, _, err = run_cli(["play", "--invader", "fql", "--out", str(tmp_path / "a")])
     assert code == 2 and "--qtable" in err
     bad = tmp_path / "bad.npz"
     np.savez(bad, q=np.zeros((3, 3)))
     code, _, err = run_cli(
-        ["play", "--invader", "fql", "--qtable", str(bad), "--out", str(tmp_path / "b")], capsys
+        ["play", "--invader", "fql", "--qtable", str(bad), "--out", str(tmp_path / "b")]
     )
     assert code == 2 and "bad.npz" in err and err.count("\n") == 1
     assert not (tmp_path / "a").exists() and not (tmp_path / "b").exists()

@@ -28,7 +28,7 @@ from sim.physics import PhysicsParams, WetPatch
 from sim.policies import Guard, Pose
 from sim.validate import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 KILL_GAMES = 70  # about 4 s of kinematic games: long enough to be killed mid-session
 
 
@@ -138,6 +138,7 @@ def test_summary_streaks_and_games_to_level():
 # -- nothing lost: kill and resume -------------------------------------------------------------
 
 
+@pytest.mark.slow
 def test_sigkill_mid_session_then_resume_gives_the_uninterrupted_result(tmp_path, long_reference):
     cfg = long_reference.config
     out = tmp_path / "killed"

@@ -30,7 +30,7 @@ from learning.experiments.stats import mean_interval
 from learning.qtable import QTable, save_qtable
 from sim.validate import ConfigError
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 CONFIG = SessionConfig(backend="kinematic", games=5, seed=3)
 
 
@@ -123,6 +123,7 @@ def _alive(pid):
     return state != "Z"
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
 def test_sigkill_then_resume_gives_the_uninterrupted_aggregate(three, tmp_path):
     config = SessionConfig(backend="kinematic", games=40, seed=3)
@@ -167,21 +168,16 @@ def test_sigkill_then_resume_gives_the_uninterrupted_aggregate(three, tmp_path):
 # -- the command line and the fine-tuning schedule ------------------------------------------
 
 
-def run_cli(args, capsys):
-    code = main([str(a) for a in args])
-    out = capsys.readouterr()
-    return code, out.out, out.err
-
-
-def test_online_replicates_on_the_command_line(tmp_path, capsys):
+@pytest.mark.slow
+def test_online_replicates_on_the_command_line(run_cli, tmp_path, capsys):
     out = tmp_path / "cli"
     args = ["online", "--guard", "irrational", "--backend", "kinematic", "--games", 3]
-    code, stdout, _ = run_cli([*args, "--replicates", 2, "--out", out, "--json"], capsys)
+    code, stdout, _ = run_cli([*args, "--replicates", 2, "--out", out, "--json"])
     assert code == 0
     s = json.loads(stdout)
     assert s["replicates"] == 2 and s["level"]["n"] == 2 and s["schedule"] == "paper"
     assert sorted(p.name for p in out.iterdir() if p.is_dir()) == ["session-00", "session-01"]
-    code, _, err = run_cli([*args, "--replicates", 2, "--out", out], capsys)
+    code, _, err = run_cli([*args, "--replicates", 2, "--out", out])
     assert code == 2 and "resume" in err
 
 
@@ -226,6 +222,7 @@ def test_finetune_phases():
     assert finetune_phase([1.99] * 7 + [2.3] * 3) == "learn"
 
 
+@pytest.mark.slow
 def test_finetune_session_probes_learns_and_falls_back_to_the_table(tmp_path, monkeypatch):
     table = tmp_path / "table.npz"
     trained = run_session(SessionConfig(backend="kinematic", games=30, seed=1), tmp_path / "t")
@@ -248,7 +245,7 @@ def test_finetune_session_probes_learns_and_falls_back_to_the_table(tmp_path, mo
     assert np.array_equal(s.q, trained.q)  # the table as given, not learned any further
 
 
-def test_finetune_is_the_default_from_a_table_and_never_explores(tmp_path, capsys, three):
+def test_finetune_is_the_default_from_a_table_and_never_explores(run_cli, tmp_path, capsys, three):
     table = tmp_path / "table.npz"
     save_qtable(table, QTable(np.ones((225, 8))))
     with pytest.raises(ConfigError, match="finetune"):
@@ -259,9 +256,9 @@ def test_finetune_is_the_default_from_a_table_and_never_explores(tmp_path, capsy
         assert (f.alpha, f.gamma, f.epsilon) == FINETUNE.at(k)
         assert f.epsilon == 0.0 and f.gamma == 0.0 and 0.0 < f.alpha <= 0.05
     args = ["online", "--guard", "optimal", "--backend", "kinematic", "--games", 2, "--json"]
-    code, stdout, _ = run_cli([*args, "--qtable-init", table, "--out", tmp_path / "ft"], capsys)
+    code, stdout, _ = run_cli([*args, "--qtable-init", table, "--out", tmp_path / "ft"])
     assert code == 0 and json.loads(stdout)["schedule"] == "finetune"
     code, stdout, _ = run_cli(
-        [*args, "--qtable-init", table, "--schedule", "paper", "--out", tmp_path / "p"], capsys
+        [*args, "--qtable-init", table, "--schedule", "paper", "--out", tmp_path / "p"]
     )
     assert code == 0 and json.loads(stdout)["schedule"] == "paper"

@@ -1,0 +1,45 @@
+"""What the tests share: the command-line runner and the markers.
+
+Markers (``pytest -m "not slow"`` is the quick loop; ``make test`` runs everything):
+
+- ``physics``: builds PyBullet worlds (every test under ``tests/sim/physics/`` and every test
+  whose name or parameters say ``physics``);
+- ``slow``: takes seconds (whole studies, reproduce, killed-and-resumed batches);
+- ``ray``: starts a local Ray.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Sequence
+
+import pytest
+
+from learning.cli import main
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    for name, what in (
+        ("physics", "builds PyBullet worlds"),
+        ("slow", "takes seconds: left out of the quick loop, pytest -m 'not slow'"),
+        ("ray", "starts a local Ray"),
+    ):
+        config.addinivalue_line("markers", f"{name}: {what}")
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    for item in items:
+        path = item.path.as_posix()
+        if "/tests/sim/physics/" in path or "physics" in item.name:
+            item.add_marker(pytest.mark.physics)
+
+
+@pytest.fixture
+def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[[Sequence[object]], tuple]:
+    """``run_cli(args)``: ``territory ARGS`` in this process; ``(exit code, stdout, stderr)``."""
+
+    def run(args: Sequence[object]) -> tuple[int, str, str]:
+        code = main([str(a) for a in args])
+        out = capsys.readouterr()
+        return code, out.out, out.err
+
+    return run
