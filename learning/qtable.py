@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import json
 import os
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -84,21 +83,9 @@ def save_qtable(path: str | os.PathLike[str], table: QTable) -> None:
 
 def load_qtable(path: str | os.PathLike[str]) -> QTable:
     """Read and check a Q-table file; raise :class:`QTableError` naming what does not fit."""
-    p = Path(path)
-    where = f"Q-table {p}"
-    if not p.is_file():
-        raise QTableError(f"{where}: no such file")
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            missing = [k for k in (*_ARRAYS, "meta") if k not in data.files]
-            if missing:
-                raise QTableError(f"{where}: missing {', '.join(missing)} (not a Q-table file?)")
-            arrays = {k: np.array(data[k]) for k in _ARRAYS}
-            meta_text = str(data["meta"])
-    except QTableError:
-        raise
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as err:
-        raise QTableError(f"{where}: unreadable ({err})") from None
+    where = f"Q-table {Path(path)}"
+    arrays = atomic.read_npz(path, "Q-table", (*_ARRAYS, "meta"), QTableError)
+    meta_text = str(arrays.pop("meta"))
     try:
         meta = json.loads(meta_text)
     except json.JSONDecodeError:

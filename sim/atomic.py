@@ -1,7 +1,8 @@
-"""Atomic file output: temp file in the target directory, fsync, rename.
+"""Atomic file output (temp file in the target directory, fsync, rename) and its reading back.
 
 A reader (or a resumed session) never sees a half-written file; a crash leaves either the old
-file or the new one.
+file or the new one. :func:`read_npz` reads the project's array files back, refusing a
+damaged one with a message that names it.
 """
 
 from __future__ import annotations
@@ -10,9 +11,13 @@ import contextlib
 import json
 import os
 import tempfile
+import zipfile
+import zlib
 from collections.abc import Iterable, Iterator
 from pathlib import Path
 from typing import Any
+
+import numpy as np
 
 try:
     import fcntl
@@ -125,3 +130,31 @@ def _fsync_dir(directory: Path) -> None:
         pass
     finally:
         os.close(fd)
+
+
+def read_npz(
+    path: str | os.PathLike[str],
+    what: str,
+    required: Iterable[str],
+    error: type[Exception] = ValueError,
+) -> dict[str, np.ndarray]:
+    """Every array of the ``.npz`` file ``path`` (no pickles), checked to hold ``required``.
+
+    ``what`` names the kind of file in the messages (``"Q-table"``); ``error`` is raised when
+    the file is missing, unreadable (truncated, a damaged zip) or lacks a required entry.
+    """
+    where = f"{what} {Path(path)}"
+    if not Path(path).is_file():
+        raise error(f"{where}: no such file")
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            missing = [k for k in required if k not in data.files]
+            if missing:
+                raise error(f"{where}: missing {', '.join(missing)} (not a {what} file?)")
+            return {k: np.array(data[k]) for k in data.files}
+    except error:
+        raise
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
+        raise error(
+            f"{where}: unreadable, truncated or corrupt, refused ({type(err).__name__}: {err})"
+        ) from None

@@ -38,6 +38,26 @@ def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 120) -> No
         fig.savefig(tmp, dpi=dpi, format="png")
 
 
+def finish_axes(
+    ax: Axes,
+    xlabel: str,
+    ylabel: str,
+    title: str,
+    *,
+    fontsize: float = 10,
+    legend_size: float = 7,
+    rim: bool = False,
+) -> None:
+    """Labels, title, a light grid and the legend; ``rim`` draws payoff 2, the territory's rim."""
+    if rim:
+        ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
+    ax.set_xlabel(xlabel)
+    ax.set_ylabel(ylabel)
+    ax.set_title(title, fontsize=fontsize)
+    ax.grid(True, alpha=0.3)
+    ax.legend(fontsize=legend_size)
+
+
 def draw_arena(ax: Axes, config: GameConfig) -> None:
     """Arena square and territory circle, in units."""
     ax.add_patch(Rectangle((0, 0), config.arena, config.arena, fill=False, lw=1.5, color="k"))
@@ -86,6 +106,14 @@ def draw_game(
     )
 
 
+def arena_figure(config: GameConfig) -> tuple[Figure, Axes]:
+    """A new square figure with the arena and the territory drawn."""
+    fig = new_figure()
+    ax = fig.add_subplot()
+    draw_arena(ax, config)
+    return fig, ax
+
+
 def plot_game(
     record: GameRecord,
     config: GameConfig,
@@ -93,9 +121,7 @@ def plot_game(
     title: str = "",
 ) -> None:
     """Write one game's trajectories as a PNG (paper Fig. 3/8 style)."""
-    fig = new_figure()
-    ax = fig.add_subplot()
-    draw_arena(ax, config)
+    fig, ax = arena_figure(config)
     draw_game(ax, record, config)
     subtitle = f"{record.outcome}, payoff {record.payoff:.3f}, {record.duration_s:.2f} s"
     ax.set_title(f"{title}\n{subtitle}" if title else subtitle)
@@ -110,9 +136,7 @@ def plot_games(
     title: str = "",
 ) -> None:
     """Overlay several games (paper Fig. 16/17 style): one figure, faint repeated paths."""
-    fig = new_figure()
-    ax = fig.add_subplot()
-    draw_arena(ax, config)
+    fig, ax = arena_figure(config)
     alpha = float(np.clip(2.0 / max(len(records), 1), 0.25, 1.0))
     for k, rec in enumerate(records):
         draw_game(ax, rec, config, alpha=alpha, label=k == 0)

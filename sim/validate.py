@@ -175,18 +175,30 @@ def config_differences(stored: Any, requested: Any) -> list[tuple[tuple[str, ...
     return out
 
 
-def difference_lines(stored: Any, requested: Any, what: str = "settings") -> list[str]:
+def difference_lines(
+    stored: Any,
+    requested: Any,
+    what: str = "settings",
+    *,
+    sides: tuple[str, str] = ("stored", "new"),
+    changed: str = "{a!r} -> {b!r}",
+    by_key: bool = False,
+) -> list[str]:
     """:func:`config_differences` in words: ``key.path: stored -> requested`` per leaf.
 
-    A key only one side has is ``only in the new WHAT`` or ``only in the stored WHAT``.
+    A key only one side has is ``only in the new WHAT`` or ``only in the stored WHAT``;
+    ``sides`` renames the two sides, ``changed`` words a changed value (``{a}`` stored,
+    ``{b}`` requested), ``by_key`` sorts the lines by key path.
     """
+    found = config_differences(stored, requested)
     lines = []
-    for path, a, b in config_differences(stored, requested):
+    for path, a, b in sorted(found, key=lambda d: d[0]) if by_key else found:
         name = ".".join(path)
         if a is MISSING or b is MISSING:
-            lines.append(f"{name}: only in the {'new' if a is MISSING else 'stored'} {what}")
+            side = sides[1] if a is MISSING else sides[0]
+            lines.append(f"{name}: only in the {side}" + (f" {what}" if what else ""))
         else:
-            lines.append(f"{name}: {a!r} -> {b!r}")
+            lines.append(f"{name}: " + changed.format(a=a, b=b))
     return lines
 
 

@@ -29,7 +29,9 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
     for command in SUBCOMMANDS:
-        command.add(sub)
+        command.add(
+            sub.add_parser(command.NAME, help=command.HELP, description=command.DESCRIPTION)
+        )
     return parser
 
 

@@ -98,57 +98,70 @@ def latency(text: str) -> int:
 
 
 def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
+    """``--backend`` and the physics options (``--drive``, ``--friction``, the tracker's, ...)."""
     from sim.backends import BACKENDS
+    from sim.physics import ROBOT_CONTACT, PhysicsParams
 
+    d = PhysicsParams()
     g = p.add_argument_group("backend (the physics options apply to --backend physics)")
-    g.add_argument(
-        "--backend",
-        choices=BACKENDS,
-        default="kinematic",
-        help="ideal unicycles or PyBullet Husky-like robots (default: kinematic)",
+    choices = (
+        ("--backend", BACKENDS, "kinematic", "ideal unicycles or PyBullet Husky-like robots"),
+        (
+            "--drive",
+            ("calibrated", "uncalibrated"),
+            "calibrated",
+            "wheel-separation multiplier: the calibrated one or 1.0",
+        ),
+        (
+            "--robot-contact",
+            ROBOT_CONTACT,
+            None,
+            "the chassis pass through each other and "
+            "capture is the 2-unit centre rule (pass, the default), or they collide and a touch "
+            "also counts as capture (capture)",
+        ),
     )
-    g.add_argument(
-        "--drive",
-        choices=["calibrated", "uncalibrated"],
-        default="calibrated",
-        help="wheel-separation multiplier: the calibrated default or 1.0",
+    for flag, allowed, default, text in choices:
+        shown = f" (default: {default})" if default is not None else ""
+        g.add_argument(flag, choices=allowed, default=default, help=text + shown)
+    low, high = WHEEL_SEPARATION_RANGE
+    values = (
+        (
+            "--wheel-separation",
+            separation,
+            "S",
+            f"wheel-separation multiplier, in ({low:g}, {high:g}] (overrides --drive)",
+        ),
+        (
+            "--friction",
+            friction,
+            "MU",
+            "floor friction coefficient, in [{:g}, {:g}] (default: {:g})".format(
+                *FRICTION_RANGE, d.floor_friction
+            ),
+        ),
+        (
+            "--position-noise",
+            non_negative,
+            "M",
+            f"tracker position noise, std [m] >= 0 (default: {d.tracker.position_noise:g})",
+        ),
+        (
+            "--heading-noise",
+            non_negative,
+            "RAD",
+            f"tracker heading noise, std [rad] >= 0 (default: {d.tracker.heading_noise:g})",
+        ),
+        (
+            "--latency",
+            latency,
+            "N",
+            f"tracker latency in 10 ms control periods, in "
+            f"[0, {MAX_LATENCY}] (default: {d.tracker.latency})",
+        ),
     )
-    g.add_argument(
-        "--wheel-separation",
-        type=separation,
-        metavar="S",
-        help="wheel-separation multiplier, in (0, 10] (overrides --drive)",
-    )
-    g.add_argument(
-        "--robot-contact",
-        choices=["pass", "capture"],
-        help="the chassis pass through each other and capture is the 2-unit centre rule "
-        "(pass, the default), or they collide and a touch also counts as capture (capture)",
-    )
-    g.add_argument(
-        "--friction",
-        type=friction,
-        metavar="MU",
-        help="floor friction coefficient, in [0, 10] (default: 0.8)",
-    )
-    g.add_argument(
-        "--position-noise",
-        type=non_negative,
-        metavar="M",
-        help="tracker position noise, std [m] >= 0 (default: 0.001)",
-    )
-    g.add_argument(
-        "--heading-noise",
-        type=non_negative,
-        metavar="RAD",
-        help="tracker heading noise, std [rad] >= 0 (default: 0.005)",
-    )
-    g.add_argument(
-        "--latency",
-        type=latency,
-        metavar="N",
-        help="tracker latency in 10 ms control periods, in [0, 100] (default: 1)",
-    )
+    for flag, kind, metavar, text in values:
+        g.add_argument(flag, type=kind, metavar=metavar, help=text)
     if gui:
         g.add_argument(
             "--gui",

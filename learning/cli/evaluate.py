@@ -6,41 +6,31 @@ import argparse
 import os
 from pathlib import Path
 
-from learning.cli.common import (
-    Progress,
-    add_backend_args,
-    add_guard,
-    add_json,
-    add_out,
-    add_seed,
-    add_workers,
-    check_backend_args,
-    physics_params_from_args,
-    positive_int,
-    print_json,
+from learning.cli import common
+
+NAME = "evaluate"
+HELP = "play a Q-table greedily for several games (sim-to-real test)"
+DESCRIPTION = (
+    "Play a trained Q-table without learning for --games games from invader "
+    "(5, 5) vs guard (5, 25) on the chosen backend (paper 7.1); write games.csv, "
+    "trajectories.png (all games overlaid) and summary.json to --out."
 )
 
 
-def add(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "evaluate",
-        help="play a Q-table greedily for several games (sim-to-real test)",
-        description="Play a trained Q-table without learning for --games games from invader "
-        "(5, 5) vs guard (5, 25) on the chosen backend (paper 7.1); write games.csv, "
-        "trajectories.png (all games overlaid) and summary.json to --out.",
-    )
+def add(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``territory evaluate`` on ``p``."""
     p.add_argument("--qtable", type=Path, required=True, metavar="FILE", help="Q-table (.npz)")
-    add_guard(p)
-    p.add_argument("--games", type=positive_int, default=10, help="games (default: 10)")
-    add_seed(p)
-    add_out(p, "runs/evaluate-BACKEND-GUARD")
-    add_workers(
+    common.add_guard(p)
+    p.add_argument("--games", type=common.positive_int, default=10, help="games (default: 10)")
+    common.add_seed(p)
+    common.add_out(p, "runs/evaluate-BACKEND-GUARD")
+    common.add_workers(
         p,
         "processes the games are shared out over (default: all cores; the games are "
         "the same whatever the number)",
     )
-    add_backend_args(p, gui=False)
-    add_json(p)
+    common.add_backend_args(p, gui=False)
+    common.add_json(p)
     p.set_defaults(handler=_run_evaluate)
 
 
@@ -48,11 +38,11 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     from learning.experiments.evaluate import evaluate_table, write_evaluation
     from learning.qtable import load_qtable
 
-    check_backend_args(args)
+    common.check_backend_args(args)
     table = load_qtable(args.qtable)
-    params = physics_params_from_args(args) if args.backend == "physics" else None
+    params = common.physics_params_from_args(args) if args.backend == "physics" else None
     out = args.out or Path(f"runs/evaluate-{args.backend}-{args.guard}")
-    with Progress(total=args.games, unit="game", desc="evaluate") as bar:
+    with common.Progress(total=args.games, unit="game", desc="evaluate") as bar:
         evaluation = evaluate_table(
             table,
             args.guard,
@@ -66,7 +56,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     summary = write_evaluation(evaluation, out)
     summary["qtable"] = str(args.qtable)
     if args.json:
-        print_json(summary)
+        common.print_json(summary)
     else:
         print(
             f"{args.games} games on the {args.backend} backend vs the {args.guard} guard: "

@@ -6,35 +6,23 @@ import argparse
 import math
 from pathlib import Path
 
-from learning.cli.common import (
-    Progress,
-    UsageError,
-    add_backend_args,
-    add_guard,
-    add_json,
-    add_out,
-    add_seed,
-    add_workers,
-    check_backend_args,
-    int_at_least,
-    physics_params_from_args,
-    positive_int,
-    print_json,
+from learning.cli import common
+
+NAME = "online"
+HELP = "learn online across successive games on the robots (paper 7.2)"
+DESCRIPTION = (
+    "A session of successive games in which the FQL invader learns during "
+    "play and keeps its Q-table from game to game, every game from invader (5, 5) vs "
+    "guard (5, 25) with lab-like start jitter. Logs games.csv as it goes, keeps the "
+    "current table in qtable.npz and checkpoints after every game; --resume continues an "
+    "interrupted session exactly."
 )
 
 
-def add(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "online",
-        help="learn online across successive games on the robots (paper 7.2)",
-        description="A session of successive games in which the FQL invader learns during "
-        "play and keeps its Q-table from game to game, every game from invader (5, 5) vs "
-        "guard (5, 25) with lab-like start jitter. Logs games.csv as it goes, keeps the "
-        "current table in qtable.npz and checkpoints after every game; --resume continues an "
-        "interrupted session exactly.",
-    )
-    add_guard(p)
-    p.add_argument("--games", type=positive_int, default=100, help="games (default: 100)")
+def add(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``territory online`` on ``p``."""
+    common.add_guard(p)
+    p.add_argument("--games", type=common.positive_int, default=100, help="games (default: 100)")
     p.add_argument(
         "--qtable-init",
         type=Path,
@@ -57,26 +45,26 @@ def add(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument(
         "--replicates",
-        type=int_at_least(1),
+        type=common.int_at_least(1),
         metavar="N",
         help="play N independent sessions (seeds spawned from --seed), each in --out/session-NN, "
         "and aggregate them: level with its 95%% interval, reach counts, one figure",
     )
-    add_workers(
+    common.add_workers(
         p,
         "processes the replicate sessions run on (default: all cores)",
     )
-    add_seed(p)
-    add_out(p, "runs/online-BACKEND-GUARD")
+    common.add_seed(p)
+    common.add_out(p, "runs/online-BACKEND-GUARD")
     p.add_argument(
         "--resume",
         action="store_true",
         help="continue the interrupted session (or every unfinished replicate) in --out "
         "(same settings)",
     )
-    add_backend_args(p, gui=False)
+    common.add_backend_args(p, gui=False)
     p.set_defaults(backend="physics")
-    add_json(p)
+    common.add_json(p)
     p.set_defaults(handler=_run_online)
 
 
@@ -84,10 +72,12 @@ def session_from_args(args: argparse.Namespace):
     """The :class:`learning.experiments.online.SessionConfig` the online arguments describe."""
     from learning.experiments.session_config import SessionConfig
 
-    physics = physics_params_from_args(args)
+    physics = common.physics_params_from_args(args)
     schedule = args.schedule or ("finetune" if args.qtable_init else "paper")
     if schedule == "finetune" and args.qtable_init is None:
-        raise UsageError("--schedule: finetune refines a trained table; give --qtable-init FILE")
+        raise common.UsageError(
+            "--schedule: finetune refines a trained table; give --qtable-init FILE"
+        )
     return SessionConfig(
         guard=args.guard,
         backend=args.backend,
@@ -103,11 +93,11 @@ def _run_online(args: argparse.Namespace) -> int:
     from learning.experiments.online import evaluate_qtable, run_session
     from learning.qtable import load_qtable
 
-    check_backend_args(args)
+    common.check_backend_args(args)
     if args.qtable_init is not None and not args.qtable_init.is_file():
-        raise UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
+        raise common.UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
     if args.workers is not None and args.replicates is None:
-        raise UsageError("--workers: only with --replicates")
+        raise common.UsageError("--workers: only with --replicates")
     config = session_from_args(args)
     out = args.out or Path(f"runs/online-{config.backend}-{config.guard}")
     reference = args.reference_qtable or args.qtable_init
@@ -116,7 +106,7 @@ def _run_online(args: argparse.Namespace) -> int:
         level = float(evaluate_qtable(load_qtable(reference), config).mean())
     if args.replicates is not None:
         return _run_replicates(args, config, out, level)
-    with Progress(total=config.games, unit="game", desc="online") as bar:
+    with common.Progress(total=config.games, unit="game", desc="online") as bar:
 
         def progress(done: int, total: int, running: float) -> None:
             bar.to(done, total)
@@ -128,7 +118,7 @@ def _run_online(args: argparse.Namespace) -> int:
         )
     summary = result.summary
     if args.json:
-        print_json(summary)
+        common.print_json(summary)
     else:
         print(_online_line(summary, config))
         print(f"wrote {out}/")
@@ -139,7 +129,7 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
     from learning.experiments.replicates import run_replicates
 
     total = config.games * args.replicates
-    with Progress(total=total, unit="game", desc=f"online x{args.replicates}") as bar:
+    with common.Progress(total=total, unit="game", desc=f"online x{args.replicates}") as bar:
         result = run_replicates(
             config,
             args.replicates,
@@ -151,7 +141,7 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
         )
     s = result.summary
     if args.json:
-        print_json(s)
+        common.print_json(s)
     else:
         streaks = ", ".join(str(v) for v in s["reached_streaks_at_end"])
         print(

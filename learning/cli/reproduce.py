@@ -5,28 +5,30 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from learning.cli.common import add_json, add_out, add_seed, add_workers, print_json
+from learning.cli import common
+
+NAME = "reproduce"
+HELP = "reproduce the whole paper and write report.md / report.json"
+DESCRIPTION = (
+    "The kinematic train-test study for both guards, the reach test, the "
+    "sim-to-real evaluation on the physics robots and the online sessions; writes "
+    "report.md (every table and figure) and report.json to --out and prints the "
+    "headline table. Re-running continues an interrupted reproduction."
+)
 
 
-def add(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "reproduce",
-        help="reproduce the whole paper and write report.md / report.json",
-        description="The kinematic train-test study for both guards, the reach test, the "
-        "sim-to-real evaluation on the physics robots and the online sessions; writes "
-        "report.md (every table and figure) and report.json to --out and prints the "
-        "headline table. Re-running continues an interrupted reproduction.",
-    )
+def add(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``territory reproduce`` on ``p``."""
     p.add_argument(
         "--quick", action="store_true", help="a reduced version for a first look (about a minute)"
     )
-    add_seed(p)
-    add_out(p, "runs/reproduce or runs/reproduce-quick")
-    add_workers(
+    common.add_seed(p)
+    common.add_out(p, "runs/reproduce or runs/reproduce-quick")
+    common.add_workers(
         p,
         "processes the evaluations and online sessions share (default: all cores)",
     )
-    add_json(p, "print report.json's content")
+    common.add_json(p, "print report.json's content")
     p.set_defaults(handler=_run_reproduce)
 
 
@@ -36,7 +38,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
     out = args.out or Path("runs/reproduce-quick" if args.quick else "runs/reproduce")
     report = run_reproduce(out, quick=args.quick, seed=args.seed, workers=args.workers)
     if args.json:
-        print_json(report)
+        common.print_json(report)
     else:
         print(headline_text(report))
         print(f"\nwrote {out}/report.md ({report['wall_s']:.0f} s)")

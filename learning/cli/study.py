@@ -6,27 +6,22 @@ import argparse
 import sys
 from pathlib import Path
 
-from learning.cli.common import (
-    Progress,
-    UsageError,
-    add_json,
-    add_out,
-    add_workers,
-    print_json,
-)
+from learning.cli import common
 from sim.validate import ConfigError
 
+NAME = "study"
+HELP = "run a study file: sweeps over traction, tracker noise, latency, drive, ..."
+DESCRIPTION = (
+    "Run every cell of a TOML study file (a base configuration, axes to "
+    "sweep, frozen-table and/or online measurements; the format is in docs/studies.md) "
+    "and write results.csv (one row per game), cells.csv and summary.json (mean, std, "
+    "95% bootstrap interval per cell) and the figures to --out. Each finished cell is "
+    "stored at once; --resume runs only the unfinished ones."
+)
 
-def add(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser(
-        "study",
-        help="run a study file: sweeps over traction, tracker noise, latency, drive, ...",
-        description="Run every cell of a TOML study file (a base configuration, axes to "
-        "sweep, frozen-table and/or online measurements; the format is in docs/studies.md) "
-        "and write results.csv (one row per game), cells.csv and summary.json (mean, std, "
-        "95% bootstrap interval per cell) and the figures to --out. Each finished cell is "
-        "stored at once; --resume runs only the unfinished ones.",
-    )
+
+def add(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``territory study`` on ``p``."""
     p.add_argument("file", type=Path, metavar="FILE.toml", help="the study file")
     p.add_argument(
         "--executor",
@@ -34,7 +29,7 @@ def add(sub: argparse._SubParsersAction) -> None:
         default="process",
         help="a local process pool (default) or Ray (pip install .[cluster])",
     )
-    add_workers(
+    common.add_workers(
         p,
         "processes or Ray CPUs (default: all cores)",
     )
@@ -43,13 +38,13 @@ def add(sub: argparse._SubParsersAction) -> None:
         metavar="ADDR",
         help="Ray cluster to connect to, e.g. HOST:6379 (default: start a local one)",
     )
-    add_out(p, "runs/study-NAME")
+    common.add_out(p, "runs/study-NAME")
     p.add_argument(
         "--resume",
         action="store_true",
         help="continue the interrupted study in --out: only unfinished cells run",
     )
-    add_json(p)
+    common.add_json(p)
     p.set_defaults(handler=_run_study_file)
 
 
@@ -61,15 +56,15 @@ def _run_study_file(args: argparse.Namespace) -> int:
     from learning.experiments.study_run import ExecutorError, check_executor, run_study
 
     if args.address is not None and args.executor != "ray":
-        raise UsageError("--address: only with --executor ray")
+        raise common.UsageError("--address: only with --executor ray")
     try:
         check_executor(args.executor, args.address)
     except ConfigError as err:
-        raise UsageError(f"--executor: {err}") from None
+        raise common.UsageError(f"--executor: {err}") from None
     spec = load_study(args.file)
     out = args.out or Path(f"runs/study-{spec.name}")
     start = time.perf_counter()
-    with Progress(total=len(spec.cells), unit="cell", desc=f"study {spec.name}") as bar:
+    with common.Progress(total=len(spec.cells), unit="cell", desc=f"study {spec.name}") as bar:
         try:
             result = run_study(
                 spec,
@@ -85,7 +80,7 @@ def _run_study_file(args: argparse.Namespace) -> int:
             return 1
     s = result.summary
     if args.json:
-        print_json(s)
+        common.print_json(s)
     else:
         print(
             f"study {s['study']}: {s['finished']} of {s['cells']} cells finished "

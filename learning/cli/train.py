@@ -7,42 +7,33 @@ import importlib
 import threading
 from pathlib import Path
 
-from learning.cli.common import (
-    Progress,
-    add_backend_args,
-    add_guard,
-    add_json,
-    add_out,
-    add_seed,
-    add_workers,
-    check_backend_args,
-    decay_factor,
-    physics_params_from_args,
-    positive_int,
-    print_json,
+from learning.cli import common
+
+NAME = "train"
+HELP = "train FQL invaders: train-test runs of paper Algorithm 2"
+DESCRIPTION = (
+    "Train FQL invaders from zero Q-tables: --runs independent simulations "
+    "of --epochs (one training game from random starts, one greedy test game each). "
+    "Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and figures to --out."
 )
 
 
-def add(sub: argparse._SubParsersAction) -> None:
+def add(p: argparse.ArgumentParser) -> None:
+    """Declare the options of ``territory train`` on ``p``."""
     from learning.training import PRESETS
 
-    p = sub.add_parser(
-        "train",
-        help="train FQL invaders: train-test runs of paper Algorithm 2",
-        description="Train FQL invaders from zero Q-tables: --runs independent simulations "
-        "of --epochs (one training game from random starts, one greedy test game each). "
-        "Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and figures to --out.",
-    )
-    add_guard(p)
+    common.add_guard(p)
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
         default="paper",
         help="training settings (default: paper, the paper's)",
     )
-    p.add_argument("--runs", type=positive_int, help="independent simulations (default: 10)")
-    p.add_argument("--epochs", type=positive_int, help="epochs per simulation (default: 400)")
-    add_seed(p)
+    p.add_argument("--runs", type=common.positive_int, help="independent simulations (default: 10)")
+    p.add_argument(
+        "--epochs", type=common.positive_int, help="epochs per simulation (default: 400)"
+    )
+    common.add_seed(p)
     p.add_argument(
         "--defuzz",
         choices=["arithmetic", "circular"],
@@ -51,20 +42,20 @@ def add(sub: argparse._SubParsersAction) -> None:
     for name in ("alpha", "gamma", "epsilon"):
         p.add_argument(
             f"--{name}-decay",
-            type=decay_factor,
+            type=common.decay_factor,
             metavar="F",
             help=f"per-epoch decay of {name}, in (0, 1] (default: the preset's)",
         )
-    add_workers(
+    common.add_workers(
         p,
         "threads, or processes on physics (default: all cores)",
     )
-    add_backend_args(p, gui=False)
-    add_out(p, "runs/train-GUARD-PRESET, -physics on the robots")
+    common.add_backend_args(p, gui=False)
+    common.add_out(p, "runs/train-GUARD-PRESET, -physics on the robots")
     p.add_argument(
         "--force", action="store_true", help="replace a different training run already in --out"
     )
-    add_json(p)
+    common.add_json(p)
     p.set_defaults(handler=_run_train)
 
 
@@ -80,7 +71,7 @@ def training_from_args(args: argparse.Namespace):
             overrides[name] = getattr(args, name)
     if args.backend == "physics":
         overrides["backend"] = "physics"
-        overrides["physics"] = physics_params_from_args(args)
+        overrides["physics"] = common.physics_params_from_args(args)
     config = preset(args.preset, **overrides)
     decays = {
         f"{n}_decay": getattr(args, f"{n}_decay")
@@ -97,18 +88,18 @@ def _run_train(args: argparse.Namespace) -> int:
     from learning.experiments.training_outputs import prepare_training_dir, write_training
     from learning.training import run_training
 
-    check_backend_args(args)
+    common.check_backend_args(args)
     config = training_from_args(args)
     suffix = "-physics" if config.backend == "physics" else ""
     out = args.out or Path(f"runs/train-{config.guard}-{config.preset}{suffix}")
     prepare_training_dir(out, config, args.force)
     # Matplotlib loads while the simulations run (they release the GIL): off the critical path.
     threading.Thread(target=importlib.import_module, args=("sim.plotting",), daemon=True).start()
-    with Progress(total=config.runs * config.epochs, unit="epoch", desc="train") as bar:
+    with common.Progress(total=config.runs * config.epochs, unit="epoch", desc="train") as bar:
         result = run_training(config, workers=args.workers, progress=bar.to)
     summary = write_training(result, out)
     if args.json:
-        print_json(summary)
+        common.print_json(summary)
     else:
         _print_train_summary(summary)
     return 0

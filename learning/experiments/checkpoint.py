@@ -12,8 +12,6 @@ from __future__ import annotations
 import hashlib
 import json
 import os
-import zipfile
-import zlib
 from pathlib import Path
 from typing import Any
 
@@ -62,24 +60,10 @@ def load_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
     Raises :class:`CheckpointError` naming the file if it is missing, unreadable (truncated,
     damaged zip), lacks its state or digest, or its digest does not match its contents.
     """
-    p = Path(path)
-    where = f"checkpoint {p}"
-    if not p.is_file():
-        raise CheckpointError(f"{where}: no such file")
-    try:
-        with np.load(p, allow_pickle=False) as data:
-            names = list(data.files)
-            if _STATE not in names or _DIGEST not in names:
-                raise CheckpointError(f"{where}: not a checkpoint (no {_STATE}/{_DIGEST} entry)")
-            arrays = {k: np.array(data[k]) for k in names if k not in (_STATE, _DIGEST)}
-            text = str(data[_STATE])
-            stored = str(data[_DIGEST])
-    except CheckpointError:
-        raise
-    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile, zlib.error) as err:
-        raise CheckpointError(
-            f"{where}: truncated or corrupt, refused ({type(err).__name__}: {err})"
-        ) from None
+    where = f"checkpoint {Path(path)}"
+    arrays = atomic.read_npz(path, "checkpoint", (_STATE, _DIGEST), CheckpointError)
+    text = str(arrays.pop(_STATE))
+    stored = str(arrays.pop(_DIGEST))
     actual = payload_digest(text, arrays)
     if actual != stored:
         raise CheckpointError(

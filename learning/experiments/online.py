@@ -76,12 +76,7 @@ from sim.backends import make_backend
 from sim.game import play_game
 from sim.policies import Guard, Pose
 from sim.record import GameRecord
-from sim.validate import (
-    MISSING,
-    ConfigError,
-    check_int,
-    config_differences,
-)
+from sim.validate import ConfigError, check_int, difference_lines
 
 CHECKPOINT_KIND = "territory-online-checkpoint"
 """``kind`` field of a session checkpoint's state."""
@@ -391,15 +386,15 @@ def _restore_generator(state: dict[str, Any]) -> np.random.Generator:
 
 
 def _differences(stored: Any, requested: Any) -> list[str]:
-    """Human-readable list of the leaves where two JSON-ready configs differ, sorted by key."""
-    lines = []
-    for path, a, b in sorted(config_differences(stored, requested), key=lambda d: d[0]):
-        name = ".".join(path)
-        if a is MISSING or b is MISSING:
-            lines.append(f"{name}: only in the {'request' if a is MISSING else 'checkpoint'}")
-        else:
-            lines.append(f"{name}: checkpoint has {a!r}, requested {b!r}")
-    return lines
+    """The leaves where a checkpoint's config and the requested one differ, sorted by key."""
+    return difference_lines(
+        stored,
+        requested,
+        "",
+        sides=("checkpoint", "request"),
+        changed="checkpoint has {a!r}, requested {b!r}",
+        by_key=True,
+    )
 
 
 def _refuse_existing(out: Path) -> None:

@@ -28,7 +28,7 @@ import numpy as np
 
 from learning.qtable import QTable, save_qtable
 from sim import atomic
-from sim.plotting import new_figure, plot_game, save_figure
+from sim.plotting import finish_axes, new_figure, plot_game, save_figure
 from sim.record import GameRecord
 
 if TYPE_CHECKING:
@@ -274,16 +274,16 @@ def plot_payoff_per_game(
             ax.plot(games[sel], payoffs[sel], "o", ms=4, color=colour, label=outcome)
     draw_benchmarks(ax, ne_payoff, reference_level)
     tail = payoffs[-LAST_N:]
-    start = "zero table" if config.qtable_init is None else "warm start"
-    ax.set_title(
-        f"Online learning vs {config.guard} guard ({config.backend}, {start}, "
-        f"{config.schedule} schedule); "
-        f"last {tail.size}: {tail.mean():.2f} +- {tail.std():.2f}",
-        fontsize=10,
+    title = (
+        f"Online learning {session_words(config)}; "
+        f"last {tail.size}: {tail.mean():.2f} +- {tail.std():.2f}"
     )
-    ax.set_xlabel("game")
-    ax.set_ylabel("payoff [units]")
     ax.set_xlim(0.5, max(config.games, len(log)) + 0.5)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_axes(ax, "game", "payoff [units]", title, legend_size=8)
     save_figure(fig, path)
+
+
+def session_words(config: SessionConfig) -> str:
+    """``vs GUARD guard (BACKEND, START, SCHEDULE schedule)``, for figure titles."""
+    start = "zero table" if config.qtable_init is None else "from a table"
+    return f"vs {config.guard} guard ({config.backend}, {start}, {config.schedule} schedule)"

@@ -41,6 +41,7 @@ from learning.experiments.online_outputs import (
     OWN_FILES,
     draw_benchmarks,
     rows_csv_text,
+    session_words,
 )
 from learning.experiments.pool import run_tasks
 from learning.experiments.session_config import SessionConfig
@@ -382,24 +383,18 @@ def plot_replicates(
     label: str = "FQL invader, learning",
 ) -> None:
     """Every session's payoff per game (faint), their mean and its 95 % band (Figs. 19/21)."""
-    from sim.plotting import new_figure, save_figure
+    from sim.plotting import finish_axes, new_figure, save_figure
 
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
     draw_replicates(ax, payoffs, "tab:red", label)
     draw_benchmarks(ax, summary.get("ne_payoff"), reference_level)
-    start = "zero table" if config.qtable_init is None else "from a table"
-    ax.set_title(
-        f"Online vs {config.guard} guard ({config.backend}, {start}, {config.schedule} "
-        f"schedule)\n{len(payoffs)} sessions; last {summary['last_n']} games: "
-        f"{summary['level_text']} (mean +- 95 % interval)",
-        fontsize=9,
+    title = (
+        f"Online {session_words(config)}\n{len(payoffs)} sessions; last {summary['last_n']} "
+        f"games: {summary['level_text']} (mean +- 95 % interval)"
     )
-    ax.set_xlabel("game")
-    ax.set_ylabel("payoff [units]")
     ax.set_xlim(0.5, config.games + 0.5)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_axes(ax, "game", "payoff [units]", title, fontsize=9, legend_size=8)
     save_figure(fig, path)
 
 

@@ -48,7 +48,7 @@ from learning.experiments.training_outputs import prepare_training_dir, write_tr
 from learning.training import preset, run_training
 from sim import atomic
 from sim.physics import PhysicsParams
-from sim.plotting import new_figure, save_figure
+from sim.plotting import finish_axes, new_figure, save_figure
 
 PAPER = {
     "ne_optimal": "3.96",
@@ -588,12 +588,8 @@ def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
         ax.axhline(ne, color="k", ls="--", lw=1.0, label=f"NE invader, model ({ne:.2f})")
         # A three-session band is wide: keep the means in view, not the band's tails.
         ax.set_ylim(0.0, 1.15 * top)
-        ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
-        ax.set_xlabel("game")
-        ax.set_ylabel("payoff [units]")
-        ax.set_title(f"online learning vs the {guard} guard", fontsize=10)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        title = f"online learning vs the {guard} guard"
+        finish_axes(ax, "game", "payoff [units]", title, rim=True)
     fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
     save_figure(fig, path)
 

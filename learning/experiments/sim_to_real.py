@@ -218,7 +218,7 @@ def tables_csv_text(summary: dict[str, Any]) -> str:
 
 def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
     """Per table: its physics payoff against its kinematic one, every physics setup."""
-    from sim.plotting import new_figure, save_figure
+    from sim.plotting import finish_axes, new_figure, save_figure
 
     guards = list(summary["guards"])
     fig = new_figure(5.0 * len(guards), 4.6)
@@ -244,14 +244,16 @@ def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
         low = min(model + [t["mean"] for s in setups.values() for t in s["tables"]]) - 0.2
         high = max(model + [t["mean"] for s in setups.values() for t in s["tables"]]) + 0.2
         ax.plot([low, high], [low, high], "k-", lw=0.8, label="robots = model")
-        ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
         ax.set_xlim(low, high)
         ax.set_ylim(low, high)
-        ax.set_xlabel("kinematic model: payoff [units]")
-        ax.set_ylabel("robots: mean payoff [units]")
-        ax.set_title(f"vs the {guard} guard: each table, model vs robots", fontsize=9)
-        ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7)
+        finish_axes(
+            ax,
+            "kinematic model: payoff [units]",
+            "robots: mean payoff [units]",
+            f"vs the {guard} guard: each table, model vs robots",
+            fontsize=9,
+            rim=True,
+        )
     fig.subplots_adjust(left=0.08, right=0.98, wspace=0.25)
     save_figure(fig, path)
 
