@@ -46,14 +46,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-try:
-    import gymnasium as gym
-    from gymnasium import spaces
-except ImportError as err:  # pragma: no cover - exercised by a test that hides gymnasium
-    raise ImportError(
-        "sim.envs needs the optional Gymnasium dependency: pip install .[gym]"
-    ) from err
-
 from sim.backend import Observation
 from sim.backends import make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
@@ -73,7 +65,10 @@ from sim.rules import (
     payoff,
 )
 from sim.starts import TrainingRegion
-from sim.validate import ConfigError, check_choice, check_number
+from sim.validate import ConfigError, check_choice, check_number, optional_module
+
+gym = optional_module("gymnasium", "sim.envs", "gym")
+spaces = optional_module("gymnasium.spaces", "sim.envs", "gym")
 
 ENV_ID = "GuardingTerritory-v0"
 """Gymnasium id of :class:`GuardingTerritoryEnv`."""

@@ -25,14 +25,6 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-try:
-    from gymnasium.utils import seeding
-    from pettingzoo import ParallelEnv
-except ImportError as err:  # pragma: no cover - exercised by a test that hides pettingzoo
-    raise ImportError(
-        "sim.pz_env needs the optional PettingZoo dependency: pip install .[gym]"
-    ) from err
-
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.envs import (
     ACTION_KINDS,
@@ -41,7 +33,6 @@ from sim.envs import (
     ROLES,
     Match,
     action_space,
-    check_choice,
     gui_wanted,
     heading_of,
     observation_space,
@@ -51,6 +42,10 @@ from sim.envs import (
 )
 from sim.physics.params import PhysicsParams
 from sim.starts import TrainingRegion
+from sim.validate import check_choice, optional_module
+
+ParallelEnv = optional_module("pettingzoo", "sim.pz_env", "gym").ParallelEnv
+seeding = optional_module("gymnasium.utils.seeding", "sim.pz_env", "gym")
 
 PZ_NAME = "guarding_territory_v0"
 """PettingZoo name of :class:`GuardingTerritoryParallelEnv`."""

@@ -14,8 +14,10 @@ too: a resumed run that was started with other settings says which ones.
 from __future__ import annotations
 
 import difflib
+import importlib
 import math
 from collections.abc import Iterable, Mapping, Sequence
+from types import ModuleType
 from typing import Any
 
 
@@ -205,3 +207,14 @@ def difference_lines(
 def brief_differences(lines: Sequence[str], most: int = 4) -> str:
     """The first ``most`` of :func:`difference_lines`, joined for a one-line message."""
     return "; ".join(lines[:most]) + ("; ..." if len(lines) > most else "")
+
+
+def optional_module(name: str, needed_by: str, extra: str) -> ModuleType:
+    """Import the optional dependency ``name``, or say which extra installs it."""
+    try:
+        return importlib.import_module(name)
+    except ImportError as err:
+        raise ImportError(
+            f"{needed_by} needs the optional dependency {name.split('.')[0]}: "
+            f"pip install .[{extra}]"
+        ) from err
