@@ -116,12 +116,7 @@ def _improved() -> TrainingConfig:
     # NE heading (scripts/myopic_blend.py); a larger, faster-decaying learning rate and a
     # short discount horizon settle the rules before exploration ends.
     schedule = LearningSchedule(
-        alpha0=0.4,
-        alpha_decay=0.99,
-        gamma0=0.3,
-        gamma_decay=0.8,
-        epsilon0=0.3,
-        epsilon_decay=0.99,
+        alpha0=0.4, alpha_decay=0.99, gamma0=0.3, gamma_decay=0.8, epsilon0=0.3, epsilon_decay=0.99
     )
     return TrainingConfig(preset="improved", fql=FQLConfig(schedule=schedule, reward_k=2.5))
 

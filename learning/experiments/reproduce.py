@@ -69,10 +69,15 @@ class Budget:
     """How big each stage is."""
 
     runs: int = 10
+    """Trained tables per guard (independent simulations) [-]."""
     epochs: int = 400
+    """Epochs per simulation [-]."""
     eval_games: int = 10
+    """Games per sim-to-real evaluation of a table [-]."""
     online_optimal: int = 100
+    """Games of an online session vs the optimal guard [-]."""
     online_irrational: int = 50
+    """Games of an online session vs the irrational guard [-]."""
     replicates: int = 5
     """Replicate sessions per online setup [-]."""
     touch_replicates: int = 3

@@ -2,12 +2,13 @@
 
 import json
 import sys
+from dataclasses import replace
 
 import pytest
 from PIL import Image
 
 from learning.cli import main
-from learning.experiments.reproduce import Budget, run_reproduce
+from learning.experiments.reproduce import QUICK, run_reproduce
 from learning.qtable import QTable, save_qtable
 from learning.training import preset, run_training
 
@@ -143,15 +144,8 @@ def test_online_cli_and_resume_refusals(run_cli, tmp_path, capsys, qtable):
 
 @pytest.mark.slow
 def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
-    tiny = Budget(
-        runs=2,
-        epochs=4,
-        eval_games=1,
-        online_optimal=2,
-        online_irrational=2,
-        replicates=2,
-        touch_replicates=1,
-    )
+    tiny = replace(QUICK, runs=2, epochs=4, eval_games=1, touch_replicates=1)
+    tiny = replace(tiny, online_optimal=2, online_irrational=2)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
     assert len(report["headline"]) == 11 and report["quick"]
