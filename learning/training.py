@@ -14,8 +14,8 @@ import multiprocessing
 import os
 import threading
 import time
-from collections.abc import Callable
-from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor, wait
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
@@ -24,6 +24,7 @@ import numpy as np
 from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.kernel import CompiledGames
+from learning.pool import run_tasks
 from learning.qtable import QTable
 from sim.backend import Backend, KinematicBackend
 from sim.backends import BACKENDS, make_backend
@@ -336,29 +337,70 @@ class _Player:
         return OUTCOME_NAMES.index(rec.outcome), rec.steps, rec.payoff, rec if record else None
 
 
+def simulation_seeds(config: TrainingConfig) -> list[np.random.SeedSequence]:
+    """The seed sequence of each simulation: children of ``SeedSequence(config.seed)``."""
+    return np.random.SeedSequence(config.seed).spawn(config.runs)
+
+
 def run_training(
     config: TrainingConfig,
     workers: int | None = None,
     progress: Callable[[int, int], None] | None = None,
     game: GameConfig | None = None,
 ) -> TrainingResult:
-    """Run all simulations of a training run on ``workers`` threads (default: all cores).
+    """Run all simulations of a training run here, on ``workers`` threads or processes.
 
     ``progress(done_epochs, total_epochs)`` is called from the calling thread about ten
-    times a second while the training runs.
+    times a second while the training runs. See :func:`run_simulations`.
+    """
+    start = time.perf_counter()
+    sims = run_simulations(config, range(config.runs), workers, progress, game)
+    return finish_training(config, list(sims.values()), time.perf_counter() - start, game)
+
+
+def run_simulations(
+    config: TrainingConfig,
+    indices: Sequence[int],
+    workers: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    game: GameConfig | None = None,
+    on_result: Callable[[SimulationResult], None] | None = None,
+) -> dict[int, SimulationResult]:
+    """Run the simulations numbered ``indices`` on this machine; ``{index: result}``.
+
+    Kinematic simulations run on threads (the compiled loop releases the GIL); physics ones
+    in processes (PyBullet holds it), through :func:`learning.pool.run_tasks`. A
+    simulation's result depends only on its index and the config, so any subset, in any
+    order, on any number of workers gives the same results. ``on_result`` is called here as
+    each finishes (to store it at once); ``progress`` counts epochs over ``indices``.
     """
     game = game or GameConfig()
     workers = workers or os.cpu_count() or 1
-    seeds = np.random.SeedSequence(config.seed).spawn(config.runs)
-    total = config.runs * config.epochs
-    start = time.perf_counter()
+    seeds = simulation_seeds(config)
+    indices = list(indices)
+    total = len(indices) * config.epochs
+    if not indices:
+        return {}
     if config.backend == "physics":
-        sims = _physics_simulations(config, seeds, game, workers, progress, total)
+        sims = _physics_simulations(config, indices, game, workers, progress, on_result)
     else:
-        sims = _threaded_simulations(config, seeds, game, workers, progress, total)
-    wall = time.perf_counter() - start
+        sims = _threaded_simulations(config, indices, seeds, game, workers, progress, on_result)
     if progress is not None:
         progress(total, total)
+    return dict(sorted(sims.items()))
+
+
+def finish_training(
+    config: TrainingConfig,
+    sims: Sequence[SimulationResult],
+    wall_s: float,
+    game: GameConfig | None = None,
+) -> TrainingResult:
+    """The training run of ``sims`` (every run, any order) with its benchmarks played."""
+    game = game or GameConfig()
+    sims = sorted(sims, key=lambda s: s.index)
+    if [s.index for s in sims] != list(range(config.runs)):
+        raise ConfigError(f"runs: {config.runs} simulations are needed, got {len(sims)}")
     tables = [QTable(s.q, defuzz=config.fql.defuzz) for s in sims]
     if config.backend == "physics":
         ne, reach = _physics_benchmarks(config, tables, game)
@@ -366,36 +408,35 @@ def run_training(
         ne = ne_benchmark(config.guard, config.test_invader, config.test_guard, game)
         reach = [reach_test(t, game) for t in tables]
     return TrainingResult(
-        config=config, simulations=sims, ne_payoff=ne, reach_payoffs=reach, wall_s=wall
+        config=config, simulations=list(sims), ne_payoff=ne, reach_payoffs=reach, wall_s=wall_s
     )
 
 
-def _results(
-    futures, done, total: int, progress: Callable[[int, int], None] | None, interval: float
-) -> list:
-    # Report sum(done) of total epochs every interval [s] until all futures finish.
-    pending = set(futures)
-    while pending:
-        if progress is not None:
-            progress(sum(done), total)
-        pending = wait(pending, timeout=interval).not_done
-    return [f.result() for f in futures]
-
-
-def _threaded_simulations(config, seeds, game, workers, progress, total):
-    done = [0] * config.runs
+def _threaded_simulations(config, indices, seeds, game, workers, progress, on_result):
+    done = dict.fromkeys(indices, 0)
     lock = threading.Lock()
+    total = len(indices) * config.epochs
 
     def on_epoch(index: int) -> None:
         with lock:
             done[index] += 1
 
+    sims = {}
     with ThreadPoolExecutor(max_workers=workers) as pool:
-        futures = [
+        pending = {
             pool.submit(run_simulation, config, i, seeds[i], game, "compiled", on_epoch)
-            for i in range(config.runs)
-        ]
-        return _results(futures, done, total, progress, 0.1)
+            for i in indices
+        }
+        while pending:
+            if progress is not None:
+                progress(sum(done.values()), total)
+            finished, pending = wait(pending, timeout=0.1)
+            for future in finished:
+                sim = future.result()
+                sims[sim.index] = sim
+                if on_result is not None:
+                    on_result(sim)
+    return sims
 
 
 _EPOCHS_DONE = None  # a worker process's view of the shared progress counters
@@ -407,28 +448,41 @@ def _init_worker(counters) -> None:
 
 
 def _count_epoch(index: int) -> None:
-    _EPOCHS_DONE[index] += 1
+    if _EPOCHS_DONE is not None:
+        _EPOCHS_DONE[index] += 1
 
 
-def _physics_simulation(config, index, seed, game) -> SimulationResult:
+def simulate_physics(unit: tuple[TrainingConfig, int, GameConfig]) -> SimulationResult:
+    """Simulation ``unit = (config, index, game)`` on the physics robots (a worker's task)."""
+    config, index, game = unit
+    seed = simulation_seeds(config)[index]
     return run_simulation(config, index, seed, game, "physics", _count_epoch)
 
 
-def _physics_simulations(config, seeds, game, workers, progress, total):
-    # PyBullet holds the GIL while it steps, so the simulations run in processes; "spawn"
-    # gives each a clean interpreter (no PyBullet client or numba state inherited).
-    ctx = multiprocessing.get_context("spawn")
-    counters = ctx.Array("i", config.runs, lock=False)
-    with ProcessPoolExecutor(
-        max_workers=min(workers, config.runs),
-        mp_context=ctx,
-        initializer=_init_worker,
-        initargs=(counters,),
-    ) as pool:
-        futures = [
-            pool.submit(_physics_simulation, config, i, seeds[i], game) for i in range(config.runs)
-        ]
-        return _results(futures, counters, total, progress, 0.2)
+def _physics_simulations(config, indices, game, workers, progress, on_result):
+    # PyBullet holds the GIL while it steps, so the simulations run in processes; their
+    # epochs are counted in shared memory, reported here by a thread while the parent waits.
+    counters = multiprocessing.get_context("spawn").Array("i", config.runs, lock=False)
+    total = len(indices) * config.epochs
+    stop = threading.Event()
+
+    def report() -> None:
+        while progress is not None and not stop.wait(0.2):
+            progress(sum(counters[i] for i in indices), total)
+
+    sims = {}
+    units = [(config, i, game) for i in indices]
+    threading.Thread(target=report, daemon=True).start()
+    try:
+        for _, sim in run_tasks(
+            simulate_physics, units, workers, initializer=_init_worker, initargs=(counters,)
+        ):
+            sims[sim.index] = sim
+            if on_result is not None:
+                on_result(sim)
+    finally:
+        stop.set()
+    return sims
 
 
 def _physics_benchmarks(

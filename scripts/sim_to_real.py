@@ -16,9 +16,9 @@ import time
 from pathlib import Path
 
 from learning.experiments import sim_to_real as s2r
-from learning.experiments.pool import run_tasks
 from learning.experiments.stats import format_interval
 from learning.experiments.training_outputs import write_training
+from learning.pool import run_tasks
 from learning.training import preset, run_training
 
 PAPER = {

@@ -43,3 +43,15 @@ def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[[Sequence[object]], 
         return code, out.out, out.err
 
     return run
+
+
+@pytest.fixture(scope="session")
+def local_ray():
+    """One local Ray instance of 2 CPUs for every Ray test (the executor reuses it)."""
+    import logging
+
+    import ray  # in the test extra: a missing Ray fails the Ray tests, it does not skip them
+
+    ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING)
+    yield ray
+    ray.shutdown()

@@ -19,7 +19,7 @@ from sim.env_view import has_display
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
 from sim.physics.tracker import MAX_LATENCY
 from sim.rules import check_starts
-from sim.validate import integer_error, number_error
+from sim.validate import ConfigError, integer_error, number_error
 
 
 class UsageError(Exception):
@@ -260,7 +260,7 @@ class Progress:
         from tqdm import tqdm
 
         # No monitor thread: a process with one thread may fork its workers
-        # (learning.experiments.pool).
+        # (learning.pool).
         tqdm.monitor_interval = 0
         self._bar = tqdm(
             total=total, unit=unit, desc=desc, disable=not sys.stderr.isatty(), leave=False
@@ -323,3 +323,32 @@ def add_json(
 def add_workers(p: argparse.ArgumentParser, help: str) -> None:
     """``--workers N``: a positive integer."""
     p.add_argument("--workers", type=positive_int, metavar="N", help=help)
+
+
+def add_executor_args(p: argparse.ArgumentParser, units: str) -> None:
+    """``--executor {process,ray}``, ``--workers N`` and ``--address ADDR``: where ``units`` run."""
+    p.add_argument(
+        "--executor",
+        choices=["process", "ray"],
+        default="process",
+        help=f"run the {units} on a local process pool (default) or on Ray "
+        "(pip install .[cluster])",
+    )
+    add_workers(p, "processes, or Ray tasks at once (default: all cores, or the cluster's CPUs)")
+    p.add_argument(
+        "--address",
+        metavar="ADDR",
+        help="Ray cluster to connect to, e.g. HOST:6379 (default: start a local one)",
+    )
+
+
+def check_executor_args(args: argparse.Namespace) -> None:
+    """Refuse ``--address`` without Ray, and Ray when it is not installed, before any work."""
+    from learning.experiments.executor import check_executor
+
+    if args.address is not None and args.executor != "ray":
+        raise UsageError("--address: only with --executor ray")
+    try:
+        check_executor(args.executor, args.address)
+    except ConfigError as err:
+        raise UsageError(f"--executor: {err}") from None

@@ -50,10 +50,7 @@ def add(p: argparse.ArgumentParser) -> None:
         help="play N independent sessions (seeds spawned from --seed), each in --out/session-NN, "
         "and aggregate them: level with its 95%% interval, reach counts, one figure",
     )
-    common.add_workers(
-        p,
-        "processes the replicate sessions run on (default: all cores)",
-    )
+    common.add_executor_args(p, "replicate sessions")
     common.add_seed(p)
     common.add_out(p, "runs/online-BACKEND-GUARD")
     p.add_argument(
@@ -96,8 +93,15 @@ def _run_online(args: argparse.Namespace) -> int:
     common.check_backend_args(args)
     if args.qtable_init is not None and not args.qtable_init.is_file():
         raise common.UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
-    if args.workers is not None and args.replicates is None:
-        raise common.UsageError("--workers: only with --replicates")
+    if args.replicates is None:
+        for name, given in (
+            ("workers", args.workers is not None),
+            ("address", args.address),
+            ("executor", args.executor != "process"),
+        ):
+            if given:
+                raise common.UsageError(f"--{name}: only with --replicates")
+    common.check_executor_args(args)
     config = session_from_args(args)
     out = args.out or Path(f"runs/online-{config.backend}-{config.guard}")
     reference = args.reference_qtable or args.qtable_init
@@ -138,6 +142,8 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
             workers=args.workers,
             progress=bar.to,
             reference_level=level,
+            executor=args.executor,
+            address=args.address,
         )
     s = result.summary
     if args.json:

@@ -24,10 +24,7 @@ def add(p: argparse.ArgumentParser) -> None:
     )
     common.add_seed(p)
     common.add_out(p, "runs/reproduce or runs/reproduce-quick")
-    common.add_workers(
-        p,
-        "processes the evaluations and online sessions share (default: all cores)",
-    )
+    common.add_executor_args(p, "evaluations and online sessions")
     common.add_json(p, "print report.json's content")
     p.set_defaults(handler=_run_reproduce)
 
@@ -35,8 +32,16 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_reproduce(args: argparse.Namespace) -> int:
     from learning.experiments.reproduce import headline_text, run_reproduce
 
+    common.check_executor_args(args)
     out = args.out or Path("runs/reproduce-quick" if args.quick else "runs/reproduce")
-    report = run_reproduce(out, quick=args.quick, seed=args.seed, workers=args.workers)
+    report = run_reproduce(
+        out,
+        quick=args.quick,
+        seed=args.seed,
+        workers=args.workers,
+        executor=args.executor,
+        address=args.address,
+    )
     if args.json:
         common.print_json(report)
     else:

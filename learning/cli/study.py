@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 from learning.cli import common
-from sim.validate import ConfigError
 
 NAME = "study"
 HELP = "run a study file: sweeps over traction, tracker noise, latency, drive, ..."
@@ -23,21 +22,7 @@ DESCRIPTION = (
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory study`` on ``p``."""
     p.add_argument("file", type=Path, metavar="FILE.toml", help="the study file")
-    p.add_argument(
-        "--executor",
-        choices=["process", "ray"],
-        default="process",
-        help="a local process pool (default) or Ray (pip install .[cluster])",
-    )
-    common.add_workers(
-        p,
-        "processes or Ray CPUs (default: all cores)",
-    )
-    p.add_argument(
-        "--address",
-        metavar="ADDR",
-        help="Ray cluster to connect to, e.g. HOST:6379 (default: start a local one)",
-    )
+    common.add_executor_args(p, "cells")
     common.add_out(p, "runs/study-NAME")
     p.add_argument(
         "--resume",
@@ -51,16 +36,12 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_study_file(args: argparse.Namespace) -> int:
     import time
 
+    from learning.experiments.executor import ExecutorError
     from learning.experiments.study import load_study
     from learning.experiments.study_outputs import headline_lines
-    from learning.experiments.study_run import ExecutorError, check_executor, run_study
+    from learning.experiments.study_run import run_study
 
-    if args.address is not None and args.executor != "ray":
-        raise common.UsageError("--address: only with --executor ray")
-    try:
-        check_executor(args.executor, args.address)
-    except ConfigError as err:
-        raise common.UsageError(f"--executor: {err}") from None
+    common.check_executor_args(args)
     spec = load_study(args.file)
     out = args.out or Path(f"runs/study-{spec.name}")
     start = time.perf_counter()

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import sys
 import threading
 from pathlib import Path
 
@@ -46,12 +47,14 @@ def add(p: argparse.ArgumentParser) -> None:
             metavar="F",
             help=f"per-epoch decay of {name}, in (0, 1] (default: the preset's)",
         )
-    common.add_workers(
-        p,
-        "threads, or processes on physics (default: all cores)",
-    )
+    common.add_executor_args(p, "simulations (process: kinematic ones on threads)")
     common.add_backend_args(p, gui=False)
     common.add_out(p, "runs/train-GUARD-PRESET, -physics on the robots")
+    p.add_argument(
+        "--resume",
+        action="store_true",
+        help="continue the interrupted training run in --out: only unfinished simulations run",
+    )
     p.add_argument(
         "--force", action="store_true", help="replace a different training run already in --out"
     )
@@ -85,19 +88,33 @@ def training_from_args(args: argparse.Namespace):
 
 
 def _run_train(args: argparse.Namespace) -> int:
-    from learning.experiments.training_outputs import prepare_training_dir, write_training
-    from learning.training import run_training
+    from learning.experiments.executor import ExecutorError
+    from learning.experiments.training_run import train
 
     common.check_backend_args(args)
+    common.check_executor_args(args)
+    if args.resume and args.force:
+        raise common.UsageError("--force: not with --resume")
     config = training_from_args(args)
     suffix = "-physics" if config.backend == "physics" else ""
     out = args.out or Path(f"runs/train-{config.guard}-{config.preset}{suffix}")
-    prepare_training_dir(out, config, args.force)
     # Matplotlib loads while the simulations run (they release the GIL): off the critical path.
     threading.Thread(target=importlib.import_module, args=("sim.plotting",), daemon=True).start()
     with common.Progress(total=config.runs * config.epochs, unit="epoch", desc="train") as bar:
-        result = run_training(config, workers=args.workers, progress=bar.to)
-    summary = write_training(result, out)
+        try:
+            _, summary = train(
+                config,
+                out,
+                executor=args.executor,
+                workers=args.workers,
+                address=args.address,
+                resume=args.resume,
+                force=args.force,
+                progress=bar.to,
+            )
+        except ExecutorError as err:
+            sys.stderr.write(f"territory train: error: {err}\n")
+            return 1
     if args.json:
         common.print_json(summary)
     else:

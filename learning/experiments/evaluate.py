@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from learning.experiments.pool import default_workers, run_tasks
+from learning.pool import default_workers, run_tasks
 from learning.qtable import QTable
 from sim import atomic
 from sim.backend import Backend
@@ -92,7 +92,7 @@ def evaluate_table(
     draws from its own two streams, spawned from child ``k`` of ``seed`` (an int or a
     ``SeedSequence``): the invader's tie-breaking and the world (start jitter, tracker
     noise). So a game does not depend on the games before it, and ``workers`` processes
-    (:mod:`learning.experiments.pool`; each builds its world once) give the very games one process
+    (:mod:`learning.pool`; each builds its world once) give the very games one process
     does. ``world`` needs ``workers=1`` (a builder function does not cross into other processes).
     """
     check_choice("guard", guard, GUARDS)

@@ -3,7 +3,7 @@
 An online session is a random draw (its exploration, the start jitter, the tracker noise), so a
 statement about online learning rests on several sessions. :func:`run_replicates` plays
 ``replicates`` sessions of one :class:`learning.experiments.online.SessionConfig`, each with its
-own seed, on local worker processes (:mod:`learning.experiments.pool`), each in its own
+own seed, on local worker processes (:mod:`learning.pool`), each in its own
 subdirectory with every guarantee of a single session (checkpoint after every game, exact resume),
 and writes the aggregate beside them::
 
@@ -34,6 +34,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.experiments.executor import check_executor, executor_session, run_units
 from learning.experiments.online import run_session
 from learning.experiments.online_outputs import (
     CHECKPOINT,
@@ -43,7 +44,6 @@ from learning.experiments.online_outputs import (
     rows_csv_text,
     session_words,
 )
-from learning.experiments.pool import run_tasks
 from learning.experiments.session_config import SessionConfig
 from learning.experiments.stats import format_interval, mean_interval
 from sim import atomic
@@ -113,18 +113,35 @@ def run_replicates(
     workers: int | None = None,
     progress: Progress | None = None,
     reference_level: float | None = None,
+    executor: str = "process",
+    address: str | None = None,
 ) -> ReplicatesResult:
     """Play (or, with ``resume``, continue) ``replicates`` sessions of ``config`` into ``out``.
 
     A new aggregate refuses a directory holding one (or a single session's files); ``resume``
     refuses a directory without one and one made with other settings, naming what differs
-    (all as :class:`ConfigError`, before anything runs). ``workers`` processes at most
-    (default: all cores). ``reference_level``: the sim-trained table's level on the same
+    (all as :class:`ConfigError`, before anything runs). The sessions run on ``executor``
+    (:mod:`learning.experiments.executor`; ``workers`` at once, default all cores; ``address``
+    a Ray cluster) and write their own directories, so on a cluster ``out`` must be on a file
+    system every node shares. ``reference_level``: the sim-trained table's level on the same
     setup [units], drawn in every figure.
     """
     batch = ReplicateSet(config, replicates, Path(out), reference_level)
+    check_executor(executor, address)
     batch.check(resume)
-    batch.out.mkdir(parents=True, exist_ok=True)
+    with executor_session(executor, workers, address):
+        batch.out.mkdir(parents=True, exist_ok=True)
+        return _run_batch(batch, resume, workers, progress, executor)
+
+
+def _run_batch(
+    batch: ReplicateSet,
+    resume: bool,
+    workers: int | None,
+    progress: Progress | None,
+    executor: str,
+) -> ReplicatesResult:
+    config = batch.config
     with atomic.exclusive_dir(batch.out, "replicate sessions"):
         batch.check(resume)  # again, now that no other process can start here
         batch.start()
@@ -134,9 +151,17 @@ def run_replicates(
         if progress is not None:
             progress(0, total)
         results = {}
-        for i, result in run_tasks(
-            play_session, tasks, workers, initializer=share_counters, initargs=(counters,)
-        ):
+        units = run_units(
+            play_session,
+            tasks,
+            executor,
+            workers,
+            lost="; finished sessions are kept, and a session resumes from its last game: "
+            "run again with --resume",
+            initializer=share_counters,
+            initargs=(counters,),
+        )
+        for i, result in units:
             results[tasks[i].replicate] = result
             counters[tasks[i].slot] = len(result["payoffs"])
             if progress is not None:

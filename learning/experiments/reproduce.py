@@ -14,7 +14,7 @@ Stages (each writes into its own sub-directory of ``out``):
 4. ``report.md`` (every table and figure, and which paper figures the simulation reproduces)
    and ``report.json``.
 
-Stages 2 and 3 share one pool of worker processes (:mod:`learning.experiments.pool`), longest tasks
+Stages 2 and 3 share one pool of worker processes (:mod:`learning.pool`), longest tasks
 first. An interrupted reproduction continues where it stopped: the studies rewrite the same numbers,
 finished evaluations are reused from ``sim-to-real/units/``, sessions resume from their
 checkpoints. ``quick`` shrinks every stage.
@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 
 from learning.experiments import sim_to_real as s2r
-from learning.experiments.pool import run_tasks
+from learning.experiments.executor import check_executor, executor_session, run_units
 from learning.experiments.replicates import (
     ReplicateSet,
     SessionTask,
@@ -138,12 +138,29 @@ def run_reproduce(
     log: Callable[[str], None] | None = None,
     budget: Budget | None = None,
     workers: int | None = None,
+    executor: str = "process",
+    address: str | None = None,
 ) -> dict[str, Any]:
     """Run every stage into ``out``; return the report (also written as report.json/.md).
 
     ``budget`` overrides the stage sizes (``quick`` picks :data:`QUICK`, else :data:`FULL`);
-    ``workers`` processes share stages 2 and 3 (default: all cores).
+    stages 2 and 3 run on ``executor`` (:mod:`learning.experiments.executor`), ``workers``
+    at once (default: all cores); ``address``: a Ray cluster.
     """
+    check_executor(executor, address)
+    with executor_session(executor, workers, address):
+        return _reproduce(out, quick, seed, log, budget, workers, executor)
+
+
+def _reproduce(
+    out: Path,
+    quick: bool,
+    seed: int,
+    log: Callable[[str], None] | None,
+    budget: Budget | None,
+    workers: int | None,
+    executor: str,
+) -> dict[str, Any]:
     budget = budget or (QUICK if quick else FULL)
     quick = quick or budget != FULL
     out = Path(out).resolve()  # stored evaluations name their tables by absolute path
@@ -164,7 +181,7 @@ def run_reproduce(
             s = studies[guard]
             say(f"      final test payoff {s['mean']:.3f} +- {s['std']:.3f} sd, {_took(t)}")
         report["studies"] = studies
-        report.update(_evaluate_and_learn(out, budget, seed, studies, workers, say))
+        report.update(_evaluate_and_learn(out, budget, seed, studies, workers, executor, say))
         say("[4/4] writing report.md and report.json")
         report["headline"] = headline(report)
         report["checks"] = checks(report)
@@ -185,6 +202,7 @@ def _evaluate_and_learn(
     seed: int,
     studies: dict[str, dict[str, Any]],
     workers: int | None,
+    executor: str,
     say: Callable[[str], None],
 ) -> dict[str, Any]:
     """Stages 2 and 3 on one pool: sim-to-real units and replicate sessions."""
@@ -215,9 +233,16 @@ def _evaluate_and_learn(
     tasks: list[Any] = sorted(sessions, key=_session_cost, reverse=True) + todo
     counters = game_counters(max(1, len(sessions)))
     finished: dict[str, dict[int, dict[str, Any]]] = {name: {} for name in sets}
-    for i, result in run_tasks(
-        _run_task, tasks, workers, initializer=share_counters, initargs=(counters,)
-    ):
+    results = run_units(
+        _run_task,
+        tasks,
+        executor,
+        workers,
+        lost="; finished evaluations and sessions are kept: run again to continue",
+        initializer=share_counters,
+        initargs=(counters,),
+    )
+    for i, result in results:
         task = tasks[i]
         if isinstance(task, s2r.Unit):
             s2r.store(s2r_dir, result)

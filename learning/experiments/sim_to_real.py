@@ -9,7 +9,7 @@ games each, and the gap (robots minus model) is summarised over the tables. The 
 played on the same setups as the benchmark.
 
 Each evaluation is one :class:`Unit`: picklable, with its own seed, so the units can be shared
-out over worker processes (:mod:`learning.experiments.pool`) in any order and give the same
+out over worker processes (:mod:`learning.pool`) in any order and give the same
 numbers. The physics setups of one table use the same seed, so their games see the same start
 jitter and tracker noise draws (paired comparisons).
 """

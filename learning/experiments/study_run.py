@@ -24,34 +24,22 @@ from __future__ import annotations
 
 import contextlib
 import json
-import logging
-import multiprocessing
 import os
-import signal
 import time
-from collections.abc import Callable, Iterator
-from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from concurrent.futures.process import BrokenProcessPool
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from learning.experiments import study_outputs as so
+from learning.experiments.executor import check_executor, executor_session, run_units
 from learning.experiments.study import StudySpec, spec_differences
-from learning.experiments.study_cells import CellResult, CellTask, run_cell
+from learning.experiments.study_cells import CellTask, run_cell
 from learning.qtable import QTable, load_qtable, save_qtable
 from sim import atomic
-from sim.validate import ConfigError, brief_differences, check_choice, check_int
+from sim.validate import ConfigError, brief_differences, check_int
 
-EXECUTORS = ("process", "ray", "inline")
-"""Ways to run the cells (the command line offers ``process`` and ``ray``)."""
-CLUSTER_EXTRA = "pip install .[cluster]"
-"""How to get Ray."""
 _KEPT = "the finished cells are stored: run the study again with resume to continue"
-
-
-class ExecutorError(RuntimeError):
-    """The executor lost a worker (a process died, Ray lost a node); stored cells are kept."""
 
 
 @dataclass
@@ -82,23 +70,6 @@ Progress = Callable[[int, int], None]
 """``progress(finished_cells, total_cells)``: on entry and after every cell."""
 
 
-def check_executor(executor: str, address: str | None = None) -> None:
-    """Raise :class:`ConfigError` now, before anything runs, if ``executor`` cannot be used."""
-    check_choice("executor", executor, EXECUTORS)
-    if address is not None and executor != "ray":
-        raise ConfigError("address: only with the ray executor")
-    if executor == "ray":
-        _import_ray()
-
-
-def _import_ray():
-    try:
-        import ray
-    except ImportError:
-        raise ConfigError(f"executor ray: Ray is not installed; {CLUSTER_EXTRA}") from None
-    return ray
-
-
 def run_study(
     spec: StudySpec,
     out: str | os.PathLike[str],
@@ -124,7 +95,7 @@ def run_study(
     start = time.perf_counter()
     unfinished = len(spec.cells) - (len(so.load_cells(out, spec)) if out.is_dir() else 0)
     # Ray is reached before anything is written: a wrong address leaves nothing behind.
-    with _ray_session(executor == "ray" and unfinished > 0, workers, address):
+    with executor_session(executor if unfinished > 0 else "inline", workers, address):
         out.mkdir(parents=True, exist_ok=True)
         return _run(spec, out, executor, workers, progress, resume, start)
 
@@ -154,7 +125,8 @@ def _run(
         by_index = {c.index: c for c in spec.cells}
         ran, failures = [], {}
         cells_start = time.perf_counter()
-        for result in _results(tasks, executor, workers):
+        results = run_units(run_cell, tasks, executor, workers, lost=f"; {_KEPT}")
+        for _, result in results:
             ran.append(result.index)
             if result.error is None:
                 so.store_cell(out, by_index[result.index], result.rows, result.wall_s)
@@ -288,104 +260,6 @@ def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> QTa
     )
     save_qtable(path, table)
     return table
-
-
-# -- executors -------------------------------------------------------------------------------
-
-
-def _results(tasks: list[CellTask], executor: str, workers: int | None) -> Iterator[CellResult]:
-    """Every task's result, in the order they finish."""
-    if not tasks:
-        return iter(())
-    if executor == "inline":
-        return (run_cell(t) for t in tasks)
-    if executor == "process":
-        return _process_pool(tasks, workers)
-    return _ray(tasks, workers)
-
-
-def _process_pool(tasks: list[CellTask], workers: int | None) -> Iterator[CellResult]:
-    n = min(workers or os.cpu_count() or 1, len(tasks))
-    # spawn: a fresh interpreter per worker, whatever threads or PyBullet clients the driver
-    # holds (fork would copy them half-way).
-    pool = ProcessPoolExecutor(
-        max_workers=n,
-        mp_context=multiprocessing.get_context("spawn"),
-        initializer=_ignore_interrupts,
-    )
-    pending: set = set()
-    try:
-        pending = {pool.submit(run_cell, t) for t in tasks}
-        while pending:
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in finished:
-                try:
-                    result = future.result()
-                except BrokenProcessPool as err:
-                    raise ExecutorError(f"a worker process died ({err}); {_KEPT}") from None
-                yield result
-    finally:
-        if pending:  # interrupted: the cells running now are lost anyway, stop their workers
-            for process in list(getattr(pool, "_processes", {}).values()):
-                process.terminate()
-        pool.shutdown(wait=True, cancel_futures=True)
-
-
-def _ignore_interrupts() -> None:
-    # Ctrl-C reaches the whole process group; only the driver handles it (and stops the
-    # workers), so the terminal shows one message, not a traceback per worker.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-
-
-@contextlib.contextmanager
-def _ray_session(needed: bool, workers: int | None, address: str | None) -> Iterator[None]:
-    """Connect to Ray for the run, if ``needed`` and not connected yet.
-
-    Connects to the cluster at ``address`` or starts a local instance of ``workers`` CPUs;
-    disconnects at the end (which also stops a local instance).
-    """
-    ray = _import_ray() if needed else None
-    if ray is None or ray.is_initialized():
-        yield
-        return
-    options: dict[str, Any] = {"logging_level": logging.WARNING, "log_to_driver": False}
-    if address is None:
-        options.update(num_cpus=workers or os.cpu_count() or 1, include_dashboard=False)
-    else:
-        options["address"] = address
-    try:
-        ray.init(**options)
-    except (ConnectionError, RuntimeError, ValueError) as err:
-        if address is None:
-            raise ConfigError(f"executor ray: cannot start a local Ray instance ({err})") from None
-        raise ConfigError(
-            f"address: cannot connect to the Ray cluster at {address} ({err})"
-        ) from None
-    try:
-        yield
-    finally:
-        ray.shutdown()
-
-
-def _ray(tasks: list[CellTask], workers: int | None) -> Iterator[CellResult]:
-    ray = _import_ray()
-    limit = workers or max(1, int(ray.cluster_resources().get("CPU", 1)))
-    remote = ray.remote(num_cpus=1)(run_cell)
-    queue = list(reversed(tasks))
-    pending: list = []
-    while queue or pending:
-        while queue and len(pending) < limit:
-            pending.append(remote.remote(queue.pop()))
-        finished, pending = ray.wait(pending, num_returns=1)
-        for ref in finished:
-            try:
-                result = ray.get(ref)
-            except ray.exceptions.RayError as err:  # a lost worker or node
-                first = str(err).strip().splitlines()[0] if str(err).strip() else ""
-                raise ExecutorError(
-                    f"Ray lost a cell ({type(err).__name__}: {first}); {_KEPT}"
-                ) from None
-            yield result
 
 
 # -- outputs ---------------------------------------------------------------------------------

@@ -28,7 +28,7 @@ from learning.training import TrainingConfig, TrainingResult
 from sim import atomic
 from sim.config import GameConfig
 from sim.rules import OUTCOME_NAMES
-from sim.validate import ConfigError
+from sim.validate import ConfigError, brief_differences, difference_lines
 
 MARKER = "training.json"
 _OWN_FILES = (
@@ -41,13 +41,19 @@ _OWN_FILES = (
 )
 
 
-def prepare_training_dir(out: Path, config: TrainingConfig, force: bool) -> None:
+def prepare_training_dir(
+    out: Path, config: TrainingConfig, force: bool, resume: bool = False
+) -> None:
     """Check that ``out`` may receive this training run; raise :class:`ConfigError` if not.
 
-    An empty or missing directory, or one holding the same training run (same ``training.json``), is
-    fine. One holding a different training run or other files is refused unless ``force``; then the
-    old run's own files (never anything else) are removed first.
+    An empty or missing directory, or one holding the same training run (same
+    ``training.json``), is fine. One holding a different training run or other files is
+    refused unless ``force``; then the old run's own files (never anything else) are removed
+    first. ``resume`` needs the same training run there (its marker is written first thing).
     """
+    if resume:
+        _check_resume(out, config)
+        return
     if not out.exists():
         return
     if not out.is_dir():
@@ -77,6 +83,29 @@ def prepare_training_dir(out: Path, config: TrainingConfig, force: bool) -> None
             entry.unlink()
         elif entry.is_dir() and entry.name.startswith("run-") and entry.name[4:].isdigit():
             shutil.rmtree(entry)
+
+
+def _check_resume(out: Path, config: TrainingConfig) -> None:
+    marker = out / MARKER
+    if not marker.is_file():
+        raise ConfigError(f"--resume: {out} holds no training run; nothing to resume")
+    try:
+        stored = json.loads(marker.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ConfigError(f"--resume: {marker} is unreadable ({err})") from None
+    lines = difference_lines(stored, json.loads(json.dumps(config.to_dict())))
+    if lines:
+        raise ConfigError(
+            f"--resume: {out} holds a different training run ({brief_differences(lines)})"
+        )
+
+
+def start_training_dir(out: Path, config: TrainingConfig, resume: bool) -> None:
+    """Write the marker first (a killed run can be resumed); a new run drops stored runs."""
+    if not resume:
+        for entry in out.glob("run-*/simulation.npz"):
+            entry.unlink()
+    atomic.write_json(out / MARKER, config.to_dict())
 
 
 def write_training(

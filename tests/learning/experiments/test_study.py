@@ -345,8 +345,7 @@ def test_cells_are_the_sessions_and_evaluations_they_claim(tiny):
 
 @pytest.mark.slow
 @pytest.mark.ray
-def test_identical_tables_on_a_local_ray(tiny, tmp_path):
-    pytest.importorskip("ray")
+def test_identical_tables_on_a_local_ray(tiny, tmp_path, local_ray):
     path, out = tiny
     code = main(
         [
