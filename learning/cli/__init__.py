@@ -14,6 +14,7 @@ from collections.abc import Sequence
 
 from learning.cli import evaluate, online, play, reproduce, study, train
 from learning.cli.common import Parser, UsageError
+from learning.experiments.executor import ExecutorError
 from robots.description import DescriptionError
 from sim.validate import ConfigError
 
@@ -44,6 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ConfigError, DescriptionError) as err:
         sys.stderr.write(f"territory {args.command}: error: {err}\n")
         return 2
+    except ExecutorError as err:  # a lost worker or node: what was finished is kept
+        sys.stderr.write(f"territory {args.command}: error: {err}\n")
+        return 1
     except KeyboardInterrupt:
         sys.stderr.write(f"territory {args.command}: interrupted\n")
         return 130

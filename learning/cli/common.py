@@ -13,6 +13,7 @@ import math
 import sys
 from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 from sim.config import GameConfig
 from sim.env_view import has_display
@@ -352,3 +353,8 @@ def check_executor_args(args: argparse.Namespace) -> None:
         check_executor(args.executor, args.address)
     except ConfigError as err:
         raise UsageError(f"--executor: {err}") from None
+
+
+def executor_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``executor``, ``workers`` and ``address`` as the library functions take them."""
+    return {"executor": args.executor, "workers": args.workers, "address": args.address}

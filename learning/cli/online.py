@@ -139,11 +139,9 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
             args.replicates,
             out,
             resume=args.resume,
-            workers=args.workers,
             progress=bar.to,
             reference_level=level,
-            executor=args.executor,
-            address=args.address,
+            **common.executor_options(args),
         )
     s = result.summary
     if args.json:

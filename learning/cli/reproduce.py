@@ -34,14 +34,7 @@ def _run_reproduce(args: argparse.Namespace) -> int:
 
     common.check_executor_args(args)
     out = args.out or Path("runs/reproduce-quick" if args.quick else "runs/reproduce")
-    report = run_reproduce(
-        out,
-        quick=args.quick,
-        seed=args.seed,
-        workers=args.workers,
-        executor=args.executor,
-        address=args.address,
-    )
+    report = run_reproduce(out, quick=args.quick, seed=args.seed, **common.executor_options(args))
     if args.json:
         common.print_json(report)
     else:

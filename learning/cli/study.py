@@ -36,7 +36,6 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_study_file(args: argparse.Namespace) -> int:
     import time
 
-    from learning.experiments.executor import ExecutorError
     from learning.experiments.study import load_study
     from learning.experiments.study_outputs import headline_lines
     from learning.experiments.study_run import run_study
@@ -46,19 +45,9 @@ def _run_study_file(args: argparse.Namespace) -> int:
     out = args.out or Path(f"runs/study-{spec.name}")
     start = time.perf_counter()
     with common.Progress(total=len(spec.cells), unit="cell", desc=f"study {spec.name}") as bar:
-        try:
-            result = run_study(
-                spec,
-                out,
-                executor=args.executor,
-                workers=args.workers,
-                address=args.address,
-                resume=args.resume,
-                progress=bar.to,
-            )
-        except ExecutorError as err:
-            sys.stderr.write(f"territory study: error: {err}\n")
-            return 1
+        result = run_study(
+            spec, out, resume=args.resume, progress=bar.to, **common.executor_options(args)
+        )
     s = result.summary
     if args.json:
         common.print_json(s)

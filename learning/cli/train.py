@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import argparse
 import importlib
-import sys
 import threading
 from pathlib import Path
 
@@ -88,7 +87,6 @@ def training_from_args(args: argparse.Namespace):
 
 
 def _run_train(args: argparse.Namespace) -> int:
-    from learning.experiments.executor import ExecutorError
     from learning.experiments.training_run import train
 
     common.check_backend_args(args)
@@ -101,20 +99,14 @@ def _run_train(args: argparse.Namespace) -> int:
     # Matplotlib loads while the simulations run (they release the GIL): off the critical path.
     threading.Thread(target=importlib.import_module, args=("sim.plotting",), daemon=True).start()
     with common.Progress(total=config.runs * config.epochs, unit="epoch", desc="train") as bar:
-        try:
-            _, summary = train(
-                config,
-                out,
-                executor=args.executor,
-                workers=args.workers,
-                address=args.address,
-                resume=args.resume,
-                force=args.force,
-                progress=bar.to,
-            )
-        except ExecutorError as err:
-            sys.stderr.write(f"territory train: error: {err}\n")
-            return 1
+        _, summary = train(
+            config,
+            out,
+            resume=args.resume,
+            force=args.force,
+            progress=bar.to,
+            **common.executor_options(args),
+        )
     if args.json:
         common.print_json(summary)
     else:
