@@ -13,12 +13,22 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba.extending import register_jitable
+
+_WRAP_EXACT = 64.0 * math.pi
+"""Angles within this [rad] are wrapped turn by turn, exactly as they always were."""
 
 
 @register_jitable
 def wrap_angle(angle: float) -> float:
-    """Wrap an angle into ``(-pi, pi]`` [rad]."""
+    """Wrap an angle into ``(-pi, pi]`` [rad], in constant time; not finite gives NaN."""
+    if not math.isfinite(angle):
+        return math.nan
+    if not -_WRAP_EXACT < angle < _WRAP_EXACT:
+        # Far out (a user's 1e17, a noise of 1e9): one reduction, then at most a turn or two
+        # below. Its last bits are rounding noise, as the angle's own were.
+        angle -= 2.0 * math.pi * float(np.floor(angle / (2.0 * math.pi) + 0.5))
     # Subtraction loops rather than fmod: exact for the few turns a heading accumulates, and
     # identical in plain Python and numba (which has no math.fmod).
     while angle > math.pi:

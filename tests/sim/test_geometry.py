@@ -1,8 +1,10 @@
 """Apollonius geometry (docs/rules.md §2), property-based."""
 
 import math
+import time
 
 import numpy as np
+import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
@@ -72,3 +74,27 @@ def test_wrap_angle_range(angle):
     assert -math.pi < wrapped <= math.pi
     assert math.isclose(math.cos(wrapped), math.cos(angle), abs_tol=1e-9)
     assert math.isclose(math.sin(wrapped), math.sin(angle), abs_tol=1e-9)
+
+
+@pytest.mark.parametrize(
+    "angle", [1e17, -1e17, 5.7e16, 1e300, -1e308, 1e9 + 0.5, 64 * math.pi + 0.1]
+)
+def test_wrap_angle_of_any_size_is_fast_and_in_range(angle):
+    start = time.perf_counter()
+    wrapped = wrap_angle(angle)
+    assert time.perf_counter() - start < 0.01
+    assert -math.pi < wrapped <= math.pi and isinstance(wrapped, float)
+
+
+def test_wrap_angle_of_a_non_finite_angle_is_nan():
+    assert math.isnan(wrap_angle(math.inf)) and math.isnan(wrap_angle(math.nan))
+
+
+def test_wrap_angle_keeps_the_turn_by_turn_bits_for_ordinary_headings():
+    for angle in np.linspace(-60 * math.pi, 60 * math.pi, 2001):
+        expected = float(angle)
+        while expected > math.pi:
+            expected -= 2.0 * math.pi
+        while expected <= -math.pi:
+            expected += 2.0 * math.pi
+        assert wrap_angle(float(angle)) == expected
