@@ -30,6 +30,7 @@ from sim.backend import Backend, KinematicBackend
 from sim.backends import BACKENDS, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import game_streams, play_game
+from sim.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
 from sim.physics import PhysicsParams
 from sim.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
 from sim.record import GameRecord
@@ -82,8 +83,8 @@ class TrainingConfig:
         if self.backend == "kinematic" and self.physics is not None:
             raise ConfigError("physics: only with backend='physics'")
         for name in ("runs", "epochs"):
-            check_int(name, getattr(self, name), 1)
-        check_int("seed", self.seed, 0)
+            check_int(name, getattr(self, name), 1, MAX_RUNS if name == "runs" else MAX_EPOCHS)
+        check_int("seed", self.seed, 0, MAX_SEED)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (also stored in every Q-table's metadata)."""

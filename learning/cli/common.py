@@ -17,6 +17,7 @@ from typing import Any
 
 from sim.config import GameConfig
 from sim.env_view import has_display
+from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
 from sim.physics.tracker import MAX_LATENCY
 from sim.rules import check_starts
@@ -84,7 +85,8 @@ def number_in(
     return parse
 
 
-non_negative = number_in(0.0)
+position_noise = number_in(0.0, MAX_POSITION_NOISE)
+heading_noise = number_in(0.0, MAX_HEADING_NOISE)
 friction = number_in(*FRICTION_RANGE)
 separation = number_in(*WHEEL_SEPARATION_RANGE, low_open=True)
 
@@ -143,15 +145,16 @@ def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
         ),
         (
             "--position-noise",
-            non_negative,
+            position_noise,
             "M",
-            f"tracker position noise, std [m] >= 0 (default: {d.tracker.position_noise:g})",
+            f"tracker position noise, std [m], in [0, {MAX_POSITION_NOISE:g}] "
+            f"(default: {d.tracker.position_noise:g})",
         ),
         (
             "--heading-noise",
-            non_negative,
+            heading_noise,
             "RAD",
-            f"tracker heading noise, std [rad] >= 0 (default: {d.tracker.heading_noise:g})",
+            f"tracker heading noise, std [rad], in [0, pi] (default: {d.tracker.heading_noise:g})",
         ),
         (
             "--latency",

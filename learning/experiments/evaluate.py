@@ -25,6 +25,7 @@ from sim.backend import Backend
 from sim.backends import make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.game import game_streams, play_game
+from sim.limits import MAX_GAMES
 from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
@@ -100,7 +101,7 @@ def evaluate_table(
         raise ConfigError(
             f"invader: must be a Q-table or one of {', '.join(FIXED_INVADERS)}, got {table!r}"
         )
-    check_int("games", games, 1)
+    check_int("games", games, 1, MAX_GAMES)
     check_int("workers", workers, 1)
     if world is not None and workers != 1:
         raise ConfigError("workers: a world builder plays in this process only (workers=1)")

@@ -74,6 +74,7 @@ from sim import atomic
 from sim.backend import Backend
 from sim.backends import make_backend
 from sim.game import play_game
+from sim.limits import MAX_GAMES
 from sim.policies import Guard, Pose
 from sim.record import GameRecord
 from sim.validate import ConfigError, check_int, difference_lines
@@ -432,7 +433,7 @@ def evaluate_qtable(table: QTable, config: SessionConfig, games: int = 10) -> np
     table left unchanged. Its random streams are SeedSequence(seed) child 2, apart from the
     session's. The mean is the ``reference_level`` of :func:`run_session`.
     """
-    check_int("games", games, 1)
+    check_int("games", games, 1, MAX_GAMES)
     if table.defuzz != config.fql.defuzz:
         raise ConfigError(
             f"table: trained with defuzz={table.defuzz!r}, the session uses {config.fql.defuzz!r}"

@@ -47,6 +47,7 @@ from learning.experiments.online_outputs import (
 from learning.experiments.session_config import SessionConfig
 from learning.experiments.stats import format_interval, mean_interval
 from sim import atomic
+from sim.limits import MAX_REPLICATES
 from sim.validate import ConfigError, brief_differences, check_int, difference_lines
 
 MARKER = "replicates.json"
@@ -54,7 +55,6 @@ SESSIONS_CSV = "sessions.csv"
 SUMMARY = "summary.json"
 FIGURE = "payoff_per_game.png"
 FORMAT = "territory-online-replicates"
-MAX_REPLICATES = 1000
 """Most sessions one aggregate holds [-]."""
 
 SESSION_COLUMNS = (

@@ -23,6 +23,7 @@ from learning.fuzzy import default_rule_base
 from learning.qtable import QTable, QTableError, load_qtable
 from sim.backends import BACKENDS
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.limits import MAX_GAMES, MAX_SEED
 from sim.physics import PhysicsParams
 from sim.policies import GUARDS
 from sim.rules import check_starts
@@ -90,8 +91,8 @@ class SessionConfig:
     def __post_init__(self) -> None:
         check_choice("guard", self.guard, GUARDS)
         check_choice("backend", self.backend, BACKENDS)
-        check_int("games", self.games, 1)
-        check_int("seed", self.seed, 0)
+        check_int("games", self.games, 1, MAX_GAMES)
+        check_int("seed", self.seed, 0, MAX_SEED)
         check_int("first_epoch", self.first_epoch, 0)
         if not isinstance(self.decay, bool):
             raise ConfigError(f"decay: must be True or False, got {self.decay!r}")

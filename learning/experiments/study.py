@@ -76,6 +76,16 @@ from learning.experiments.online_outputs import LAST_N
 from learning.experiments.session_config import ONLINE_SCHEDULES
 from learning.training import PRESETS
 from sim.config import GameConfig
+from sim.limits import (
+    MAX_CELLS,
+    MAX_EPOCHS,
+    MAX_GAMES,
+    MAX_HEADING_NOISE,
+    MAX_POSITION_NOISE,
+    MAX_REPLICATES,
+    MAX_RUNS,
+    MAX_SEED,
+)
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
 from sim.physics.tracker import MAX_LATENCY
@@ -171,10 +181,14 @@ CONFIG_KEYS: dict[str, Key] = {
     "patch_x_max": Key(None, _number(0, _A), "wet patch right edge [units]"),
     "patch_y_max": Key(None, _number(0, _A), "wet patch top edge [units]"),
     "position_noise": Key(
-        _PHYSICS.tracker.position_noise, _number(0, 1), "tracker position noise, std on x and y [m]"
+        _PHYSICS.tracker.position_noise,
+        _number(0, MAX_POSITION_NOISE),
+        "tracker position noise, std on x and y [m]",
     ),
     "heading_noise": Key(
-        _PHYSICS.tracker.heading_noise, _number(0, math.pi), "tracker heading noise, std [rad]"
+        _PHYSICS.tracker.heading_noise,
+        _number(0, MAX_HEADING_NOISE),
+        "tracker heading noise, std [rad]",
     ),
     "latency_ms": Key(
         round(_PHYSICS.tracker.latency * _PERIOD_MS), _latency, "tracker latency [ms]"
@@ -186,10 +200,16 @@ CONFIG_KEYS: dict[str, Key] = {
     ),
     "substeps": Key(_PHYSICS.substeps, _integer(1, 100), "physics steps per period [-]"),
     "start_position_jitter": Key(
-        _PHYSICS.start_position_jitter, _number(0, 1), "start placement std [m]", False
+        _PHYSICS.start_position_jitter,
+        _number(0, MAX_POSITION_NOISE),
+        "start placement std [m]",
+        False,
     ),
     "start_heading_jitter": Key(
-        _PHYSICS.start_heading_jitter, _number(0, math.pi), "start heading std [rad]", False
+        _PHYSICS.start_heading_jitter,
+        _number(0, MAX_HEADING_NOISE),
+        "start heading std [rad]",
+        False,
     ),
     "time_limit": Key(_GAME.time_limit, _number(0, 3600, True), "game time limit [s]", False),
     "drop_game": Key(0, _integer(0, 100_000), "first game on drop_friction (0: no drop) [-]"),
@@ -345,7 +365,7 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
     seed = data.get("seed", 0)
     check_int("seed", seed, 0)
     replicates = data.get("replicates", 1)
-    check_int("replicates", replicates, 1)
+    check_int("replicates", replicates, 1, MAX_REPLICATES)
     checks = _options(data.get("checks", {}), _CHECK_KEYS, "checks.")
     error = _number(0, 90, True)(checks["max_tilt_deg"])
     if error:
@@ -369,6 +389,12 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
         if not sweep_measure:
             raise ConfigError(f"{label}: no measure; give [measure] frozen and/or online")
         names = list(axes)
+        size = math.prod(len(axes[n]) for n in names) * len(sweep_measure) * replicates
+        if len(cells) + size > MAX_CELLS:
+            raise ConfigError(
+                f"{label}: the study would have {len(cells) + size} cells or more; "
+                f"at most {MAX_CELLS} (fewer axis values or replicates)"
+            )
         for values in itertools.product(*(axes[n] for n in names)):
             params = _cell_params({**fixed, **dict(zip(names, values, strict=True))}, label)
             for kind, options in sweep_measure.items():
@@ -465,7 +491,7 @@ def _measures(data: Any, where: str) -> dict[str, dict[str, Any]]:
             continue
         options = _options(data[kind], _MEASURE_KEYS[kind], f"{where}.{kind}.")
         prefix = f"{where}.{kind}."
-        error = _integer(1, 100_000)(options["games"])
+        error = _integer(1, MAX_GAMES)(options["games"])
         if error:
             raise ConfigError(f"{prefix}games: {error}")
         if "summary_last" not in data[kind]:  # the default never asks for more games than run
@@ -593,7 +619,7 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
     if train["guard"] is not None:
         check_choice("train.guard", train["guard"], GUARDS)
     check_choice("train.preset", train["preset"], PRESETS)
-    for key, high in (("runs", 1000), ("epochs", 100_000), ("seed", 2**63 - 1)):
+    for key, high in (("runs", MAX_RUNS), ("epochs", MAX_EPOCHS), ("seed", MAX_SEED)):
         error = _integer(0 if key == "seed" else 1, high)(train[key])
         if error:
             raise ConfigError(f"train.{key}: {error}")

@@ -10,6 +10,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields
 
 from sim.config import GameConfig
+from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
 from sim.physics.tracker import TrackerParams
 from sim.validate import (
     ConfigError,
@@ -102,8 +103,8 @@ class PhysicsParams:
         )
         if not isinstance(self.tracker, TrackerParams):
             raise ConfigError("tracker: must be a TrackerParams")
-        for name in ("start_position_jitter", "start_heading_jitter"):
-            check_number(name, getattr(self, name), 0.0)
+        check_number("start_position_jitter", self.start_position_jitter, 0.0, MAX_POSITION_NOISE)
+        check_number("start_heading_jitter", self.start_heading_jitter, 0.0, MAX_HEADING_NOISE)
 
     @classmethod
     def from_dict(cls, data: dict, where: str = "physics") -> PhysicsParams:

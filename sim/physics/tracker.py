@@ -12,6 +12,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
 from sim.validate import check_int, check_number
 
 MAX_LATENCY = 100
@@ -35,8 +36,8 @@ class TrackerParams:
     exposure, solving and the network hop to the robot."""
 
     def __post_init__(self) -> None:
-        for name in ("position_noise", "heading_noise"):
-            check_number(f"tracker.{name}", getattr(self, name), 0.0)
+        check_number("tracker.position_noise", self.position_noise, 0.0, MAX_POSITION_NOISE)
+        check_number("tracker.heading_noise", self.heading_noise, 0.0, MAX_HEADING_NOISE)
         check_int("tracker.latency", self.latency, 0, MAX_LATENCY)
 
 

@@ -282,9 +282,9 @@ def test_a_new_session_never_overwrites_a_session(tmp_path, small):
 # -- bad input ---------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("games", [0, -3, 1.5, True, "10"])
+@pytest.mark.parametrize("games", [0, -3, 1.5, True, "10", 10**9])
 def test_games_must_be_a_positive_integer(games):
-    with pytest.raises(ConfigError, match="games: must be a positive integer"):
+    with pytest.raises(ConfigError, match=r"games: must be an integer in \[1, 100000\]"):
         kinematic(games=games)
 
 

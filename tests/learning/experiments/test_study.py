@@ -220,7 +220,7 @@ BAD = [
     ({"measure": {"online": {"warm_start": "yes"}}}, "warm_start: must be true or false"),
     ({"checks": {"max_tilt_deg": 120}}, "checks.max_tilt_deg: must lie in (0, 90]"),
     ({"checks": {"tilt": 1}}, "unknown key checks.tilt"),
-    ({"replicates": 0}, "replicates: must be a positive integer"),
+    ({"replicates": 0}, "replicates: must be an integer in [1, 1000], got 0"),
     ({"seed": -1}, "seed: must be an integer >= 0"),
     ({"qtable": "missing.npz"}, "give either qtable"),
     ({"train": {"preset": "best"}}, "train.preset: must be one of"),
