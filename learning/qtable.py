@@ -81,8 +81,27 @@ def save_qtable(path: str | os.PathLike[str], table: QTable) -> None:
             )
 
 
-def load_qtable(path: str | os.PathLike[str]) -> QTable:
-    """Read and check a Q-table file; raise :class:`QTableError` naming what does not fit."""
+def check_game_rule_base(rb: RuleBase, where: str) -> None:
+    """Raise :class:`QTableError` unless ``rb`` is the game's rule base (docs/rules.md §3)."""
+    game = default_rule_base()
+    same = all(
+        getattr(rb, a).shape == getattr(game, a).shape
+        and np.array_equal(getattr(rb, a), getattr(game, a))
+        for a in ("theta_centres", "d_centres", "actions")
+    )
+    if not same:
+        raise QTableError(
+            f"{where}: shape {(rb.n_rules, rb.n_actions)} over other fuzzy partitions; the "
+            f"game's rule base (docs/rules.md §3) needs {(game.n_rules, game.n_actions)}"
+        )
+
+
+def load_qtable(path: str | os.PathLike[str], any_rule_base: bool = False) -> QTable:
+    """Read and check a Q-table file; raise :class:`QTableError` naming what does not fit.
+
+    The table must be over the game's rule base (docs/rules.md §3: 9 x 5 x 5 rules, the eight
+    headings), as every command plays it; ``any_rule_base`` reads other partitions too.
+    """
     where = f"Q-table {Path(path)}"
     arrays = atomic.read_npz(path, "Q-table", (*_ARRAYS, "meta"), QTableError)
     meta_text = str(arrays.pop("meta"))
@@ -90,6 +109,8 @@ def load_qtable(path: str | os.PathLike[str]) -> QTable:
         meta = json.loads(meta_text)
     except json.JSONDecodeError:
         raise QTableError(f"{where}: metadata is not valid JSON") from None
+    if not isinstance(meta, dict):
+        raise QTableError(f"{where}: metadata is not a JSON object, got {meta!r:.40}")
     version = meta.get("schema_version")
     if version != SCHEMA_VERSION:
         raise QTableError(
@@ -111,6 +132,8 @@ def load_qtable(path: str | os.PathLike[str]) -> QTable:
         )
     if not np.all(np.isfinite(q)):
         raise QTableError(f"{where}: q holds non-finite values")
+    if not any_rule_base:
+        check_game_rule_base(rb, where)
     defuzz = meta.get("defuzz")
     if defuzz not in DEFUZZ:
         raise QTableError(f"{where}: defuzz {defuzz!r} is not one of {', '.join(DEFUZZ)}")

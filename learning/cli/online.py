@@ -70,8 +70,9 @@ def session_from_args(args: argparse.Namespace):
     from learning.experiments.session_config import SessionConfig
 
     physics = common.physics_params_from_args(args)
-    schedule = args.schedule or ("finetune" if args.qtable_init else "paper")
-    if schedule == "finetune" and args.qtable_init is None:
+    init, digest = _warm_start(args)
+    schedule = args.schedule or ("finetune" if init else "paper")
+    if schedule == "finetune" and init is None:
         raise common.UsageError(
             "--schedule: finetune refines a trained table; give --qtable-init FILE"
         )
@@ -81,9 +82,36 @@ def session_from_args(args: argparse.Namespace):
         games=args.games,
         seed=args.seed,
         schedule=schedule,
-        qtable_init=str(args.qtable_init) if args.qtable_init else None,
+        qtable_init=init,
+        qtable_init_sha256=digest,
         physics=physics,
     )
+
+
+def _out(args: argparse.Namespace) -> Path:
+    return args.out or Path(f"runs/online-{args.backend}-{args.guard}")
+
+
+def _warm_start(args: argparse.Namespace) -> tuple[str | None, str | None]:
+    """The warm-start table's path and sha256 (``None, None``: from zero, or to be read).
+
+    A resumed session knows its table by the sha256 in its checkpoint: ``--qtable-init`` may
+    be left out, or point at a copy elsewhere, once the original file has moved.
+    """
+    from learning.experiments.checkpoint import file_sha256
+    from learning.experiments.online import load_session_config
+    from learning.experiments.online_outputs import CHECKPOINT
+
+    given = str(args.qtable_init) if args.qtable_init else None
+    out = _out(args)
+    if not args.resume or args.replicates is not None or not (out / CHECKPOINT).is_file():
+        return given, None
+    stored = load_session_config(out)
+    if stored.qtable_init is None:
+        return given, None
+    if given is None or file_sha256(given) == stored.qtable_init_sha256:
+        return stored.qtable_init, stored.qtable_init_sha256
+    return given, None
 
 
 def _run_online(args: argparse.Namespace) -> int:
@@ -103,7 +131,7 @@ def _run_online(args: argparse.Namespace) -> int:
                 raise common.UsageError(f"--{name}: only with --replicates")
     common.check_executor_args(args)
     config = session_from_args(args)
-    out = args.out or Path(f"runs/online-{config.backend}-{config.guard}")
+    out = _out(args)
     reference = args.reference_qtable or args.qtable_init
     level = None
     if reference is not None:

@@ -103,6 +103,8 @@ class _State:
     log: list[dict[str, Any]]
     last_game: GameRecord | None
     wall_s: float
+    q_init: np.ndarray | None = None
+    """The table a warm start began from (the fine-tuning fall-back puts it back)."""
 
     @property
     def done(self) -> int:
@@ -211,7 +213,8 @@ def _play(
             start = time.perf_counter()
             factors, phase = config.game_plan(k, [row["payoff"] for row in state.log])
             if phase == "frozen" and state.log[-1]["phase"] == "learn":  # (not after a probe)
-                state.q[:] = load_init_table(config).q  # the fall-back: the table as given
+                # The fall-back: the table as given.
+                state.q[:] = state.q_init if state.q_init is not None else load_init_table(config).q
             # The invader updates state.q in place as it plays (eq. 9).
             invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
             record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
@@ -280,7 +283,8 @@ def _fresh(config: SessionConfig) -> _State:
     else:
         q = np.array(load_init_table(config).q, dtype=np.float64, order="C")
     invader_rng, world_rng = _generators(config.seed)
-    return _State(q, invader_rng, world_rng, [], None, 0.0)
+    q_init = None if config.qtable_init is None else q.copy()
+    return _State(q, invader_rng, world_rng, [], None, 0.0, q_init)
 
 
 def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
@@ -301,7 +305,10 @@ def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
         "wall_s": state.wall_s,
     }
     trajectory = np.zeros((0, 8)) if last is None else last.trajectory
-    save_checkpoint(out / CHECKPOINT, payload, {"q": state.q, "last_trajectory": trajectory})
+    arrays = {"q": state.q, "last_trajectory": trajectory}
+    if state.q_init is not None:  # a warm start resumes without its file (moved, deleted)
+        arrays["q_init"] = state.q_init
+    save_checkpoint(out / CHECKPOINT, payload, arrays)
 
 
 def _require_checkpoint(out: Path) -> None:
@@ -344,7 +351,10 @@ def _resume(config: SessionConfig, out: Path) -> _State:
         stored = SessionConfig.from_dict(payload["config"]).to_dict()
     except ConfigError:
         stored = payload["config"]
-    differences = _differences(stored, config.to_dict())
+    requested = config.to_dict()
+    if stored.get("qtable_init_sha256") == requested.get("qtable_init_sha256"):
+        requested["qtable_init"] = stored.get("qtable_init")  # a table is known by its sha256
+    differences = _differences(stored, requested)
     if differences:
         raise ConfigError(
             f"resume: the settings differ from the checkpoint's in {out}: "
@@ -375,7 +385,8 @@ def _resume(config: SessionConfig, out: Path) -> _State:
         wall = float(payload["wall_s"])
     except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(f"resume: checkpoint in {out} is inconsistent ({err}), refused") from None
-    return _State(np.ascontiguousarray(q), invader_rng, world_rng, log, record, wall)
+    q_init = arrays.get("q_init")
+    return _State(np.ascontiguousarray(q), invader_rng, world_rng, log, record, wall, q_init)
 
 
 def _restore_generator(state: dict[str, Any]) -> np.random.Generator:

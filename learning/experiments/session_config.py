@@ -19,7 +19,6 @@ import numpy as np
 
 from learning.experiments.checkpoint import file_sha256
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
-from learning.fuzzy import default_rule_base
 from learning.qtable import QTable, QTableError, load_qtable
 from sim.backends import BACKENDS
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
@@ -226,17 +225,6 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> QTable:
         table = load_qtable(path)
     except QTableError as err:
         raise ConfigError(f"qtable_init: {err}") from None
-    rb = default_rule_base()
-    expected = (rb.n_rules, rb.n_actions)
-    same_rules = table.q.shape == expected and all(
-        np.array_equal(getattr(table.rule_base, a), getattr(rb, a))
-        for a in ("theta_centres", "d_centres", "actions")
-    )
-    if not same_rules:
-        raise ConfigError(
-            f"qtable_init: {path} has shape {table.q.shape} over other fuzzy partitions; "
-            f"the session's rule base (docs/rules.md §3) needs {expected}"
-        )
     if table.defuzz != config.fql.defuzz:
         raise ConfigError(
             f"qtable_init: {path} was trained with defuzz={table.defuzz!r}, but the session "

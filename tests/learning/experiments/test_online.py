@@ -397,3 +397,24 @@ def test_evaluating_a_fixed_table_is_greedy_repeatable_and_leaves_it_alone(small
     assert a.shape == (3,) and np.array_equal(a, b)
     assert np.array_equal(table.q, small.q)
     assert len(set(a.tolist())) > 1  # the start jitter differs from game to game
+
+
+@pytest.mark.slow
+def test_a_warm_start_resumes_by_checksum_once_its_file_has_moved(tmp_path, small, monkeypatch):
+    # Every learning window counts as worse: the table as given is put back after game 20,
+    # from the checkpoint, since its file is gone by then.
+    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_MARGIN", -100.0)
+    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_SPREAD", -100.0)
+    init = tmp_path / "init.npz"
+    save_qtable(init, QTable(small.q.copy()))
+    config = kinematic(games=22, qtable_init=str(init), schedule="finetune")
+    whole = run_session(config, tmp_path / "whole")
+    assert [row["phase"] for row in whole.log][19:] == ["learn", "frozen", "frozen"]
+    out = tmp_path / "moved"
+    with pytest.raises(Interrupt):
+        run_session(config, out, progress=interrupt_after(12))
+    init.rename(tmp_path / "elsewhere.npz")
+    stored = SessionConfig.from_dict(json.loads((out / "session.json").read_text()))
+    result = run_session(stored, out, resume=True)
+    assert result.q.tobytes() == whole.q.tobytes()
+    assert without_wall(out / "games.csv") == without_wall(tmp_path / "whole" / "games.csv")
