@@ -10,6 +10,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import shutil
 import tempfile
 import zipfile
 import zlib
@@ -158,3 +159,36 @@ def read_npz(
         raise error(
             f"{where}: unreadable, truncated or corrupt, refused ({type(err).__name__}: {err})"
         ) from None
+
+
+SUMMARY = "summary.json"
+"""The file a command writes last: its presence says the outputs beside it are complete."""
+
+
+@contextlib.contextmanager
+def staged_dir(out: str | os.PathLike[str]) -> Iterator[Path]:
+    """A fresh directory beside ``out`` to write a command's outputs into.
+
+    If the block ends without an error its files move into ``out`` (created if need be), each
+    by one rename, :data:`SUMMARY` last; otherwise they are removed and ``out`` is as it was:
+    a full disk or a crash half-way leaves no half-written set of files.
+    """
+    from sim.validate import ConfigError
+
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise ConfigError(f"out: {out} exists and is not a directory")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staged", dir=out.parent))
+    except OSError as err:  # named as the user named it, not by the temporary name
+        raise OSError(err.errno, err.strerror, str(out)) from None
+    try:
+        yield stage
+        out.mkdir(exist_ok=True)
+        names = sorted(p.name for p in stage.iterdir())
+        for name in sorted(names, key=lambda n: n == SUMMARY):
+            os.replace(stage / name, out / name)
+        _fsync_dir(out)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)

@@ -141,7 +141,11 @@ def action_space(kind: str) -> spaces.Space:
 def heading_of(kind: str, action: Any) -> float:
     """The desired global heading [rad] an action stands for."""
     if kind == "discrete":
-        index = int(action)
+        # An index, exactly: 3.7, "3" and True are mistakes, not headings.
+        whole = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
+        if isinstance(action, np.ndarray) and action.ndim == 0 and action.dtype.kind in "iu":
+            action, whole = action.item(), True
+        index = int(action) if whole else -1
         if not 0 <= index < len(HEADINGS):
             raise ValueError(f"action: must be an index in [0, {len(HEADINGS)}), got {action!r}")
         return HEADINGS[index]
@@ -181,6 +185,11 @@ class Match:
         self.weights = _weights(*weights)
         """``(K, J)`` of eq. (12) [-]; the paper's 2 and 1."""
         self.backend_name = check_choice("backend", backend, ("kinematic", "physics"))
+        if physics is not None:
+            if not isinstance(physics, PhysicsParams):
+                raise ConfigError(f"physics: must be a PhysicsParams, got {physics!r:.40}")
+            if self.backend_name != "physics":
+                raise ConfigError("physics: only with backend='physics'")
         if robot_contact is not None:
             if self.backend_name != "physics":
                 raise ConfigError("robot_contact: only with backend='physics'")

@@ -38,7 +38,10 @@ def run_cli(capsys: pytest.CaptureFixture[str]) -> Callable[[Sequence[object]], 
     """``run_cli(args)``: ``territory ARGS`` in this process; ``(exit code, stdout, stderr)``."""
 
     def run(args: Sequence[object]) -> tuple[int, str, str]:
-        code = main([str(a) for a in args])
+        try:
+            code = main([str(a) for a in args])
+        except SystemExit as exit:  # argparse's own refusals
+            code = exit.code
         out = capsys.readouterr()
         return code, out.out, out.err
 

@@ -45,6 +45,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except (UsageError, ConfigError, DescriptionError) as err:
         sys.stderr.write(f"territory {args.command}: error: {err}\n")
         return 2
+    except OSError as err:  # a full disk, a read-only file system, a missing permission
+        where = f"{err.filename}: " if err.filename else ""
+        sys.stderr.write(f"territory {args.command}: error: {where}{err.strerror or err}\n")
+        return 2
     except ExecutorError as err:  # a lost worker or node: what was finished is kept
         sys.stderr.write(f"territory {args.command}: error: {err}\n")
         return 1

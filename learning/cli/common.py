@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -64,6 +65,14 @@ def check_start(
     territory included) more than the capture distance from the invader.
     """
     check_starts(config, invader, guard, names=("--invader-start", "--guard-start"))
+
+
+def check_writable(flag: str, directory: Path) -> None:
+    """Refuse (one line naming ``flag``) a directory that is missing or cannot be written."""
+    if not directory.is_dir():
+        raise UsageError(f"{flag}: {directory} is not an existing directory")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise UsageError(f"{flag}: {directory} is not writable")
 
 
 def print_json(obj: object) -> None:

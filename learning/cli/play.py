@@ -11,6 +11,8 @@ from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.policies import FIXED_INVADERS, Pose
 
 NAME = "play"
+MARKER = "play.json"
+"""What marks a directory as holding a played game."""
 HELP = "play one game and write its record and plot"
 DESCRIPTION = (
     "Play one game on the kinematic model; write game.csv, trajectory.png "
@@ -65,6 +67,7 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_play(args: argparse.Namespace) -> int:
     import numpy as np
 
+    from learning.experiments.outdir import claim
     from sim.backends import make_backend
     from sim.game import play_game
     from sim.plotting import plot_game
@@ -75,6 +78,9 @@ def _run_play(args: argparse.Namespace) -> int:
     common.check_backend_args(args)
     if args.record is not None and args.record.suffix.lower() != ".gif":
         raise common.UsageError(f"--record: expected a .gif file name, got {str(args.record)!r}")
+    if args.record is not None:
+        common.check_writable("--record", args.record.parent)
+    claim(args.out, MARKER)
     invader_start = Pose(*args.invader_start, args.invader_heading)
     guard_start = Pose(*args.guard_start, args.guard_heading)
     invader = _make_invader(args, config)
@@ -103,13 +109,16 @@ def _run_play(args: argparse.Namespace) -> int:
         "guard_start": list(guard_start),
         "files": files,
     }
-    record.to_csv(files["record"])
-    plot_game(record, config, files["plot"], title=f"{args.invader} invader vs {args.guard} guard")
-    if args.record is not None:
-        from sim.physics.view import record_gif
+    with atomic.staged_dir(out) as stage:
+        record.to_csv(stage / "game.csv")
+        title = f"{args.invader} invader vs {args.guard} guard"
+        plot_game(record, config, stage / "trajectory.png", title=title)
+        if args.record is not None:
+            from sim.physics.view import record_gif
 
-        record_gif(record, args.record, config, params)
-    atomic.write_json(files["summary"], summary)
+            record_gif(record, args.record, config, params)
+        atomic.write_json(stage / MARKER, {"kind": "play", **summary})
+        atomic.write_json(stage / "summary.json", summary)
     if args.json:
         common.print_json(summary)
     else:

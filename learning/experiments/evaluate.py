@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from learning.experiments.outdir import claim
 from learning.pool import default_workers, run_tasks
 from learning.qtable import QTable
 from sim import atomic
@@ -175,10 +176,26 @@ class _Plan:
         return make_backend(self.backend, self.config, rng=rng, params=self.params)
 
 
+MARKER = "evaluation.json"
+"""What marks a directory as holding an evaluation."""
+
+
 def write_evaluation(
     evaluation: Evaluation, out: Path, config: GameConfig | None = None, title: str = ""
 ) -> dict[str, Any]:
-    """Write ``games.csv``, ``trajectories.png`` (all games overlaid) and ``summary.json``."""
+    """Write ``games.csv``, ``trajectories.png`` (all games overlaid) and ``summary.json``.
+
+    A directory holding a run of another kind is refused; the files are written beside ``out``
+    and moved in together (:func:`sim.atomic.staged_dir`), the summary last.
+    """
+    claim(Path(out), MARKER)
+    with atomic.staged_dir(out) as stage:
+        return _write_evaluation(evaluation, Path(out), stage, config, title)
+
+
+def _write_evaluation(
+    evaluation: Evaluation, out: Path, stage: Path, config: GameConfig | None, title: str
+) -> dict[str, Any]:
     from sim.plotting import plot_games  # matplotlib: only when a figure is drawn
 
     config = config or GameConfig()
@@ -192,15 +209,16 @@ def write_evaluation(
         "trajectories": str(out / "trajectories.png"),
         "summary": str(out / "summary.json"),
     }
-    atomic.write_text(files["games"], buf.getvalue())
+    atomic.write_text(stage / "games.csv", buf.getvalue())
     plot_games(
         evaluation.records,
         config,
-        files["trajectories"],
+        stage / "trajectories.png",
         title=title or f"FQL invader vs {evaluation.guard} guard, {evaluation.backend} backend",
     )
     summary["files"] = files
-    atomic.write_json(files["summary"], summary)
+    atomic.write_json(stage / MARKER, {"kind": "evaluation", "backend": evaluation.backend})
+    atomic.write_json(stage / "summary.json", summary)
     return summary
 
 
