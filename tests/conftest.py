@@ -58,3 +58,58 @@ def local_ray():
     ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING)
     yield ray
     ray.shutdown()
+
+
+def children(pid: int) -> set[int]:
+    """The child processes of ``pid`` (Linux, from /proc)."""
+    from pathlib import Path
+
+    found: set[int] = set()
+    for task in Path(f"/proc/{pid}/task").iterdir():
+        found.update(int(v) for v in (task / "children").read_text().split())
+    return found
+
+
+def alive(pid: int) -> bool:
+    """``pid`` runs (a zombie does not count)."""
+    from pathlib import Path
+
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().split(")")[-1].split()[0]
+    except FileNotFoundError:
+        return False
+    return state != "Z"
+
+
+@pytest.fixture
+def orphans_after_kill():
+    """``orphans_after_kill(argv, cwd)``: run ``argv``, SIGKILL it once it has two worker
+    processes, and return the workers still running a few seconds later (Linux only)."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    if not sys.platform.startswith("linux"):
+        pytest.skip("reads /proc")
+
+    def run(argv: Sequence[str], cwd: object) -> set[int]:
+        proc = subprocess.Popen(argv, cwd=cwd)
+        workers: set[int] = set()
+        try:
+            deadline = time.monotonic() + 120.0
+            while proc.poll() is None and len(workers) < 2 and time.monotonic() < deadline:
+                workers |= children(proc.pid)
+                time.sleep(0.05)
+            assert proc.poll() is None and len(workers) >= 2, "no two workers to orphan"
+            time.sleep(0.5)  # the workers are busy now
+            os.kill(proc.pid, signal.SIGKILL)
+        finally:
+            proc.wait()
+        deadline = time.monotonic() + 10.0
+        while any(alive(w) for w in workers) and time.monotonic() < deadline:
+            time.sleep(0.1)
+        return {w for w in workers if alive(w)}
+
+    return run

@@ -164,6 +164,36 @@ def test_gym_refuses_what_is_not_an_action_or_a_setting():
     assert gym is not None
 
 
+ORPHAN_STUDY = """\
+name = "orphans"
+seed = 2
+replicates = 4
+
+[base]
+backend = "physics"
+
+[measure]
+frozen = { games = 6 }
+"""
+
+
+@pytest.mark.slow
+@pytest.mark.physics
+def test_killing_a_study_or_a_physics_training_leaves_no_worker(
+    tmp_path, table, orphans_after_kill
+):
+    study = tmp_path / "orphans.toml"
+    study.write_text(f'qtable = "{table}"\n' + ORPHAN_STUDY)
+    cli = [sys.executable, "-m", "learning.cli"]
+    left = orphans_after_kill(
+        [*cli, "study", str(study), "--workers", "2", "--out", str(tmp_path / "s")], ROOT
+    )
+    assert left == set()
+    train = ["train", "--guard", "optimal", "--backend", "physics", "--runs", "2", "--epochs", "50"]
+    left = orphans_after_kill([*cli, *train, "--workers", "2", "--out", str(tmp_path / "t")], ROOT)
+    assert left == set()
+
+
 # -- fuzz: every subcommand, any argument vector ------------------------------------------------
 
 NUMBERS = st.one_of(
