@@ -564,6 +564,10 @@ def _sweeps(data: dict[str, Any]) -> list[dict[str, Any]]:
 def _cell_params(given: dict[str, Any], where: str) -> dict[str, Any]:
     """All keys of one cell, checked together (patch, drop, backend)."""
     params = {key: given.get(key, spec.default) for key, spec in CONFIG_KEYS.items()}
+    try:  # the rules of its games, checked now, on either backend
+        game_config(params)
+    except ConfigError as err:
+        raise ConfigError(f"{where}: {err}") from None
     if params["backend"] == "kinematic":
         physical = [k for k in given if CONFIG_KEYS[k].physics_only]
         if physical:

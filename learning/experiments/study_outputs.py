@@ -19,6 +19,7 @@ Layout of a study directory::
 
 from __future__ import annotations
 
+import hashlib
 import inspect
 import io
 import json
@@ -104,14 +105,22 @@ def store_cell(out: Path, cell: Cell, rows: list[dict[str, Any]], wall_s: float)
         "wall_s": wall_s,
         "rows": rows,
     }
+    record["sha256"] = _rows_digest(rows)
     atomic.write_json(cell_path(out, cell.index), record)
+
+
+def _rows_digest(rows: list[dict[str, Any]]) -> str:
+    # Over the rows' canonical JSON: an edited payoff no longer matches, and the cell reruns.
+    text = json.dumps(rows, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def load_cells(out: Path, spec: StudySpec) -> dict[int, list[dict[str, Any]]]:
     """The stored rows of every finished cell of ``spec`` in ``out``.
 
-    A file that is unreadable or does not belong to this study's cell of that number (its
-    digest differs) does not count as finished: the cell runs again and replaces it.
+    A file that is unreadable, does not belong to this study's cell of that number (its
+    digest differs) or whose rows were changed since they were written (their sha256 differs)
+    does not count as finished: the cell runs again and replaces it.
     """
     done = {}
     for cell in spec.cells:
@@ -121,7 +130,11 @@ def load_cells(out: Path, spec: StudySpec) -> dict[int, list[dict[str, Any]]]:
         try:
             record = json.loads(path.read_text())
             rows = record["rows"]
-            ok = record["digest"] == cell.digest() and len(rows) == cell.options["games"]
+            ok = (
+                record["digest"] == cell.digest()
+                and len(rows) == cell.options["games"]
+                and record.get("sha256") == _rows_digest(rows)
+            )
         except (OSError, ValueError, KeyError, TypeError):
             ok = False
         if ok:

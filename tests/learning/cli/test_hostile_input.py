@@ -257,3 +257,52 @@ def test_the_console_script_never_shows_a_traceback(tmp_path):
         cwd=ROOT,
     )
     assert proc.returncode == 2 and "Traceback" not in proc.stderr
+
+
+@pytest.mark.slow
+def test_two_trainings_into_one_directory_are_one_too_many(run_cli, tmp_path):
+    out = tmp_path / "t"
+    args = ["train", "--guard", "optimal", "--backend", "physics", "--runs", "1", "--epochs", "8"]
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "learning.cli", *args, "--out", str(out)], cwd=ROOT
+    )
+    try:
+        deadline = time.monotonic() + 60.0
+        while not (out / "training.json").is_file() and time.monotonic() < deadline:
+            time.sleep(0.05)
+        code, _, err = run_cli([*args, "--out", out])
+        assert one_line_refusal(code, err) and "another process is running a training run" in err
+    finally:
+        assert proc.wait() == 0
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["runs"] == 1 and summary["epochs"] == 8
+
+
+ANY_VALUE = st.one_of(
+    st.integers(-(10**20), 10**20),
+    st.floats(allow_nan=True, allow_infinity=True),
+    st.text(max_size=3),
+    st.booleans(),
+    st.none(),
+    st.lists(st.floats(allow_nan=True, allow_infinity=True), max_size=4),
+)
+
+
+@settings(max_examples=60, deadline=None)
+@given(
+    kind=st.sampled_from(["discrete", "continuous"]),
+    action=ANY_VALUE,
+    start=st.one_of(st.none(), st.tuples(ANY_VALUE, ANY_VALUE)),
+)
+def test_fuzzed_gym_calls_work_or_raise_a_value_error(kind, action, start):
+    gym = pytest.importorskip("gymnasium")
+    import sim.envs  # registers the environment
+
+    env = gym.make(sim.envs.ENV_ID, action=kind).unwrapped
+    begin = time.perf_counter()
+    try:
+        env.reset(seed=0, options=None if start is None else {"invader_start": start})
+        env.step(action)
+    except ValueError:
+        pass  # the documented refusal (ConfigError is one)
+    assert time.perf_counter() - begin < 5

@@ -189,6 +189,7 @@ BAD = [
     ({"base": {"substeps": 2.5}}, "substeps: must be an integer in [1, 100]"),
     ({"base": {"floor_friction": True}}, "must be a number, got True"),
     ({"base": {"time_limit": float("nan")}}, "time_limit: must be a number, got nan"),
+    ({"base": {"time_limit": 0.001}}, "dt: must be <= time_limit=0.001"),
     ({"axes": {"bogus": [1]}}, "unknown key axes.bogus"),
     (
         {"base": {"backend": "physics", "drop_game": 7, "drop_friction": 0.3}},
@@ -494,6 +495,15 @@ def test_resume_redoes_only_the_missing_cells(tiny, tmp_path):
         assert (copy / name).read_bytes() == (out / name).read_bytes()
     again = run_study(spec, copy, executor="inline", resume=True)
     assert again.ran == [] and again.complete
+    # An edited payoff in a cell file no longer matches its checksum: that cell runs again.
+    cell = so.cell_path(copy, 3)
+    record = json.loads(cell.read_text())
+    record["rows"][0]["payoff"] = 0.5
+    cell.write_text(json.dumps(record))
+    edited = run_study(spec, copy, executor="inline", resume=True)
+    assert edited.ran == [3]
+    for name in ("results.csv", "cells.csv"):
+        assert (copy / name).read_bytes() == (out / name).read_bytes()
 
 
 @pytest.mark.slow
