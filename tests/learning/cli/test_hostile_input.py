@@ -159,8 +159,10 @@ def test_gym_refuses_what_is_not_an_action_or_a_setting():
         with pytest.raises(ValueError, match=phrase):
             GuardingTerritoryEnv(**kwargs)
     continuous = GuardingTerritoryEnv(action="continuous")
-    continuous.reset(seed=2)
-    continuous.step(np.array([1e12]))  # a heading of any size, in constant time
+    continuous.reset(seed=2, options={"invader_start": (5.0, 5.0, 1e17)})
+    start = time.perf_counter()
+    continuous.step(np.array([1e12]))  # headings of any size, in constant time
+    assert time.perf_counter() - start < 1
     assert gym is not None
 
 

@@ -190,6 +190,16 @@ BAD = [
     ({"base": {"floor_friction": True}}, "must be a number, got True"),
     ({"base": {"time_limit": float("nan")}}, "time_limit: must be a number, got nan"),
     ({"base": {"time_limit": 0.001}}, "dt: must be <= time_limit=0.001"),
+    (
+        {
+            "axes": {
+                "floor_friction": [k / 200 for k in range(1000)],
+                "position_noise": [k / 2000 for k in range(1000)],
+                "start_position_jitter": [k / 2000 for k in range(1000)],
+            }
+        },
+        "cells or more; at most 100000",
+    ),
     ({"axes": {"bogus": [1]}}, "unknown key axes.bogus"),
     (
         {"base": {"backend": "physics", "drop_game": 7, "drop_friction": 0.3}},
