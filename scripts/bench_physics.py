@@ -21,6 +21,7 @@ import cProfile
 import os
 import pstats
 import time
+from dataclasses import replace
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
@@ -31,7 +32,7 @@ from learning.fuzzy import default_rule_base
 from learning.kernel import CompiledGames
 from sim.config import GameConfig
 from sim.game import play_game
-from sim.physics import PhysicsBackend, PhysicsParams
+from sim.physics import PhysicsBackend, PhysicsParams, TrackerParams
 from sim.policies import GUARD_OPTIMAL, INVADER_FQL, Guard, Pose
 
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
@@ -162,6 +163,7 @@ def run(
     profile: bool = False,
     substeps: int | None = None,
     learning: bool = False,
+    tracker_filter: str = "none",
 ) -> dict[str, float]:
     """Measure ``games`` repeats of the same game; return the figures.
 
@@ -169,7 +171,9 @@ def run(
     (game, replay) pairs, which run back to back.
     """
     config = GameConfig()
-    params = PhysicsParams() if substeps is None else PhysicsParams(substeps=substeps)
+    params = PhysicsParams(tracker=TrackerParams(filter=tracker_filter))
+    if substeps is not None:
+        params = replace(params, substeps=substeps)
     q = train_q_table(100, np.random.default_rng(seed), config)
     # Warm-up: the compiled FQL step, the URDF parse, the imports.
     physics_game(q, seed, config, params, learning=learning)
@@ -243,12 +247,18 @@ def main() -> None:
     parser.add_argument(
         "--learning", action="store_true", help="the invader learns as it plays (online game)"
     )
+    parser.add_argument(
+        "--tracker-filter",
+        choices=["none", "kalman"],
+        default="none",
+        help="the state estimator between the tracker and the players (default: none)",
+    )
     args = parser.parse_args()
-    f = run(args.games, args.seed, args.profile, args.substeps, args.learning)
+    f = run(args.games, args.seed, args.profile, args.substeps, args.learning, args.tracker_filter)
     mode = "learning (epoch-0 factors)" if f["learning"] else "greedy"
     print(
         f"physics game, FQL invader (100-game Q-table, {mode}) vs optimal guard, "
-        f"(5,5) vs (5,25), {f['substeps']} substeps, one core"
+        f"(5,5) vs (5,25), {f['substeps']} substeps, tracker filter {args.tracker_filter}, one core"
     )
     print(
         f"  game: {f['outcome']} after {f['steps']} steps ({f['game_time_s']:.2f} s game time), "

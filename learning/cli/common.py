@@ -20,7 +20,12 @@ from sim.config import GameConfig
 from sim.env_view import has_display
 from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
-from sim.physics.tracker import MAX_LATENCY
+from sim.physics.tracker import (
+    FILTERS,
+    MAX_FILTER_ACCELERATION,
+    MAX_FILTER_TURN_ACCELERATION,
+    MAX_LATENCY,
+)
 from sim.rules import check_starts
 from sim.validate import ConfigError, integer_error, number_error
 
@@ -133,6 +138,15 @@ def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
             "also counts as capture (capture)",
         ),
     )
+    choices += (
+        (
+            "--tracker-filter",
+            FILTERS,
+            None,
+            "what the players see: the raw tracker fixes (none, the default) or a "
+            "constant-velocity Kalman filter's estimate (kalman)",
+        ),
+    )
     for flag, allowed, default, text in choices:
         shown = f" (default: {default})" if default is not None else ""
         g.add_argument(flag, choices=allowed, default=default, help=text + shown)
@@ -173,6 +187,23 @@ def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
             f"[0, {MAX_LATENCY}] (default: {d.tracker.latency})",
         ),
     )
+    values += (
+        (
+            "--filter-acceleration",
+            number_in(0.0, MAX_FILTER_ACCELERATION),
+            "M/S2",
+            f"the Kalman filter's acceleration std [m/s^2], in [0, {MAX_FILTER_ACCELERATION:g}] "
+            f"(default: {d.tracker.filter_acceleration:g})",
+        ),
+        (
+            "--filter-turn-acceleration",
+            number_in(0.0, MAX_FILTER_TURN_ACCELERATION),
+            "RAD/S2",
+            "the Kalman filter's angular acceleration std [rad/s^2], in "
+            f"[0, {MAX_FILTER_TURN_ACCELERATION:g}] "
+            f"(default: {d.tracker.filter_turn_acceleration:g})",
+        ),
+    )
     for flag, kind, metavar, text in values:
         g.add_argument(flag, type=kind, metavar=metavar, help=text)
     if gui:
@@ -201,9 +232,17 @@ def physics_params_from_args(args: argparse.Namespace):
         changes["robot_contact"] = args.robot_contact
     tracker = {
         name: getattr(args, name)
-        for name in ("position_noise", "heading_noise", "latency")
+        for name in (
+            "position_noise",
+            "heading_noise",
+            "latency",
+            "filter_acceleration",
+            "filter_turn_acceleration",
+        )
         if getattr(args, name) is not None
     }
+    if args.tracker_filter is not None:
+        tracker["filter"] = args.tracker_filter
     if tracker:
         changes["tracker"] = replace(params.tracker, **tracker)
     return replace(params, **changes)
@@ -216,6 +255,9 @@ PHYSICS_FLAGS = (
     "position_noise",
     "heading_noise",
     "latency",
+    "tracker_filter",
+    "filter_acceleration",
+    "filter_turn_acceleration",
 )
 
 

@@ -88,7 +88,7 @@ from sim.limits import (
 )
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
-from sim.physics.tracker import MAX_LATENCY
+from sim.physics.tracker import FILTERS, MAX_FILTER_ACCELERATION, MAX_LATENCY
 from sim.policies import GUARDS
 from sim.validate import (
     ConfigError,
@@ -192,6 +192,14 @@ CONFIG_KEYS: dict[str, Key] = {
     ),
     "latency_ms": Key(
         round(_PHYSICS.tracker.latency * _PERIOD_MS), _latency, "tracker latency [ms]"
+    ),
+    "tracker_filter": Key(
+        _PHYSICS.tracker.filter, _choice(FILTERS), "state estimator on the fixes (none, kalman)"
+    ),
+    "filter_acceleration": Key(
+        _PHYSICS.tracker.filter_acceleration,
+        _number(0, MAX_FILTER_ACCELERATION),
+        "the Kalman filter's acceleration std [m/s^2]",
     ),
     "wheel_separation": Key(
         _PHYSICS.wheel_separation,
@@ -668,6 +676,8 @@ def physics_params(params: dict[str, Any], floor_friction: float | None = None) 
             position_noise=params["position_noise"],
             heading_noise=params["heading_noise"],
             latency=round(params["latency_ms"] / _PERIOD_MS),
+            filter=params["tracker_filter"],
+            filter_acceleration=params["filter_acceleration"],
         ),
         **jitter,
     )

@@ -185,7 +185,7 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     )
     ax.set_xlabel("epoch")
     ax.set_ylabel("payoff [units]")
-    ax.set_xlim(1, epochs[-1])
+    ax.set_xlim(1, max(2, epochs[-1]))  # one epoch still spans an axis
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     save_figure(fig, path)

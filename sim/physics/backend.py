@@ -29,6 +29,7 @@ import numpy as np
 from sim.backend import Observation
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics.drive import WheelDrive
+from sim.physics.estimator import PoseFilter
 from sim.physics.params import PhysicsParams, check_patches
 from sim.physics.tracker import Tracker
 from sim.physics.world import (
@@ -89,6 +90,12 @@ class PhysicsBackend:
         self.rebuild = rebuild
         self._snapshot = -1  # PyBullet state id of the freshly built world, -1: none yet
         self.tracker = Tracker(self.params.tracker, rng)
+        self.estimator = (
+            PoseFilter(self.params.tracker, self.config.dt)
+            if self.params.tracker.filter == "kalman"
+            else None
+        )
+        """The state estimator the fixes pass through, if any (it holds one game's state)."""
         m = METRES_PER_UNIT
         self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
         """Forward speeds of the invader and the guard [m/s]."""
@@ -130,7 +137,10 @@ class PhysicsBackend:
         self._bodies = (self.world.invader, self.world.guard)
         truth = (ix, iy, iphi, gx, gy, gphi)
         self._wall_clock = time.perf_counter()
-        return Observation(_state(truth), _state(self.tracker.reset(truth)), False)
+        seen = self.tracker.reset(truth)
+        if self.estimator is not None:
+            seen = self.estimator.reset(seen)
+        return Observation(_state(truth), _state(seen), False)
 
     def step(self, invader_omega: float, guard_omega: float) -> Observation:
         """Advance one control period with the turn-rate commands [rad/s]."""
@@ -159,6 +169,8 @@ class PhysicsBackend:
         contact = dx * dx + dy * dy <= self._contact_range_sq and self._touching()
         truth = (ix, iy, iphi, gx, gy, gphi)
         seen = self.tracker.sample(truth)
+        if self.estimator is not None:
+            seen = self.estimator.update(seen)
         if self.gui:
             self._pace()
         return _observation(truth, seen, contact)

@@ -13,10 +13,16 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
-from sim.validate import check_int, check_number
+from sim.validate import check_choice, check_int, check_number
 
 MAX_LATENCY = 100
 """Longest tracker delay [control periods] (1 s at 100 Hz)."""
+FILTERS = ("none", "kalman")
+"""The state estimators a tracker's fixes can pass through (:attr:`TrackerParams.filter`)."""
+MAX_FILTER_ACCELERATION = 100.0
+"""Largest acceleration std a filter may assume [m/s^2]."""
+MAX_FILTER_TURN_ACCELERATION = 1000.0
+"""Largest angular acceleration std a filter may assume [rad/s^2]."""
 NOISE_BLOCK = 1024
 """Control periods of noise drawn from the generator at a time (one call, not one per step)."""
 
@@ -34,11 +40,40 @@ class TrackerParams:
     latency: int = 1
     """Delay of every sample in whole control periods [-]. One period (10 ms) covers camera
     exposure, solving and the network hop to the robot."""
+    filter: str = "none"
+    """What stands between the fixes and the players: ``none`` (the raw fixes, the paper's
+    lab) or ``kalman`` (:class:`sim.physics.estimator.PoseFilter`)."""
+    filter_position_noise: float | None = None
+    """The position noise the filter assumes, std [m]; ``None``: ``position_noise``."""
+    filter_heading_noise: float | None = None
+    """The heading noise the filter assumes, std [rad]; ``None``: ``heading_noise``."""
+    filter_acceleration: float = 0.5
+    """Std of the white acceleration the filter's motion model allows [m/s^2] (a robot at
+    0.35 m/s turning at 0.5 rad/s accelerates by 0.18 m/s^2; starting, for a moment, by more)."""
+    filter_turn_acceleration: float = 5.0
+    """Std of the white angular acceleration the filter allows [rad/s^2] (the turn rate
+    switches between -0.5, 0 and 0.5 rad/s within a few periods)."""
 
     def __post_init__(self) -> None:
         check_number("tracker.position_noise", self.position_noise, 0.0, MAX_POSITION_NOISE)
         check_number("tracker.heading_noise", self.heading_noise, 0.0, MAX_HEADING_NOISE)
         check_int("tracker.latency", self.latency, 0, MAX_LATENCY)
+        check_choice("tracker.filter", self.filter, FILTERS)
+        for name, high in (
+            ("filter_position_noise", MAX_POSITION_NOISE),
+            ("filter_heading_noise", MAX_HEADING_NOISE),
+        ):
+            if getattr(self, name) is not None:
+                check_number(f"tracker.{name}", getattr(self, name), 0.0, high)
+        check_number(
+            "tracker.filter_acceleration", self.filter_acceleration, 0.0, MAX_FILTER_ACCELERATION
+        )
+        check_number(
+            "tracker.filter_turn_acceleration",
+            self.filter_turn_acceleration,
+            0.0,
+            MAX_FILTER_TURN_ACCELERATION,
+        )
 
 
 class Tracker:

@@ -24,7 +24,7 @@ from learning.qtable import QTable, load_qtable, save_qtable
 from sim.backend import KinematicBackend
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.game import play_game
-from sim.physics import PhysicsParams, WetPatch
+from sim.physics import PhysicsParams, TrackerParams, WetPatch
 from sim.policies import Guard, Pose
 from sim.validate import ConfigError
 
@@ -361,9 +361,11 @@ def test_config_round_trip():
 # -- the physics backend -----------------------------------------------------------------------
 
 
-def test_physics_session_resumes_identically(tmp_path):
+@pytest.mark.parametrize("estimator", ["none", "kalman"])
+def test_physics_session_resumes_identically(tmp_path, estimator):
     pytest.importorskip("pybullet")
-    cfg = SessionConfig(backend="physics", games=2, seed=3)
+    tracker = TrackerParams(position_noise=0.02, filter=estimator)
+    cfg = SessionConfig(backend="physics", games=2, seed=3, physics=PhysicsParams(tracker=tracker))
     whole = run_session(cfg, tmp_path / "whole")
     with pytest.raises(Interrupt):
         run_session(cfg, tmp_path / "parts", progress=interrupt_after(1))
