@@ -47,7 +47,7 @@ from learning.experiments.stats import mean_interval
 from learning.experiments.training_outputs import prepare_training_dir, write_training
 from learning.training import preset, run_training
 from sim import atomic
-from sim.physics import PhysicsParams
+from sim.physics import PhysicsParams, TrackerParams
 from sim.plotting import finish_axes, new_figure, save_figure
 
 PAPER = {
@@ -103,6 +103,15 @@ WORLDS = {
 """Where online sessions run: the robots (centre-distance rule), the kinematic model (with
 the same start jitter), the robots under the touch rule."""
 
+NOISY = 0.02
+"""Tracker position noise of the noisy-tracker sessions [m] (a UWB- or camera-like tracker)."""
+TRACKERS = {
+    "noisy": PhysicsParams(tracker=TrackerParams(position_noise=NOISY)),
+    "filtered": PhysicsParams(tracker=TrackerParams(position_noise=NOISY, filter="kalman")),
+}
+"""The robots seen through a noisy tracker: the raw fixes, and the Kalman filter's estimate
+(online vs the optimal guard only)."""
+
 
 def session_sets(
     out: Path, budget: Budget, seed: int, tables: dict[str, str]
@@ -118,6 +127,12 @@ def session_sets(
                 guard=guard, backend=backend, games=n, seed=seed, physics=physics
             )
             sets[name] = ReplicateSet(config, reps, out / f"online-{name}")
+        for world, physics in TRACKERS.items() if guard == "optimal" else ():
+            name = f"{world}-{guard}"
+            config = SessionConfig(
+                guard=guard, backend="physics", games=n, seed=seed, physics=physics
+            )
+            sets[name] = ReplicateSet(config, budget.touch_replicates, out / f"online-{name}")
         name = f"finetune-{guard}"
         config = SessionConfig(
             guard=guard,
@@ -437,6 +452,15 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             streaks(on["model-irrational"]),
             streaks(o),
             streaks(on["touch-irrational"]),
+        )
+    )
+    rows.append(
+        (
+            f"online vs optimal, {100 * NOISY:g} cm tracker noise: raw fixes; Kalman filter",
+            "(not run)",
+            "-",
+            f"{_ci(on['noisy-optimal']['level'])}; {_ci(on['filtered-optimal']['level'])}",
+            "-",
         )
     )
     f = on["finetune-optimal"]

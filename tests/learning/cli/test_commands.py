@@ -148,7 +148,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(tiny, online_optimal=2, online_irrational=2)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 11 and report["quick"]
+    assert len(report["headline"]) == 12 and report["quick"]
     assert [c["holds"] in (True, False) for c in report["checks"]] == [True] * 7
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| result | paper | model | robots | robots, touch rule |" in text
