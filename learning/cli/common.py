@@ -189,6 +189,18 @@ def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
     )
     values += (
         (
+            "--filter-position-noise",
+            position_noise,
+            "M",
+            "the position noise the Kalman filter assumes, std [m] (default: the tracker's)",
+        ),
+        (
+            "--filter-heading-noise",
+            heading_noise,
+            "RAD",
+            "the heading noise the Kalman filter assumes, std [rad] (default: the tracker's)",
+        ),
+        (
             "--filter-acceleration",
             number_in(0.0, MAX_FILTER_ACCELERATION),
             "M/S2",
@@ -236,6 +248,8 @@ def physics_params_from_args(args: argparse.Namespace):
             "position_noise",
             "heading_noise",
             "latency",
+            "filter_position_noise",
+            "filter_heading_noise",
             "filter_acceleration",
             "filter_turn_acceleration",
         )
@@ -256,6 +270,8 @@ PHYSICS_FLAGS = (
     "heading_noise",
     "latency",
     "tracker_filter",
+    "filter_position_noise",
+    "filter_heading_noise",
     "filter_acceleration",
     "filter_turn_acceleration",
 )

@@ -214,3 +214,23 @@ def test_evaluation_games_are_the_same_on_any_number_of_processes(qtable):
     # Each game has its own streams: the first games of a longer evaluation are the same.
     assert trajectories(4, 2)[:3] == one
     assert len(set(one)) == 3  # start jitter and tracker noise differ from game to game
+
+
+def test_tracker_filter_options_reach_the_physics_parameters(run_cli, tmp_path):
+    from learning.cli import build_parser
+    from learning.cli.common import physics_params_from_args
+
+    argv = ["play", "--backend", "physics", "--position-noise", "0.05", "--tracker-filter"]
+    argv += ["kalman", "--filter-position-noise", "0.03", "--filter-acceleration", "0.8"]
+    args = build_parser().parse_args(argv)
+    tracker = physics_params_from_args(args).tracker
+    assert (tracker.filter, tracker.position_noise, tracker.filter_position_noise) == (
+        "kalman",
+        0.05,
+        0.03,
+    )
+    assert tracker.filter_acceleration == 0.8 and tracker.filter_heading_noise is None
+    code, _, err = run_cli(["play", "--tracker-filter", "kalman", "--out", tmp_path / "k"])
+    assert code == 2 and "--tracker-filter: only with --backend physics" in err
+    code, _, err = run_cli(["play", "--backend", "physics", "--filter-acceleration", "-1"])
+    assert code == 2 and "--filter-acceleration" in err
