@@ -1,4 +1,4 @@
-"""``territory evaluate``."""
+"""``territory evaluate``: a Q-table played greedily for several games (the sim-to-real test)."""
 
 from __future__ import annotations
 

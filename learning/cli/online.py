@@ -1,4 +1,4 @@
-"""``territory online``."""
+"""``territory online``: learning across successive games, one session or replicates."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``territory play``."""
+"""``territory play``: one game, its record, its figure and optionally a GIF."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``territory reproduce``."""
+"""``territory reproduce``: the paper's experiments end to end, and the headline table."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""``territory study``."""
+"""``territory study``: a TOML study file's cells, on a process pool or Ray."""
 
 from __future__ import annotations
 

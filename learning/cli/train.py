@@ -1,4 +1,4 @@
-"""``territory train``."""
+"""``territory train``: FQL invaders trained from zero tables (paper Algorithm 2)."""
 
 from __future__ import annotations
 
