@@ -612,7 +612,8 @@ def render_markdown(report: dict[str, Any]) -> str:
                 "set": name,
                 "schedule": o["schedule"],
                 "sessions": str(o["replicates"]),
-                f"last {o['last_n']}": _ci(o["level"]),
+                # Sets of different lengths summarise different tails: one column for all.
+                "level of the last games": f"{_ci(o['level'])} (last {o['last_n']})",
                 "frozen median table": "-" if reference is None else f"{reference:.3f}",
                 "reached": f"{o['reached']} / {o['reached_of']}",
                 "streaks at the end": ", ".join(map(str, o["reached_streaks_at_end"])),

@@ -145,7 +145,8 @@ def test_online_cli_and_resume_refusals(run_cli, tmp_path, capsys, qtable):
 @pytest.mark.slow
 def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(QUICK, runs=2, epochs=4, eval_games=1, touch_replicates=1)
-    tiny = replace(tiny, online_optimal=2, online_irrational=2)
+    # Sets of different lengths (their levels summarise tails of 3 and 2 games).
+    tiny = replace(tiny, online_optimal=3, online_irrational=2)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
     assert len(report["headline"]) == 12 and report["quick"]
