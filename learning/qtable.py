@@ -105,12 +105,7 @@ def load_qtable(path: str | os.PathLike[str], any_rule_base: bool = False) -> QT
     where = f"Q-table {Path(path)}"
     arrays = atomic.read_npz(path, "Q-table", (*_ARRAYS, "meta"), QTableError)
     meta_text = str(arrays.pop("meta"))
-    try:
-        meta = json.loads(meta_text)
-    except json.JSONDecodeError:
-        raise QTableError(f"{where}: metadata is not valid JSON") from None
-    if not isinstance(meta, dict):
-        raise QTableError(f"{where}: metadata is not a JSON object, got {meta!r:.40}")
+    meta = atomic.json_object(meta_text, f"{where}: metadata", QTableError)
     version = meta.get("schema_version")
     if version != SCHEMA_VERSION:
         raise QTableError(

@@ -133,6 +133,17 @@ def _fsync_dir(directory: Path) -> None:
         os.close(fd)
 
 
+def json_object(text: str, where: str, error: type[Exception] = ValueError) -> dict[str, Any]:
+    """``text`` parsed as a JSON object; ``error`` naming ``where`` if it is not one."""
+    try:
+        value = json.loads(text)
+    except json.JSONDecodeError:
+        raise error(f"{where}: not valid JSON") from None
+    if not isinstance(value, dict):
+        raise error(f"{where}: not a JSON object, got {value!r:.40}")
+    return value
+
+
 def read_npz(
     path: str | os.PathLike[str],
     what: str,

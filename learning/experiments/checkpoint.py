@@ -70,13 +70,7 @@ def load_checkpoint(path: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[
             f"{where}: integrity check failed (sha256 of the contents {actual[:12]}... does "
             f"not match the stored {stored[:12]}...); the file is corrupt, refused"
         )
-    try:
-        state = json.loads(text)
-    except json.JSONDecodeError:
-        raise CheckpointError(f"{where}: state is not valid JSON") from None
-    if not isinstance(state, dict):
-        raise CheckpointError(f"{where}: state is not a JSON object")
-    return state, arrays
+    return atomic.json_object(text, f"{where}: state", CheckpointError), arrays
 
 
 def file_sha256(path: str | os.PathLike[str]) -> str:

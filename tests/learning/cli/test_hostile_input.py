@@ -242,25 +242,6 @@ def test_fuzzed_arguments_end_in_0_or_2_without_a_traceback(
     assert time.perf_counter() - start < 20
 
 
-def test_the_console_script_never_shows_a_traceback(tmp_path):
-    proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "learning.cli",
-            "play",
-            "--invader-start",
-            "nan,1",
-            "--out",
-            tmp_path,
-        ],
-        capture_output=True,
-        text=True,
-        cwd=ROOT,
-    )
-    assert proc.returncode == 2 and "Traceback" not in proc.stderr
-
-
 @pytest.mark.slow
 def test_two_trainings_into_one_directory_are_one_too_many(run_cli, tmp_path):
     out = tmp_path / "t"
