@@ -23,6 +23,17 @@ def one_line_refusal(code, err):
     return code == 2 and err.count("\n") == 1 and "Traceback" not in err
 
 
+def assert_every_table_command_refuses(run_cli, path, phrase, out):
+    """play, evaluate and online all refuse the table file ``path`` in one line with ``phrase``."""
+    for args in (
+        ["play", "--invader", "fql", "--qtable", path],
+        ["evaluate", "--qtable", path, "--guard", "optimal", "--games", "1"],
+        ["online", "--guard", "optimal", "--backend", "kinematic", "--qtable-init", path],
+    ):
+        code, _, err = run_cli([*args, "--out", out])
+        assert one_line_refusal(code, err) and phrase in err
+
+
 @pytest.fixture(scope="module")
 def table(tmp_path_factory):
     path = tmp_path_factory.mktemp("t") / "q.npz"
@@ -77,13 +88,7 @@ def test_qtable_metadata_that_is_not_an_object_is_refused(run_cli, tmp_path, met
         actions=rb.actions,
         meta=np.array(meta),
     )
-    for args in (
-        ["play", "--invader", "fql", "--qtable", path],
-        ["evaluate", "--qtable", path, "--guard", "optimal", "--games", "1"],
-        ["online", "--guard", "optimal", "--backend", "kinematic", "--qtable-init", path],
-    ):
-        code, _, err = run_cli([*args, "--out", tmp_path / "o"])
-        assert one_line_refusal(code, err) and "not a JSON object" in err
+    assert_every_table_command_refuses(run_cli, path, "not a JSON object", tmp_path / "o")
     assert not (tmp_path / "o").exists()
 
 
@@ -92,13 +97,7 @@ def test_every_command_plays_only_the_games_rule_base(run_cli, tmp_path):
     odd = rb._replace(actions=np.array([0.0, 1.0]), d_centres=rb.d_centres * 1e298)
     path = tmp_path / "odd.npz"
     save_qtable(path, QTable(np.zeros((odd.n_rules, 2)), odd))
-    for args in (
-        ["play", "--invader", "fql", "--qtable", path],
-        ["evaluate", "--qtable", path, "--guard", "optimal", "--games", "1"],
-        ["online", "--guard", "optimal", "--backend", "kinematic", "--qtable-init", path],
-    ):
-        code, _, err = run_cli([*args, "--out", tmp_path / "o"])
-        assert one_line_refusal(code, err) and "rule base" in err
+    assert_every_table_command_refuses(run_cli, path, "rule base", tmp_path / "o")
 
 
 def test_evaluate_and_play_do_not_write_over_other_runs(run_cli, tmp_path, table):
