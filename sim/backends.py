@@ -1,7 +1,8 @@
 """The backends by name: the one place a backend is built.
 
 ``kinematic`` is the ideal model (:class:`sim.backend.KinematicBackend`); ``physics`` the two
-robots in PyBullet (:class:`sim.physics.PhysicsBackend`, imported only when asked for).
+robots in PyBullet (:class:`sim.physics.PhysicsBackend`; PyBullet itself is imported only
+when one is built).
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ import numpy as np
 
 from sim.backend import Backend, JitteredKinematicBackend, KinematicBackend
 from sim.config import METRES_PER_UNIT, GameConfig
+from sim.physics.backend import PhysicsBackend
 from sim.physics.params import PhysicsParams
 from sim.validate import ConfigError, check_choice
 
@@ -47,6 +49,4 @@ def make_backend(
             params.start_heading_jitter,
             rng,
         )
-    from sim.physics.backend import PhysicsBackend
-
     return PhysicsBackend(config, params, rng=rng, gui=gui)

@@ -11,8 +11,6 @@ from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.policies import FIXED_INVADERS, Pose
 
 NAME = "play"
-MARKER = "play.json"
-"""What marks a directory as holding a played game."""
 HELP = "play one game and write its record and plot"
 DESCRIPTION = (
     "Play one game on the kinematic model; write game.csv, trajectory.png "
@@ -67,7 +65,7 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_play(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from learning.experiments.outdir import claim
+    from learning.experiments.outdir import PLAY, claim
     from sim.backends import make_backend
     from sim.game import play_game
     from sim.plotting import plot_game
@@ -80,7 +78,7 @@ def _run_play(args: argparse.Namespace) -> int:
         raise common.UsageError(f"--record: expected a .gif file name, got {str(args.record)!r}")
     if args.record is not None:
         common.check_writable("--record", args.record.parent)
-    claim(args.out, MARKER)
+    claim(args.out, PLAY)
     invader_start = Pose(*args.invader_start, args.invader_heading)
     guard_start = Pose(*args.guard_start, args.guard_heading)
     invader = _make_invader(args, config)
@@ -117,7 +115,7 @@ def _run_play(args: argparse.Namespace) -> int:
             from sim.physics.view import record_gif
 
             record_gif(record, args.record, config, params)
-        atomic.write_json(stage / MARKER, {"kind": "play", **summary})
+        atomic.write_json(stage / PLAY, {"kind": "play", **summary})
         atomic.write_json(stage / "summary.json", summary)
     if args.json:
         common.print_json(summary)

@@ -18,6 +18,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from learning.experiments import outdir
 from learning.experiments.outdir import claim
 from learning.pool import default_workers, run_tasks
 from learning.qtable import QTable
@@ -176,7 +177,7 @@ class _Plan:
         return make_backend(self.backend, self.config, rng=rng, params=self.params)
 
 
-MARKER = "evaluation.json"
+MARKER = outdir.EVALUATION
 """What marks a directory as holding an evaluation."""
 
 

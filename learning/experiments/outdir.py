@@ -10,16 +10,22 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from learning.experiments import online_outputs, training_outputs
 from sim.validate import ConfigError
 
+PLAY = "play.json"
+"""The marker of a played game (``territory play``)."""
+EVALUATION = "evaluation.json"
+"""The marker of an evaluation (``territory evaluate``)."""
 MARKERS = {
-    "training.json": "a training run",
-    "session.json": "an online session",
+    training_outputs.MARKER: "a training run",
+    online_outputs.CONFIG_FILE: "an online session",
+    # Named here, not imported: these modules import the evaluation, which imports this one.
     "replicates.json": "replicate sessions",
-    "study.json": "a study",
     "report.json": "a reproduction",
-    "play.json": "a played game",
-    "evaluation.json": "an evaluation",
+    "study.json": "a study",
+    PLAY: "a played game",
+    EVALUATION: "an evaluation",
 }
 """Marker file -> the kind of run it marks."""
 
