@@ -25,9 +25,10 @@ def wrap_angle(angle: float) -> float:
     """Wrap an angle into ``(-pi, pi]`` [rad], in constant time; not finite gives NaN."""
     if not math.isfinite(angle):
         return math.nan
-    if not -_WRAP_EXACT < angle < _WRAP_EXACT:
-        # Far out (a user's 1e17, a noise of 1e9): one reduction, then at most a turn or two
-        # below. Its last bits are rounding noise, as the angle's own were.
+    while not -_WRAP_EXACT < angle < _WRAP_EXACT:
+        # Far out (a user's 1e17, a noise of 1e9): each reduction leaves at most a few ulps of
+        # the angle (1e69 of 7.5e84), so a huge angle takes two or three of them, then a turn
+        # or two below. Its last bits are rounding noise, as the angle's own were.
         angle -= 2.0 * math.pi * float(np.floor(angle / (2.0 * math.pi) + 0.5))
     # Subtraction loops rather than fmod: exact for the few turns a heading accumulates, and
     # identical in plain Python and numba (which has no math.fmod).

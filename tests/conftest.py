@@ -6,15 +6,25 @@ Markers (``pytest -m "not slow"`` is the quick loop; ``make test`` runs everythi
   whose name or parameters say ``physics``);
 - ``slow``: takes seconds (whole studies, reproduce, killed-and-resumed batches);
 - ``ray``: starts a local Ray.
+
+Hypothesis runs derandomized everywhere (the profile ``repo``), so a laptop and CI try the very
+same examples and a failure found on one is found on the other; ``HYPOTHESIS_PROFILE=explore``
+draws fresh examples (and more of them) to hunt for new failures.
 """
 
 from __future__ import annotations
 
+import os
 from collections.abc import Callable, Sequence
 
 import pytest
+from hypothesis import settings
 
 from learning.cli import main
+
+settings.register_profile("repo", derandomize=True, database=None, deadline=None)
+settings.register_profile("explore", max_examples=500, database=None, deadline=None)
+settings.load_profile(os.environ.get("HYPOTHESIS_PROFILE", "repo"))
 
 
 def pytest_configure(config: pytest.Config) -> None:

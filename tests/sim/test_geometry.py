@@ -77,7 +77,21 @@ def test_wrap_angle_range(angle):
 
 
 @pytest.mark.parametrize(
-    "angle", [1e17, -1e17, 5.7e16, 1e300, -1e308, 1e9 + 0.5, 64 * math.pi + 0.1]
+    "angle",
+    # 7.548883507210173e84 needs two reductions (found by the fuzz test's CI profile).
+    [
+        1e17,
+        -1e17,
+        5.7e16,
+        1e300,
+        -1e308,
+        1e9 + 0.5,
+        64 * math.pi + 0.1,
+        7.548883507210173e84,
+        -7.548883507210173e84,
+        1.7976931348623157e308,
+        -1.7976931348623157e308,
+    ],
 )
 def test_wrap_angle_of_any_size_is_fast_and_in_range(angle):
     start = time.perf_counter()
