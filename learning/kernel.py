@@ -14,6 +14,15 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
+from learning.facl import (
+    ACFactors,
+    ACWorkspace,
+    after_step,
+    decide,
+    is_learning,
+    new_ac_workspace,
+    reset_ac_workspace,
+)
 from learning.fql import (
     DRAW_BLOCK,
     DRAWS_PER_STEP,
@@ -201,3 +210,93 @@ def _as_floats(f: StepFactors) -> StepFactors:
         float(f.reward_j),
         int(f.defuzz),
     )
+
+
+@register_jitable
+def play_facl_kernel(
+    p: KernelParams,
+    guard_kind: int,
+    start: np.ndarray,
+    actor: np.ndarray,
+    critic: np.ndarray,
+    rb: RuleBase,
+    f: ACFactors,
+    rng,
+    ws: ACWorkspace,
+    trajectory: np.ndarray,
+) -> tuple[int, int, float]:
+    """:func:`play_game_kernel` for the actor-critic invader (:mod:`learning.facl`).
+
+    A decision every ``f.hold`` control steps, held in between; learning (``actor`` and
+    ``critic`` updated in place) when ``f`` has a step size; ``rng`` draws the exploration.
+    """
+    ix, iy, iphi = start[0], start[1], start[2]
+    gx, gy, gphi = start[3], start[4], start[5]
+    record = trajectory.shape[0] > 0
+    learning = is_learning(f)
+    reset_ac_workspace(ws)
+    desired = 0.0
+    if record:
+        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+    steps = 0
+    code = RUNNING
+    while code == RUNNING:
+        if steps % f.hold == 0:
+            desired = decide(actor, critic, rb, f, ix, iy, iphi, gx, gy, p, ws, rng, learning)
+        w_i = steer(desired, iphi, p.max_turn_rate, p.dt)
+        w_g = steer(guard_heading(guard_kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
+        if record:
+            trajectory[steps, 6] = w_i
+            trajectory[steps, 7] = w_g
+        nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
+        ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
+        steps += 1
+        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
+        if learning:
+            after_step(actor, critic, f, ws, ix, iy, gx, gy, nix, niy, ngx, ngy, code != RUNNING, p)
+        ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
+        if record:
+            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+    return code, steps, payoff(ix, iy, p)
+
+
+play_facl_compiled = jit.compiled(play_facl_kernel)
+"""The compiled :func:`play_facl_kernel`."""
+
+
+class CompiledACGames:
+    """Plays actor-critic games through :data:`play_facl_compiled`, reusing one workspace."""
+
+    def __init__(
+        self, heading_sets: int, config: GameConfig | None = None, rule_base: RuleBase | None = None
+    ):
+        self.config = config or GameConfig()
+        self.rule_base = rule_base or default_rule_base()
+        self._p = self.config.kernel()
+        self._ws = new_ac_workspace(self.rule_base.n_rules, heading_sets)
+        self._no_trajectory = np.zeros((0, len(TRAJECTORY_COLUMNS)))
+        self._trajectory = np.zeros((self._p.max_steps + 1, len(TRAJECTORY_COLUMNS)))
+
+    def play(self, guard, invader_start, guard_start, actor, critic, factors, rng, record=False):
+        """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``."""
+        code, steps, value = play_facl_compiled(
+            self._p,
+            int(guard),
+            pose_array(invader_start, guard_start),
+            actor,
+            critic,
+            self.rule_base,
+            _as_ac_floats(factors),
+            rng,
+            self._ws,
+            self._trajectory if record else self._no_trajectory,
+        )
+        rec = None
+        if record:
+            rec = record_from_buffer(self._trajectory, code, steps, value, self._p.dt)
+        return int(code), int(steps), float(value), rec
+
+
+def _as_ac_floats(f: ACFactors) -> ACFactors:
+    # One compiled signature (see _as_floats).
+    return ACFactors(*(float(v) for v in f[:-1]), int(f.hold))

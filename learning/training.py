@@ -21,11 +21,12 @@ from typing import Any
 
 import numpy as np
 
+from learning.facl import ACFactors, ACInvader, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
-from learning.kernel import CompiledGames
+from learning.kernel import CompiledACGames, CompiledGames
 from learning.pool import run_tasks
-from learning.qtable import QTable
+from learning.qtable import ACTable, QTable, Table
 from sim.backend import Backend, KinematicBackend
 from sim.backends import BACKENDS, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
@@ -40,6 +41,8 @@ from sim.validate import ConfigError, check_choice, check_int
 
 REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
 """Invader start of the reach test (paper Fig. 11) [units]; the guard starts at (5, 25)."""
+LEARNERS = ("fql", "facl")
+"""The learners: the paper's fuzzy Q-learning, the fuzzy actor-critic (:mod:`learning.facl`)."""
 ENGINES = ("compiled", "plain", "physics")
 """How :func:`run_simulation` plays: compiled kinematic loop, plain Python, physics robots."""
 _WORLD_STREAM = 1 << 20
@@ -60,8 +63,12 @@ class TrainingConfig:
     """Epochs per simulation: one training and one test game each [-]."""
     seed: int = 0
     """Root of the ``SeedSequence`` the simulations' streams are spawned from."""
+    learner: str = "fql"
+    """Which learner trains: ``fql`` (the paper's) or ``facl`` (the actor-critic)."""
     fql: FQLConfig = field(default_factory=FQLConfig)
-    """The learner."""
+    """The FQL learner's settings (used when ``learner="fql"``)."""
+    facl: FACLConfig = field(default_factory=FACLConfig)
+    """The actor-critic's settings (used when ``learner="facl"``)."""
     region: TrainingRegion = field(default_factory=TrainingRegion)
     """Training start region."""
     test_invader: tuple[float, float] = DEFAULT_INVADER_START
@@ -77,6 +84,7 @@ class TrainingConfig:
 
     def __post_init__(self) -> None:
         check_choice("guard", self.guard, GUARDS)
+        check_choice("learner", self.learner, LEARNERS)
         check_choice("backend", self.backend, BACKENDS)
         if self.backend == "physics" and self.physics is None:
             object.__setattr__(self, "physics", PhysicsParams())
@@ -85,6 +93,32 @@ class TrainingConfig:
         for name in ("runs", "epochs"):
             check_int(name, getattr(self, name), 1, MAX_RUNS if name == "runs" else MAX_EPOCHS)
         check_int("seed", self.seed, 0, MAX_SEED)
+
+    @property
+    def label(self) -> str:
+        """The learner's name in titles and summaries: ``FQL`` or ``actor-critic``."""
+        return "FQL" if self.learner == "fql" else "actor-critic"
+
+    def factors(self, j: int) -> StepFactors | ACFactors:
+        """The learner's factors of training epoch ``j``."""
+        return self.fql.factors(j) if self.learner == "fql" else self.facl.factors(j)
+
+    def greedy(self) -> StepFactors | ACFactors:
+        """The learner's factors of a test game (no learning, no exploring)."""
+        return self.fql.greedy() if self.learner == "fql" else self.facl.greedy()
+
+    def new_tables(self, rb: RuleBase) -> tuple[np.ndarray, ...]:
+        """A simulation's starting tables: ``(q,)`` zero for FQL, ``(actor, critic)`` else."""
+        if self.learner == "fql":
+            return (np.zeros((rb.n_rules, rb.n_actions)),)
+        return self.facl.new_tables(rb)
+
+    def table(self, sim: SimulationResult, meta: dict[str, Any] | None = None) -> Table:
+        """The final table of ``sim`` as a file's :class:`QTable` or :class:`ACTable`."""
+        if self.learner == "fql":
+            return QTable(sim.q, defuzz=self.fql.defuzz, meta=meta or {})
+        assert sim.critic is not None
+        return ACTable(sim.q, sim.critic, self.facl, meta=meta or {})
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (also stored in every Q-table's metadata)."""
@@ -95,6 +129,8 @@ class TrainingConfig:
         """Inverse of :meth:`to_dict`."""
         fql = dict(data["fql"])
         fql["schedule"] = LearningSchedule(**fql["schedule"])
+        facl = dict(data.get("facl") or {"schedule": {}})
+        facl["schedule"] = ACSchedule(**facl["schedule"])
         region = {k: tuple(v) for k, v in data["region"].items()}
         physics = data.get("physics")
         if physics is not None:
@@ -103,6 +139,7 @@ class TrainingConfig:
             **{
                 **data,
                 "fql": FQLConfig(**fql),
+                "facl": FACLConfig(**facl),
                 "region": TrainingRegion(**region),
                 "test_invader": tuple(data["test_invader"]),
                 "test_guard": tuple(data["test_guard"]),
@@ -111,7 +148,7 @@ class TrainingConfig:
         )
 
 
-def _improved() -> TrainingConfig:
+def _tuned_fql() -> TrainingConfig:
     # Found by a random search over decay rates, epochs, training regions, defuzzification
     # and K (about 100 studies on seed 0, the best re-run on seeds 1 and 2); README, "Beating
     # the paper". A larger K/J moves the myopic heading the learner converges to towards the
@@ -120,14 +157,17 @@ def _improved() -> TrainingConfig:
     schedule = LearningSchedule(
         alpha0=0.4, alpha_decay=0.99, gamma0=0.3, gamma_decay=0.8, epsilon0=0.3, epsilon_decay=0.99
     )
-    return TrainingConfig(preset="improved", fql=FQLConfig(schedule=schedule, reward_k=2.5))
+    return TrainingConfig(preset="tuned-fql", fql=FQLConfig(schedule=schedule, reward_k=2.5))
 
 
 PRESETS: dict[str, Callable[[], TrainingConfig]] = {
     "paper": lambda: TrainingConfig(preset="paper"),
-    "improved": _improved,
+    "tuned-fql": _tuned_fql,
+    # The actor-critic's defaults are its tuned settings (learning.facl, README "Learners").
+    "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
 }
-"""Named training settings: ``paper`` is the paper's; ``improved`` gets closer to NE."""
+"""Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
+found; ``improved`` the actor-critic, the closest to NE."""
 
 
 def preset(name: str, **overrides: Any) -> TrainingConfig:
@@ -150,13 +190,20 @@ class SimulationResult:
     test_outcomes: np.ndarray
     """Outcome code of each test game."""
     q: np.ndarray
-    """Final Q-table."""
+    """Final table: FQL's Q-table, or the actor-critic's actor (a heading per rule [rad])."""
     first_test: GameRecord
     """The test game of the first epoch (paper Fig. 8/12)."""
     final_test: GameRecord
     """The test game of the last epoch (paper Fig. 9/13)."""
     steps: int
     """Control steps played, training and test [-]."""
+    critic: np.ndarray | None = None
+    """The actor-critic's final critic (None for FQL)."""
+
+    @property
+    def tables(self) -> tuple[np.ndarray, ...]:
+        """``(q,)`` or ``(actor, critic)``."""
+        return (self.q,) if self.critic is None else (self.q, self.critic)
 
 
 @dataclass
@@ -193,10 +240,11 @@ class TrainingResult:
         order = np.argsort(self.final_payoffs, kind="stable")
         return int(order[(len(order) - 1) // 2])
 
-    def median_table(self, meta: dict[str, Any] | None = None) -> QTable:
-        """A copy of the :attr:`median_run`'s final table, with the run's defuzzification."""
-        q = self.simulations[self.median_run].q.copy()
-        return QTable(q, defuzz=self.config.fql.defuzz, meta=meta or {})
+    def median_table(self, meta: dict[str, Any] | None = None) -> Table:
+        """A copy of the :attr:`median_run`'s final table, with the run's settings."""
+        sim = self.simulations[self.median_run]
+        critic = None if sim.critic is None else sim.critic.copy()
+        return self.config.table(replace(sim, q=sim.q.copy(), critic=critic), meta)
 
     def summary(self) -> dict[str, Any]:
         """The headline numbers (``summary.json``)."""
@@ -210,6 +258,7 @@ class TrainingResult:
             "guard": self.config.guard,
             "backend": self.config.backend,
             "preset": self.config.preset,
+            "learner": self.config.learner,
             "defuzz": self.config.fql.defuzz,
             "runs": self.config.runs,
             "epochs": self.config.epochs,
@@ -258,7 +307,7 @@ def run_simulation(
     game = game or GameConfig()
     rng = np.random.Generator(np.random.PCG64(seed))
     rb = default_rule_base()
-    q = np.zeros((rb.n_rules, rb.n_actions))
+    tables = config.new_tables(rb)
     n_epochs = config.epochs if epochs is None else epochs
     world = None
     if engine == "physics":
@@ -270,19 +319,19 @@ def run_simulation(
             seed.entropy, spawn_key=(*seed.spawn_key, _WORLD_STREAM)
         )
         world = PhysicsBackend(game, config.physics, rng=np.random.default_rng(world_seed))
-    play = _Player(engine, game, rb, config.guard, world)
+    play = _Player(engine, game, rb, config, world)
     test_i = Pose(*config.test_invader, 0.0)
     test_g = Pose(*config.test_guard, 0.0)
-    greedy = config.fql.greedy()
+    greedy = config.greedy()
     payoffs = np.zeros(n_epochs)
     outcomes = np.zeros(n_epochs, dtype=np.int64)
     steps = 0
     first = final = None
     for j in range(n_epochs):
         train_i, train_g = config.region.draw(rng)
-        steps += play(train_i, train_g, q, config.fql.factors(j), rng, record=False)[1]
+        steps += play(train_i, train_g, tables, config.factors(j), rng, record=False)[1]
         keep = j in (0, n_epochs - 1)
-        code, n, value, rec = play(test_i, test_g, q, greedy, rng, record=keep)
+        code, n, value, rec = play(test_i, test_g, tables, greedy, rng, record=keep)
         steps += n
         payoffs[j], outcomes[j] = value, code
         if j == 0:
@@ -293,20 +342,32 @@ def run_simulation(
             on_epoch(index)
     if world is not None:
         world.close()
-    return SimulationResult(index, payoffs, outcomes, q, first, final, steps)
+    critic = tables[1] if len(tables) > 1 else None
+    return SimulationResult(index, payoffs, outcomes, tables[0], first, final, steps, critic)
 
 
 class _Player:
-    """Plays one FQL game on the chosen engine; ``(code, steps, payoff, record or None)``."""
+    """Plays one learner's game on the chosen engine; ``(code, steps, payoff, record or None)``."""
 
     def __init__(
-        self, engine: str, game: GameConfig, rb: RuleBase, guard: str, world: Backend | None = None
+        self,
+        engine: str,
+        game: GameConfig,
+        rb: RuleBase,
+        config: TrainingConfig,
+        world: Backend | None = None,
     ) -> None:
         check_choice("engine", engine, ENGINES)
         self._game = game
         self._rb = rb
-        self._guard = guard
-        self._games = CompiledGames(game, rb) if engine == "compiled" else None
+        self._guard = config.guard
+        self._fql = config.learner == "fql"
+        self._games = None
+        self._ac_games = None
+        if engine == "compiled" and self._fql:
+            self._games = CompiledGames(game, rb)
+        elif engine == "compiled":
+            self._ac_games = CompiledACGames(config.facl.heading_sets, game, rb)
         # The plain engine is all Python (the baseline); the physics one compiles the steps.
         self._compiled_steps = engine == "physics"
         self._world = world if world is not None else KinematicBackend(game)
@@ -315,12 +376,17 @@ class _Player:
         self,
         invader: Pose,
         guard: Pose,
-        q: np.ndarray,
-        factors: StepFactors,
+        tables: tuple[np.ndarray, ...],
+        factors: StepFactors | ACFactors,
         rng: np.random.Generator,
         record: bool,
     ) -> tuple[int, int, float, GameRecord | None]:
+        if self._ac_games is not None:
+            actor, critic = tables
+            g = GUARDS[self._guard]
+            return self._ac_games.play(g, invader, guard, actor, critic, factors, rng, record)
         if self._games is not None:
+            q = tables[0]
             g = GUARDS[self._guard]
             if record:
                 rec = self._games.record(INVADER_FQL, g, invader, guard, q, factors, rng)
@@ -328,9 +394,13 @@ class _Player:
             code, steps, value = self._games.play(INVADER_FQL, g, invader, guard, q, factors, rng)
             return code, steps, value, None
         fast = self._compiled_steps
+        if self._fql:
+            learner = FQLInvader(tables[0], self._rb, factors, self._game, rng, compiled=fast)
+        else:
+            learner = ACInvader(*tables, self._rb, factors, self._game, rng, compiled=fast)
         rec = play_game(
             self._world,
-            FQLInvader(q, self._rb, factors, self._game, rng, compiled=fast),
+            learner,
             Guard(self._game, self._guard, compiled=fast),
             invader,
             guard,
@@ -402,7 +472,7 @@ def finish_training(
     sims = sorted(sims, key=lambda s: s.index)
     if [s.index for s in sims] != list(range(config.runs)):
         raise ConfigError(f"runs: {config.runs} simulations are needed, got {len(sims)}")
-    tables = [QTable(s.q, defuzz=config.fql.defuzz) for s in sims]
+    tables = [config.table(s) for s in sims]
     if config.backend == "physics":
         ne, reach = _physics_benchmarks(config, tables, game)
     else:
@@ -534,13 +604,23 @@ def ne_benchmark(
     )[2]
 
 
-def reach_test(table: QTable, game: GameConfig | None = None) -> float:
+def reach_test(table: Table, game: GameConfig | None = None) -> float:
     """Greedy play of ``table`` from (7, 7) vs the optimal guard at (5, 25) (paper Fig. 11).
 
     Exactly what ``territory play --invader fql --qtable F --invader-start 7,7`` plays.
     Returns the payoff [units]; <= 2 means the territory was reached.
     """
     game = game or GameConfig()
+    if isinstance(table, ACTable):
+        return CompiledACGames(table.facl.heading_sets, game, table.rule_base).play(
+            GUARD_OPTIMAL,
+            Pose(*REACH_TEST_INVADER, 0.0),
+            Pose(*DEFAULT_GUARD_START, 0.0),
+            table.actor.copy(),
+            table.critic.copy(),
+            table.facl.greedy(),
+            np.random.default_rng(REACH_TEST_SEED),
+        )[2]
     games = CompiledGames(game, table.rule_base)
     return games.play(
         INVADER_FQL,

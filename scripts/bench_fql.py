@@ -1,10 +1,11 @@
-"""Speed of the learning game loop: compiled whole-game loop vs plain per-step Python.
+"""Speed of the learning game loops: compiled whole-game loop vs plain per-step Python.
 
 Both run the same workload, the first ``--epochs`` epochs of simulation 0 of the paper's
 study against the optimal guard (a training game with learning and exploration, then a
 greedy test game, per epoch), and produce identical payoffs and Q-tables (checked here and
 in tests/test_equivalence.py). Prints control steps per second of each on one core and the
-ratio, then the whole study on all cores.
+ratio, then each learner's compiled steps per second (and its time per step against the
+paper's FQL), then the whole study on all cores.
 
     python scripts/bench_fql.py [--epochs 5] [--seconds 2]
 """
@@ -19,7 +20,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from learning.training import TrainingConfig, run_simulation, run_training
+from learning.training import LEARNERS, TrainingConfig, run_simulation, run_training
 
 
 def _simulate(config: TrainingConfig, engine: str, epochs: int):
@@ -47,8 +48,19 @@ def run(epochs: int = 5, seconds: float = 2.0, study: bool = True) -> dict[str, 
     ):
         raise SystemExit("compiled and plain loops disagree: the benchmark is void")
 
+    learners = {}
+    for learner in LEARNERS:
+        cfg = TrainingConfig(guard="optimal", learner=learner)
+        _simulate(cfg, "compiled", epochs)  # compiles
+        steps = repeats = 0
+        start = time.perf_counter()
+        while time.perf_counter() - start < seconds or repeats == 0:
+            steps += _simulate(cfg, "compiled", epochs).steps
+            repeats += 1
+        learners[learner] = steps / (time.perf_counter() - start)
     figures = {
         "epochs": epochs,
+        "learner_steps_per_s": learners,
         "steps_per_simulation_prefix": reference.steps,
         "compiled_steps_per_s": compiled,
         "plain_python_steps_per_s": plain,
@@ -79,6 +91,12 @@ def main() -> None:
     print(f"  compiled whole-game loop : {f['compiled_steps_per_s']:>12,.0f} steps/s")
     print(f"  plain per-step Python    : {f['plain_python_steps_per_s']:>12,.0f} steps/s")
     print(f"  ratio                    : {f['ratio']:>12.1f} x   (identical Q-tables)")
+    fql = f["learner_steps_per_s"]["fql"]
+    for learner, rate in f["learner_steps_per_s"].items():
+        print(
+            f"  {learner:<5} compiled loop     : {rate:>12,.0f} steps/s, "
+            f"{fql / rate:.2f} x the paper FQL's time per step"
+        )
     print(
         f"whole study, 10 runs x 400 epochs on {f['study_workers']} threads: "
         f"{f['study_steps']:,} steps in {f['study_wall_s']:.2f} s = "

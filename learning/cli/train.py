@@ -10,24 +10,31 @@ from pathlib import Path
 from learning.cli import common
 
 NAME = "train"
-HELP = "train FQL invaders: train-test runs of paper Algorithm 2"
+HELP = "train learning invaders: train-test runs of paper Algorithm 2"
 DESCRIPTION = (
-    "Train FQL invaders from zero Q-tables: --runs independent simulations "
-    "of --epochs (one training game from random starts, one greedy test game each). "
-    "Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and figures to --out."
+    "Train learning invaders (the paper's FQL or the fuzzy actor-critic) from fresh tables: "
+    "--runs independent simulations of --epochs (one training game from random starts, one "
+    "greedy test game each). Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and "
+    "figures to --out."
 )
 
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory train`` on ``p``."""
-    from learning.training import PRESETS
+    from learning.training import LEARNERS, PRESETS
 
     common.add_guard(p)
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
         default="paper",
-        help="training settings (default: paper, the paper's)",
+        help="training settings (default: paper, the paper's FQL; improved: the actor-critic)",
+    )
+    p.add_argument(
+        "--learner",
+        choices=LEARNERS,
+        help="fql (fuzzy Q-learning) or facl (fuzzy actor-critic) with its default settings "
+        "(default: the preset's)",
     )
     p.add_argument("--runs", type=common.positive_int, help="independent simulations (default: 10)")
     p.add_argument(
@@ -75,6 +82,13 @@ def training_from_args(args: argparse.Namespace):
         overrides["backend"] = "physics"
         overrides["physics"] = common.physics_params_from_args(args)
     config = preset(args.preset, **overrides)
+    if args.learner is not None and args.learner != config.learner:
+        config = replace(config, learner=args.learner)
+    if config.learner != "fql":
+        for name in ("defuzz", "alpha_decay", "gamma_decay", "epsilon_decay"):
+            if getattr(args, name) is not None:
+                flag = "--" + name.replace("_", "-")
+                raise common.UsageError(f"{flag}: only for the fql learner")
     decays = {
         f"{n}_decay": getattr(args, f"{n}_decay")
         for n in ("alpha", "gamma", "epsilon")
@@ -115,8 +129,9 @@ def _run_train(args: argparse.Namespace) -> int:
 
 
 def _print_train_summary(s: dict) -> None:
+    setting = s["defuzz"] if s["learner"] == "fql" else "actor-critic"
     print(
-        f"FQL vs {s['guard']} guard ({s['preset']}, {s['defuzz']}, {s['backend']}), "
+        f"{s['learner'].upper()} vs {s['guard']} guard ({s['preset']}, {setting}, {s['backend']}), "
         f"{s['runs']} runs x {s['epochs']} epochs in {s['wall_s']:.2f} s"
     )
     print(

@@ -21,7 +21,7 @@ import numpy as np
 from learning.experiments import outdir
 from learning.experiments.outdir import claim
 from learning.pool import default_workers, run_tasks
-from learning.qtable import QTable
+from learning.qtable import QTable, Table
 from sim import atomic
 from sim.backend import Backend
 from sim.backends import make_backend
@@ -71,7 +71,7 @@ class Evaluation:
 
 
 def evaluate_table(
-    table: QTable | str,
+    table: Table | str,
     guard: str,
     backend: str = "kinematic",
     games: int = 10,
@@ -134,7 +134,7 @@ def evaluate_table(
 class _Plan:
     """The games of one evaluation, playable in any process (everything in it pickles)."""
 
-    table: QTable | str
+    table: Table | str
     guard: str
     backend: str
     params: PhysicsParams | None

@@ -3,7 +3,9 @@
 Stages (each writes into its own sub-directory of ``out``):
 
 1. ``train-optimal/``, ``train-irrational/``: the kinematic train-test study (Algorithm 2),
-   10 simulations of 400 epochs per guard, with the reach test (paper 6, Figs. 8-14).
+   10 simulations of 400 epochs per guard, with the reach test (paper 6, Figs. 8-14); beside
+   it ``train-GUARD-tuned-fql/`` and ``train-GUARD-improved/``, the other presets (the best
+   FQL schedule and the actor-critic), the actor-critic's median table also on the robots.
 2. ``sim-to-real/``: **every** table of both studies played greedily for 10 games on the
    kinematic model, on the robots under the referee's centre-distance rule (calibrated and
    uncalibrated drive) and on the robots under the touch rule; the NE invader on the same
@@ -11,8 +13,8 @@ Stages (each writes into its own sub-directory of ``out``):
 3. ``online-*/``: replicate online sessions (paper 7.2, Figs. 18-21), 5 per setup: from a zero
    table with the paper's schedule vs both guards on the robots and on the model, under the
    touch rule (3 each), and fine-tuned from the median run's table on the robots.
-4. ``report.md`` (every table and figure, and which paper figures the simulation reproduces)
-   and ``report.json``.
+4. ``report.md`` (every table and figure, the learning curves of every preset, and which
+   paper figures the simulation reproduces) and ``report.json``.
 
 Stages 2 and 3 share one pool of worker processes (:mod:`learning.pool`), longest tasks
 first. An interrupted reproduction continues where it stopped: the studies rewrite the same numbers,
@@ -23,6 +25,7 @@ checkpoints. ``quick`` shrinks every stage.
 from __future__ import annotations
 
 import math
+import os
 import sys
 import time
 from collections.abc import Callable
@@ -196,6 +199,7 @@ def _reproduce(
             s = studies[guard]
             say(f"      final test payoff {s['mean']:.3f} +- {s['std']:.3f} sd, {_took(t)}")
         report["studies"] = studies
+        report["learners"] = _train_learners(out, budget, seed, workers, say)
         report.update(_evaluate_and_learn(out, budget, seed, studies, workers, executor, say))
         say("[4/4] writing report.md and report.json")
         report["headline"] = headline(report)
@@ -203,8 +207,47 @@ def _reproduce(
         report["wall_s"] = time.perf_counter() - started
         atomic.write_json(out / "report.json", report)
         plot_online_comparison(out / "online-comparison.png", report)
+        plot_learning_curves(out / "learning-curves.png", out)
         atomic.write_text(out / "report.md", render_markdown(report))
     return report
+
+
+VARIANTS = ("tuned-fql", "improved")
+"""The presets trained beside the paper's, on the model, for the learners' rows and figure."""
+
+
+def _train_learners(
+    out: Path,
+    budget: Budget,
+    seed: int,
+    workers: int | None,
+    say: Callable[[str], None],
+) -> dict[str, Any]:
+    """Every other shipped preset trained vs both guards; the ``improved`` median on the robots."""
+    from learning.experiments.evaluate import evaluate_table
+
+    learners: dict[str, Any] = {}
+    for name in VARIANTS:
+        for guard in ("optimal", "irrational"):
+            t = time.perf_counter()
+            config = preset(name, guard=guard, runs=budget.runs, epochs=budget.epochs, seed=seed)
+            directory = out / f"train-{guard}-{name}"
+            prepare_training_dir(directory, config, force=False)
+            result = run_training(config, workers=workers)
+            summary = write_training(result, directory)
+            if name == "improved":
+                # The median table on the robots (centre rule), as the sim-to-real stage does.
+                played = evaluate_table(
+                    result.median_table(), guard, "physics", budget.eval_games, seed,
+                    workers=workers or os.cpu_count() or 1,
+                )  # fmt: skip
+                summary["robots_median"] = played.summary()
+            learners[f"{name}-{guard}"] = summary
+            say(
+                f"      {name} ({config.label}) vs the {guard} guard: final test payoff "
+                f"{summary['mean']:.3f} +- {summary['std']:.3f} sd, {_took(t)}"
+            )
+    return learners
 
 
 def _took(start: float) -> str:
@@ -483,8 +526,42 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             "-",
         )
     )
+    rows.extend(_learner_rows(report))
     cols = ("result", "paper", "model", "robots", "robots, touch rule")
     return [dict(zip(cols, row, strict=True)) for row in rows]
+
+
+def _learner_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
+    """The other presets' rows: the best FQL schedule and the actor-critic (``improved``)."""
+    learners = report["learners"]
+    tuned, ac, aci = (
+        learners[k] for k in ("tuned-fql-optimal", "improved-optimal", "improved-irrational")
+    )
+    robots, robots_i = ac["robots_median"], aci["robots_median"]
+    reach = ac["reach_test"]
+    return [
+        (
+            f"tuned-fql preset vs optimal guard, {tuned['runs']} trained tables",
+            "-",
+            _ci(mean_interval(tuned["final_payoffs"])),
+            "-",
+            "-",
+        ),
+        (
+            f"actor-critic (improved) vs optimal guard, {ac['runs']} trained tables",
+            "(not in the paper)",
+            _ci(mean_interval(ac["final_payoffs"])),
+            f"median table: {_pm(robots['mean'], robots['std'])}",
+            "-",
+        ),
+        (
+            "actor-critic: reach test from (7, 7); vs irrational guard",
+            "-",
+            f"{reach['reached']} / {reach['of']}; {aci['runs_reaching']} / {aci['runs']} reach",
+            f"median table: {robots_i['reached']} / {robots_i['games']} reached",
+            "-",
+        ),
+    ]
 
 
 def checks(report: dict[str, Any]) -> list[dict[str, Any]]:
@@ -557,6 +634,8 @@ def render_markdown(report: dict[str, Any]) -> str:
         ),
         "",
         "![online learning, every world](online-comparison.png)",
+        "",
+        "![learning curves of every preset](learning-curves.png)",
         "",
         "## Kinematic training (paper 6)",
         "",
@@ -645,6 +724,29 @@ def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
         ax.set_ylim(0.0, 1.15 * top)
         title = f"online learning vs the {guard} guard"
         finish_axes(ax, "game", "payoff [units]", title, rim=True)
+    fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
+    save_figure(fig, path)
+
+
+def plot_learning_curves(path: Path, out: Path) -> None:
+    """Test payoff per epoch of every shipped preset vs each guard (mean and +-1 std band)."""
+    import csv
+
+    colours = {"paper": "tab:red", "tuned-fql": "tab:blue", "improved": "tab:green"}
+    fig = new_figure(12.0, 4.6)
+    for i, guard in enumerate(("optimal", "irrational"), start=1):
+        ax = fig.add_subplot(1, 2, i)
+        for name, colour in colours.items():
+            suffix = "" if name == "paper" else f"-{name}"
+            with open(out / f"train-{guard}{suffix}" / "test_payoffs.csv", newline="") as fh:
+                rows = list(csv.DictReader(fh))
+            runs = max(int(r["run"]) for r in rows) + 1
+            curves = np.array([float(r["payoff"]) for r in rows]).reshape(runs, -1)
+            mean, std = curves.mean(axis=0), curves.std(axis=0)
+            epochs = np.arange(1, curves.shape[1] + 1)
+            ax.fill_between(epochs, mean - std, mean + std, color=colour, alpha=0.15)
+            ax.plot(epochs, mean, color=colour, lw=1.4, label=f"{name} (final {mean[-1]:.3f})")
+        finish_axes(ax, "epoch", "test payoff [units]", f"training vs the {guard} guard", rim=True)
     fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
     save_figure(fig, path)
 

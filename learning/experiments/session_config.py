@@ -19,7 +19,7 @@ import numpy as np
 
 from learning.experiments.checkpoint import file_sha256
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
-from learning.qtable import QTable, QTableError, load_qtable
+from learning.qtable import QTable, QTableError, load_qtable, require_fql
 from sim.backends import BACKENDS
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.limits import MAX_GAMES, MAX_SEED
@@ -222,7 +222,7 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> QTable:
     if path is None:
         raise ConfigError("qtable_init: the session starts from a zero table")
     try:
-        table = load_qtable(path)
+        table = require_fql(load_qtable(path), str(path), "an online session")
     except QTableError as err:
         raise ConfigError(f"qtable_init: {err}") from None
     if table.defuzz != config.fql.defuzz:

@@ -617,13 +617,14 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
         raise ConfigError("give either qtable (a file) or train (settings), not both")
     if "qtable" in data:
         from learning.experiments.checkpoint import file_sha256
-        from learning.qtable import load_qtable
+        from learning.qtable import load_qtable, require_fql
 
         value = data["qtable"]
         if not isinstance(value, str) or not value:
             raise ConfigError(f"qtable: must be a file path, got {value!r}")
         path = Path(value) if Path(value).is_absolute() else root / value
-        load_qtable(path)  # refuses a missing or malformed file, naming it
+        # Refuses a missing or malformed file, naming it; the cells play FQL tables.
+        require_fql(load_qtable(path), f"qtable: {path}", "a study")
         return str(path.resolve()), file_sha256(path), None
     if "train" not in data:
         return None, None, None
@@ -631,6 +632,11 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
     if train["guard"] is not None:
         check_choice("train.guard", train["guard"], GUARDS)
     check_choice("train.preset", train["preset"], PRESETS)
+    if PRESETS[train["preset"]]().learner != "fql":
+        raise ConfigError(
+            f"train.preset: {train['preset']!r} trains the actor-critic; a study's cells play "
+            "FQL tables only (paper or tuned-fql)"
+        )
     for key, high in (("runs", MAX_RUNS), ("epochs", MAX_EPOCHS), ("seed", MAX_SEED)):
         error = _integer(0 if key == "seed" else 1, high)(train[key])
         if error:

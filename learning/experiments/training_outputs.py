@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from learning.qtable import QTable, save_qtable
+from learning.qtable import save_qtable
 from learning.training import TrainingConfig, TrainingResult
 from sim import atomic
 from sim.config import GameConfig
@@ -130,11 +130,11 @@ def write_training(
             "guard": cfg.guard,
             "final_test_payoff": float(sim.test_payoffs[-1]),
         }
-        save_qtable(path, QTable(sim.q, defuzz=cfg.fql.defuzz, meta=meta))
+        save_qtable(path, cfg.table(sim, meta))
         qtables.append(str(path))
     _write_curves(result, out / "test_payoffs.csv")
     sim0 = result.simulations[0]
-    label = f"FQL invader vs {cfg.guard} guard, run 00"
+    label = f"{cfg.label} invader vs {cfg.guard} guard, run 00"
     plot_game(sim0.first_test, game, out / "first_test_epoch.png", title=f"{label}, epoch 1")
     plot_game(
         sim0.final_test, game, out / "final_test_epoch.png", title=f"{label}, epoch {cfg.epochs}"
@@ -168,19 +168,21 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     from sim.plotting import new_figure, save_figure
 
     curves = result.curves
+    cfg = result.config
     epochs = np.arange(1, curves.shape[1] + 1)
     mean, std = curves.mean(axis=0), curves.std(axis=0)
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
     ax.fill_between(epochs, mean - std, mean + std, color="tab:red", alpha=0.2, label="+-1 std")
-    ax.plot(epochs, mean, color="tab:red", lw=1.5, label=f"FQL invader, mean of {len(curves)}")
+    ax.plot(
+        epochs, mean, color="tab:red", lw=1.5, label=f"{cfg.label} invader, mean of {len(curves)}"
+    )
     ax.axhline(
         result.ne_payoff, color="k", ls="--", lw=1.2, label=f"NE invader ({result.ne_payoff:.3f})"
     )
     ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
-    cfg = result.config
     ax.set_title(
-        f"Test payoff vs {cfg.guard} guard ({cfg.preset} preset, {cfg.fql.defuzz}); "
+        f"Test payoff vs {cfg.guard} guard ({cfg.preset} preset, {_settings(cfg)}); "
         f"final {curves[:, -1].mean():.3f} +- {curves[:, -1].std():.3f}"
     )
     ax.set_xlabel("epoch")
@@ -189,3 +191,8 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     ax.grid(True, alpha=0.3)
     ax.legend(fontsize=8)
     save_figure(fig, path)
+
+
+def _settings(cfg: TrainingConfig) -> str:
+    """The learner's distinguishing setting for titles: FQL's defuzzification, else its name."""
+    return cfg.fql.defuzz if cfg.learner == "fql" else cfg.label

@@ -140,6 +140,8 @@ def store_simulation(out: Path, sim: SimulationResult) -> None:
         "q": sim.q,
         "steps": np.array(sim.steps),
     }
+    if sim.critic is not None:
+        arrays["critic"] = sim.critic
     for name in _RECORDS:
         rec: GameRecord = getattr(sim, name)
         arrays[f"{name}_trajectory"] = rec.trajectory
@@ -167,7 +169,15 @@ def load_simulations(out: Path, config: TrainingConfig) -> dict[int, SimulationR
             )
         if int(a["index"]) != i or a["test_payoffs"].shape != (config.epochs,):
             raise ConfigError(f"out: {path} does not belong to this training run")
+        if ("critic" in a) != (config.learner == "facl"):
+            raise ConfigError(f"out: {path} was made by another learner than {config.learner}")
         sims[i] = SimulationResult(
-            i, a["test_payoffs"], a["test_outcomes"], a["q"], **records, steps=int(a["steps"])
+            i,
+            a["test_payoffs"],
+            a["test_outcomes"],
+            a["q"],
+            **records,
+            steps=int(a["steps"]),
+            critic=a.get("critic"),
         )
     return sims

@@ -1,0 +1,194 @@
+"""The fuzzy actor-critic: its pieces, compiled-vs-plain identity, training, table files."""
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from learning.facl import (
+    ACInvader,
+    FACLConfig,
+    heading_memberships,
+)
+from learning.fuzzy import default_rule_base
+from learning.kernel import CompiledACGames
+from learning.qtable import ACTable, QTableError, load_qtable, save_qtable
+from learning.training import TrainingConfig, preset, reach_test, run_simulation, run_training
+from sim.backend import KinematicBackend
+from sim.config import GameConfig
+from sim.game import play_game
+from sim.policies import GUARDS, Guard, Pose
+from sim.validate import ConfigError
+
+C = GameConfig()
+RB = default_rule_base()
+FACL = TrainingConfig(guard="optimal", runs=2, epochs=15, seed=3, learner="facl")
+
+
+@pytest.mark.parametrize("phi", [0.0, 0.3, math.pi, -2.0, 7.0, 2 * math.pi - 1e-12])
+def test_heading_memberships_are_a_circular_partition(phi):
+    hidx, hw = np.zeros(2, dtype=np.int64), np.zeros(2)
+    m = heading_memberships(phi, 8, hidx, hw)
+    assert m == 2 and hw.sum() == pytest.approx(1.0) and np.all(hw >= 0)
+    # The weighted centre points along phi (the two sets bracket it).
+    centres = hidx * 2 * math.pi / 8
+    s, c = np.sum(hw * np.sin(centres)), np.sum(hw * np.cos(centres))
+    assert abs(math.remainder(math.atan2(s, c) - phi, 2 * math.pi)) < math.pi / 8 + 1e-9
+    assert heading_memberships(phi, 1, hidx, hw) == 1 and hw[0] == 1.0
+
+
+def test_the_initial_actor_heads_for_the_territory():
+    actor, critic = FACLConfig().new_tables(RB)
+    assert critic.shape == (225, 8) and not critic.any()
+    # Each rule's heading is its angle set's centre: the line of sight to the territory.
+    assert np.array_equal(actor.reshape(9, 25)[:, 0], RB.theta_centres)
+    assert not FACLConfig(init="zero").new_tables(RB)[0].any()
+
+
+@pytest.mark.parametrize("guard", sorted(GUARDS))
+@pytest.mark.parametrize("compiled_steps", [False, True])
+def test_a_learning_game_is_identical_compiled_and_plain(guard, compiled_steps):
+    cfg = FACLConfig()
+    f = cfg.factors(0)
+    i0, g0 = Pose(8.0, 10.0, 0.3), Pose(3.0, 24.0, 0.0)
+    fast_tables = cfg.new_tables(RB)
+    fast = CompiledACGames(cfg.heading_sets, C).play(
+        GUARDS[guard], i0, g0, *fast_tables, f, np.random.default_rng(7), record=True
+    )[3]
+    plain_tables = cfg.new_tables(RB)
+    invader = ACInvader(*plain_tables, RB, f, C, np.random.default_rng(7), compiled=compiled_steps)
+    plain = play_game(KinematicBackend(C), invader, Guard(C, guard), i0, g0)
+    assert fast == plain and fast.payoff == plain.payoff
+    for a, b in zip(fast_tables, plain_tables, strict=True):
+        assert np.array_equal(a, b)
+    assert fast_tables[1].any()  # the critic learned
+
+
+def test_decisions_are_held_for_hold_steps():
+    cfg = FACLConfig(hold=50)
+    rec = CompiledACGames(cfg.heading_sets, C).play(
+        GUARDS["optimal"], Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0), *cfg.new_tables(RB),
+        cfg.factors(0), np.random.default_rng(1), record=True,
+    )[3]  # fmt: skip
+    # While the held heading is being turned to, the turn rate only changes sign or stops:
+    # a new heading can appear only on a decision step (every 50th).
+    w = rec.trajectory[:-1, 6]
+    changes = np.flatnonzero(np.diff(np.sign(w)) != 0) + 1
+    assert rec.steps > 100 and changes.size > 0
+    starts = [k for k in changes if w[k] != 0.0 and w[k - 1] == 0.0]
+    assert all(k % 50 == 0 for k in starts)
+
+
+def test_a_short_training_is_identical_compiled_and_plain():
+    seed = np.random.SeedSequence(3)
+    fast = run_simulation(FACL, 0, seed, engine="compiled")
+    plain = run_simulation(FACL, 0, seed, engine="plain")
+    assert np.array_equal(fast.test_payoffs, plain.test_payoffs)
+    assert np.array_equal(fast.q, plain.q) and np.array_equal(fast.critic, plain.critic)
+    assert fast.final_test == plain.final_test and fast.steps == plain.steps
+
+
+def test_golden_training_run():
+    # Pinned numbers: a change to the learner, its defaults or the game shows up here.
+    result = run_training(FACL, workers=2)
+    assert result.final_payoffs.tolist() == pytest.approx(GOLDEN_FINALS, abs=1e-12)
+    assert result.simulations[0].steps == GOLDEN_STEPS
+
+
+GOLDEN_FINALS = [4.4905159421975505, 4.4531854997833555]
+GOLDEN_STEPS = 29322
+
+
+def test_training_is_worker_independent_and_seeded():
+    a = run_training(FACL, workers=1)
+    b = run_training(FACL, workers=2)
+    assert np.array_equal(a.curves, b.curves)
+    assert not np.array_equal(a.simulations[0].q, a.simulations[1].q)
+
+
+def test_the_improved_preset_is_the_actor_critic():
+    cfg = preset("improved", guard="optimal")
+    assert cfg.learner == "facl" and cfg.facl == FACLConfig()
+    assert preset("paper", guard="optimal").learner == "fql"
+    assert TrainingConfig.from_dict(cfg.to_dict()) == cfg
+
+
+@pytest.mark.parametrize(
+    "field, value",
+    [("hold", 0), ("lam", 1.5), ("gamma", -0.1), ("heading_sets", 0), ("init", "up")],
+)
+def test_bad_settings_are_refused(field, value):
+    with pytest.raises(ConfigError, match=field):
+        FACLConfig(**{field: value})
+
+
+def _trained_table(tmp_path):
+    result = run_training(FACL, workers=1)
+    path = tmp_path / "ac.npz"
+    save_qtable(path, result.config.table(result.simulations[0], {"run": 0}))
+    return result, path
+
+
+def test_a_table_file_replays_its_training_payoff(tmp_path, run_cli):
+    result, path = _trained_table(tmp_path)
+    table = load_qtable(path)
+    assert isinstance(table, ACTable) and table.meta["run"] == 0
+    assert np.array_equal(table.actor, result.simulations[0].q)
+    code, out, err = run_cli(["play", "--invader", "fql", "--qtable", path, "--json",
+                              "--out", tmp_path / "play"])  # fmt: skip
+    assert code == 0, err
+    assert json.loads(out)["payoff"] == result.final_payoffs[0]
+    assert reach_test(table) == result.reach_payoffs[0]
+
+
+def _rewrite_meta(src, dst, **changes):
+    with np.load(src) as data:
+        arrays = {k: data[k] for k in data.files}
+    meta = json.loads(str(arrays["meta"]))
+    meta.update(changes)
+    arrays["meta"] = np.array(json.dumps(meta))
+    np.savez(dst, **arrays)
+
+
+@pytest.mark.parametrize(
+    "changes, phrase",
+    [
+        ({"learner": "sarsa"}, "learner 'sarsa' is unknown"),
+        ({"learner_version": 9}, "facl version 9 is not supported"),
+        ({"facl": {"hold": 5}}, "metadata facl"),
+        ({"facl": {"schedule": {}, "heading_sets": 4}}, "heading sets need"),
+    ],
+)
+def test_a_table_of_an_unknown_learner_or_version_is_refused(tmp_path, changes, phrase):
+    _, path = _trained_table(tmp_path)
+    bad = tmp_path / "bad.npz"
+    _rewrite_meta(path, bad, **changes)
+    with pytest.raises(QTableError, match=phrase):
+        load_qtable(bad)
+
+
+def test_train_cli_with_the_learner_option(run_cli, tmp_path):
+    out = tmp_path / "t"
+    args = ["train", "--guard", "optimal", "--learner", "facl", "--runs", "2", "--epochs", "5"]
+    code, stdout, err = run_cli([*args, "--out", out, "--json"])
+    assert code == 0, err
+    summary = json.loads(stdout)
+    assert summary["learner"] == "facl" and summary["preset"] == "paper"
+    assert isinstance(load_qtable(out / "run-01" / "qtable.npz"), ACTable)
+    code, _, err = run_cli([*args, "--alpha-decay", "0.9", "--out", tmp_path / "u"])
+    assert code == 2 and "--alpha-decay: only for the fql learner" in err
+
+
+def test_online_sessions_and_studies_say_they_take_fql_tables(tmp_path, run_cli):
+    _, path = _trained_table(tmp_path)
+    args = ["online", "--guard", "optimal", "--games", "2", "--qtable-init", path]
+    code, _, err = run_cli([*args, "--out", tmp_path / "o"])
+    assert code == 2 and "made by the actor-critic" in err and err.count("\n") == 1
+    study = tmp_path / "s.toml"
+    study.write_text(
+        f'name = "s"\nqtable = "{path}"\n[base]\nbackend = "kinematic"\n'
+        'guard = "optimal"\n[measure]\nfrozen = { games = 2 }\n'
+    )
+    code, _, err = run_cli(["study", study, "--out", tmp_path / "so"])
+    assert code == 2 and "made by the actor-critic" in err, err
