@@ -7,7 +7,7 @@ to ~0 within 50 epochs the Q-values end up ranking headings by their *immediate*
 ``K u_T + J u_away`` (unit vectors to the territory and away from the guard). This script
 plays that fixed blend policy against the optimal guard for a range of ``K / J`` and prints
 the payoffs beside the NE benchmark: the paper's K/J = 2 gives about the paper's FQL payoff,
-and K/J = 3 comes within 0.1 of NE, which is what the ``improved`` preset uses.
+and K/J = 3 comes within 0.1 of NE, which is what the ``tuned-fql`` preset uses.
 
     python scripts/myopic_blend.py
 """

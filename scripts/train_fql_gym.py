@@ -171,7 +171,8 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=400)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--guard", choices=("optimal", "irrational"), default="optimal")
-    parser.add_argument("--preset", choices=("paper", "improved"), default="paper")
+    # The FQL presets: this script trains the paper's learner through the environment.
+    parser.add_argument("--preset", choices=("paper", "tuned-fql"), default="paper")
     parser.add_argument("--run-index", type=int, default=0, help="simulation index in the study")
     parser.add_argument("--compare", action="store_true", help="also run the native loop")
     args = parser.parse_args()

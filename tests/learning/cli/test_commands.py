@@ -149,7 +149,8 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(tiny, online_optimal=3, online_irrational=2)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 12 and report["quick"]
+    assert len(report["headline"]) == 15 and report["quick"]
+    assert report["headline"][13]["result"].startswith("actor-critic (improved)")
     assert [c["holds"] in (True, False) for c in report["checks"]] == [True] * 7
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| result | paper | model | robots | robots, touch rule |" in text
@@ -157,6 +158,8 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     for name in ("robots-optimal", "model-irrational", "touch-optimal", "finetune-optimal"):
         assert (tmp_path / "r" / f"online-{name}" / "summary.json").is_file()
     assert (tmp_path / "r" / "online-comparison.png").stat().st_size > 10_000
+    assert (tmp_path / "r" / "learning-curves.png").stat().st_size > 10_000
+    assert (tmp_path / "r" / "train-irrational-improved" / "summary.json").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
     assert again["headline"] == report["headline"]
