@@ -277,8 +277,29 @@ class CompiledACGames:
         self._no_trajectory = np.zeros((0, len(TRAJECTORY_COLUMNS)))
         self._trajectory = np.zeros((self._p.max_steps + 1, len(TRAJECTORY_COLUMNS)))
 
-    def play(self, guard, invader_start, guard_start, actor, critic, factors, rng, record=False):
-        """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``."""
+    def play(
+        self,
+        guard: int,
+        invader_start: Pose,
+        guard_start: Pose,
+        actor: np.ndarray,
+        critic: np.ndarray,
+        factors: ACFactors,
+        rng: np.random.Generator,
+        record: bool = False,
+    ) -> tuple[int, int, float, GameRecord | None]:
+        """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``.
+
+        ``guard`` is a policy code (:mod:`sim.policies`); ``actor`` and ``critic`` are updated
+        in place when ``factors`` has a step size.
+        """
+        # Compiled code does not check bounds: the traces must fit the critic exactly.
+        if actor.shape != (self.rule_base.n_rules,) or critic.size != self._ws.trace_v.size:
+            raise ValueError(
+                f"actor-critic tables: shapes {actor.shape}, {critic.shape} do not fit this "
+                f"player's {self.rule_base.n_rules} rules x "
+                f"{self._ws.trace_v.size // self.rule_base.n_rules} heading sets"
+            )
         code, steps, value = play_facl_compiled(
             self._p,
             int(guard),

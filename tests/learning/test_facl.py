@@ -192,3 +192,11 @@ def test_online_sessions_and_studies_say_they_take_fql_tables(tmp_path, run_cli)
     )
     code, _, err = run_cli(["study", study, "--out", tmp_path / "so"])
     assert code == 2 and "made by the actor-critic" in err, err
+
+
+def test_the_compiled_player_refuses_tables_that_do_not_fit_its_workspace():
+    games = CompiledACGames(8, C)
+    actor, critic = FACLConfig(heading_sets=4).new_tables(RB)
+    with pytest.raises(ValueError, match="do not fit"):
+        games.play(0, Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0), actor, critic,
+                   FACLConfig().greedy(), np.random.default_rng(0))  # fmt: skip
