@@ -86,13 +86,9 @@ def play_game_kernel(
             n, desired, q_taken = fql_act(q, rb, f, ix, iy, gx, gy, p, ws, fired)
         else:
             desired = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
-        w_i = steer(desired, iphi, p.max_turn_rate, p.dt)
-        w_g = steer(guard_heading(guard_kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
-        if record:
-            trajectory[steps, 6] = w_i
-            trajectory[steps, 7] = w_g
-        nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
-        ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
+        nix, niy, niphi, ngx, ngy, ngphi = _move_players(
+            p, guard_kind, desired, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
+        )
         steps += 1
         code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         if learning:
@@ -105,6 +101,36 @@ def play_game_kernel(
         if record:
             _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
+
+
+@register_jitable
+def _move_players(
+    p: KernelParams,
+    guard_kind: int,
+    desired: float,
+    ix: float,
+    iy: float,
+    iphi: float,
+    gx: float,
+    gy: float,
+    gphi: float,
+    trajectory: np.ndarray,
+    step: int,
+    record: bool,
+) -> tuple[float, float, float, float, float, float]:
+    """Steer the invader to ``desired`` [rad] and the guard by its policy; one Euler step each.
+
+    Records both turn rates in row ``step`` when ``record``; returns the new poses
+    ``(ix, iy, iphi, gx, gy, gphi)`` [units, rad]. Every game loop moves the players this way.
+    """
+    w_i = steer(desired, iphi, p.max_turn_rate, p.dt)
+    w_g = steer(guard_heading(guard_kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
+    if record:
+        trajectory[step, 6] = w_i
+        trajectory[step, 7] = w_g
+    nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
+    ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
+    return nix, niy, niphi, ngx, ngy, ngphi
 
 
 @register_jitable
@@ -243,13 +269,9 @@ def play_facl_kernel(
     while code == RUNNING:
         if steps % f.hold == 0:
             desired = decide(actor, critic, rb, f, ix, iy, iphi, gx, gy, p, ws, rng, learning)
-        w_i = steer(desired, iphi, p.max_turn_rate, p.dt)
-        w_g = steer(guard_heading(guard_kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
-        if record:
-            trajectory[steps, 6] = w_i
-            trajectory[steps, 7] = w_g
-        nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
-        ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
+        nix, niy, niphi, ngx, ngy, ngphi = _move_players(
+            p, guard_kind, desired, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
+        )
         steps += 1
         code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         if learning:

@@ -200,11 +200,6 @@ class SimulationResult:
     critic: np.ndarray | None = None
     """The actor-critic's final critic (None for FQL)."""
 
-    @property
-    def tables(self) -> tuple[np.ndarray, ...]:
-        """``(q,)`` or ``(actor, critic)``."""
-        return (self.q,) if self.critic is None else (self.q, self.critic)
-
 
 @dataclass
 class TrainingResult:
