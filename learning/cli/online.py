@@ -11,8 +11,9 @@ from learning.cli import common
 NAME = "online"
 HELP = "learn online across successive games on the robots (paper 7.2)"
 DESCRIPTION = (
-    "A session of successive games in which the FQL invader learns during "
-    "play and keeps its Q-table from game to game, every game from invader (5, 5) vs "
+    "A session of successive games in which the invader (the paper's FQL, or with --preset "
+    "improved the actor-critic) learns during play and keeps its table from game to game, "
+    "every game from invader (5, 5) vs "
     "guard (5, 25) with lab-like start jitter. Logs games.csv as it goes, keeps the "
     "current table in qtable.npz and checkpoints after every game; --resume continues an "
     "interrupted session exactly."
@@ -24,10 +25,17 @@ def add(p: argparse.ArgumentParser) -> None:
     common.add_guard(p)
     p.add_argument("--games", type=common.positive_int, default=100, help="games (default: 100)")
     p.add_argument(
+        "--preset",
+        choices=["paper", "improved"],
+        help="the learner: paper, the paper's FQL and eq. (13) per game; improved, the "
+        "actor-critic with its online schedule (default: paper, or the --qtable-init "
+        "table's learner)",
+    )
+    p.add_argument(
         "--qtable-init",
         type=Path,
         metavar="F",
-        help="start from this Q-table (warm start) instead of a zero table",
+        help="start from this table (warm start, either learner's) instead of a fresh one",
     )
     p.add_argument(
         "--reference-qtable",
@@ -67,11 +75,16 @@ def add(p: argparse.ArgumentParser) -> None:
 
 def session_from_args(args: argparse.Namespace):
     """The :class:`learning.experiments.online.SessionConfig` the online arguments describe."""
-    from learning.experiments.session_config import SessionConfig
+    from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 
     physics = common.physics_params_from_args(args)
     init, digest = _warm_start(args)
-    schedule = args.schedule or ("finetune" if init else "paper")
+    preset = args.preset or ("improved" if init and _table_learner(init) == "facl" else "paper")
+    learner = ONLINE_PRESETS[preset]
+    fql = learner["learner"] == "fql"
+    if not fql and args.schedule is not None:
+        raise common.UsageError("--schedule: only for the paper (FQL) learner")
+    schedule = args.schedule or ("finetune" if init and fql else "paper")
     if schedule == "finetune" and init is None:
         raise common.UsageError(
             "--schedule: finetune refines a trained table; give --qtable-init FILE"
@@ -85,7 +98,14 @@ def session_from_args(args: argparse.Namespace):
         qtable_init=init,
         qtable_init_sha256=digest,
         physics=physics,
+        **learner,
     )
+
+
+def _table_learner(path: str) -> str:
+    from learning.qtable import load_qtable
+
+    return load_qtable(path).learner
 
 
 def _out(args: argparse.Namespace) -> Path:
@@ -190,8 +210,14 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
 def _online_line(summary: dict, config) -> str:
     return (
         f"online session vs the {config.guard} guard on the {config.backend} backend, "
-        f"{summary['games_played']} games ({config.schedule} schedule): last "
+        f"{summary['games_played']} games ({_learner_words(config)}): last "
         f"{summary['last_n']} payoffs "
         f"{summary['last_mean']:.3f} +- {summary['last_std']:.3f} (NE {summary['ne_payoff']:.3f}); "
         f"reached {summary['reached']}, {summary['reached_streak_at_end']} in a row at the end"
     )
+
+
+def _learner_words(config) -> str:
+    if config.learner == "fql":
+        return f"FQL, {config.schedule} schedule"
+    return "actor-critic, its online schedule"

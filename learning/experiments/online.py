@@ -66,9 +66,10 @@ from learning.experiments.online_outputs import (
     write_views,
 )
 from learning.experiments.session_config import SessionConfig, load_init_table
+from learning.facl import ACFactors, ACInvader
 from learning.fql import FQLInvader, StepFactors
 from learning.fuzzy import default_rule_base
-from learning.qtable import QTable
+from learning.qtable import QTable, Table
 from learning.training import ne_benchmark
 from sim import atomic
 from sim.backend import Backend
@@ -105,10 +106,16 @@ class _State:
     wall_s: float
     q_init: np.ndarray | None = None
     """The table a warm start began from (the fine-tuning fall-back puts it back)."""
+    critic: np.ndarray | None = None
+    """The actor-critic's critic (``q`` is then its actor); None for FQL."""
 
     @property
     def done(self) -> int:
         return len(self.log)
+
+    def tables(self) -> tuple[np.ndarray, ...]:
+        """``(q,)`` or ``(actor, critic)``: what the invader learns."""
+        return (self.q,) if self.critic is None else (self.q, self.critic)
 
 
 @dataclass
@@ -117,7 +124,7 @@ class SessionResult:
 
     config: SessionConfig
     q: np.ndarray
-    """The current Q-table ``(rules, actions)``."""
+    """The current Q-table ``(rules, actions)``, or the actor-critic's actor ``(rules,)``."""
     log: list[dict[str, Any]]
     """One row per game, the columns of ``games.csv``."""
     last_game: GameRecord | None
@@ -126,6 +133,8 @@ class SessionResult:
     """The contents of ``summary.json``."""
     out: Path
     """The session directory."""
+    critic: np.ndarray | None = None
+    """The actor-critic's current critic (None for FQL)."""
 
     @property
     def payoffs(self) -> np.ndarray:
@@ -185,13 +194,13 @@ def run_session(
             config.guard, config.invader_start[:2], config.guard_start[:2], config.game
         )
         views = {"ne_payoff": ne, "reference_level": reference_level}
-        summary = write_views(out, config, state.q, state.log, state.wall_s, **views)
+        summary = write_views(out, config, state.tables(), state.log, state.wall_s, **views)
         if progress is not None:
             progress(state.done, config.games, _running(state.log))
         if state.done < config.games:
             summary = _play(config, out, state, progress, views, world or session_backend)
         write_figures(out, config, state.log, state.last_game, **views)
-    return SessionResult(config, state.q, state.log, state.last_game, summary, out)
+    return SessionResult(config, state.q, state.log, state.last_game, summary, out, state.critic)
 
 
 def _play(
@@ -215,15 +224,20 @@ def _play(
             if phase == "frozen" and state.log[-1]["phase"] == "learn":  # (not after a probe)
                 # The fall-back: the table as given.
                 state.q[:] = state.q_init if state.q_init is not None else load_init_table(config).q
-            # The invader updates state.q in place as it plays (eq. 9).
-            invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
+            # The invader updates state.q (and the critic) in place as it plays.
+            if state.critic is None:
+                invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
+            else:
+                invader = ACInvader(
+                    state.q, state.critic, rb, factors, config.game, state.invader_rng
+                )
             record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
             now = time.perf_counter()
             state.log.append(_log_row(k, config.epoch(k), factors, phase, record, now - start))
             state.last_game = record
             state.wall_s = earlier_runs + (now - run_start)
             _checkpoint(out, config, state)  # the commit point of game k
-            summary = write_views(out, config, state.q, state.log, state.wall_s, **views)
+            summary = write_views(out, config, state.tables(), state.log, state.wall_s, **views)
             if progress is not None:
                 progress(state.done, config.games, _running(state.log))
     finally:
@@ -232,9 +246,14 @@ def _play(
 
 
 def _log_row(
-    k: int, epoch: int, f: StepFactors, phase: str, rec: GameRecord, wall: float
+    k: int, epoch: int, f: StepFactors | ACFactors, phase: str, rec: GameRecord, wall: float
 ) -> dict[str, Any]:
     start = rec.trajectory[0]
+    # The learner's own factors under its own names (games.csv has the columns of both).
+    if isinstance(f, ACFactors):
+        factors = {"actor_rate": f.actor_rate, "critic_rate": f.critic_rate, "sigma": f.sigma}
+    else:
+        factors = {"alpha": f.alpha, "gamma": f.gamma, "epsilon": f.epsilon}
     return {
         "game": k + 1,
         "payoff": float(rec.payoff),
@@ -244,9 +263,7 @@ def _log_row(
         "duration_s": round(rec.duration_s, 9),
         "steps": int(rec.steps),
         "epoch": epoch,
-        "alpha": float(f.alpha),
-        "gamma": float(f.gamma),
-        "epsilon": float(f.epsilon),
+        **{name: float(value) for name, value in factors.items()},
         # The jittered start poses actually played (true poses) [units, rad].
         "invader_x0": float(start[0]),
         "invader_y0": float(start[1]),
@@ -277,14 +294,24 @@ def _generators(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
 
 
 def _fresh(config: SessionConfig) -> _State:
-    if config.qtable_init is None:
-        rb = default_rule_base()
+    rb = default_rule_base()
+    critic = None
+    if config.learner == "facl":
+        if config.qtable_init is None:
+            q, critic = config.facl.new_tables(rb)
+        else:
+            table = load_init_table(config)
+            q, critic = (
+                np.array(a, dtype=np.float64, order="C") for a in (table.actor, table.critic)
+            )
+    elif config.qtable_init is None:
         q = np.zeros((rb.n_rules, rb.n_actions))
     else:
         q = np.array(load_init_table(config).q, dtype=np.float64, order="C")
     invader_rng, world_rng = _generators(config.seed)
-    q_init = None if config.qtable_init is None else q.copy()
-    return _State(q, invader_rng, world_rng, [], None, 0.0, q_init)
+    # Only FQL's fine-tuning falls back to the table it began from.
+    q_init = None if config.qtable_init is None or critic is not None else q.copy()
+    return _State(q, invader_rng, world_rng, [], None, 0.0, q_init, critic)
 
 
 def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
@@ -306,6 +333,8 @@ def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
     }
     trajectory = np.zeros((0, 8)) if last is None else last.trajectory
     arrays = {"q": state.q, "last_trajectory": trajectory}
+    if state.critic is not None:
+        arrays["critic"] = state.critic
     if state.q_init is not None:  # a warm start resumes without its file (moved, deleted)
         arrays["q_init"] = state.q_init
     save_checkpoint(out / CHECKPOINT, payload, arrays)
@@ -364,8 +393,15 @@ def _resume(config: SessionConfig, out: Path) -> _State:
     try:
         q = arrays["q"]
         rb = default_rule_base()
-        if q.dtype != np.float64 or q.shape != (rb.n_rules, rb.n_actions):
+        critic = arrays.get("critic")
+        if config.learner == "facl":
+            shapes = ((rb.n_rules,), (rb.n_rules, config.facl.heading_sets))
+        else:
+            shapes = ((rb.n_rules, rb.n_actions), None)
+        if q.dtype != np.float64 or q.shape != shapes[0]:
             raise ValueError(f"q has {q.dtype} shape {q.shape}")
+        if (None if critic is None else critic.shape) != shapes[1]:
+            raise ValueError(f"critic has shape {None if critic is None else critic.shape}")
         invader_rng = _restore_generator(payload["rng"]["invader"])
         world_rng = _restore_generator(payload["rng"]["world"])
         # Sessions logged before the schedules had phases learned in every game.
@@ -386,7 +422,11 @@ def _resume(config: SessionConfig, out: Path) -> _State:
     except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(f"resume: checkpoint in {out} is inconsistent ({err}), refused") from None
     q_init = arrays.get("q_init")
-    return _State(np.ascontiguousarray(q), invader_rng, world_rng, log, record, wall, q_init)
+    if critic is not None:
+        critic = np.ascontiguousarray(critic)
+    return _State(
+        np.ascontiguousarray(q), invader_rng, world_rng, log, record, wall, q_init, critic
+    )
 
 
 def _restore_generator(state: dict[str, Any]) -> np.random.Generator:
@@ -436,7 +476,7 @@ def _refuse_existing(out: Path) -> None:
 # -- evaluation of a fixed table (paper 7.1), for the reference level -------------------------
 
 
-def evaluate_qtable(table: QTable, config: SessionConfig, games: int = 10) -> np.ndarray:
+def evaluate_qtable(table: Table, config: SessionConfig, games: int = 10) -> np.ndarray:
     """Payoffs [units] of ``games`` greedy games of a fixed ``table`` on the session's setup.
 
     The paper's sim-to-real check (7.1: a sim-trained table on the robots, 10 games): same
@@ -445,7 +485,7 @@ def evaluate_qtable(table: QTable, config: SessionConfig, games: int = 10) -> np
     session's. The mean is the ``reference_level`` of :func:`run_session`.
     """
     check_int("games", games, 1, MAX_GAMES)
-    if table.defuzz != config.fql.defuzz:
+    if isinstance(table, QTable) and table.defuzz != config.fql.defuzz:
         raise ConfigError(
             f"table: trained with defuzz={table.defuzz!r}, the session uses {config.fql.defuzz!r}"
         )
@@ -454,7 +494,7 @@ def evaluate_qtable(table: QTable, config: SessionConfig, games: int = 10) -> np
 
 
 def evaluate_on_setup(
-    table: QTable,
+    table: Table,
     config: SessionConfig,
     games: int,
     seed: int | np.random.SeedSequence,

@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from learning.qtable import QTable, save_qtable
+from learning.qtable import ACTable, QTable, Table, save_qtable
 from sim import atomic
 from sim.plotting import finish_axes, new_figure, plot_game, save_figure
 from sim.record import GameRecord
@@ -64,10 +64,20 @@ GAME_COLUMNS = (
     "wall_s",
     "wall_end_utc",
 )
-"""Columns of ``games.csv``: game number (1-based), payoff [units], outcome, the schedule's
-phase (``learn``; fine-tuning also ``probe`` and ``frozen``), game time [s],
+"""Columns of ``games.csv`` of an FQL session: game number (1-based), payoff [units], outcome,
+the schedule's phase (``learn``; fine-tuning also ``probe`` and ``frozen``), game time [s],
 control steps, epoch ``j`` and factors of eq. (13), the jittered start poses [units, rad];
-``wall*`` columns are wall-clock figures and the only ones that differ between reruns."""
+``wall*`` columns are wall-clock figures and the only ones that differ between reruns. An
+actor-critic session has its own factors instead (:func:`game_columns`)."""
+_FACTORS = {"fql": ("alpha", "gamma", "epsilon"), "facl": ("actor_rate", "critic_rate", "sigma")}
+
+
+def game_columns(learner: str) -> tuple[str, ...]:
+    """The columns of ``games.csv`` for ``learner``: :data:`GAME_COLUMNS` with its factors."""
+    fql = _FACTORS["fql"]
+    at = GAME_COLUMNS.index(fql[0])
+    return (*GAME_COLUMNS[:at], *_FACTORS[learner], *GAME_COLUMNS[at + len(fql) :])
+
 
 LAST_N = 20
 """Games the final level is taken over (paper 7.2: last 20 games) [-]."""
@@ -85,14 +95,17 @@ def remove_stale_temp_files(out: Path) -> list[Path]:
 def write_views(
     out: Path,
     config: SessionConfig,
-    q: np.ndarray,
+    tables: tuple[np.ndarray, ...],
     log: list[dict[str, Any]],
     wall_s: float,
     ne_payoff: float,
     reference_level: float | None,
 ) -> dict[str, Any]:
-    """Rewrite ``games.csv``, ``qtable.npz`` and ``summary.json``; return the summary."""
-    atomic.write_text(out / GAMES_CSV, games_csv_text(log))
+    """Rewrite ``games.csv``, ``qtable.npz`` and ``summary.json``; return the summary.
+
+    ``tables`` is what the invader learns: ``(q,)``, or ``(actor, critic)`` for the actor-critic.
+    """
+    atomic.write_text(out / GAMES_CSV, games_csv_text(log, config.learner))
     meta = {
         "trained_by": "territory online",
         "session": config.to_dict(),
@@ -104,7 +117,12 @@ def write_views(
         "qtable_init_sha256": config.qtable_init_sha256,
         "last_payoff": log[-1]["payoff"] if log else None,
     }
-    save_qtable(out / QTABLE, QTable(q.copy(), defuzz=config.fql.defuzz, meta=meta))
+    if config.learner == "facl":
+        actor, critic = (a.copy() for a in tables)
+        table: Table = ACTable(actor, critic, config.facl, meta=meta)
+    else:
+        table = QTable(tables[0].copy(), defuzz=config.fql.defuzz, meta=meta)
+    save_qtable(out / QTABLE, table)
     summary = session_summary(config, log, wall_s, ne_payoff, reference_level)
     summary["files"] = {
         name: str(out / name)
@@ -114,9 +132,9 @@ def write_views(
     return summary
 
 
-def games_csv_text(log: list[dict[str, Any]]) -> str:
-    """The log as CSV: :data:`GAME_COLUMNS`, floats in shortest round-trip form (exact)."""
-    return rows_csv_text(log, GAME_COLUMNS)
+def games_csv_text(log: list[dict[str, Any]], learner: str = "fql") -> str:
+    """The log as CSV: :func:`game_columns`, floats in shortest round-trip form (exact)."""
+    return rows_csv_text(log, game_columns(learner))
 
 
 def rows_csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
@@ -267,7 +285,8 @@ def plot_payoff_per_game(
     payoffs = np.array([row["payoff"] for row in log])
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
-    ax.plot(games, payoffs, color="tab:red", lw=1.0, alpha=0.6, label="FQL invader, learning")
+    who = "FQL" if config.learner == "fql" else "actor-critic"
+    ax.plot(games, payoffs, color="tab:red", lw=1.0, alpha=0.6, label=f"{who} invader, learning")
     for outcome, colour in _OUTCOME_COLOURS.items():
         sel = np.array([row["outcome"] == outcome for row in log])
         if sel.any():

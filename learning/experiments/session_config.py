@@ -18,8 +18,10 @@ from typing import Any
 import numpy as np
 
 from learning.experiments.checkpoint import file_sha256
+from learning.facl import ACFactors, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
-from learning.qtable import QTable, QTableError, load_qtable, require_fql
+from learning.qtable import ACTable, QTableError, Table, load_qtable
+from learning.training import LEARNERS
 from sim.backends import BACKENDS
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.limits import MAX_GAMES, MAX_SEED
@@ -62,8 +64,12 @@ class SessionConfig:
     """Successive games in the session [-] (paper 7.2: 100 vs optimal, 50 vs irrational)."""
     seed: int = 0
     """Root of the ``SeedSequence`` the invader's and the world's generators are spawned from."""
+    learner: str = "fql"
+    """Which learner plays and learns: ``fql`` (the paper's) or ``facl`` (the actor-critic)."""
     fql: FQLConfig = field(default_factory=FQLConfig)
-    """The learner: schedule of eq. (13), reward weights, defuzzification."""
+    """The FQL learner: schedule of eq. (13), reward weights, defuzzification."""
+    facl: FACLConfig = field(default_factory=FACLConfig)
+    """The actor-critic's settings; its schedule decays per game (``learner="facl"``)."""
     first_epoch: int = 0
     """Epoch ``j`` of eq. (13) used for the first game [-]."""
     decay: bool = True
@@ -96,12 +102,16 @@ class SessionConfig:
         if not isinstance(self.decay, bool):
             raise ConfigError(f"decay: must be True or False, got {self.decay!r}")
         check_choice("schedule", self.schedule, ONLINE_SCHEDULES)
+        check_choice("learner", self.learner, LEARNERS)
+        if self.learner != "fql" and self.schedule != "paper":
+            raise ConfigError(f"schedule: {self.schedule} is for the fql learner; facl: paper")
         if self.schedule == "finetune" and self.qtable_init is None:
             raise ConfigError(
                 "schedule: finetune refines a trained table; give one to start from "
                 "(qtable_init, territory online --qtable-init FILE)"
             )
-        for name, kind in (("fql", FQLConfig), ("physics", PhysicsParams), ("game", GameConfig)):
+        kinds = (("fql", FQLConfig), ("facl", FACLConfig), ("physics", PhysicsParams))
+        for name, kind in (*kinds, ("game", GameConfig)):
             if not isinstance(getattr(self, name), kind):
                 raise ConfigError(f"{name}: must be a {kind.__name__}")
         starts = check_starts(self.game, self.invader_start, self.guard_start)
@@ -123,16 +133,18 @@ class SessionConfig:
         """Epoch ``j`` of eq. (13) for game ``k = 0, 1, ...`` of the session."""
         return self.first_epoch + k if self.decay else self.first_epoch
 
-    def factors(self, k: int) -> StepFactors:
+    def factors(self, k: int) -> StepFactors | ACFactors:
         """Learning factors of game ``k = 0, 1, ...`` when it learns.
 
         The :attr:`schedule` at :meth:`epoch`; :meth:`game_plan` says whether it learns.
         """
+        if self.learner == "facl":
+            return self.facl.factors(self.epoch(k))
         if self.schedule == "finetune":
             return replace(self.fql, schedule=FINETUNE).factors(self.epoch(k))
         return self.fql.factors(self.epoch(k))
 
-    def game_plan(self, k: int, payoffs: list[float]) -> tuple[StepFactors, str]:
+    def game_plan(self, k: int, payoffs: list[float]) -> tuple[StepFactors | ACFactors, str]:
         """Factors and phase of game ``k`` after games that scored ``payoffs`` [units].
 
         ``paper`` learns in every game; ``finetune`` follows :func:`finetune_phase` (its
@@ -159,6 +171,12 @@ class SessionConfig:
                 _no_unknown(LearningSchedule, fql["schedule"], "fql.schedule.")
                 fql["schedule"] = LearningSchedule(**fql["schedule"])
             d["fql"] = FQLConfig(**fql)
+            facl = dict(d.get("facl", {}))
+            _no_unknown(FACLConfig, facl, "facl.")
+            if "schedule" in facl:
+                _no_unknown(ACSchedule, facl["schedule"], "facl.schedule.")
+                facl["schedule"] = ACSchedule(**facl["schedule"])
+            d["facl"] = FACLConfig(**facl)
             if "physics" in d:
                 d["physics"] = PhysicsParams.from_dict(d["physics"])
             if "game" in d:
@@ -212,20 +230,45 @@ def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
     return "learn"
 
 
-def load_init_table(config: SessionConfig, check_digest: bool = True) -> QTable:
+ONLINE_AC_SCHEDULE = ACSchedule(sigma_decay=0.97)
+"""The actor-critic's online schedule: its training step sizes, exploration decaying 0.97 a
+game (a 100-game session explores about as much as its first 20 games; chosen over replicate
+sessions, README "Online learning")."""
+ONLINE_PRESETS: dict[str, dict[str, Any]] = {
+    "paper": {"learner": "fql"},
+    "improved": {"learner": "facl", "facl": FACLConfig(schedule=ONLINE_AC_SCHEDULE)},
+}
+"""Learners for a session: ``paper``, the paper's FQL with eq. (13) per game; ``improved``,
+the actor-critic with :data:`ONLINE_AC_SCHEDULE`."""
+
+
+def load_init_table(config: SessionConfig, check_digest: bool = True) -> Table:
     """Load and check the warm-start table of ``config`` (raises :class:`ConfigError`).
 
-    It must fit the session's rule base and defuzzification; with ``check_digest`` its sha256
-    must still be the one recorded in the config.
+    It must come from the session's learner and fit its rule base and settings
+    (defuzzification; held decisions and heading sets); with ``check_digest`` its sha256 must
+    still be the one recorded in the config.
     """
     path = config.qtable_init
     if path is None:
         raise ConfigError("qtable_init: the session starts from a zero table")
     try:
-        table = require_fql(load_qtable(path), str(path), "an online session")
+        table = load_qtable(path)
     except QTableError as err:
         raise ConfigError(f"qtable_init: {err}") from None
-    if table.defuzz != config.fql.defuzz:
+    if table.learner != config.learner:
+        raise ConfigError(
+            f"qtable_init: {path} was made by the {table.learner} learner; the session's "
+            f"learner is {config.learner} (territory online --learner {table.learner})"
+        )
+    if isinstance(table, ACTable):
+        mine = (config.facl.hold, config.facl.heading_sets)
+        if (table.facl.hold, table.facl.heading_sets) != mine:
+            raise ConfigError(
+                f"qtable_init: {path} holds decisions {table.facl.hold} steps over "
+                f"{table.facl.heading_sets} heading sets; the session uses {mine[0]} and {mine[1]}"
+            )
+    elif table.defuzz != config.fql.defuzz:
         raise ConfigError(
             f"qtable_init: {path} was trained with defuzz={table.defuzz!r}, but the session "
             f"uses fql.defuzz={config.fql.defuzz!r}"

@@ -180,11 +180,8 @@ def test_train_cli_with_the_learner_option(run_cli, tmp_path):
     assert code == 2 and "--alpha-decay: only for the fql learner" in err
 
 
-def test_online_sessions_and_studies_say_they_take_fql_tables(tmp_path, run_cli):
+def test_studies_say_they_take_fql_tables(tmp_path, run_cli):
     _, path = _trained_table(tmp_path)
-    args = ["online", "--guard", "optimal", "--games", "2", "--qtable-init", path]
-    code, _, err = run_cli([*args, "--out", tmp_path / "o"])
-    assert code == 2 and "made by the actor-critic" in err and err.count("\n") == 1
     study = tmp_path / "s.toml"
     study.write_text(
         f'name = "s"\nqtable = "{path}"\n[base]\nbackend = "kinematic"\n'

@@ -17,7 +17,7 @@ from matplotlib.image import imread
 from learning.experiments.checkpoint import file_sha256, load_checkpoint
 from learning.experiments.online import evaluate_qtable, load_session_config, run_session
 from learning.experiments.online_outputs import CHECKPOINT, GAME_COLUMNS, OWN_FILES, session_summary
-from learning.experiments.session_config import SessionConfig
+from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 from learning.fql import FQLInvader
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.qtable import QTable, load_qtable, save_qtable
@@ -420,3 +420,50 @@ def test_a_warm_start_resumes_by_checksum_once_its_file_has_moved(tmp_path, smal
     result = run_session(stored, out, resume=True)
     assert result.q.tobytes() == whole.q.tobytes()
     assert without_wall(out / "games.csv") == without_wall(tmp_path / "whole" / "games.csv")
+
+
+# -- the actor-critic online -----------------------------------------------------------------
+
+
+def actor_critic(**changes):
+    return kinematic(**{**ONLINE_PRESETS["improved"], "games": 5, **changes})
+
+
+@pytest.mark.parametrize("backend", ["kinematic", "physics"])
+def test_an_actor_critic_session_learns_and_resumes_identically(tmp_path, backend):
+    if backend == "physics":
+        pytest.importorskip("pybullet")
+    cfg = actor_critic(backend=backend, games=3 if backend == "physics" else 5)
+    whole = run_session(cfg, tmp_path / "whole")
+    assert whole.critic is not None and whole.critic.any()
+    with pytest.raises(Interrupt):
+        run_session(cfg, tmp_path / "parts", progress=interrupt_after(2))
+    parts = run_session(cfg, tmp_path / "parts", resume=True)
+    assert parts.q.tobytes() == whole.q.tobytes()
+    assert parts.critic.tobytes() == whole.critic.tobytes()
+    assert without_wall(tmp_path / "parts" / "games.csv") == without_wall(
+        tmp_path / "whole" / "games.csv"
+    )
+    with open(tmp_path / "whole" / "games.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    assert [float(r["sigma"]) for r in rows[:2]] == [0.6, 0.6 * 0.97] and "alpha" not in rows[0]
+    table = load_qtable(tmp_path / "whole" / "qtable.npz")
+    assert table.learner == "facl" and np.array_equal(table.critic, whole.critic)
+
+
+def test_an_actor_critic_table_warm_starts_an_actor_critic_session_only(tmp_path, run_cli):
+    first = run_session(actor_critic(), tmp_path / "first")
+    path = tmp_path / "first" / "qtable.npz"
+    warm = run_session(actor_critic(qtable_init=str(path), seed=12), tmp_path / "warm")
+    # The first decision of the warm session acts on the stored actor, not a fresh one.
+    assert not np.array_equal(warm.q, first.q) and warm.log[0]["payoff"] != first.log[0]["payoff"]
+    with pytest.raises(ConfigError, match="made by the facl learner; the session's learner is fql"):
+        kinematic(qtable_init=str(path))
+    # The command line takes the learner from the table.
+    args = ["online", "--guard", "optimal", "--backend", "kinematic", "--games", "2"]
+    code, _, err = run_cli([*args, "--qtable-init", path, "--out", tmp_path / "c"])
+    assert code == 0, err
+    assert json.loads((tmp_path / "c" / "session.json").read_text())["learner"] == "facl"
+    code, _, err = run_cli([*args, "--qtable-init", path, "--schedule", "finetune",
+                            "--out", tmp_path / "d"])  # fmt: skip
+    assert code == 2 and "--schedule: only for the paper (FQL) learner" in err
