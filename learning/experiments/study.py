@@ -37,7 +37,9 @@ multiplier ``s``), ``substeps``, ``start_position_jitter`` [m], ``start_heading_
 [rad], ``time_limit`` [s], and a traction drop ``drop_game`` (the first game on the new
 floor; 0: none) with ``drop_friction`` [-]. Measurement options: ``games``,
 ``summary_last`` (the per-cell summary is over the last N games; 0: all; online default 20),
-``warm_start`` (online: start from the sim-trained table), ``schedule`` (online: ``paper``,
+``learner`` (online: ``paper``, the paper's FQL, or ``improved``, the actor-critic; a warm
+start must use the table's learner), ``warm_start`` (online: start from the sim-trained
+table), ``schedule`` (online, FQL: ``paper``,
 eq. 13 with the game as the epoch, or ``finetune``, which needs ``warm_start``; after a
 traction drop a fine-tuned session starts over from the table it has learned: it probes its
 level on the new floor first). ``checks.max_tilt_deg`` (default
@@ -73,7 +75,7 @@ from typing import Any
 import numpy as np
 
 from learning.experiments.online_outputs import LAST_N
-from learning.experiments.session_config import ONLINE_SCHEDULES
+from learning.experiments.session_config import ONLINE_PRESETS, ONLINE_SCHEDULES
 from learning.training import PRESETS
 from sim.config import GameConfig
 from sim.limits import (
@@ -228,7 +230,13 @@ PATCH_KEYS = ("patch_friction", "patch_x_min", "patch_y_min", "patch_x_max", "pa
 
 _MEASURE_KEYS = {
     "frozen": {"games": 10, "summary_last": 0},
-    "online": {"games": 100, "summary_last": LAST_N, "warm_start": False, "schedule": "paper"},
+    "online": {
+        "games": 100,
+        "summary_last": LAST_N,
+        "warm_start": False,
+        "schedule": "paper",
+        "learner": "paper",
+    },
 }
 """Options of each measurement and their defaults. ``summary_last``: the per-cell summary is
 over the last N games (0: all games); an online session's default is the paper's last 20."""
@@ -382,6 +390,7 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
     measure = _measures(data.get("measure"), "measure")
     sweeps = _sweeps(data)
     qtable_path, qtable_sha, train = _table_source(data, root)
+    table_learner = _table_learner(qtable_path, train)
 
     cells: list[dict[str, Any]] = []
     normal_sweeps = []
@@ -407,6 +416,7 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
             params = _cell_params({**fixed, **dict(zip(names, values, strict=True))}, label)
             for kind, options in sweep_measure.items():
                 _check_drop(params, options, kind, label)
+                _check_warm_learner(options, kind, table_learner, label)
                 for replicate in range(replicates):
                     cells.append(
                         {
@@ -518,6 +528,12 @@ def _measures(data: Any, where: str) -> dict[str, dict[str, Any]]:
                     f"{prefix}schedule: finetune refines the sim-trained table; "
                     "set warm_start = true"
                 )
+        if "learner" in options:
+            error = _choice(ONLINE_PRESETS)(options["learner"])
+            if error:
+                raise ConfigError(f"{prefix}learner: {error}")
+            if options["learner"] != "paper" and options["schedule"] != "paper":
+                raise ConfigError(f"{prefix}schedule: {options['schedule']} is for FQL sessions")
         out[kind] = options
     return out
 
@@ -612,19 +628,41 @@ def _check_drop(params: dict[str, Any], options: dict[str, Any], kind: str, wher
         )
 
 
+def _table_learner(qtable_path: str | None, train: dict[str, Any] | None) -> str | None:
+    """The learner of the study's table (``fql``, ``facl``), or None without one."""
+    if qtable_path is not None:
+        from learning.qtable import load_qtable
+
+        return load_qtable(qtable_path).learner
+    return None if train is None else PRESETS[train["preset"]]().learner
+
+
+def _check_warm_learner(
+    options: dict[str, Any], kind: str, table_learner: str | None, label: str
+) -> None:
+    """An online cell warm-started from the study's table must run that table's learner."""
+    if kind != "online" or not options.get("warm_start") or table_learner is None:
+        return
+    wanted = ONLINE_PRESETS[options["learner"]]["learner"]
+    if wanted != table_learner:
+        raise ConfigError(
+            f"{label}: online.warm_start: the table is a {table_learner} table, but "
+            f"online.learner {options['learner']!r} runs {wanted}"
+        )
+
+
 def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | None, Any]:
     if "qtable" in data and "train" in data:
         raise ConfigError("give either qtable (a file) or train (settings), not both")
     if "qtable" in data:
         from learning.experiments.checkpoint import file_sha256
-        from learning.qtable import load_qtable, require_fql
+        from learning.qtable import load_qtable
 
         value = data["qtable"]
         if not isinstance(value, str) or not value:
             raise ConfigError(f"qtable: must be a file path, got {value!r}")
         path = Path(value) if Path(value).is_absolute() else root / value
-        # Refuses a missing or malformed file, naming it; the cells play FQL tables.
-        require_fql(load_qtable(path), f"qtable: {path}", "a study")
+        load_qtable(path)  # refuses a missing or malformed file, naming it
         return str(path.resolve()), file_sha256(path), None
     if "train" not in data:
         return None, None, None
@@ -632,11 +670,6 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
     if train["guard"] is not None:
         check_choice("train.guard", train["guard"], GUARDS)
     check_choice("train.preset", train["preset"], PRESETS)
-    if PRESETS[train["preset"]]().learner != "fql":
-        raise ConfigError(
-            f"train.preset: {train['preset']!r} trains the actor-critic; a study's cells play "
-            "FQL tables only (paper or tuned-fql)"
-        )
     for key, high in (("runs", MAX_RUNS), ("epochs", MAX_EPOCHS), ("seed", MAX_SEED)):
         error = _integer(0 if key == "seed" else 1, high)(train[key])
         if error:

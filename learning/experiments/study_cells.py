@@ -37,9 +37,9 @@ import numpy as np
 
 from learning.experiments import online
 from learning.experiments.online import run_session
-from learning.experiments.session_config import SessionConfig
+from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 from learning.experiments.study import Cell, game_config, physics_params
-from learning.qtable import QTable, save_qtable
+from learning.qtable import Table, save_qtable
 from sim.backend import Backend, Observation
 from sim.policies import Pose
 from sim.record import GameRecord
@@ -72,10 +72,8 @@ class CellTask:
     """Everything a worker needs to run a cell."""
 
     cell: Cell
-    q: np.ndarray | None
-    """The sim-trained Q-table for a frozen evaluation or a warm start (else ``None``)."""
-    defuzz: str
-    """The table's defuzzification."""
+    table: Table | None
+    """The sim-trained table (either learner's) for a frozen evaluation or a warm start."""
     max_tilt_deg: float
     """A chassis tilted more than this from upright has tipped over [deg]."""
 
@@ -212,9 +210,9 @@ def _segments(cell: Cell) -> list[tuple[int, int, float | None, int]]:
 
 
 def _frozen(task: CellTask) -> list[dict[str, Any]]:
-    if task.q is None:
+    table = task.table
+    if table is None:
         raise ConfigError("a frozen evaluation needs a Q-table")
-    table = QTable(np.array(task.q, dtype=np.float64), defuzz=task.defuzz)
     rows = []
     for first, games, friction, seed in _segments(task.cell):
         config = _session_config(task, games, seed, friction)
@@ -263,10 +261,10 @@ def _online(task: CellTask) -> list[dict[str, Any]]:
     with tempfile.TemporaryDirectory(prefix="territory-cell-") as tmp:
         init = None
         if cell.options["warm_start"]:
-            if task.q is None:
+            if task.table is None:
                 raise ConfigError("a warm start needs a Q-table")
             init = Path(tmp) / "init.npz"
-            save_qtable(init, QTable(np.array(task.q, dtype=np.float64), defuzz=task.defuzz))
+            save_qtable(init, task.table)
         for part, (first, games, friction, seed) in enumerate(_segments(cell)):
             # The second part continues the first's table and its eq. (13) schedule.
             config = _session_config(
@@ -277,6 +275,7 @@ def _online(task: CellTask) -> list[dict[str, Any]]:
                 qtable_init=None if init is None else str(init),
                 first_epoch=first - 1,
                 schedule=cell.options["schedule"],
+                **ONLINE_PRESETS[cell.options["learner"]],
             )
             out = Path(tmp) / f"session-{part}"
             result = run_session(

@@ -35,7 +35,7 @@ from learning.experiments import study_outputs as so
 from learning.experiments.executor import check_executor, executor_session, run_units
 from learning.experiments.study import StudySpec, spec_differences
 from learning.experiments.study_cells import CellTask, run_cell
-from learning.qtable import QTable, load_qtable, save_qtable
+from learning.qtable import Table, load_qtable, save_qtable
 from sim import atomic
 from sim.validate import ConfigError, brief_differences, check_int
 
@@ -153,7 +153,7 @@ def _cost(cell) -> float:
     return cell.options["games"] * per_game * (2.0 if cell.measure == "online" else 1.0)
 
 
-def _task(spec: StudySpec, cell, tables: dict[str, QTable]) -> CellTask:
+def _task(spec: StudySpec, cell, tables: dict[str, Table]) -> CellTask:
     needs = cell.measure == "frozen" or cell.options.get("warm_start")
     table = None
     if needs:
@@ -161,8 +161,7 @@ def _task(spec: StudySpec, cell, tables: dict[str, QTable]) -> CellTask:
         table = tables.get(guard) or tables.get("*")
     return CellTask(
         cell=cell,
-        q=None if table is None else table.q,
-        defuzz="arithmetic" if table is None else table.defuzz,
+        table=table,
         max_tilt_deg=float(spec.checks["max_tilt_deg"]),
     )
 
@@ -215,7 +214,7 @@ def _read_json(path: Path) -> dict[str, Any]:
 # -- the sim-trained tables ------------------------------------------------------------------
 
 
-def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str, QTable]:
+def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str, Table]:
     """The tables the cells play: ``{guard: table}``, or ``{"*": table}`` for a given file.
 
     With ``train`` each guard's table is trained on the kinematic model (paper Algorithm 2,
@@ -233,7 +232,7 @@ def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str,
     return {g: _trained(spec, out, g, workers) for g in spec.table_guards()}
 
 
-def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> QTable:
+def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> Table:
     from learning.training import preset, run_training
 
     train = spec.train or {}

@@ -180,15 +180,20 @@ def test_train_cli_with_the_learner_option(run_cli, tmp_path):
     assert code == 2 and "--alpha-decay: only for the fql learner" in err
 
 
-def test_studies_say_they_take_fql_tables(tmp_path, run_cli):
+def test_a_study_plays_an_actor_critic_table_and_learns_with_its_learner(tmp_path, run_cli):
     _, path = _trained_table(tmp_path)
+    head = f'name = "s"\nqtable = "{path}"\n[base]\nbackend = "kinematic"\nguard = "optimal"\n'
     study = tmp_path / "s.toml"
-    study.write_text(
-        f'name = "s"\nqtable = "{path}"\n[base]\nbackend = "kinematic"\n'
-        'guard = "optimal"\n[measure]\nfrozen = { games = 2 }\n'
-    )
-    code, _, err = run_cli(["study", study, "--out", tmp_path / "so"])
-    assert code == 2 and "made by the actor-critic" in err, err
+    online = 'online = { games = 3, warm_start = true, learner = "improved" }\n'
+    study.write_text(head + "[measure]\nfrozen = { games = 2 }\n" + online)
+    code, _, err = run_cli(["study", study, "--out", tmp_path / "so", "--workers", "1"])
+    assert code == 0, err
+    summary = json.loads((tmp_path / "so" / "summary.json").read_text())
+    assert summary["finished"] == 2 and summary["failed"] == 0 and summary["games"] == 5
+    bad = tmp_path / "bad.toml"
+    bad.write_text(head + "[measure]\nonline = { games = 3, warm_start = true }\n")
+    code, _, err = run_cli(["study", bad, "--out", tmp_path / "b"])
+    assert code == 2 and "the table is a facl table" in err, err
 
 
 def test_the_compiled_player_refuses_tables_that_do_not_fit_its_workspace():
