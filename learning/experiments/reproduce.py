@@ -12,7 +12,8 @@ Stages (each writes into its own sub-directory of ``out``):
    setups (paper 7.1, Figs. 16/17 for the median run's table).
 3. ``online-*/``: replicate online sessions (paper 7.2, Figs. 18-21), 5 per setup: from a zero
    table with the paper's schedule vs both guards on the robots and on the model, under the
-   touch rule (3 each), and fine-tuned from the median run's table on the robots.
+   touch rule (3 each), fine-tuned from the median run's table on the robots, and the
+   actor-critic (the ``improved`` online preset) from a fresh table on the robots and the model.
 4. ``report.md`` (every table and figure, the learning curves of every preset, and which
    paper figures the simulation reproduces) and ``report.json``.
 
@@ -45,7 +46,7 @@ from learning.experiments.replicates import (
     play_session,
     share_counters,
 )
-from learning.experiments.session_config import SessionConfig
+from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 from learning.experiments.stats import mean_interval
 from learning.experiments.training_outputs import prepare_training_dir, write_training
 from learning.training import preset, run_training
@@ -136,6 +137,18 @@ def session_sets(
                 guard=guard, backend="physics", games=n, seed=seed, physics=physics
             )
             sets[name] = ReplicateSet(config, budget.touch_replicates, out / f"online-{name}")
+        for world in ("robots", "model"):
+            backend, physics = WORLDS[world]
+            name = f"improved-{world}-{guard}"
+            config = SessionConfig(
+                guard=guard,
+                backend=backend,
+                games=n,
+                seed=seed,
+                physics=physics,
+                **ONLINE_PRESETS["improved"],
+            )
+            sets[name] = ReplicateSet(config, budget.replicates, out / f"online-{name}")
         name = f"finetune-{guard}"
         config = SessionConfig(
             guard=guard,
@@ -207,6 +220,7 @@ def _reproduce(
         report["wall_s"] = time.perf_counter() - started
         atomic.write_json(out / "report.json", report)
         plot_online_comparison(out / "online-comparison.png", report)
+        plot_online_learners(out / "online-learners.png", report)
         plot_learning_curves(out / "learning-curves.png", out)
         atomic.write_text(out / "report.md", render_markdown(report))
     return report
@@ -527,6 +541,26 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
         )
     )
     rows.extend(_learner_rows(report))
+    o = on["improved-robots-optimal"]
+    rows.append(
+        (
+            f"actor-critic online vs optimal guard, last {o['last_n']} of {o['games']} games",
+            PAPER["online_optimal"],
+            _ci(on["improved-model-optimal"]["level"]),
+            _ci(o["level"]),
+            "-",
+        )
+    )
+    o = on["improved-robots-irrational"]
+    rows.append(
+        (
+            f"actor-critic online vs irrational guard, {o['games']} games",
+            PAPER["online_irrational"],
+            streaks(on["improved-model-irrational"]),
+            streaks(o),
+            "-",
+        )
+    )
     cols = ("result", "paper", "model", "robots", "robots, touch rule")
     return [dict(zip(cols, row, strict=True)) for row in rows]
 
@@ -637,6 +671,8 @@ def render_markdown(report: dict[str, Any]) -> str:
         "",
         "![learning curves of every preset](learning-curves.png)",
         "",
+        "![online learning on the robots, both learners](online-learners.png)",
+        "",
         "## Kinematic training (paper 6)",
         "",
     ]
@@ -723,6 +759,24 @@ def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
         # A three-session band is wide: keep the means in view, not the band's tails.
         ax.set_ylim(0.0, 1.15 * top)
         title = f"online learning vs the {guard} guard"
+        finish_axes(ax, "game", "payoff [units]", title, rim=True)
+    fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
+    save_figure(fig, path)
+
+
+def plot_online_learners(path: Path, report: dict[str, Any]) -> None:
+    """Payoff per game on the robots, from a fresh table: the paper's FQL and the actor-critic."""
+    sets = {"robots": ("paper FQL", "tab:red"), "improved-robots": ("actor-critic", "tab:green")}
+    fig = new_figure(12.0, 4.6)
+    for i, guard in enumerate(("optimal", "irrational"), start=1):
+        ax = fig.add_subplot(1, 2, i)
+        for prefix, (label, colour) in sets.items():
+            o = report["online"][f"{prefix}-{guard}"]
+            payoffs = [np.array(_payoffs(Path(d))) for d in o["sessions_dirs"]]
+            draw_replicates(ax, payoffs, colour, f"{label} ({len(payoffs)} sessions)")
+        ne = report["online"][f"robots-{guard}"]["ne_payoff"]
+        ax.axhline(ne, color="k", ls="--", lw=1.0, label=f"NE invader, model ({ne:.2f})")
+        title = f"online learning on the robots vs the {guard} guard"
         finish_axes(ax, "game", "payoff [units]", title, rim=True)
     fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
     save_figure(fig, path)

@@ -149,7 +149,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(tiny, online_optimal=3, online_irrational=2)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 15 and report["quick"]
+    assert len(report["headline"]) == 17 and report["quick"]
     assert report["headline"][13]["result"].startswith("actor-critic (improved)")
     assert [c["holds"] in (True, False) for c in report["checks"]] == [True] * 7
     text = (tmp_path / "r" / "report.md").read_text()
@@ -159,6 +159,8 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
         assert (tmp_path / "r" / f"online-{name}" / "summary.json").is_file()
     assert (tmp_path / "r" / "online-comparison.png").stat().st_size > 10_000
     assert (tmp_path / "r" / "learning-curves.png").stat().st_size > 10_000
+    assert (tmp_path / "r" / "online-learners.png").stat().st_size > 10_000
+    assert report["headline"][15]["result"].startswith("actor-critic online vs optimal")
     assert (tmp_path / "r" / "train-irrational-improved" / "summary.json").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
