@@ -2,10 +2,11 @@
 model, on the robots (referee's centre rule; calibrated and uncalibrated drive) and on the robots
 under the touch rule, 10 games each, with the NE invader beside, against the paper.
 
-Trains the two studies first (paper preset, 10 x 400 epochs) unless ``--train-optimal`` /
-``--train-irrational`` name the directories of earlier ``territory train`` runs.
+Trains the two studies first (``--preset``, default the paper's; ``improved``: the
+actor-critic; 10 x 400 epochs) unless ``--train-optimal`` / ``--train-irrational`` name the
+directories of earlier ``territory train`` runs.
 
-    python scripts/sim_to_real.py [--games 10] [--seed 0] [--out runs/sim-to-real]
+    python scripts/sim_to_real.py [--preset paper] [--games 10] [--seed 0] [--out runs/sim-to-real]
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from learning.experiments import sim_to_real as s2r
 from learning.experiments.stats import format_interval
 from learning.experiments.training_outputs import write_training
 from learning.pool import run_tasks
-from learning.training import preset, run_training
+from learning.training import PRESETS, preset, run_training
 
 PAPER = {
     ("optimal", "kinematic"): "4.43 (simulation)",
@@ -29,11 +30,13 @@ PAPER = {
 }
 
 
-def trained(guard: str, given: Path | None, seed: int, out: Path, runs: int, epochs: int) -> dict:
+def trained(
+    guard: str, given: Path | None, seed: int, out: Path, runs: int, epochs: int, name: str
+) -> dict:
     """The summary of a training (``qtables``, ``median_run``), run now unless given."""
     if given is not None:
         return json.loads((given / "summary.json").read_text())
-    config = preset("paper", guard=guard, seed=seed, runs=runs, epochs=epochs)
+    config = preset(name, guard=guard, seed=seed, runs=runs, epochs=epochs)
     return write_training(run_training(config), out / f"train-{guard}")
 
 
@@ -45,12 +48,14 @@ def run(
     workers=None,
     runs: int = 10,
     epochs: int = 400,
+    preset_name: str = "paper",
 ):
     """Evaluate every table on every setup; return the summary of :func:`s2r.summarise`."""
     out = out or Path("runs/sim-to-real")
     given = given or {}
     studies = {
-        g: trained(g, given.get(g), seed, out, runs, epochs) for g in ("optimal", "irrational")
+        g: trained(g, given.get(g), seed, out, runs, epochs, preset_name)
+        for g in ("optimal", "irrational")
     }
     tables = {g: s["qtables"] for g, s in studies.items()}
     median = {g: s["median_run"] for g, s in studies.items()}
@@ -64,6 +69,7 @@ def run(
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="paper")
     parser.add_argument("--games", type=int, default=10)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--out", type=Path, default=Path("runs/sim-to-real"))
@@ -73,7 +79,7 @@ def main() -> None:
     args = parser.parse_args()
     start = time.perf_counter()
     given = {"optimal": args.train_optimal, "irrational": args.train_irrational}
-    summary = run(args.games, args.seed, args.out, given, args.workers)
+    summary = run(args.games, args.seed, args.out, given, args.workers, preset_name=args.preset)
     for guard, setups in summary["guards"].items():
         print(f"vs the {guard} guard: per table (median run {summary['median_run'][guard]})")
         print(f"  {'run':>3s}  " + "  ".join(f"{s:>20s}" for s in setups))

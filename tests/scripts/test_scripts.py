@@ -42,8 +42,9 @@ def test_bench_physics(learning):
 
 
 @pytest.mark.slow
-def test_sim_to_real(tmp_path):
-    summary = load("sim_to_real").run(games=1, out=tmp_path, runs=2, epochs=3)
+@pytest.mark.parametrize("name", ["paper", "improved"])
+def test_sim_to_real(tmp_path, name):
+    summary = load("sim_to_real").run(games=1, out=tmp_path, runs=2, epochs=3, preset_name=name)
     setups = summary["guards"]["optimal"]
     assert list(setups) == ["kinematic", "physics", "physics-uncalibrated", "physics-touch"]
     assert len(setups["physics"]["gaps"]) == 2 and (tmp_path / "gaps.png").is_file()
