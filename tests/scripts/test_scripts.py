@@ -5,6 +5,8 @@ from pathlib import Path
 
 import pytest
 
+from learning.training import TrainingConfig, run_training
+
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
 
@@ -60,3 +62,12 @@ def test_finetune(tmp_path):
     row = results[("default robots", "optimal")]
     assert row["finetune"]["schedule"] == "finetune" and row["zero"]["schedule"] == "paper"
     assert row["finetune"]["level"]["n"] == 2
+
+
+def test_the_simple_baseline_loop_plays_the_same_game():
+    bench = load("bench_simple_loop")
+    mean, steps = bench.simple_study("optimal", 2, 40, 0)
+    ours = run_training(TrainingConfig(guard="optimal", runs=2, epochs=40))
+    # Different draws, the same game: the same order of payoff and of game length.
+    assert 2.0 < mean < 30.0 and steps > 0
+    assert 0.5 < steps / sum(s.steps for s in ours.simulations) < 2.0
