@@ -1,4 +1,4 @@
-"""Train the project's FQL invader through the Gymnasium interface.
+"""Train the project's learning invaders (FQL, the actor-critic) through the Gymnasium interface.
 
 The paper's train-test study (Algorithm 2) for one simulation, written as a plain Gymnasium
 loop: ``gymnasium.make("GuardingTerritory-v0", action="continuous")`` is the world; the
@@ -17,7 +17,12 @@ test payoffs, same Q-table, for the same seed. Two things make that so:
   ("Q* taken as 0 when the step ended the game", docs/rules.md §3), so ``done`` here is
   ``terminated or truncated``.
 
-    python scripts/train_fql_gym.py --epochs 400 --guard optimal --seed 0 [--compare]
+The actor-critic (``--preset improved``) reads the ``state`` observation (both poses: its
+critic sees the invader's heading) and adds the environment's rewards over each held decision;
+it runs the step functions of :mod:`learning.facl` and is compared with the native loop the
+same way.
+
+    python scripts/train_fql_gym.py --epochs 400 --guard optimal --seed 0 [--preset P] [--compare]
 """
 
 from __future__ import annotations
@@ -30,6 +35,8 @@ import gymnasium as gym
 import numpy as np
 
 import sim.envs  # noqa: F401  (registers GuardingTerritory-v0)
+from learning.facl import ACFactors, FACLConfig, decide, new_ac_workspace, reset_ac_workspace
+from learning.facl import temporal_difference as ac_temporal_difference
 from learning.fql import (
     DRAW_BLOCK,
     StepFactors,
@@ -40,7 +47,8 @@ from learning.fql import (
     update_rules,
 )
 from learning.fuzzy import default_rule_base, fire_rules
-from learning.training import TrainingConfig, preset, run_simulation
+from learning.training import PRESETS, TrainingConfig, preset, run_simulation
+from sim.config import GameConfig
 from sim.envs import ENV_ID
 
 
@@ -81,8 +89,48 @@ class FQLAgent:
         update_rules(self.q, f, ws, self.n, self.q_taken, r, q_next)
 
 
-def play(env: gym.Env, agent: FQLAgent, f: StepFactors, start: str) -> tuple[float, str, int]:
-    """One game; learns when ``f.alpha > 0``. Returns ``(payoff [units], outcome, steps)``."""
+class ACAgent:
+    """The fuzzy actor-critic driven by ``state`` observations (both poses) and rewards.
+
+    ``actor`` and ``critic`` are updated in place; the exploration draws from ``rng``.
+    """
+
+    def __init__(self, config: FACLConfig, rng: np.random.Generator) -> None:
+        self.rb = default_rule_base()
+        self.actor, self.critic = config.new_tables(self.rb)
+        self.q = self.actor  # the main table, as TrainResult calls it
+        self.rng = rng
+        self.ws = new_ac_workspace(self.rb.n_rules, config.heading_sets)
+        self.p = GameConfig().kernel()
+        self.step = 0
+
+    def begin_game(self) -> None:
+        reset_ac_workspace(self.ws)
+        self.step = 0
+
+    def act(self, obs: np.ndarray, f: ACFactors) -> float:
+        """The held heading ``U'`` [rad]: a new decision every ``f.hold`` steps."""
+        if self.step % f.hold == 0:
+            ix, iy, iphi, gx, gy, _ = (float(v) for v in obs)
+            learning = f.actor_rate > 0.0 or f.critic_rate > 0.0
+            args = (self.actor, self.critic, self.rb, f, ix, iy, iphi, gx, gy, self.p)
+            decide(*args, self.ws, self.rng, learning)
+        self.step += 1
+        return float(self.ws.state[3])
+
+    def learn(self, r: float, next_obs: np.ndarray, done: bool, f: ACFactors) -> None:
+        """Add the step's reward to the held decision; settle it when the game ended."""
+        self.ws.state[1] += r
+        if done and self.ws.state[2] != 0.0:
+            ac_temporal_difference(self.actor, self.critic, f, self.ws, 0.0)
+
+
+def _learns(f: StepFactors | ACFactors) -> bool:
+    return f.alpha > 0.0 if isinstance(f, StepFactors) else f.critic_rate > 0.0
+
+
+def play(env: gym.Env, agent, f: StepFactors | ACFactors, start: str) -> tuple[float, str, int]:
+    """One game; learns when ``f`` has a step size. Returns ``(payoff [units], outcome, steps)``."""
     obs, info = env.reset(options={"start": start})
     agent.begin_game()
     done = False
@@ -90,7 +138,7 @@ def play(env: gym.Env, agent: FQLAgent, f: StepFactors, start: str) -> tuple[flo
         heading = agent.act(obs, f)
         obs_next, r, terminated, truncated, info = env.step(np.array([heading]))
         done = terminated or truncated
-        if f.alpha > 0.0:
+        if _learns(f):
             agent.learn(float(r), obs_next, done, f)
         obs = obs_next
     return info["payoff"], info["outcome"], info["steps"]
@@ -105,7 +153,7 @@ class TrainResult:
     test_outcomes: list[str]
     """Outcome of each test game."""
     q: np.ndarray
-    """Final Q-table, ``(225, 8)``."""
+    """Final Q-table ``(225, 8)``, or the actor-critic's actor ``(225,)``."""
     steps: int
     """Control steps played, training and test [-]."""
     wall_s: float
@@ -135,17 +183,20 @@ def run(
         region=config.region,
         invader_start=config.test_invader,
         guard_start=config.test_guard,
-        reward_k=config.fql.reward_k,
-        reward_j=config.fql.reward_j,
+        reward_k=config.fql.reward_k if config.learner == "fql" else config.facl.reward_k,
+        reward_j=config.fql.reward_j if config.learner == "fql" else config.facl.reward_j,
+        observation="fuzzy" if config.learner == "fql" else "state",
     )
     env.np_random = rng  # one stream for starts and learner, as in Algorithm 2
-    agent = FQLAgent(np.zeros((225, 8)), rng)
+    agent = (
+        FQLAgent(np.zeros((225, 8)), rng) if config.learner == "fql" else ACAgent(config.facl, rng)
+    )
     payoffs, outcomes, steps = np.zeros(epochs), [], 0
     start = time.perf_counter()
     try:
         for j in range(epochs):
-            steps += play(env, agent, config.fql.factors(j), "random")[2]
-            payoffs[j], outcome, n = play(env, agent, config.fql.greedy(), "fixed")
+            steps += play(env, agent, config.factors(j), "random")[2]
+            payoffs[j], outcome, n = play(env, agent, config.greedy(), "fixed")
             outcomes.append(outcome)
             steps += n
     finally:
@@ -171,8 +222,7 @@ def main() -> None:
     parser.add_argument("--epochs", type=int, default=400)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--guard", choices=("optimal", "irrational"), default="optimal")
-    # The FQL presets: this script trains the paper's learner through the environment.
-    parser.add_argument("--preset", choices=("paper", "tuned-fql"), default="paper")
+    parser.add_argument("--preset", choices=sorted(PRESETS), default="paper")
     parser.add_argument("--run-index", type=int, default=0, help="simulation index in the study")
     parser.add_argument("--compare", action="store_true", help="also run the native loop")
     args = parser.parse_args()

@@ -14,6 +14,7 @@ from gymnasium.utils.env_checker import check_env
 from gymnasium.utils.passive_env_checker import env_render_passive_checker
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
+from learning.fuzzy import default_rule_base
 from learning.training import ne_benchmark
 from sim.env_view import DisplayError
 from sim.envs import ENV_ID, GuardingTerritoryEnv
@@ -244,17 +245,21 @@ def test_missing_optional_dependency_names_the_extra(monkeypatch, module, hidden
         importlib.import_module(module)
 
 
-def test_gym_training_reproduces_the_native_study(monkeypatch):
+@pytest.mark.parametrize("name", ["paper", "improved"])
+def test_gym_training_reproduces_the_native_study(monkeypatch, name):
     spec = importlib.util.spec_from_file_location("train_fql_gym", SCRIPTS / "train_fql_gym.py")
     script = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "train_fql_gym", script)  # its dataclass looks itself up
     spec.loader.exec_module(script)
     for guard in ("optimal", "irrational"):
-        mine = script.run(epochs=3, seed=0, guard=guard)
-        ref = script.native(epochs=3, seed=0, guard=guard)
+        # The actor-critic decides every 50 steps: more epochs for it to learn something.
+        epochs = 3 if name == "paper" else 6
+        mine = script.run(epochs=epochs, seed=0, guard=guard, preset_name=name)
+        ref = script.native(epochs=epochs, seed=0, guard=guard, preset_name=name)
         assert np.array_equal(mine.test_payoffs, ref.test_payoffs)
-        assert np.array_equal(mine.q, ref.q) and np.count_nonzero(mine.q) > 0
-        assert mine.steps == ref.steps
+        assert np.array_equal(mine.q, ref.q) and mine.steps == ref.steps
+        fresh = script.study_config(guard, epochs, 0, name, 0).new_tables(default_rule_base())[0]
+        assert not np.array_equal(mine.q, fresh)  # it learned
 
 
 def test_physics_params_are_passed_through():
