@@ -119,16 +119,6 @@ Table = QTable | ACTable
 """A table of any learner: each plays greedily through ``greedy_invader(config, rng)``."""
 
 
-def require_fql(table: Table, where: str, what: str) -> QTable:
-    """``table`` if it is an FQL table; else :class:`QTableError` saying ``what`` needs one."""
-    if not isinstance(table, QTable):
-        raise QTableError(
-            f"{where}: made by the actor-critic (learner {table.learner}); {what} takes FQL "
-            "tables only"
-        )
-    return table
-
-
 def save_qtable(path: str | os.PathLike[str], table: Table) -> None:
     """Write ``table`` (of any learner) to ``path`` (``.npz``) atomically."""
     meta: dict[str, Any] = {

@@ -59,6 +59,7 @@ from learning.experiments.evaluate import Evaluation, evaluate_table
 from learning.experiments.online_outputs import (
     CHECKPOINT,
     CONFIG_FILE,
+    FACTOR_COLUMNS,
     OWN_FILES,
     remove_stale_temp_files,
     session_summary,
@@ -233,7 +234,8 @@ def _play(
                 )
             record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
             now = time.perf_counter()
-            state.log.append(_log_row(k, config.epoch(k), factors, phase, record, now - start))
+            row = _log_row(k, config.epoch(k), factors, config.learner, phase, record, now - start)
+            state.log.append(row)
             state.last_game = record
             state.wall_s = earlier_runs + (now - run_start)
             _checkpoint(out, config, state)  # the commit point of game k
@@ -246,14 +248,16 @@ def _play(
 
 
 def _log_row(
-    k: int, epoch: int, f: StepFactors | ACFactors, phase: str, rec: GameRecord, wall: float
+    k: int,
+    epoch: int,
+    f: StepFactors | ACFactors,
+    learner: str,
+    phase: str,
+    rec: GameRecord,
+    wall: float,
 ) -> dict[str, Any]:
     start = rec.trajectory[0]
-    # The learner's own factors under its own names (games.csv has the columns of both).
-    if isinstance(f, ACFactors):
-        factors = {"actor_rate": f.actor_rate, "critic_rate": f.critic_rate, "sigma": f.sigma}
-    else:
-        factors = {"alpha": f.alpha, "gamma": f.gamma, "epsilon": f.epsilon}
+    factors = {name: getattr(f, name) for name in FACTOR_COLUMNS[learner]}
     return {
         "game": k + 1,
         "payoff": float(rec.payoff),

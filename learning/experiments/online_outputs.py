@@ -69,14 +69,19 @@ the schedule's phase (``learn``; fine-tuning also ``probe`` and ``frozen``), gam
 control steps, epoch ``j`` and factors of eq. (13), the jittered start poses [units, rad];
 ``wall*`` columns are wall-clock figures and the only ones that differ between reruns. An
 actor-critic session has its own factors instead (:func:`game_columns`)."""
-_FACTORS = {"fql": ("alpha", "gamma", "epsilon"), "facl": ("actor_rate", "critic_rate", "sigma")}
+FACTOR_COLUMNS = {
+    "fql": ("alpha", "gamma", "epsilon"),
+    "facl": ("actor_rate", "critic_rate", "sigma"),
+}
+"""Each learner's factors in ``games.csv``: the field names of its factors (``StepFactors``,
+``ACFactors``)."""
 
 
 def game_columns(learner: str) -> tuple[str, ...]:
     """The columns of ``games.csv`` for ``learner``: :data:`GAME_COLUMNS` with its factors."""
-    fql = _FACTORS["fql"]
+    fql = FACTOR_COLUMNS["fql"]
     at = GAME_COLUMNS.index(fql[0])
-    return (*GAME_COLUMNS[:at], *_FACTORS[learner], *GAME_COLUMNS[at + len(fql) :])
+    return (*GAME_COLUMNS[:at], *FACTOR_COLUMNS[learner], *GAME_COLUMNS[at + len(fql) :])
 
 
 LAST_N = 20

@@ -232,8 +232,8 @@ def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
 
 ONLINE_AC_SCHEDULE = ACSchedule(sigma_decay=0.97)
 """The actor-critic's online schedule: its training step sizes, exploration decaying 0.97 a
-game (a 100-game session explores about as much as its first 20 games; chosen over replicate
-sessions, README "Online learning")."""
+game (0.6 rad at game 1, 0.03 at game 100) instead of the training schedule's 0.995 per epoch;
+chosen over replicate sessions on the robots (README, "Online learning, replicate sessions")."""
 ONLINE_PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"learner": "fql"},
     "improved": {"learner": "facl", "facl": FACLConfig(schedule=ONLINE_AC_SCHEDULE)},
