@@ -389,8 +389,7 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
     base = _settings(data.get("base", {}), "base.")
     measure = _measures(data.get("measure"), "measure")
     sweeps = _sweeps(data)
-    qtable_path, qtable_sha, train = _table_source(data, root)
-    table_learner = _table_learner(qtable_path, train)
+    qtable_path, qtable_sha, train, table_learner = _table_source(data, root)
 
     cells: list[dict[str, Any]] = []
     normal_sweeps = []
@@ -628,15 +627,6 @@ def _check_drop(params: dict[str, Any], options: dict[str, Any], kind: str, wher
         )
 
 
-def _table_learner(qtable_path: str | None, train: dict[str, Any] | None) -> str | None:
-    """The learner of the study's table (``fql``, ``facl``), or None without one."""
-    if qtable_path is not None:
-        from learning.qtable import load_qtable
-
-        return load_qtable(qtable_path).learner
-    return None if train is None else PRESETS[train["preset"]]().learner
-
-
 def _check_warm_learner(
     options: dict[str, Any], kind: str, table_learner: str | None, label: str
 ) -> None:
@@ -651,7 +641,10 @@ def _check_warm_learner(
         )
 
 
-def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | None, Any]:
+def _table_source(
+    data: dict[str, Any], root: Path
+) -> tuple[str | None, str | None, Any, str | None]:
+    """``(table file, its sha256, train settings, the table's learner)``; Nones where absent."""
     if "qtable" in data and "train" in data:
         raise ConfigError("give either qtable (a file) or train (settings), not both")
     if "qtable" in data:
@@ -662,10 +655,10 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
         if not isinstance(value, str) or not value:
             raise ConfigError(f"qtable: must be a file path, got {value!r}")
         path = Path(value) if Path(value).is_absolute() else root / value
-        load_qtable(path)  # refuses a missing or malformed file, naming it
-        return str(path.resolve()), file_sha256(path), None
+        learner = load_qtable(path).learner  # refuses a missing or malformed file, naming it
+        return str(path.resolve()), file_sha256(path), None, learner
     if "train" not in data:
-        return None, None, None
+        return None, None, None, None
     train = _options(data["train"], _TRAIN_KEYS, "train.")
     if train["guard"] is not None:
         check_choice("train.guard", train["guard"], GUARDS)
@@ -674,7 +667,7 @@ def _table_source(data: dict[str, Any], root: Path) -> tuple[str | None, str | N
         error = _integer(0 if key == "seed" else 1, high)(train[key])
         if error:
             raise ConfigError(f"train.{key}: {error}")
-    return None, None, train
+    return None, None, train, PRESETS[train["preset"]]().learner
 
 
 # -- from a cell's keys to the objects that play it ------------------------------------------
