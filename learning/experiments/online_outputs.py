@@ -179,6 +179,7 @@ def session_summary(
     return {
         "guard": config.guard,
         "backend": config.backend,
+        "learner": config.learner,
         "schedule": config.schedule,
         "seed": config.seed,
         "games": config.games,

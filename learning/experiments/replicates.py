@@ -348,6 +348,7 @@ def aggregate(
     return {
         "guard": config.guard,
         "backend": config.backend,
+        "learner": config.learner,
         "schedule": config.schedule,
         "games": config.games,
         "replicates": len(rows),

@@ -54,13 +54,18 @@ def test_sim_to_real(tmp_path, name):
 
 
 @pytest.mark.slow
-def test_finetune(tmp_path):
+@pytest.mark.parametrize("name", ["paper", "improved"])
+def test_finetune(tmp_path, name):
     results = load("finetune").run(
-        2, 1, 0, tmp_path, guards=("optimal",), epochs=3, online_games={"optimal": 2}
-    )
+        2, 1, 0, tmp_path, guards=("optimal",), epochs=3, online_games={"optimal": 2},
+        preset_name=name,
+    )  # fmt: skip
     assert len(results) == 3
     row = results[("default robots", "optimal")]
-    assert row["finetune"]["schedule"] == "finetune" and row["zero"]["schedule"] == "paper"
+    tuned = "finetune" if name == "paper" else "paper"
+    assert row["finetune"]["schedule"] == tuned and row["zero"]["schedule"] == "paper"
+    learner = "fql" if name == "paper" else "facl"
+    assert row["finetune"]["learner"] == learner == row["zero"]["learner"]
     assert row["finetune"]["level"]["n"] == 2
 
 
