@@ -198,7 +198,7 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
         streaks = ", ".join(str(v) for v in s["reached_streaks_at_end"])
         print(
             f"{s['replicates']} online sessions vs the {config.guard} guard on the "
-            f"{config.backend} backend ({config.schedule} schedule), {config.games} games each: "
+            f"{config.backend} backend ({_learner_words(config)}), {config.games} games each: "
             f"last {s['last_n']} payoffs {s['level_text']} (mean +- 95% interval over the "
             f"sessions; NE {s['ne_payoff']:.3f}); reached {s['reached']} of {s['reached_of']} "
             f"games, streaks at the end {streaks}"
