@@ -21,7 +21,7 @@ import time
 from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
-from numba import njit
+from numba import njit  # not cached: the tests load this file under another module name
 
 from learning.fuzzy import default_rule_base
 from learning.training import TrainingConfig, run_training
@@ -32,7 +32,7 @@ from sim.policies import GUARDS, guard_heading
 from sim.rules import RUNNING, outcome_after_step, payoff
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def _memberships(x, centres, out):
     n = centres.shape[0]
     x = min(max(x, centres[0]), centres[n - 1])
@@ -44,31 +44,39 @@ def _memberships(x, centres, out):
             out[k] = max(out[k], (centres[k + 1] - x) / (centres[k + 1] - centres[k]))
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
+def _fire(p, ix, iy, gx, gy, tc, dc, mt, m1, m2, idx, w):
+    """The firing rules at this state: indices and unnormalised strengths; ``(n, total)``."""
+    theta = math.atan2(p.territory_y - iy, p.territory_x - ix)
+    if theta < 0.0:
+        theta += 2.0 * math.pi
+    _memberships(theta, tc, mt)
+    _memberships(gx - ix, dc, m1)
+    _memberships(gy - iy, dc, m2)
+    nd = dc.shape[0]
+    n, total = 0, 0.0
+    for a in range(tc.shape[0]):
+        for b in range(nd):
+            for c in range(nd):
+                s = mt[a] * m1[b] * m2[c]
+                if s > 0.0:
+                    idx[n], w[n] = (a * nd + b) * nd + c, s
+                    total += s
+                    n += 1
+    return n, total
+
+
+@njit(nogil=True)
 def _game(p, guard, start, q, tc, dc, actions, alpha, gamma, epsilon, rng):
     ix, iy, iphi, gx, gy, gphi = start[0], start[1], 0.0, start[2], start[3], 0.0
     mt, m1, m2 = np.zeros(tc.shape[0]), np.zeros(dc.shape[0]), np.zeros(dc.shape[0])
-    idx = np.zeros(8, dtype=np.int64)
-    w = np.zeros(8)
+    idx, idx_next = np.zeros(8, dtype=np.int64), np.zeros(8, dtype=np.int64)
+    w, w_next = np.zeros(8), np.zeros(8)
     act = np.zeros(8, dtype=np.int64)
-    nd, na = dc.shape[0], actions.shape[0]
+    na = actions.shape[0]
     code, steps = RUNNING, 0
     while code == RUNNING:
-        theta = math.atan2(p.territory_y - iy, p.territory_x - ix)
-        if theta < 0.0:
-            theta += 2.0 * math.pi
-        _memberships(theta, tc, mt)
-        _memberships(gx - ix, dc, m1)
-        _memberships(gy - iy, dc, m2)
-        n, total = 0, 0.0
-        for a in range(tc.shape[0]):
-            for b in range(nd):
-                for c in range(nd):
-                    s = mt[a] * m1[b] * m2[c]
-                    if s > 0.0:
-                        idx[n], w[n] = (a * nd + b) * nd + c, s
-                        total += s
-                        n += 1
+        n, total = _fire(p, ix, iy, gx, gy, tc, dc, mt, m1, m2, idx, w)
         u, q_taken = 0.0, 0.0
         for k in range(n):
             w[k] /= total
@@ -94,21 +102,10 @@ def _game(p, guard, start, q, tc, dc, actions, alpha, gamma, epsilon, rng):
             )
             q_next = 0.0
             if code == RUNNING:  # greedy value of the new state (eq. 7)
-                theta = math.atan2(p.territory_y - niy, p.territory_x - nix)
-                if theta < 0.0:
-                    theta += 2.0 * math.pi
-                _memberships(theta, tc, mt)
-                _memberships(ngx - nix, dc, m1)
-                _memberships(ngy - niy, dc, m2)
-                tot, val = 0.0, 0.0
-                for a in range(tc.shape[0]):
-                    for b in range(nd):
-                        for c in range(nd):
-                            s = mt[a] * m1[b] * m2[c]
-                            if s > 0.0:
-                                row = (a * nd + b) * nd + c
-                                val += s * q[row].max()
-                                tot += s
+                m, tot = _fire(p, nix, niy, ngx, ngy, tc, dc, mt, m1, m2, idx_next, w_next)
+                val = 0.0
+                for k in range(m):
+                    val += w_next[k] * q[idx_next[k]].max()
                 q_next = val / tot
             td = r + gamma * q_next - q_taken
             for k in range(n):
@@ -117,7 +114,7 @@ def _game(p, guard, start, q, tc, dc, actions, alpha, gamma, epsilon, rng):
     return payoff(ix, iy, p), steps
 
 
-@njit(cache=True, nogil=True)
+@njit(nogil=True)
 def simulate(p, guard, epochs, tc, dc, actions, seed_rng):
     """One simulation of the paper's study: ``(final test payoff, control steps)``."""
     q = np.zeros((tc.shape[0] * dc.shape[0] ** 2, actions.shape[0]))
