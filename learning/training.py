@@ -148,38 +148,6 @@ class TrainingConfig:
         )
 
 
-def _tuned_fql() -> TrainingConfig:
-    # Found by a random search over decay rates, epochs, training regions, defuzzification
-    # and K (about 100 studies on seed 0, the best re-run on seeds 1 and 2); README, "Beating
-    # the paper". A larger K/J moves the myopic heading the learner converges to towards the
-    # NE heading (scripts/myopic_blend.py); a larger, faster-decaying learning rate and a
-    # short discount horizon settle the rules before exploration ends.
-    schedule = LearningSchedule(
-        alpha0=0.4, alpha_decay=0.99, gamma0=0.3, gamma_decay=0.8, epsilon0=0.3, epsilon_decay=0.99
-    )
-    return TrainingConfig(preset="tuned-fql", fql=FQLConfig(schedule=schedule, reward_k=2.5))
-
-
-PRESETS: dict[str, Callable[[], TrainingConfig]] = {
-    "paper": lambda: TrainingConfig(preset="paper"),
-    "tuned-fql": _tuned_fql,
-    # The actor-critic's defaults are its tuned settings (learning.facl, README "Learners").
-    "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
-}
-"""Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
-found; ``improved`` the actor-critic, the closest to NE."""
-
-
-def preset(name: str, **overrides: Any) -> TrainingConfig:
-    """The named preset with some fields replaced (``guard``, ``runs``, ``epochs``, ...)."""
-    check_choice("preset", name, PRESETS)
-    base = PRESETS[name]()
-    fql_overrides = {k: overrides.pop(k) for k in ("defuzz",) if k in overrides}
-    if fql_overrides:
-        overrides["fql"] = replace(base.fql, **fql_overrides)
-    return replace(base, **overrides)
-
-
 @dataclass
 class SimulationResult:
     """One simulation: its learning curve, its final table and two recorded test games."""

@@ -31,8 +31,9 @@ import numpy as np
 
 from learning.experiments.study import parse_study
 from learning.experiments.study_run import run_study
+from learning.presets import preset
 from learning.qtable import QTable, save_qtable
-from learning.training import preset, run_training
+from learning.training import run_training
 
 
 def study(qtable: Path, cells: int, games: int, time_limit: float, backend: str) -> dict:

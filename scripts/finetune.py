@@ -23,7 +23,8 @@ from learning.experiments.replicates import run_replicates
 from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 from learning.experiments.stats import format_interval, mean_interval
 from learning.experiments.training_outputs import write_training
-from learning.training import preset, run_training
+from learning.presets import preset
+from learning.training import run_training
 from sim.physics import PhysicsParams
 
 WORLDS = {

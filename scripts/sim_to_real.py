@@ -20,7 +20,8 @@ from learning.experiments import sim_to_real as s2r
 from learning.experiments.stats import format_interval
 from learning.experiments.training_outputs import write_training
 from learning.pool import run_tasks
-from learning.training import PRESETS, preset, run_training
+from learning.presets import PRESETS, preset
+from learning.training import run_training
 
 PAPER = {
     ("optimal", "kinematic"): "4.43 (simulation)",

@@ -47,7 +47,8 @@ from learning.fql import (
     update_rules,
 )
 from learning.fuzzy import default_rule_base, fire_rules
-from learning.training import PRESETS, TrainingConfig, preset, run_simulation
+from learning.presets import PRESETS, preset
+from learning.training import TrainingConfig, run_simulation
 from sim.config import GameConfig
 from sim.envs import ENV_ID
 

@@ -368,9 +368,11 @@ def add_guard(p: argparse.ArgumentParser, default: str | None = None) -> None:
         )
 
 
-def add_seed(p: argparse.ArgumentParser, help: str = "root seed (default: 0)") -> None:
-    """``--seed S``: an integer >= 0, default 0."""
-    p.add_argument("--seed", type=non_negative_int, default=0, metavar="S", help=help)
+def add_seed(
+    p: argparse.ArgumentParser, help: str = "root seed (default: 0)", default: int = 0
+) -> None:
+    """``--seed S``: an integer >= 0, default ``default``."""
+    p.add_argument("--seed", type=non_negative_int, default=default, metavar="S", help=help)
 
 
 def add_out(p: argparse.ArgumentParser, default_text: str, default: Path | None = None) -> None:

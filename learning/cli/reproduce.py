@@ -22,7 +22,14 @@ def add(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--quick", action="store_true", help="a reduced version for a first look (about a minute)"
     )
-    common.add_seed(p)
+    from learning.presets import EVALUATION_SEED
+
+    common.add_seed(
+        p,
+        f"root seed (default: {EVALUATION_SEED}, held out from every search that chose a "
+        "preset; a seed a search used is reported as such)",
+        default=EVALUATION_SEED,
+    )
     common.add_out(p, "runs/reproduce or runs/reproduce-quick")
     common.add_executor_args(p, "evaluations and online sessions")
     common.add_json(p, "print report.json's content")

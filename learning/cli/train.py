@@ -21,20 +21,21 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory train`` on ``p``."""
-    from learning.training import LEARNERS, PRESETS
+    from learning.presets import PRESETS
+    from learning.training import LEARNERS
 
     common.add_guard(p)
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
-        default="paper",
-        help="training settings (default: paper, the paper's FQL; improved: the actor-critic)",
+        help="training settings (default: paper, the paper's FQL; improved: the actor-critic; "
+        "with --learner only, that learner's preset)",
     )
     p.add_argument(
         "--learner",
         choices=LEARNERS,
-        help="fql (fuzzy Q-learning) or facl (fuzzy actor-critic) with its default settings "
-        "(default: the preset's)",
+        help="fql (fuzzy Q-learning: preset paper) or facl (fuzzy actor-critic: preset "
+        "improved) with its default settings (default: the preset's)",
     )
     p.add_argument("--runs", type=common.positive_int, help="independent simulations (default: 10)")
     p.add_argument(
@@ -72,8 +73,15 @@ def training_from_args(args: argparse.Namespace):
     """The TrainingConfig the train arguments describe (preset plus overrides)."""
     from dataclasses import replace
 
-    from learning.training import preset
+    from learning.presets import LEARNER_PRESETS, PRESETS, preset
 
+    chosen = args.preset or LEARNER_PRESETS[args.learner or "fql"]
+    if args.learner is not None and PRESETS[chosen]().learner != args.learner:
+        # A preset is one learner's settings: another learner under its name would be mislabelled.
+        raise common.UsageError(
+            f"--learner {args.learner}: the {chosen} preset is the {PRESETS[chosen]().learner} "
+            f"learner (--preset {LEARNER_PRESETS[args.learner]} is {args.learner}'s)"
+        )
     overrides = {"guard": args.guard, "seed": args.seed}
     for name in ("runs", "epochs", "defuzz"):
         if getattr(args, name) is not None:
@@ -81,9 +89,7 @@ def training_from_args(args: argparse.Namespace):
     if args.backend == "physics":
         overrides["backend"] = "physics"
         overrides["physics"] = common.physics_params_from_args(args)
-    config = preset(args.preset, **overrides)
-    if args.learner is not None and args.learner != config.learner:
-        config = replace(config, learner=args.learner)
+    config = preset(chosen, **overrides)
     if config.learner != "fql":
         for name in ("defuzz", "alpha_decay", "gamma_decay", "epsilon_decay"):
             if getattr(args, name) is not None:

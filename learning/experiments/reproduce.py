@@ -49,7 +49,8 @@ from learning.experiments.replicates import (
 from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 from learning.experiments.stats import mean_interval
 from learning.experiments.training_outputs import prepare_training_dir, write_training
-from learning.training import preset, run_training
+from learning.presets import preset
+from learning.training import run_training
 from sim import atomic
 from sim.physics import PhysicsParams, TrackerParams
 from sim.plotting import finish_axes, new_figure, save_figure

@@ -20,6 +20,7 @@ import numpy as np
 from learning.experiments.checkpoint import file_sha256
 from learning.facl import ACFactors, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
+from learning.presets import LEARNER_PRESETS
 from learning.qtable import ACTable, QTableError, Table, load_qtable
 from learning.training import LEARNERS
 from sim.backends import BACKENDS
@@ -233,7 +234,7 @@ def finetune_phase(payoffs: list[float], reached: float = 2.0) -> str:
 ONLINE_AC_SCHEDULE = ACSchedule(sigma_decay=0.97)
 """The actor-critic's online schedule: its training step sizes, exploration decaying 0.97 a
 game (0.6 rad at game 1, 0.03 at game 100) instead of the training schedule's 0.995 per epoch;
-chosen over replicate sessions on the robots (README, "Online learning, replicate sessions")."""
+chosen over replicate sessions on the robots (its seeds: ``learning.presets.TUNING``)."""
 ONLINE_PRESETS: dict[str, dict[str, Any]] = {
     "paper": {"learner": "fql"},
     "improved": {"learner": "facl", "facl": FACLConfig(schedule=ONLINE_AC_SCHEDULE)},
@@ -259,7 +260,8 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> Table:
     if table.learner != config.learner:
         raise ConfigError(
             f"qtable_init: {path} was made by the {table.learner} learner; the session's "
-            f"learner is {config.learner} (territory online --learner {table.learner})"
+            f"learner is {config.learner} (territory online --preset "
+            f"{LEARNER_PRESETS[table.learner]})"
         )
     if isinstance(table, ACTable):
         mine = (config.facl.hold, config.facl.heading_sets)

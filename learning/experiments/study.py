@@ -76,7 +76,7 @@ import numpy as np
 
 from learning.experiments.online_outputs import LAST_N
 from learning.experiments.session_config import ONLINE_PRESETS, ONLINE_SCHEDULES
-from learning.training import PRESETS
+from learning.presets import PRESETS
 from sim.config import GameConfig
 from sim.limits import (
     MAX_CELLS,

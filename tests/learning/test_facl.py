@@ -13,8 +13,9 @@ from learning.facl import (
 )
 from learning.fuzzy import default_rule_base
 from learning.kernel import CompiledACGames
+from learning.presets import preset
 from learning.qtable import ACTable, QTableError, load_qtable, save_qtable
-from learning.training import TrainingConfig, preset, reach_test, run_simulation, run_training
+from learning.training import TrainingConfig, reach_test, run_simulation, run_training
 from sim.backend import KinematicBackend
 from sim.config import GameConfig
 from sim.game import play_game
@@ -174,10 +175,14 @@ def test_train_cli_with_the_learner_option(run_cli, tmp_path):
     code, stdout, err = run_cli([*args, "--out", out, "--json"])
     assert code == 0, err
     summary = json.loads(stdout)
-    assert summary["learner"] == "facl" and summary["preset"] == "paper"
+    # --learner alone picks that learner's preset: the label says what trained.
+    assert summary["learner"] == "facl" and summary["preset"] == "improved"
     assert isinstance(load_qtable(out / "run-01" / "qtable.npz"), ACTable)
     code, _, err = run_cli([*args, "--alpha-decay", "0.9", "--out", tmp_path / "u"])
     assert code == 2 and "--alpha-decay: only for the fql learner" in err
+    code, _, err = run_cli([*args, "--preset", "paper", "--out", tmp_path / "v"])
+    assert code == 2 and "--learner facl: the paper preset is the fql learner" in err
+    assert not (tmp_path / "v").exists()
 
 
 def test_a_study_plays_an_actor_critic_table_and_learns_with_its_learner(tmp_path, run_cli):

@@ -7,8 +7,9 @@ import numpy as np
 import pytest
 
 from learning.cli import main
+from learning.presets import preset
 from learning.qtable import load_qtable
-from learning.training import TrainingConfig, preset, reach_test, run_training
+from learning.training import TrainingConfig, reach_test, run_training
 
 SMALL = TrainingConfig(guard="optimal", runs=3, epochs=12, seed=5)
 

@@ -9,8 +9,9 @@ from PIL import Image
 
 from learning.cli import main
 from learning.experiments.reproduce import QUICK, run_reproduce
+from learning.presets import preset
 from learning.qtable import QTable, save_qtable
-from learning.training import preset, run_training
+from learning.training import run_training
 
 
 @pytest.fixture(scope="module")

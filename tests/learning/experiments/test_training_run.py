@@ -19,7 +19,8 @@ from learning.experiments.training_run import (
     store_simulation,
     train,
 )
-from learning.training import preset, run_training
+from learning.presets import preset
+from learning.training import run_training
 from sim.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]

@@ -1,0 +1,112 @@
+"""Named training settings, and the seeds each one was chosen on.
+
+A preset is a :class:`~learning.training.TrainingConfig` with a name. A preset other than the
+paper's was chosen by a search, and a search looks at some random draws: the root seeds of
+the training runs (``territory train --seed``) or the seeds of the online sessions
+(``territory online --seed``) it compared. A figure measured on those draws would be tuned to
+itself, so every figure this project reports comes from :data:`EVALUATION_SEEDS`, which no
+search ever used (:func:`check_held_out` says when a seed is not held out, and a test checks
+the declarations are disjoint). :data:`TUNING` declares, in this one place, the seeds of every
+search and the command that re-runs it (``territory tune --space NAME``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+from learning.fql import FQLConfig, LearningSchedule
+from learning.training import TrainingConfig
+from sim.validate import check_choice
+
+
+def _tuned_fql() -> TrainingConfig:
+    # A search over decay rates, epochs, training regions, defuzzification and K (about 100
+    # training runs on seed 0, the best re-run on seeds 1 and 2; `territory tune --space
+    # tuned-fql` runs it again). A larger K/J moves the myopic heading the learner converges
+    # to towards the NE heading (scripts/myopic_blend.py); a larger, faster-decaying learning
+    # rate and a short discount horizon settle the rules before exploration ends.
+    schedule = LearningSchedule(
+        alpha0=0.4, alpha_decay=0.99, gamma0=0.3, gamma_decay=0.8, epsilon0=0.3, epsilon_decay=0.99
+    )
+    return TrainingConfig(preset="tuned-fql", fql=FQLConfig(schedule=schedule, reward_k=2.5))
+
+
+PRESETS: dict[str, Callable[[], TrainingConfig]] = {
+    "paper": lambda: TrainingConfig(preset="paper"),
+    "tuned-fql": _tuned_fql,
+    # The actor-critic's defaults are its tuned settings (learning.facl).
+    "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
+}
+"""Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
+found; ``improved`` the actor-critic, the closest to NE."""
+LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
+"""The preset that holds each learner's default settings."""
+
+
+def preset(name: str, **overrides: Any) -> TrainingConfig:
+    """The named preset with some fields replaced (``guard``, ``runs``, ``epochs``, ...)."""
+    check_choice("preset", name, PRESETS)
+    base = PRESETS[name]()
+    fql_overrides = {k: overrides.pop(k) for k in ("defuzz",) if k in overrides}
+    if fql_overrides:
+        overrides["fql"] = replace(base.fql, **fql_overrides)
+    return replace(base, **overrides)
+
+
+@dataclass(frozen=True)
+class Tuning:
+    """How a setting was chosen: the draws its search looked at, and how to re-run it."""
+
+    seeds: tuple[int, ...]
+    """Seeds the search compared settings on (see :attr:`kind`); none for an untuned one."""
+    kind: str
+    """``training``: root seeds of training runs; ``session``: seeds of online sessions."""
+    search: str
+    """The command that re-runs the search (empty: nothing was searched)."""
+    what: str
+    """What was chosen and how, in a sentence."""
+
+
+TUNING: dict[str, Tuning] = {
+    "paper": Tuning((), "training", "", "the paper's own settings; nothing was tuned"),
+    "tuned-fql": Tuning(
+        (0, 1, 2),
+        "training",
+        "territory tune --space tuned-fql",
+        "FQL decays, K and the training region: a search on seed 0, the best re-run on 1 and 2",
+    ),
+    "improved": Tuning(
+        (11, 12, 13, *range(21, 31)),
+        "training",
+        "territory tune --space facl",
+        "the actor-critic's step sizes, exploration and traces on seeds 11-13; its critic's "
+        "heading sets then compared on seeds 21-30",
+    ),
+    "improved-online": Tuning(
+        (61, 62, 63, 64, 65),
+        "session",
+        "territory tune --space facl-online",
+        "the actor-critic's online exploration decay (0.995, 0.97, 0.95 a game) over physics "
+        "sessions of seeds 61-65",
+    ),
+}
+"""Every setting chosen by a search: the seeds it was chosen on."""
+
+EVALUATION_SEEDS: tuple[int, ...] = tuple(range(100, 110))
+"""Root seeds every reported figure comes from (``territory reproduce`` uses the first); no
+search used them, and none may: searches stay below 100."""
+EVALUATION_SEED = EVALUATION_SEEDS[0]
+"""The default seed of ``territory reproduce``."""
+
+
+def tuning_seeds(kind: str) -> set[int]:
+    """Every seed of that kind (``training`` or ``session``) some search looked at."""
+    check_choice("kind", kind, ("training", "session"))
+    return {s for t in TUNING.values() if t.kind == kind for s in t.seeds}
+
+
+def check_held_out(seed: int, names: tuple[str, ...] = tuple(TUNING)) -> list[str]:
+    """The settings among ``names`` that were tuned on training seed ``seed`` (empty: held out)."""
+    return [n for n in names if TUNING[n].kind == "training" and seed in TUNING[n].seeds]
