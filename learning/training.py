@@ -37,6 +37,7 @@ from sim.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, 
 from sim.record import GameRecord
 from sim.rules import OUTCOME_NAMES, check_starts
 from sim.starts import TrainingRegion
+from sim.stats import sample_sd
 from sim.validate import ConfigError, check_choice, check_int
 
 REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
@@ -227,7 +228,7 @@ class TrainingResult:
             "epochs": self.config.epochs,
             "seed": self.config.seed,
             "mean": float(final.mean()),
-            "std": float(final.std()),
+            "std": sample_sd(final),
             "final_payoffs": [float(v) for v in final],
             "final_outcomes": final_outcomes,
             "median_run": self.median_run,

@@ -285,6 +285,12 @@ def check_backend_args(args: argparse.Namespace) -> None:
                 raise UsageError(f"{flag}: only with --backend physics")
         if args.drive != "calibrated":
             raise UsageError("--drive: only with --backend physics")
+    if args.tracker_filter != "kalman":
+        # The filter's settings would be ignored without the filter: refuse, do not drop them.
+        for name in PHYSICS_FLAGS[PHYSICS_FLAGS.index("filter_position_noise") :]:
+            if getattr(args, name) is not None:
+                flag = "--" + name.replace("_", "-")
+                raise UsageError(f"{flag}: only with --tracker-filter kalman")
     check_gui(args)
 
 

@@ -31,6 +31,7 @@ from sim.limits import MAX_GAMES
 from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
 from sim.record import GameRecord
 from sim.rules import check_starts
+from sim.stats import sample_sd
 from sim.validate import ConfigError, check_choice, check_int
 
 if TYPE_CHECKING:
@@ -62,7 +63,7 @@ class Evaluation:
             "games": len(self.records),
             "seed": self.seed,
             "mean": float(p.mean()),
-            "std": float(p.std()),
+            "std": sample_sd(p),
             "payoffs": [float(v) for v in p],
             "outcomes": outcomes,
             "reached": int(sum(o == "reached" for o in outcomes)),

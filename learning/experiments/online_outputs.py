@@ -30,6 +30,7 @@ from learning.qtable import ACTable, QTable, Table, save_qtable
 from sim import atomic
 from sim.plotting import finish_axes, new_figure, plot_game, save_figure
 from sim.record import GameRecord
+from sim.stats import sample_sd
 
 if TYPE_CHECKING:
     from learning.experiments.session_config import SessionConfig
@@ -167,7 +168,7 @@ def session_summary(
     """Headline numbers: the final level (paper 7.2), reach streaks, games to the level.
 
     ``last_mean``/``last_std`` are over the last :data:`LAST_N` games (all if fewer; std with
-    ``ddof = 0``). ``reached_streak_at_end`` is the run of consecutive reached games ending
+    ``ddof = 1``). ``reached_streak_at_end`` is the run of consecutive reached games ending
     with the last one. ``games_to_final_level`` is the first game from which the moving
     average over :data:`LEVEL_WINDOW` games stays within :data:`LEVEL_TOLERANCE` of
     ``last_mean`` (how fast a warm start settles compared with a zero start).
@@ -187,13 +188,15 @@ def session_summary(
         "complete": len(log) == config.games,
         "last_n": int(tail.size),
         "last_mean": last_mean,
-        "last_std": float(tail.std()) if tail.size else math.nan,
+        "last_std": sample_sd(tail),
         "mean_all": float(payoffs.mean()) if payoffs.size else math.nan,
         "first_payoff": float(payoffs[0]) if payoffs.size else math.nan,
         "reached": int(sum(reached)),
         "reached_streak_at_end": _streak_at_end(reached),
         "longest_reached_streak": _longest_streak(reached),
         "games_to_final_level": games_to_level(payoffs, last_mean),
+        "learning_games": int(sum(row.get("phase", "learn") == "learn" for row in log)),
+        "frozen_at_game": _frozen_at(log),
         "level_window": LEVEL_WINDOW,
         "level_tolerance": LEVEL_TOLERANCE,
         "ne_payoff": float(ne_payoff),
@@ -202,6 +205,12 @@ def session_summary(
         "qtable_init_sha256": config.qtable_init_sha256,
         "wall_s": float(wall_s),
     }
+
+
+def _frozen_at(log: list[dict[str, Any]]) -> int | None:
+    # The game (numbered from 1) from which the fine-tuning schedule played the table frozen
+    # for good: after its probe games reached, or after a learning window did worse.
+    return next((k + 1 for k, row in enumerate(log) if row.get("phase") == "frozen"), None)
 
 
 def _streak_at_end(flags: list[bool]) -> int:
@@ -301,7 +310,7 @@ def plot_payoff_per_game(
     tail = payoffs[-LAST_N:]
     title = (
         f"Online learning {session_words(config)}; "
-        f"last {tail.size}: {tail.mean():.2f} +- {tail.std():.2f}"
+        f"last {tail.size}: {tail.mean():.2f} +- {sample_sd(tail):.2f}"
     )
     ax.set_xlim(0.5, max(config.games, len(log)) + 0.5)
     finish_axes(ax, "game", "payoff [units]", title, legend_size=8)

@@ -67,10 +67,14 @@ SESSION_COLUMNS = (
     "reached_streak_at_end",
     "longest_reached_streak",
     "games_to_final_level",
+    "learning_games",
+    "frozen_at_game",
 )
-"""Columns of ``sessions.csv``: replicate number, its seed, games played, the mean and std of
-its last :data:`learning.experiments.online_outputs.LAST_N` payoffs [units], games reached, the
-reach streak at the end and the longest, and the games to its final level."""
+"""Columns of ``sessions.csv``: replicate number, its seed, games played, the mean and sample
+std of its last :data:`learning.experiments.online_outputs.LAST_N` payoffs [units], games
+reached, the reach streak at the end and the longest, the games to its final level, the games
+it learned in, and the game from which the fine-tuning schedule froze the table (empty:
+never)."""
 
 
 def replicate_seeds(seed: int, replicates: int) -> list[int]:
@@ -365,6 +369,8 @@ def aggregate(
             sum(row["reached_streak_at_end"] > 10 for row in rows)
         ),
         "games_to_final_level": settled,
+        "frozen_at_game": [row["frozen_at_game"] for row in rows],
+        "sessions_frozen": int(sum(row["frozen_at_game"] is not None for row in rows)),
         "games_to_final_level_mean": (
             float(np.mean([g for g in settled if g is not None]))
             if any(g is not None for g in settled)

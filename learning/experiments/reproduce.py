@@ -37,6 +37,7 @@ from typing import Any
 import numpy as np
 
 from learning.experiments import sim_to_real as s2r
+from learning.experiments.claims import check_claims
 from learning.experiments.executor import check_executor, executor_session, run_units
 from learning.experiments.replicates import (
     ReplicateSet,
@@ -46,14 +47,20 @@ from learning.experiments.replicates import (
     play_session,
     share_counters,
 )
-from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.session_config import (
+    ONLINE_AC_SCHEDULE,
+    ONLINE_PRESETS,
+    SessionConfig,
+)
 from learning.experiments.stats import mean_interval
 from learning.experiments.training_outputs import prepare_training_dir, write_training
-from learning.presets import preset
+from learning.facl import FACLConfig
+from learning.presets import EVALUATION_SEED, check_held_out, preset
 from learning.training import run_training
 from sim import atomic
 from sim.physics import PhysicsParams, TrackerParams
 from sim.plotting import finish_axes, new_figure, save_figure
+from sim.stats import sample_sd
 
 PAPER = {
     "ne_optimal": "3.96",
@@ -138,6 +145,12 @@ def session_sets(
                 guard=guard, backend="physics", games=n, seed=seed, physics=physics
             )
             sets[name] = ReplicateSet(config, budget.touch_replicates, out / f"online-{name}")
+        # The actor-critic's fresh actor heads for the territory (a prior FQL's zero table
+        # lacks): the same sessions from a zero actor show what that prior is worth.
+        zero = {"learner": "facl", "facl": FACLConfig(schedule=ONLINE_AC_SCHEDULE, init="zero")}
+        name = f"improved-zero-robots-{guard}"
+        config = SessionConfig(guard=guard, backend="physics", games=n, seed=seed, **zero)
+        sets[name] = ReplicateSet(config, budget.replicates, out / f"online-{name}")
         for world in ("robots", "model"):
             backend, physics = WORLDS[world]
             name = f"improved-{world}-{guard}"
@@ -166,7 +179,7 @@ def session_sets(
 def run_reproduce(
     out: Path,
     quick: bool = False,
-    seed: int = 0,
+    seed: int = EVALUATION_SEED,
     log: Callable[[str], None] | None = None,
     budget: Budget | None = None,
     workers: int | None = None,
@@ -177,7 +190,9 @@ def run_reproduce(
 
     ``budget`` overrides the stage sizes (``quick`` picks :data:`QUICK`, else :data:`FULL`);
     stages 2 and 3 run on ``executor`` (:mod:`learning.experiments.executor`), ``workers``
-    at once (default: all cores); ``address``: a Ray cluster.
+    at once (default: all cores); ``address``: a Ray cluster. ``seed`` roots every draw; the
+    default is held out from every search that chose a preset (:mod:`learning.presets`), and
+    the report says which presets another seed tuned.
     """
     check_executor(executor, address)
     with executor_session(executor, workers, address):
@@ -200,6 +215,12 @@ def _reproduce(
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"quick": quick, "seed": seed, "budget": asdict(budget)}
+    report["tuned_on_seed"] = check_held_out(seed, ("paper", *VARIANTS))
+    if report["tuned_on_seed"]:
+        say(
+            f"note: seed {seed} chose the {', '.join(report['tuned_on_seed'])} preset(s): "
+            f"their figures are not held out (the default seed {EVALUATION_SEED} is)"
+        )
     with atomic.exclusive_dir(out, "a reproduction"):
         studies = {}
         for k, guard in enumerate(("optimal", "irrational"), start=1):
@@ -217,7 +238,7 @@ def _reproduce(
         report.update(_evaluate_and_learn(out, budget, seed, studies, workers, executor, say))
         say("[4/4] writing report.md and report.json")
         report["headline"] = headline(report)
-        report["checks"] = checks(report)
+        report["checks"] = check_claims(report)
         report["wall_s"] = time.perf_counter() - started
         atomic.write_json(out / "report.json", report)
         plot_online_comparison(out / "online-comparison.png", report)
@@ -297,7 +318,7 @@ def _evaluate_and_learn(
         owner.update((task.out, name) for task in tasks_of_set)
         sessions += tasks_of_set
     todo = [u for u in units if u.key not in done]
-    physics_games = sum(u.games for u in todo if u.setup != "kinematic")
+    physics_games = sum(u.games for u in todo if u.setup in s2r.PHYSICS_SETUPS)
     say(
         f"[3/4] sim-to-real: {len(units)} evaluations of {budget.eval_games} games "
         f"({len(done)} stored); online: {len(sessions)} sessions in {len(sets)} sets, "
@@ -336,7 +357,7 @@ def _evaluate_and_learn(
     s2r.plot_gaps(s2r_dir / "gaps.png", summary)
     online = {}
     for name, batch in sets.items():
-        reference = _reference(summary, name, batch.config.guard)
+        reference = _reference(summary, batch.config)
         result = replace(batch, reference_level=reference).finish(finished[name])
         online[name] = {**result.summary, "dir": str(batch.out)}
     return {"sim_to_real": summary, "online": online}
@@ -357,12 +378,14 @@ def _session_cost(task: SessionTask) -> float:
     return c.games * per_game
 
 
-def _reference(summary: dict[str, Any], name: str, guard: str) -> float | None:
-    # The median table's frozen level on the set's own world.
-    setup = {"robots": "physics", "model": "kinematic", "touch": "physics-touch"}.get(
-        name.split("-")[0], "physics"
-    )
-    entry = summary["guards"].get(guard, {}).get(setup)
+def _reference(summary: dict[str, Any], config: SessionConfig) -> float | None:
+    # The median table's frozen level on the set's own world (the model's with the sessions'
+    # start jitter; the noisy-tracker sets' on the default robots).
+    if config.backend == "kinematic":
+        setup = s2r.REFERENCE
+    else:
+        setup = "physics-touch" if config.physics.robot_contact == "capture" else "physics"
+    entry = summary["guards"].get(config.guard, {}).get(setup)
     return None if entry is None or entry["median_table"] is None else entry["median_table"]["mean"]
 
 
@@ -426,7 +449,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
 
     rows.append(
         (
-            "per table: robots minus model, vs optimal guard",
+            "per table: robots minus model (same start jitter), vs optimal guard",
             PAPER["gap"],
             "-",
             gap_cell(go["physics"]),
@@ -465,7 +488,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
 
     rows.append(
         (
-            "median table vs optimal guard, 10 games",
+            f"median table vs optimal guard, {median(go['physics'])['games']} games",
             PAPER["robots_optimal"],
             f"{median(go['kinematic'])['mean']:.2f}",
             _pm(median(go["physics"])["mean"], median(go["physics"])["std"]),
@@ -527,7 +550,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             f"fine-tuned from the median table vs optimal, last {f['last_n']} games",
             "(not run)",
             "-",
-            f"{_ci(f['level'])}; frozen {f['reference_level']:.2f}",
+            f"{_ci(f['level'])}; frozen {f['reference_level']:.2f}; {_frozen(f)}",
             "-",
         )
     )
@@ -537,7 +560,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             f"fine-tuned from the median table vs irrational, {f['games']} games",
             "(not run)",
             "-",
-            f"{f['reached']} / {f['reached_of']} reached; {_ci(f['level'])}",
+            f"{f['reached']} / {f['reached_of']} reached; {_ci(f['level'])}; {_frozen(f)}",
             "-",
         )
     )
@@ -562,8 +585,27 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             "-",
         )
     )
+    o, oi = on["improved-zero-robots-optimal"], on["improved-zero-robots-irrational"]
+    rows.append(
+        (
+            f"actor-critic online from a zero actor (no territory prior): last {o['last_n']} "
+            f"vs optimal; vs irrational",
+            "-",
+            "-",
+            f"{_ci(o['level'])}; {streaks(oi)}",
+            "-",
+        )
+    )
     cols = ("result", "paper", "model", "robots", "robots, touch rule")
     return [dict(zip(cols, row, strict=True)) for row in rows]
+
+
+def _frozen(s: dict[str, Any]) -> str:
+    # How often the fine-tuning schedule froze the table: "no worse than frozen" is partly by
+    # construction when it did.
+    at = [g for g in s["frozen_at_game"] if g is not None]
+    when = f" (from game {', '.join(map(str, at))})" if at else ""
+    return f"frozen in {s['sessions_frozen']} / {s['replicates']} sessions{when}"
 
 
 def _learner_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
@@ -599,55 +641,6 @@ def _learner_rows(report: dict[str, Any]) -> list[tuple[str, str, str, str, str]
     ]
 
 
-def checks(report: dict[str, Any]) -> list[dict[str, Any]]:
-    """Which of the paper's lab results the simulated robots reproduce, each a stated test."""
-    st, on = report["sim_to_real"], report["online"]
-    ne = st["ne"]["optimal"]
-    ne_model = report["studies"]["optimal"]["ne_payoff"]
-    go, gi = st["guards"]["optimal"]["physics"], st["guards"]["irrational"]["physics"]
-    touch_ne = ne["physics-touch"]["mean"]
-    model, robots = on["model-optimal"]["level"], on["robots-optimal"]["level"]
-    ft = on["finetune-optimal"]
-    rows = [
-        (
-            "NE invader on the robots within 0.15 of the model",
-            f"{ne['physics']['mean']:.3f} vs {ne_model:.3f}",
-            abs(ne["physics"]["mean"] - ne_model) <= 0.15,
-        ),
-        (
-            "touch rule: the NE invader scores > 4.8 (contact ends the game early)",
-            f"{touch_ne:.3f}",
-            touch_ne > 4.8,
-        ),
-        (
-            "tables vs optimal: robots minus model, mean in [-0.1, +0.5] (paper +0.27)",
-            f"{go['gap']['mean']:+.3f}",
-            -0.1 <= go["gap"]["mean"] <= 0.5,
-        ),
-        (
-            f"tables vs optimal: at least 80 % within {s2r.WITHIN} of the model",
-            f"{go['within']} / {len(go['gaps'])}",
-            go["within"] >= 0.8 * len(go["gaps"]),
-        ),
-        (
-            "tables that reach on the model reach on the robots in >= 80 % of games",
-            "no such table" if gi["reaching_tables"] == 0 else f"{100 * gi['reach_kept']:.0f} %",
-            gi["reaching_tables"] > 0 and gi["reach_kept"] >= 0.8,
-        ),
-        (
-            "online vs optimal: the robots' level within 0.5 of the model's",
-            f"{robots['mean']:.3f} vs {model['mean']:.3f}",
-            abs(robots["mean"] - model["mean"]) <= 0.5,
-        ),
-        (
-            "fine-tuning vs optimal: no worse than the frozen table + 0.1",
-            f"{ft['level']['mean']:.3f} vs {ft['reference_level']:.3f}",
-            ft["level"]["mean"] <= ft["reference_level"] + 0.1,
-        ),
-    ]
-    return [{"check": a, "value": b, "holds": bool(c)} for a, b, c in rows]
-
-
 def render_markdown(report: dict[str, Any]) -> str:
     """``report.md``: the headline table, the checks, every stage's numbers and figures."""
     lines = ["# Guarding a territory: the paper reproduced", ""]
@@ -663,10 +656,16 @@ def render_markdown(report: dict[str, Any]) -> str:
         "",
         "## What the simulation reproduces",
         "",
+        "Every result of the paper, then the premises of its lab experiments, each judged by "
+        "a tolerance fixed in the project's rules (docs/rules.md §5) before it was measured; "
+        "the interval is the 95 % t interval of the project's mean where it has one.",
+        "",
         _table(
             [{**c, "holds": "yes" if c["holds"] else "**no**"} for c in report["checks"]],
-            ("check", "value", "holds"),
+            ("check", "paper", "value", "interval", "tolerance", "holds"),
         ),
+        "",
+        _seed_note(report),
         "",
         "![online learning, every world](online-comparison.png)",
         "",
@@ -697,7 +696,10 @@ def render_markdown(report: dict[str, Any]) -> str:
         "## Sim-to-real, every table (paper 7.1)",
         "",
         f"Each table {report['budget']['eval_games']} games per setup; gap = robots minus "
-        "model, per table. Every row: `sim-to-real/tables.csv`.",
+        "model, per table, against the model with the robots' start jitter (the same draws: "
+        "like for like; the headline uses it) and against the model from the exact starts; "
+        "the jittered model's own gap is what the jitter alone costs. Every row: "
+        "`sim-to-real/tables.csv`.",
         "",
         "![gaps](sim-to-real/gaps.png)",
         "",
@@ -706,11 +708,15 @@ def render_markdown(report: dict[str, Any]) -> str:
         rows = []
         for setup, e in setups.items():
             gap = "-" if "gap" not in e else _ci(e["gap"])
+            exact = e.get("gap_exact_start")
+            if setup == "kinematic-jitter":
+                gap, exact = "-", e.get("gap")
             rows.append(
                 {
                     "setup": setup,
                     "tables' level": _ci(e["level"]),
-                    "gap to the model": gap,
+                    "gap, same jitter": gap,
+                    "gap, exact starts": "-" if exact is None else _ci(exact),
                     f"within {s2r.WITHIN}": "-" if "within" not in e else f"{e['within']}",
                     "games reached": f"{e['reached']} / {e['games']}",
                     "NE invader": f"{st['ne'][guard][setup]['mean']:.3f}",
@@ -740,6 +746,19 @@ def render_markdown(report: dict[str, Any]) -> str:
         lines.append(f"![{name}](online-{name}/payoff_per_game.png)")
     lines += ["", f"Wall time of the whole reproduction: {report['wall_s']:.1f} s."]
     return "\n".join(lines) + "\n"
+
+
+def _seed_note(report: dict[str, Any]) -> str:
+    tuned = report.get("tuned_on_seed") or []
+    if not tuned:
+        return (
+            f"Seed {report['seed']}: held out from every search that chose a preset "
+            "(`learning.presets.TUNING`)."
+        )
+    return (
+        f"**Seed {report['seed']} chose the {', '.join(tuned)} preset(s)**: their rows are not "
+        f"held out (the default seed {EVALUATION_SEED} is)."
+    )
 
 
 def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
@@ -797,7 +816,7 @@ def plot_learning_curves(path: Path, out: Path) -> None:
                 rows = list(csv.DictReader(fh))
             runs = max(int(r["run"]) for r in rows) + 1
             curves = np.array([float(r["payoff"]) for r in rows]).reshape(runs, -1)
-            mean, std = curves.mean(axis=0), curves.std(axis=0)
+            mean, std = curves.mean(axis=0), sample_sd(curves, axis=0)
             epochs = np.arange(1, curves.shape[1] + 1)
             ax.fill_between(epochs, mean - std, mean + std, color=colour, alpha=0.15)
             ax.plot(epochs, mean, color=colour, lw=1.4, label=f"{name} (final {mean[-1]:.3f})")

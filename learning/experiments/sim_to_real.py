@@ -32,14 +32,21 @@ from sim import atomic
 
 SETUPS: dict[str, dict[str, Any]] = {
     "kinematic": {},
+    "kinematic-jitter": {},
     "physics": {"robot_contact": "pass"},
     "physics-uncalibrated": {"robot_contact": "pass", "wheel_separation": 1.0},
     "physics-touch": {"robot_contact": "capture"},
 }
-"""Where a table is tested: the ideal model it was trained on; the robots under the referee's
-centre-distance rule (the default), calibrated drive; the same with the uncalibrated drive
-(``s = 1``); the robots under the touch rule (a chassis contact is capture)."""
-PHYSICS_SETUPS = tuple(name for name in SETUPS if name != "kinematic")
+"""Where a table is tested: the ideal model it was trained on, from the exact starts; the model
+with the robots' start placement error (the same draws as the robots' games: like for like);
+the robots under the referee's centre-distance rule (the default), calibrated drive; the same
+with the uncalibrated drive (``s = 1``); the robots under the touch rule (a chassis contact is
+capture)."""
+MODEL_SETUPS = ("kinematic", "kinematic-jitter")
+PHYSICS_SETUPS = tuple(name for name in SETUPS if name not in MODEL_SETUPS)
+REFERENCE = "kinematic-jitter"
+"""The model setup each physics setup's gap is taken against: the same start jitter, so the
+gap is the physics alone (the gap to the exact-start model is reported beside it)."""
 WITHIN = 0.6
 """A table's physics payoff within this of its kinematic one counts as close [units]."""
 
@@ -67,20 +74,31 @@ class Unit:
 
     def params(self):
         """The physics parameters of its setup (``None`` on the kinematic model)."""
-        if self.setup == "kinematic":
+        if self.setup in MODEL_SETUPS:
             return None
         from sim.physics import PhysicsParams
 
         return PhysicsParams(**SETUPS[self.setup])
 
 
+def _jittered_model(rng: np.random.Generator):
+    # The robots' default placement error, drawn as the physics backend draws it: game k of
+    # a table sees the same jitter on the model as on the robots.
+    from sim.backends import make_backend
+
+    return make_backend("kinematic", rng=rng, start_jitter=True)
+
+
 def evaluate_unit(unit: Unit) -> dict[str, Any]:
     """Play one unit; its summary (an evaluation's summary and the unit)."""
     invader = "ne" if unit.table is None else load_qtable(unit.table)
-    backend = "kinematic" if unit.setup == "kinematic" else "physics"
+    backend = "kinematic" if unit.setup in MODEL_SETUPS else "physics"
     entropy, *key = unit.seed
     seed = np.random.SeedSequence(entropy, spawn_key=tuple(key))
-    evaluation = evaluate_table(invader, unit.guard, backend, unit.games, seed, unit.params())
+    world = _jittered_model if unit.setup == "kinematic-jitter" else None
+    evaluation = evaluate_table(
+        invader, unit.guard, backend, unit.games, seed, unit.params(), world=world
+    )
     if unit.out is not None:
         who = "NE invader" if unit.table is None else f"table of run {unit.run}"
         title = f"{who} vs {unit.guard} guard, {unit.setup}"
@@ -137,10 +155,12 @@ def store(out: Path, result: dict[str, Any]) -> None:
 def summarise(results: Iterable[dict[str, Any]], median: dict[str, int]) -> dict[str, Any]:
     """Per guard and setup: every table's level, the gaps to the model, reach figures.
 
-    ``gap`` is over the tables: physics mean payoff minus the kinematic one, with its 95 %
-    interval; ``within`` counts tables whose gap is within :data:`WITHIN`. Against the
-    irrational guard ``reach_kept`` is the share of games reached on a setup by the tables
-    that reach on the model.
+    ``gap`` is over the tables: a physics setup's mean payoff minus the model's with the
+    same start jitter (:data:`REFERENCE`), with its 95 % interval (``gap_to`` names the
+    setup; ``gap_exact_start``: the same against the exact-start model); the jittered model's
+    own gap is to the exact-start model (what the jitter alone costs). ``within`` counts tables
+    whose gap is within :data:`WITHIN`. Against the irrational guard ``reach_kept`` is the
+    share of games reached on a setup by the tables that reach on the (exact-start) model.
     """
     by: dict[tuple[str, str], dict[int, dict[str, Any]]] = {}
     ne: dict[str, dict[str, Any]] = {}
@@ -153,6 +173,7 @@ def summarise(results: Iterable[dict[str, Any]], median: dict[str, int]) -> dict
     out: dict[str, Any] = {"ne": ne, "median_run": median, "guards": {}}
     for guard in dict.fromkeys(g for g, _ in by):
         model = by.get((guard, "kinematic"), {})
+        jittered = by.get((guard, REFERENCE), {})
         reaching = [run for run, r in model.items() if r["reached"] == r["games"]]
         setups: dict[str, Any] = {}
         for (g, setup), runs in by.items():
@@ -166,10 +187,17 @@ def summarise(results: Iterable[dict[str, Any]], median: dict[str, int]) -> dict
                 "reached": int(sum(t["reached"] for t in tables)),
                 "games": int(sum(t["games"] for t in tables)),
             }
-            if setup != "kinematic" and model:
-                gaps = [runs[run]["mean"] - model[run]["mean"] for run in sorted(runs)]
+            base, base_name = model, "kinematic"
+            if setup in PHYSICS_SETUPS and jittered:
+                base, base_name = jittered, REFERENCE
+            if setup != "kinematic" and base:
+                gaps = [runs[run]["mean"] - base[run]["mean"] for run in sorted(runs)]
                 entry["gaps"] = gaps
                 entry["gap"] = mean_interval(gaps)
+                entry["gap_to"] = base_name
+                if base is not model and model:
+                    exact = [runs[run]["mean"] - model[run]["mean"] for run in sorted(runs)]
+                    entry["gap_exact_start"] = mean_interval(exact)
                 entry["within"] = int(sum(abs(d) <= WITHIN for d in gaps))
                 kept = [runs[run] for run in reaching if run in runs]
                 entry["reaching_tables"] = len(kept)
@@ -188,6 +216,7 @@ def _brief(summary: dict[str, Any]) -> dict[str, Any]:
         "std": summary["std"],
         "reached": summary["reached"],
         "games": summary["games"],
+        "payoffs": [float(v) for v in summary["payoffs"]],
         "outcomes": sorted(set(summary["outcomes"])),
     }
 
@@ -226,7 +255,8 @@ def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
     for i, guard in enumerate(guards, start=1):
         ax = fig.add_subplot(1, len(guards), i)
         setups = summary["guards"][guard]
-        model = [t["mean"] for t in setups["kinematic"]["tables"]]
+        reference = REFERENCE if REFERENCE in setups else "kinematic"
+        model = [t["mean"] for t in setups[reference]["tables"]]
         for setup, marker in markers.items():
             if setup not in setups:
                 continue
@@ -248,7 +278,7 @@ def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
         ax.set_ylim(low, high)
         finish_axes(
             ax,
-            "kinematic model: payoff [units]",
+            f"model ({reference}): payoff [units]",
             "robots: mean payoff [units]",
             f"vs the {guard} guard: each table, model vs robots",
             fontsize=9,
@@ -259,7 +289,9 @@ def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
 
 
 __all__ = [
+    "MODEL_SETUPS",
     "PHYSICS_SETUPS",
+    "REFERENCE",
     "SETUPS",
     "Unit",
     "cached",

@@ -37,6 +37,7 @@ from learning.experiments.study import CONFIG_KEYS, Cell, StudySpec
 from learning.experiments.study_cells import ROW_FIELDS
 from sim import atomic
 from sim.plotting import new_figure, save_figure
+from sim.stats import sample_sd
 
 MARKER = "study.json"
 CELLS_DIR = "cells"
@@ -61,7 +62,7 @@ and every configuration key, empty where absent or not applicable), then the gam
 
 STAT_COLUMNS = ("games", "summary_games", "mean", "std", "ci_low", "ci_high", "reached")
 """Per-cell statistics: games played, games summarised (the last ``summary_last``), mean and
-std (``ddof = 0``) of their payoff [units], its 95% bootstrap interval, games reached."""
+sample std (``ddof = 1``) of their payoff [units], its 95% bootstrap interval, games reached."""
 DROP_COLUMNS = ("before_drop_mean", "after_drop_mean", "recovery_games")
 """Traction-drop cells only: mean payoff of the :data:`DROP_WINDOW` games before the drop and
 after it [units], and the games after the drop until the :data:`DROP_WINDOW`-game moving
@@ -235,7 +236,7 @@ def stats(payoffs: np.ndarray, outcomes: list[str], last: int, seed: int) -> dic
         "games": int(n),
         "summary_games": int(k),
         "mean": float(window.mean()) if k else math.nan,
-        "std": float(window.std()) if k else math.nan,
+        "std": sample_sd(window),
         "ci_low": low,
         "ci_high": high,
         "reached": int(sum(o == "reached" for o in outcomes[n - k :])),

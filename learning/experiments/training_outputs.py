@@ -28,6 +28,7 @@ from learning.training import TrainingConfig, TrainingResult
 from sim import atomic
 from sim.config import GameConfig
 from sim.rules import OUTCOME_NAMES
+from sim.stats import sample_sd
 from sim.validate import ConfigError, brief_differences, difference_lines
 
 MARKER = "training.json"
@@ -170,7 +171,7 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     curves = result.curves
     cfg = result.config
     epochs = np.arange(1, curves.shape[1] + 1)
-    mean, std = curves.mean(axis=0), curves.std(axis=0)
+    mean, std = curves.mean(axis=0), sample_sd(curves, axis=0)
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
     ax.fill_between(epochs, mean - std, mean + std, color="tab:red", alpha=0.2, label="+-1 std")
@@ -183,7 +184,7 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
     ax.set_title(
         f"Test payoff vs {cfg.guard} guard ({cfg.preset} preset, {_settings(cfg)}); "
-        f"final {curves[:, -1].mean():.3f} +- {curves[:, -1].std():.3f}"
+        f"final {curves[:, -1].mean():.3f} +- {sample_sd(curves[:, -1]):.3f}"
     )
     ax.set_xlabel("epoch")
     ax.set_ylabel("payoff [units]")

@@ -1,6 +1,7 @@
 """Every script runs end to end at a tiny budget."""
 
 import importlib.util
+import math
 from pathlib import Path
 
 import pytest
@@ -69,10 +70,24 @@ def test_finetune(tmp_path, name):
     assert row["finetune"]["level"]["n"] == 2
 
 
-def test_the_simple_baseline_loop_plays_the_same_game():
+@pytest.mark.parametrize("guard", ["optimal", "irrational"])
+def test_the_simple_baseline_loop_plays_the_same_game(guard):
+    import numpy as np
+
+    from learning.fuzzy import default_rule_base
+    from sim.config import GameConfig
+    from sim.policies import GUARDS
+
     bench = load("bench_simple_loop")
-    mean, steps = bench.simple_study("optimal", 2, 40, 0)
-    ours = run_training(TrainingConfig(guard="optimal", runs=2, epochs=40))
-    # Different draws, the same game: the same order of payoff and of game length.
-    assert 2.0 < mean < 30.0 and steps > 0
-    assert 0.5 < steps / sum(s.steps for s in ours.simulations) < 2.0
+    ours = run_training(TrainingConfig(guard=guard, runs=3, epochs=40, seed=3))
+    p, rb = GameConfig().kernel(), default_rule_base()
+    test = np.array([5.0, 5.0, 5.0, 25.0])
+    # The baseline's greedy game with each of our trained tables is our final test game,
+    # to the last bit: the same rules, fuzzy inference and steering.
+    for sim in ours.simulations:
+        args = (rb.theta_centres, rb.d_centres, rb.actions, 0.0, 0.0, 0.0)
+        rng = np.random.default_rng(0)  # drawn, never decisive: epsilon is 0
+        payoff, steps = bench._game(p, GUARDS[guard], test, sim.q.copy(), *args, rng)
+        assert (payoff, steps) == (sim.test_payoffs[-1], sim.final_test.steps)
+    mean, steps = bench.simple_study(guard, 2, 5, 0)
+    assert math.isfinite(mean) and steps > 0

@@ -150,11 +150,20 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(tiny, online_optimal=3, online_irrational=2)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 17 and report["quick"]
+    assert len(report["headline"]) == 18 and report["quick"]
     assert report["headline"][13]["result"].startswith("actor-critic (improved)")
-    assert [c["holds"] in (True, False) for c in report["checks"]] == [True] * 7
+    assert report["seed"] == 100 and report["tuned_on_seed"] == []
+    # Every paper claim is listed, whether it holds or not (its arithmetic: test_claims.py).
+    keys = [c["key"] for c in report["checks"]]
+    assert keys[:8] == ["ne", "fql_optimal", "reach_test", "fql_irrational", "lab_optimal",
+                        "lab_irrational", "online_optimal", "online_irrational"]  # fmt: skip
+    assert all(set(c) >= {"value", "interval", "tolerance", "holds"} for c in report["checks"])
+    assert report["headline"][17]["result"].startswith("actor-critic online from a zero actor")
+    assert "frozen in" in report["headline"][11]["robots"]
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| result | paper | model | robots | robots, touch rule |" in text
+    assert "| check | paper | value | interval | tolerance | holds |" in text
+    assert "median table vs optimal guard, 1 games" in text
     assert "payoff_curve.png" in text and "sim-to-real/gaps.png" in text
     for name in ("robots-optimal", "model-irrational", "touch-optimal", "finetune-optimal"):
         assert (tmp_path / "r" / f"online-{name}" / "summary.json").is_file()
@@ -168,9 +177,9 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert again["headline"] == report["headline"]
     assert json.loads((tmp_path / "r" / "report.json").read_text())["budget"]["runs"] == 2
     assert any(line.startswith("[4/4]") for line in lines)
-    # The rerun played no evaluation: 2 guards x 4 setups x (2 tables + the NE invader).
-    assert [line for line in lines if "evaluations of" in line][-1].count("24 evaluations") == 1
-    assert "(24 stored)" in [line for line in lines if "evaluations of" in line][-1]
+    # The rerun played no evaluation: 2 guards x 5 setups x (2 tables + the NE invader).
+    assert [line for line in lines if "evaluations of" in line][-1].count("30 evaluations") == 1
+    assert "(30 stored)" in [line for line in lines if "evaluations of" in line][-1]
 
 
 @pytest.mark.slow
@@ -241,3 +250,9 @@ def test_tracker_filter_options_reach_the_physics_parameters(run_cli, tmp_path):
     assert code == 2 and "--tracker-filter: only with --backend physics" in err
     code, _, err = run_cli(["play", "--backend", "physics", "--filter-acceleration", "-1"])
     assert code == 2 and "--filter-acceleration" in err
+    # Without the filter its settings would be ignored: refused, nothing written.
+    for flag in ("--filter-acceleration", "--filter-position-noise"):
+        argv = ["play", "--backend", "physics", flag, "0.5", "--out", tmp_path / "f"]
+        code, _, err = run_cli(argv)
+        assert code == 2 and f"{flag}: only with --tracker-filter kalman" in err
+        assert len(err.strip().splitlines()) == 1 and not (tmp_path / "f").exists()
