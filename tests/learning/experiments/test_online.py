@@ -129,7 +129,7 @@ def test_summary_streaks_and_games_to_level():
     assert s["reached"] == 5
     assert s["reached_streak_at_end"] == 3
     assert s["longest_reached_streak"] == 3
-    assert s["last_n"] == 8 and s["last_std"] == pytest.approx(np.std(payoffs))
+    assert s["last_n"] == 8 and s["last_std"] == pytest.approx(np.std(payoffs, ddof=1))
     assert s["reference_level"] == 4.7
     flat = [{"payoff": 4.0, "outcome": "captured"}] * 30
     assert session_summary(kinematic(games=30), flat, 0.0, 3.96)["games_to_final_level"] == 10
