@@ -403,7 +403,7 @@ def _ci(s: dict[str, Any], digits: int = 2) -> str:
 
 
 LEGEND = (
-    "a +- b sd: mean and standard deviation over games; a +- b (n=N): mean and the half width "
+    "a +- b sd: mean and sample standard deviation (ddof = 1) over games; a +- b (n=N): mean and the half width "
     "of its 95 % t interval over N independent draws (trained tables or sessions)."
 )
 
@@ -568,7 +568,8 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
     o = on["improved-robots-optimal"]
     rows.append(
         (
-            f"actor-critic online vs optimal guard, last {o['last_n']} of {o['games']} games",
+            f"actor-critic online (territory prior) vs optimal guard, last {o['last_n']} of "
+            f"{o['games']} games",
             PAPER["online_optimal"],
             _ci(on["improved-model-optimal"]["level"]),
             _ci(o["level"]),
@@ -578,7 +579,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
     o = on["improved-robots-irrational"]
     rows.append(
         (
-            f"actor-critic online vs irrational guard, {o['games']} games",
+            f"actor-critic online (territory prior) vs irrational guard, {o['games']} games",
             PAPER["online_irrational"],
             streaks(on["improved-model-irrational"]),
             streaks(o),
@@ -588,8 +589,8 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
     o, oi = on["improved-zero-robots-optimal"], on["improved-zero-robots-irrational"]
     rows.append(
         (
-            f"actor-critic online from a zero actor (no territory prior): last {o['last_n']} "
-            f"vs optimal; vs irrational",
+            f"actor-critic online, zero actor (ablation): last {o['last_n']} vs optimal; "
+            "vs irrational",
             "-",
             "-",
             f"{_ci(o['level'])}; {streaks(oi)}",

@@ -158,7 +158,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert keys[:8] == ["ne", "fql_optimal", "reach_test", "fql_irrational", "lab_optimal",
                         "lab_irrational", "online_optimal", "online_irrational"]  # fmt: skip
     assert all(set(c) >= {"value", "interval", "tolerance", "holds"} for c in report["checks"])
-    assert report["headline"][17]["result"].startswith("actor-critic online from a zero actor")
+    assert report["headline"][17]["result"].startswith("actor-critic online, zero actor")
     assert "frozen in" in report["headline"][11]["robots"]
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| result | paper | model | robots | robots, touch rule |" in text
@@ -170,7 +170,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert (tmp_path / "r" / "online-comparison.png").stat().st_size > 10_000
     assert (tmp_path / "r" / "learning-curves.png").stat().st_size > 10_000
     assert (tmp_path / "r" / "online-learners.png").stat().st_size > 10_000
-    assert report["headline"][15]["result"].startswith("actor-critic online vs optimal")
+    assert report["headline"][15]["result"].startswith("actor-critic online (territory prior)")
     assert (tmp_path / "r" / "train-irrational-improved" / "summary.json").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
