@@ -733,7 +733,8 @@ def render_markdown(report: dict[str, Any]) -> str:
         rows.append(
             {
                 "set": name,
-                "schedule": o["schedule"],
+                "learner": o["learner"],
+                "schedule": o["schedule"] if o["learner"] == "fql" else "its online schedule",
                 "sessions": str(o["replicates"]),
                 # Sets of different lengths summarise different tails: one column for all.
                 "level of the last games": f"{_ci(o['level'])} (last {o['last_n']})",
