@@ -88,3 +88,71 @@ def closest_interception_point(
         return tx, ty
     scale = r / dist
     return cx + scale * (tx - cx), cy + scale * (ty - cy)
+
+
+_RADIUS_AWARE_GRID = 360
+"""Directions from the invader sampled before the closest one is refined [-]."""
+_GOLDEN = 0.6180339887498949
+
+
+@register_jitable
+def _safe_reach(dx: float, dy: float, k: float, r: float, theta: float) -> float:
+    # How far the invader can go along direction theta and still arrive safely: the root s of
+    # |D - s u| = k s + r (D the guard's offset from the invader), which is unique because the
+    # left side grows at most at rate 1 and the right at rate k > 1.
+    ux, uy = math.cos(theta), math.sin(theta)
+    b = k * r + dx * ux + dy * uy
+    a = k * k - 1.0
+    c = r * r - dx * dx - dy * dy  # < 0 while the players are more than r apart
+    disc = b * b - a * c
+    return (-b + math.sqrt(max(disc, 0.0))) / a
+
+
+@register_jitable
+def _gap_to_territory(
+    ax: float, ay: float, dx: float, dy: float, k: float, r: float, tx: float, ty: float, th: float
+) -> float:
+    s = max(_safe_reach(dx, dy, k, r, th), 0.0)
+    return distance(ax + s * math.cos(th), ay + s * math.sin(th), tx, ty)
+
+
+@register_jitable
+def radius_aware_point(
+    ax: float, ay: float, bx: float, by: float, k: float, r: float, tx: float, ty: float
+) -> tuple[float, float]:
+    """The point ``M*`` the invader reaches safely that lies closest to ``T`` [units].
+
+    The capture radius ``r`` counts: the invader at ``A`` reaches ``M`` safely when
+    ``k |A M| + r <= |B M|`` (``B`` the guard, ``k`` the speed ratio). ``M* = T`` when ``T`` is
+    such a point; otherwise it lies on the boundary of that set, which meets every ray from
+    ``A`` once (:func:`_safe_reach`, in closed form): the direction closest to ``T`` is found on
+    a grid of :data:`_RADIUS_AWARE_GRID` directions, then refined by golden-section search to
+    well under 1e-6 units (docs/rules.md §2).
+    """
+    if distance(bx, by, tx, ty) - k * distance(ax, ay, tx, ty) >= r:
+        return tx, ty
+    dx, dy = bx - ax, by - ay
+    n = _RADIUS_AWARE_GRID
+    step = 2.0 * math.pi / n
+    best, best_gap = 0.0, math.inf
+    for i in range(n):
+        gap = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, i * step)
+        if gap < best_gap:
+            best, best_gap = i * step, gap
+    lo, hi = best - step, best + step
+    x1 = hi - _GOLDEN * (hi - lo)
+    x2 = lo + _GOLDEN * (hi - lo)
+    f1 = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, x1)
+    f2 = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, x2)
+    while hi - lo > 1e-10:  # [rad]; times a reach of at most ~60 units, far below 1e-6
+        if f1 < f2:
+            hi, x2, f2 = x2, x1, f1
+            x1 = hi - _GOLDEN * (hi - lo)
+            f1 = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, x1)
+        else:
+            lo, x1, f1 = x1, x2, f2
+            x2 = lo + _GOLDEN * (hi - lo)
+            f2 = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, x2)
+    th = 0.5 * (lo + hi)
+    s = max(_safe_reach(dx, dy, k, r, th), 0.0)
+    return ax + s * math.cos(th), ay + s * math.sin(th)

@@ -1,5 +1,8 @@
 """Fixed strategies: optimal and irrational guards, NE and straight invaders (docs/rules.md §2).
 
+Beside the paper's pair, the radius-aware pair ``optimal-r`` / ``ne-r`` steers towards ``M*``,
+the safe point closest to the territory when the capture radius counts.
+
 Every policy looks at the game state (both poses), picks a desired global heading and turns
 it into a turn-rate command with the shared steering rule (:func:`sim.kinematics.steer`).
 The heading functions are ``register_jitable`` so the compiled game loop runs the same code.
@@ -14,20 +17,30 @@ from numba.extending import register_jitable
 
 from sim import jit
 from sim.config import GameConfig, KernelParams, kernel_params_from
-from sim.geometry import closest_interception_point, heading_to
+from sim.geometry import closest_interception_point, heading_to, radius_aware_point
 from sim.kinematics import steer
 
 # Policy codes the compiled loop dispatches on.
 GUARD_OPTIMAL = 0
 GUARD_IRRATIONAL = 1
+GUARD_OPTIMAL_R = 2
 INVADER_NE = 0
 INVADER_STRAIGHT = 1
 INVADER_FQL = 2
+INVADER_NE_R = 3
 
-GUARDS: dict[str, int] = {"optimal": GUARD_OPTIMAL, "irrational": GUARD_IRRATIONAL}
-"""Guard strategy names (paper 3.1, 3.2) and their codes."""
-FIXED_INVADERS: dict[str, int] = {"ne": INVADER_NE, "straight": INVADER_STRAIGHT}
-"""Non-learning invader names and their codes."""
+GUARDS: dict[str, int] = {
+    "optimal": GUARD_OPTIMAL,
+    "irrational": GUARD_IRRATIONAL,
+    "optimal-r": GUARD_OPTIMAL_R,
+}
+"""Guard strategy names (paper 3.1, 3.2; ``optimal-r``: towards ``M*``) and their codes."""
+FIXED_INVADERS: dict[str, int] = {
+    "ne": INVADER_NE,
+    "straight": INVADER_STRAIGHT,
+    "ne-r": INVADER_NE_R,
+}
+"""Non-learning invader names (``ne-r``: towards ``M*``) and their codes."""
 
 
 class Pose(NamedTuple):
@@ -47,20 +60,28 @@ class GameState(NamedTuple):
 
 @register_jitable
 def guard_heading(kind: int, ix: float, iy: float, gx: float, gy: float, p) -> float:
-    """Desired guard heading [rad]: towards ``P*`` (optimal) or the invader (irrational)."""
+    """Desired guard heading [rad]: to ``P*`` (optimal), ``M*`` (optimal-r) or the invader."""
     if kind == GUARD_IRRATIONAL:
         return heading_to(gx, gy, ix, iy)
     k = p.guard_speed / p.invader_speed
+    if kind == GUARD_OPTIMAL_R:
+        r = p.capture_distance
+        mx, my = radius_aware_point(ix, iy, gx, gy, k, r, p.territory_x, p.territory_y)
+        return heading_to(gx, gy, mx, my)
     px, py = closest_interception_point(ix, iy, gx, gy, k, p.territory_x, p.territory_y)
     return heading_to(gx, gy, px, py)
 
 
 @register_jitable
 def fixed_invader_heading(kind: int, ix: float, iy: float, gx: float, gy: float, p) -> float:
-    """Desired heading [rad] of a non-learning invader: towards ``P*`` (NE) or ``T`` (straight)."""
+    """Desired heading [rad] of a fixed invader: to ``P*`` (ne), ``M*`` (ne-r) or ``T``."""
     if kind == INVADER_STRAIGHT:
         return heading_to(ix, iy, p.territory_x, p.territory_y)
     k = p.guard_speed / p.invader_speed
+    if kind == INVADER_NE_R:
+        r = p.capture_distance
+        mx, my = radius_aware_point(ix, iy, gx, gy, k, r, p.territory_x, p.territory_y)
+        return heading_to(ix, iy, mx, my)
     px, py = closest_interception_point(ix, iy, gx, gy, k, p.territory_x, p.territory_y)
     return heading_to(ix, iy, px, py)
 

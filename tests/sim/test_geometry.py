@@ -112,3 +112,32 @@ def test_wrap_angle_keeps_the_turn_by_turn_bits_for_ordinary_headings():
         while expected <= -math.pi:
             expected += 2.0 * math.pi
         assert wrap_angle(float(angle)) == expected
+
+
+def test_the_radius_aware_point_from_the_papers_start():
+    from sim.geometry import radius_aware_point
+
+    m = radius_aware_point(5.0, 5.0, 5.0, 25.0, 1.2, 2.0, 20.0, 15.0)
+    assert distance(*m, 20.0, 15.0) == pytest.approx(4.490, abs=5e-4)
+
+
+@pytest.mark.parametrize("seed", range(20))
+def test_the_radius_aware_point_is_the_closest_safe_point(seed):
+    # An independent check on a dense cloud of points: none safe and closer to T than M*,
+    # and M* itself safe (to 1e-6), with the capture radius r.
+    from sim.geometry import closest_interception_point, radius_aware_point
+
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(0.0, 30.0, 2), rng.uniform(0.0, 30.0, 2)
+    while np.hypot(*(a - b)) <= 2.5:
+        b = rng.uniform(0.0, 30.0, 2)
+    k, r, t = 1.2, 2.0, np.array([20.0, 15.0])
+    m = np.array(radius_aware_point(*a, *b, k, r, *t))
+    assert np.hypot(*(b - m)) - k * np.hypot(*(a - m)) >= r - 1e-6
+    pts = rng.uniform(-20.0, 50.0, (200_000, 2))
+    safe = np.hypot(*(b - pts).T) - k * np.hypot(*(a - pts).T) >= r
+    if safe.any():
+        assert np.hypot(*(pts[safe] - t).T).min() >= np.hypot(*(m - t)) - 1e-6
+    # Without a radius, M* is the paper's P*.
+    p = closest_interception_point(*a, *b, k, *t)
+    assert np.allclose(radius_aware_point(*a, *b, k, 0.0, *t), p, atol=1e-6)
