@@ -6,7 +6,9 @@ needed, safe from worker threads.
 
 from __future__ import annotations
 
+import math
 import os
+import textwrap
 from collections.abc import Sequence
 
 import numpy as np
@@ -14,6 +16,7 @@ from matplotlib.axes import Axes
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
+from matplotlib.transforms import offset_copy
 
 from sim import atomic
 from sim.config import GameConfig
@@ -23,19 +26,78 @@ INVADER_COLOUR = "tab:red"
 GUARD_COLOUR = "tab:blue"
 
 
+LEGEND_DROP = 0.5
+"""How far below the axes' bottom edge a legend placed under them starts [in]: below the tick
+labels and the x label at their default sizes."""
+
+
 def new_figure(width: float = 6.0, height: float = 6.0) -> Figure:
-    """A figure on a headless Agg canvas."""
-    # Fixed margins rather than a layout engine: constrained layout draws every figure twice.
-    fig = Figure(figsize=(width, height))
-    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.09, top=0.90)
+    """A figure of ``width`` x ``height`` [in] on a headless Agg canvas, constrained layout.
+
+    The constrained layout moves and shrinks the axes so that every title, axis label, tick
+    label and legend (also one placed outside the axes) lies inside the frame; the price is a
+    second layout pass when the figure is drawn, a few ms.
+    """
+    fig = Figure(figsize=(width, height), layout="constrained")
     FigureCanvasAgg(fig)
     return fig
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 120) -> None:
-    """Save ``fig`` as PNG atomically."""
+    """Save ``fig`` as PNG atomically, at ``dpi`` pixels per inch."""
     with atomic.atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=dpi, format="png")
+
+
+def payoff_limit(config: GameConfig | None = None) -> float:
+    """The largest payoff a game can end on [units]: the territory's farthest arena corner.
+
+    A payoff is the invader's final distance to the territory's centre, so it lies in
+    ``[0, payoff_limit]``; bands on a payoff axis are clipped to that range.
+    """
+    c = config or GameConfig()
+    return max(
+        math.hypot(x - c.territory_x, y - c.territory_y)
+        for x in (0.0, c.arena)
+        for y in (0.0, c.arena)
+    )
+
+
+def wrap_title(ax: Axes, text: str, fontsize: float) -> str:
+    """``text`` broken into lines that fit the width of ``ax``'s column [characters].
+
+    The width is estimated from the figure's width over the grid's columns and an average
+    glyph of 0.55 em, so a long title wraps instead of running off the right edge.
+    """
+    spec = ax.get_subplotspec()
+    columns = spec.get_gridspec().ncols if spec is not None else 1
+    width_in = 0.85 * ax.get_figure().get_figwidth() / columns
+    chars = max(20, int(width_in * 72 / (0.55 * fontsize)))
+    return "\n".join(
+        textwrap.fill(line, width=chars, break_on_hyphens=False) for line in text.split("\n")
+    )
+
+
+def place_legend(ax: Axes, fontsize: float = 8, ncol: int | None = None) -> None:
+    """The legend of ``ax`` under its x label, off the data; nothing when nothing is labelled.
+
+    ``ncol`` columns (default: 2 from four entries up, else 1); fontsize in points.
+    """
+    handles, labels = ax.get_legend_handles_labels()
+    if not handles:
+        return
+    fig = ax.get_figure()
+    below = offset_copy(ax.transAxes, fig=fig, y=-LEGEND_DROP, units="inches")
+    ax.legend(
+        handles,
+        labels,
+        loc="upper center",
+        bbox_to_anchor=(0.5, 0.0),
+        bbox_transform=below,
+        ncol=ncol or (2 if len(handles) >= 4 else 1),
+        fontsize=fontsize,
+        frameon=False,
+    )
 
 
 def finish_axes(
@@ -48,14 +110,18 @@ def finish_axes(
     legend_size: float = 7,
     rim: bool = False,
 ) -> None:
-    """Labels, title, a light grid and the legend; ``rim`` draws payoff 2, the territory's rim."""
+    """Labels, the title (wrapped to fit), a light grid and the legend under the axes.
+
+    ``rim`` draws payoff 2, the territory's rim; ``fontsize`` (title) and ``legend_size`` in
+    points.
+    """
     if rim:
         ax.axhline(2.0, color="tab:green", ls=":", lw=1.0)
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
-    ax.set_title(title, fontsize=fontsize)
+    ax.set_title(wrap_title(ax, title, fontsize), fontsize=fontsize)
     ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=legend_size)
+    place_legend(ax, legend_size)
 
 
 def draw_arena(ax: Axes, config: GameConfig) -> None:
@@ -124,8 +190,8 @@ def plot_game(
     fig, ax = arena_figure(config)
     draw_game(ax, record, config)
     subtitle = f"{record.outcome}, payoff {record.payoff:.3f}, {record.duration_s:.2f} s"
-    ax.set_title(f"{title}\n{subtitle}" if title else subtitle)
-    ax.legend(loc="upper right", fontsize=8)
+    ax.set_title(wrap_title(ax, f"{title}\n{subtitle}" if title else subtitle, 12), fontsize=12)
+    place_legend(ax, 8, ncol=4)
     save_figure(fig, path)
 
 
@@ -141,8 +207,7 @@ def plot_games(
     for k, rec in enumerate(records):
         draw_game(ax, rec, config, alpha=alpha, label=k == 0)
     payoffs = np.array([r.payoff for r in records])
-    ax.set_title(
-        f"{title}\n{len(records)} games, payoff {payoffs.mean():.3f} +- {payoffs.std():.3f}"
-    )
-    ax.legend(loc="upper right", fontsize=8)
+    text = f"{title}\n{len(records)} games, payoff {payoffs.mean():.3f} +- {payoffs.std():.3f}"
+    ax.set_title(wrap_title(ax, text, 12), fontsize=12)
+    place_legend(ax, 8, ncol=4)
     save_figure(fig, path)

@@ -425,16 +425,38 @@ def plot_replicates(
 
 
 def draw_replicates(ax, payoffs: list[np.ndarray], colour: str, label: str) -> np.ndarray:
-    """Draw the sessions' curves, their mean and its 95 % band on ``ax``; return the mean.
+    """Draw the sessions' curves, their mean and a band on ``ax``; return the mean [units].
 
-    The band is cut at 0 (no payoff is negative).
+    From three sessions up the band is the mean's 95 % t interval; with two it is their
+    range (min to max), a t interval on one degree of freedom being 12.7 standard errors
+    wide; with one there is no band. Either is cut to the payoffs a game can end on,
+    ``[0, sim.plotting.payoff_limit()]``.
     """
+    from sim.plotting import payoff_limit
+
     for p in payoffs:
         ax.plot(np.arange(1, len(p) + 1), p, color=colour, lw=0.5, alpha=0.25)
     mean, low, high = payoff_band(payoffs)
     games = np.arange(1, mean.size + 1)
-    ax.fill_between(games, np.maximum(low, 0.0), high, color=colour, alpha=0.2, lw=0)
-    ax.plot(games, mean, color=colour, lw=1.8, label=f"{label}: mean of {len(payoffs)}, 95 % band")
+    n = len(payoffs)
+    if n == 2:
+        stack = np.array([p[: mean.size] for p in payoffs])
+        low, high = stack.min(axis=0), stack.max(axis=0)
+        band = "range"
+    else:
+        band = "95 % band"
+    if n >= 2:
+        ceiling = payoff_limit()
+        ax.fill_between(
+            games,
+            np.clip(low, 0.0, ceiling),
+            np.clip(high, 0.0, ceiling),
+            color=colour,
+            alpha=0.2,
+            lw=0,
+        )
+    what = f"mean of {n}, {band}" if n >= 2 else "one session"
+    ax.plot(games, mean, color=colour, lw=1.8, label=f"{label}: {what}")
     return mean
 
 

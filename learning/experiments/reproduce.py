@@ -760,7 +760,6 @@ def plot_online_comparison(path: Path, report: dict[str, Any]) -> None:
         ax.set_ylim(0.0, 1.15 * top)
         title = f"online learning vs the {guard} guard"
         finish_axes(ax, "game", "payoff [units]", title, rim=True)
-    fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
     save_figure(fig, path)
 
 
@@ -778,7 +777,6 @@ def plot_online_learners(path: Path, report: dict[str, Any]) -> None:
         ax.axhline(ne, color="k", ls="--", lw=1.0, label=f"NE invader, model ({ne:.2f})")
         title = f"online learning on the robots vs the {guard} guard"
         finish_axes(ax, "game", "payoff [units]", title, rim=True)
-    fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
     save_figure(fig, path)
 
 
@@ -801,7 +799,6 @@ def plot_learning_curves(path: Path, out: Path) -> None:
             ax.fill_between(epochs, mean - std, mean + std, color=colour, alpha=0.15)
             ax.plot(epochs, mean, color=colour, lw=1.4, label=f"{name} (final {mean[-1]:.3f})")
         finish_axes(ax, "epoch", "test payoff [units]", f"training vs the {guard} guard", rim=True)
-    fig.subplots_adjust(left=0.06, right=0.98, wspace=0.2)
     save_figure(fig, path)
 
 

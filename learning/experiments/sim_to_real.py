@@ -254,7 +254,6 @@ def plot_gaps(path: Path, summary: dict[str, Any]) -> None:
             fontsize=9,
             rim=True,
         )
-    fig.subplots_adjust(left=0.08, right=0.98, wspace=0.25)
     save_figure(fig, path)
 
 

@@ -36,7 +36,7 @@ from learning.experiments.online_outputs import games_to_level
 from learning.experiments.study import CONFIG_KEYS, Cell, StudySpec
 from learning.experiments.study_cells import ROW_FIELDS
 from sim import atomic
-from sim.plotting import new_figure, save_figure
+from sim.plotting import finish_axes, new_figure, save_figure
 
 MARKER = "study.json"
 CELLS_DIR = "cells"
@@ -442,11 +442,13 @@ def _plot_axis(spec, sweep, axis: str, cells: list[Cell], done, path: Path, refe
         )
     ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
     unit = CONFIG_KEYS[axis].doc
-    ax.set_xlabel(f"{axis}: {unit}")
-    ax.set_ylabel("payoff [units], mean and 95% interval")
-    ax.set_title(f"{spec.name}, sweep {sweep['name']}: payoff vs {axis}", fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_axes(
+        ax,
+        f"{axis}: {unit}",
+        "payoff [units], mean and 95% interval",
+        f"{spec.name}, sweep {sweep['name']}: payoff vs {axis}",
+        legend_size=8,
+    )
     save_figure(fig, path)
 
 
@@ -467,17 +469,19 @@ def _plot_recovery(spec, sweep, cells: list[Cell], done, path: Path) -> None:
         for curve in stack:
             ax.plot(games, curve, color=colour, lw=0.6, alpha=0.25)
         mean = stack.mean(axis=0)
-        w = min(DROP_WINDOW, n)
-        smooth = np.convolve(mean, np.ones(w) / w, mode="valid")
         extra = ", ".join(f"{k}={v}" for k, v in zip(members[0].swept, values, strict=True))
         label = f"{measure}{' (' + extra + ')' if extra else ''}, {len(members)} runs"
-        ax.plot(
-            games[w - 1 :],
-            smooth,
-            color=colour,
-            lw=2.0,
-            label=f"{label}: mean, {w}-game moving average",
-        )
+        if n > DROP_WINDOW:  # enough games for a moving average with at least two points
+            smooth = np.convolve(mean, np.ones(DROP_WINDOW) / DROP_WINDOW, mode="valid")
+            ax.plot(
+                games[DROP_WINDOW - 1 :],
+                smooth,
+                color=colour,
+                lw=2.0,
+                label=f"{label}: mean, {DROP_WINDOW}-game moving average",
+            )
+        else:  # too few games to average over: the mean itself, every game marked
+            ax.plot(games, mean, "o-", color=colour, lw=2.0, ms=4, label=f"{label}: mean")
         for c in members:
             if c.params["drop_game"]:
                 drops.add(
@@ -492,9 +496,11 @@ def _plot_recovery(spec, sweep, cells: list[Cell], done, path: Path) -> None:
             label=f"floor friction {before:g} -> {after:g} from game {g}",
         )
     ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
-    ax.set_xlabel("game")
-    ax.set_ylabel("payoff [units]")
-    ax.set_title(f"{spec.name}, sweep {sweep['name']}: recovery after a traction drop", fontsize=10)
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_axes(
+        ax,
+        "game",
+        "payoff [units]",
+        f"{spec.name}, sweep {sweep['name']}: recovery after a traction drop",
+        legend_size=8,
+    )
     save_figure(fig, path)

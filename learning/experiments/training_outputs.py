@@ -165,7 +165,7 @@ def _write_curves(result: TrainingResult, path: Path) -> None:
 
 def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     """Mean test payoff per epoch with a +-1 std band and the NE line (paper Fig. 10/14)."""
-    from sim.plotting import new_figure, save_figure
+    from sim.plotting import finish_axes, new_figure, payoff_limit, save_figure
 
     curves = result.curves
     cfg = result.config
@@ -173,7 +173,9 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     mean, std = curves.mean(axis=0), curves.std(axis=0)
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
-    ax.fill_between(epochs, mean - std, mean + std, color="tab:red", alpha=0.2, label="+-1 std")
+    # The band is cut to the payoffs a game can end on, [0, the farthest corner].
+    low, high = np.maximum(mean - std, 0.0), np.minimum(mean + std, payoff_limit())
+    ax.fill_between(epochs, low, high, color="tab:red", alpha=0.2, label="+-1 std")
     ax.plot(
         epochs, mean, color="tab:red", lw=1.5, label=f"{cfg.label} invader, mean of {len(curves)}"
     )
@@ -181,15 +183,12 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
         result.ne_payoff, color="k", ls="--", lw=1.2, label=f"NE invader ({result.ne_payoff:.3f})"
     )
     ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
-    ax.set_title(
+    ax.set_xlim(1, max(2, epochs[-1]))  # one epoch still spans an axis
+    title = (
         f"Test payoff vs {cfg.guard} guard ({cfg.preset} preset, {_settings(cfg)}); "
         f"final {curves[:, -1].mean():.3f} +- {curves[:, -1].std():.3f}"
     )
-    ax.set_xlabel("epoch")
-    ax.set_ylabel("payoff [units]")
-    ax.set_xlim(1, max(2, epochs[-1]))  # one epoch still spans an axis
-    ax.grid(True, alpha=0.3)
-    ax.legend(fontsize=8)
+    finish_axes(ax, "epoch", "payoff [units]", title, legend_size=8)
     save_figure(fig, path)
 
 

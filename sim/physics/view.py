@@ -3,7 +3,8 @@
 The game is replayed, not re-simulated: the arena and both robots are built in a fresh PyBullet
 world (DIRECT mode, no display needed) and posed from the record's true trajectory, frame by
 frame; PyBullet's software renderer (TinyRenderer) draws each frame, Pillow adds the trails
-and a caption and writes the GIF, atomically. Any backend's record can be rendered.
+and, in a white strip above the arena, a caption (the game time, then the outcome) and a colour
+key, and writes the GIF, atomically. Any backend's record can be rendered.
 """
 
 from __future__ import annotations
@@ -32,7 +33,9 @@ is close to orthographic."""
 MARGIN = 0.4
 """Floor shown beyond the walls' inner faces on each side [m]."""
 TRAIL_RGB = {"invader": (200, 30, 25), "guard": (25, 75, 220)}
-"""Trail colours (the chassis colours, darker)."""
+"""Trail colours (the chassis colours, darker); also the colour key's swatches."""
+CAPTION_EM = 1 / 24
+"""The caption's font size as a fraction of the GIF's side (15 px at 360 px; 10 px at least)."""
 
 
 class TopDownView:
@@ -120,17 +123,23 @@ def record_gif(
     if rows[-1] != len(traj) - 1:
         rows.append(len(traj) - 1)  # always show the final position
 
-    view = TopDownView(config, params, size, urdf)
+    font_px = max(10, round(size * CAPTION_EM))
+    strip = 2 * round(1.3 * font_px) + 6  # two caption lines and their margins [px]
+    side = size - strip  # the arena view, centred under the strip, keeps the GIF square
+    view = TopDownView(config, params, side, urdf)
     try:
+        font = _font(font_px)
         m = METRES_PER_UNIT
-        to_pixels = _projector(view.view_matrix, view.projection, size)
-        path_i = to_pixels(traj[:, 0] * m, traj[:, 1] * m)
-        path_g = to_pixels(traj[:, 3] * m, traj[:, 4] * m)
+        to_pixels = _projector(view.view_matrix, view.projection, side)
+        offset = np.array([(size - side) // 2, strip])
+        path_i = to_pixels(traj[:, 0] * m, traj[:, 1] * m) + offset
+        path_g = to_pixels(traj[:, 3] * m, traj[:, 4] * m) + offset
         frames = []
         for row in rows:
             pose = traj[row]
             truth = GameState(Pose(*pose[:3]), Pose(*pose[3:6]))
-            image = Image.fromarray(view.frame(truth))
+            image = Image.new("RGB", (size, size), (255, 255, 255))
+            image.paste(Image.fromarray(view.frame(truth)), tuple(int(v) for v in offset))
             draw = ImageDraw.Draw(image)
             if trails and row > 0:
                 draw.line([tuple(p) for p in path_i[: row + 1]], fill=TRAIL_RGB["invader"], width=2)
@@ -138,7 +147,8 @@ def record_gif(
             caption = f"t = {row * record.dt:5.1f} s"
             if row == len(traj) - 1:
                 caption += f"   {record.outcome}, payoff {record.payoff:.2f}"
-            draw.text((6, 4), caption, fill=(0, 0, 0))
+            draw.text((4, 3), caption, fill=(0, 0, 0), font=font)
+            _colour_key(draw, (4, 3 + round(1.3 * font_px)), font_px, font)
             frames.append(image.convert("P", palette=Image.Palette.ADAPTIVE, colors=64))
     finally:
         view.close()
@@ -150,6 +160,26 @@ def record_gif(
             tmp, format="GIF", save_all=True, append_images=frames[1:], duration=durations, loop=0
         )
     return len(frames)
+
+
+def _font(px: int):
+    """Pillow's default font at ``px`` pixels (a scalable one from Pillow 10.1; else bitmap)."""
+    from PIL import ImageFont
+
+    try:
+        return ImageFont.load_default(size=px)
+    except TypeError:  # Pillow < 10.1: one fixed bitmap font
+        return ImageFont.load_default()
+
+
+def _colour_key(draw, origin: tuple[int, int], px: int, font) -> None:
+    """``[red] invader  [blue] guard`` from ``origin`` [px]: which robot is which colour."""
+    x, y = origin
+    for name, rgb in TRAIL_RGB.items():
+        draw.rectangle([x, y + 1, x + px - 2, y + px - 1], fill=rgb)
+        x += px + 3
+        draw.text((x, y), name, fill=(0, 0, 0), font=font)
+        x += round(draw.textlength(name, font=font)) + px
 
 
 def top_down_camera(pb, side: float) -> tuple[list[float], list[float]]:
