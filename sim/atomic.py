@@ -96,7 +96,7 @@ def exclusive_dir(directory: Path, what: str) -> Iterator[None]:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             raise ConfigError(
-                f"out: another process is running {what} in {directory}; wait for it to end"
+                f"--out: another process is running {what} in {directory}; wait for it to end"
             ) from None
         yield
     finally:
@@ -158,6 +158,11 @@ def read_npz(
     where = f"{what} {Path(path)}"
     if not Path(path).is_file():
         raise error(f"{where}: no such file")
+    with open(path, "rb") as fh:
+        head = fh.read(4)
+    if head != b"PK\x03\x04":  # every .npz is a zip archive (an empty one is no .npz either)
+        kind = "it holds JSON or text" if head[:1] in (b"{", b"[") else "not a zip archive"
+        raise error(f"{where}: not a {what} .npz file ({kind}); expected a {what} (.npz)")
     try:
         with np.load(path, allow_pickle=False) as data:
             missing = [k for k in required if k not in data.files]
@@ -188,7 +193,7 @@ def staged_dir(out: str | os.PathLike[str]) -> Iterator[Path]:
 
     out = Path(out)
     if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} exists and is not a directory")
+        raise ConfigError(f"--out: {out} exists and is not a directory")
     try:
         out.parent.mkdir(parents=True, exist_ok=True)
         stage = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".staged", dir=out.parent))

@@ -79,6 +79,16 @@ def choice_error(value: Any, allowed: Iterable[str]) -> str | None:
     return f"must be one of {', '.join(allowed)}, got {value!r}"
 
 
+def closest(name: str, allowed: Iterable[str]) -> str | None:
+    """The entry of ``allowed`` closest to a misspelled ``name``, or ``None``.
+
+    difflib's ratio of at least 0.6: the "did you mean" of study files and of the command
+    line's options.
+    """
+    close = difflib.get_close_matches(str(name), list(allowed), n=1)
+    return close[0] if close else None
+
+
 def unknown_keys_error(keys: Iterable[str], allowed: Iterable[str], path: str = "") -> str | None:
     """``unknown key PATHk (did you mean PATHm?); allowed: ...`` for keys not in ``allowed``.
 
@@ -90,8 +100,8 @@ def unknown_keys_error(keys: Iterable[str], allowed: Iterable[str], path: str = 
         return None
     parts = []
     for key in unknown:
-        close = difflib.get_close_matches(str(key), allowed, n=1)
-        parts.append(f"{path}{key}" + (f" (did you mean {path}{close[0]}?)" if close else ""))
+        close = closest(key, allowed)
+        parts.append(f"{path}{key}" + (f" (did you mean {path}{close}?)" if close else ""))
     return (
         f"unknown key{'s' if len(unknown) > 1 else ''} {', '.join(parts)}; "
         f"allowed: {', '.join(path + a for a in allowed)}"

@@ -29,10 +29,12 @@ def build_parser() -> argparse.ArgumentParser:
         description="Guarding a territory: a fuzzy Q-learning invader against a faster guard.",
     )
     sub = parser.add_subparsers(dest="command", required=True, parser_class=Parser)
+    parser.commands = {}  # name -> its parser, which reports its own unrecognized options
     for command in SUBCOMMANDS:
-        command.add(
-            sub.add_parser(command.NAME, help=command.HELP, description=command.DESCRIPTION)
+        parser.commands[command.NAME] = sub.add_parser(
+            command.NAME, help=command.HELP, description=command.DESCRIPTION
         )
+        command.add(parser.commands[command.NAME])
     return parser
 
 

@@ -11,6 +11,7 @@ import argparse
 import json
 import math
 import os
+import re
 import sys
 from collections.abc import Callable
 from pathlib import Path
@@ -27,7 +28,7 @@ from sim.physics.tracker import (
     MAX_LATENCY,
 )
 from sim.rules import check_starts
-from sim.validate import ConfigError, integer_error, number_error
+from sim.validate import ConfigError, closest, integer_error, number_error
 
 
 class UsageError(Exception):
@@ -35,9 +36,45 @@ class UsageError(Exception):
 
 
 class Parser(argparse.ArgumentParser):
+    """An argument parser whose errors are one line and suggest the closest option or choice.
+
+    ``territory play --seeed 3`` answers ``unrecognized arguments: --seeed 3 (did you mean
+    --seed?)``, and a misspelled choice names the closest allowed one, with the same matcher
+    as the study files' keys (:func:`sim.validate.closest`).
+    """
+
     def error(self, message: str) -> None:  # type: ignore[override]
         # argparse prints the whole usage block; one line is easier to read and to grep.
-        self.exit(2, f"{self.prog}: error: {message}\n")
+        self.exit(2, f"{self.prog}: error: {self.suggest(message)}\n")
+
+    def parse_args(self, args=None, namespace=None):  # type: ignore[override]
+        # Unrecognized options are reported by the parser that knows the subcommand's options.
+        parsed, extras = self.parse_known_args(args, namespace)
+        if extras:
+            parser = getattr(self, "commands", {}).get(getattr(parsed, "command", None), self)
+            parser.error(f"unrecognized arguments: {' '.join(extras)}")
+        return parsed
+
+    def suggest(self, message: str) -> str:
+        """``message`` with a "did you mean" for a misspelled option or choice, if one is close."""
+        choice = re.match(
+            r"argument (\S+): invalid choice: '([^']*)' \(choose from (.*)\)$", message
+        )
+        if choice:
+            allowed = re.findall(r"'([^']*)'", choice.group(3))
+            close = closest(choice.group(2), allowed)
+            return message + (f" (did you mean {close}?)" if close else "")
+        if message.startswith("unrecognized arguments: "):
+            options = [o for o in self._option_string_actions if o.startswith("--")]
+            hints = []
+            for token in message.split(": ", 1)[1].split():
+                if token.startswith("--"):
+                    close = closest(token.split("=", 1)[0], options)
+                    if close:
+                        hints.append(f"{token.split('=', 1)[0]}: did you mean {close}?")
+            if hints:
+                return f"{message} ({'; '.join(hints)})"
+        return message
 
 
 def point(text: str) -> tuple[float, float]:

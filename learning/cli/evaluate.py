@@ -30,18 +30,26 @@ def add(p: argparse.ArgumentParser) -> None:
         "the same whatever the number)",
     )
     common.add_backend_args(p, gui=False)
+    p.add_argument(
+        "--force", action="store_true", help="replace an earlier evaluation already in --out"
+    )
     common.add_json(p)
     p.set_defaults(handler=_run_evaluate)
 
 
 def _run_evaluate(args: argparse.Namespace) -> int:
-    from learning.experiments.evaluate import evaluate_table, write_evaluation
+    from learning.experiments.evaluate import (
+        check_evaluation_out,
+        evaluate_table,
+        write_evaluation,
+    )
     from learning.qtable import load_qtable
 
     common.check_backend_args(args)
     table = load_qtable(args.qtable)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     out = args.out or Path(f"runs/evaluate-{args.backend}-{args.guard}")
+    check_evaluation_out(out, args.force)
     with common.Progress(total=args.games, unit="game", desc="evaluate") as bar:
         evaluation = evaluate_table(
             table,

@@ -181,6 +181,20 @@ MARKER = outdir.EVALUATION
 """What marks a directory as holding an evaluation."""
 
 
+def check_evaluation_out(out: Path, force: bool) -> None:
+    """Refuse ``out`` before any game is played, with a :class:`ConfigError` naming ``--out``.
+
+    Refused: a run of another kind, or (without ``force``) an earlier evaluation it would
+    replace.
+    """
+    claim(Path(out), MARKER)
+    if not force and (Path(out) / MARKER).is_file():
+        raise ConfigError(
+            f"--out: {out} already holds an evaluation; choose another directory or pass "
+            "--force to replace it"
+        )
+
+
 def write_evaluation(
     evaluation: Evaluation, out: Path, config: GameConfig | None = None, title: str = ""
 ) -> dict[str, Any]:
@@ -204,7 +218,8 @@ def _write_evaluation(
     buf = io.StringIO()
     buf.write("game,payoff,outcome,duration_s,steps\n")
     for k, r in enumerate(evaluation.records):
-        buf.write(f"{k},{r.payoff:.17g},{r.outcome},{r.duration_s:.2f},{r.steps}\n")
+        # Games numbered from 1, as in an online session's games.csv.
+        buf.write(f"{k + 1},{r.payoff:.17g},{r.outcome},{r.duration_s:.2f},{r.steps}\n")
     files = {
         "games": str(out / "games.csv"),
         "trajectories": str(out / "trajectories.png"),

@@ -350,7 +350,7 @@ def _require_checkpoint(out: Path) -> None:
             "does not exist" if not out.exists() else f"holds no session checkpoint ({CHECKPOINT})"
         )
         raise ConfigError(
-            f"resume: nothing to resume, {out} {where}; start a new session without resume"
+            f"--resume: nothing to resume, {out} {where}; start a new session without --resume"
         )
 
 
@@ -362,10 +362,10 @@ def read_checkpoint(out: str | os.PathLike[str]) -> tuple[dict[str, Any], dict[s
     try:
         payload, arrays = load_checkpoint(path)
     except CheckpointError as err:
-        raise ConfigError(f"resume: cannot resume from {out}: {err}") from None
+        raise ConfigError(f"--resume: cannot resume from {out}: {err}") from None
     if payload.get("kind") != CHECKPOINT_KIND or payload.get("version") != CHECKPOINT_VERSION:
         raise ConfigError(
-            f"resume: {path} is not a version-{CHECKPOINT_VERSION} online-session checkpoint"
+            f"--resume: {path} is not a version-{CHECKPOINT_VERSION} online-session checkpoint"
         )
     return payload, arrays
 
@@ -390,7 +390,7 @@ def _resume(config: SessionConfig, out: Path) -> _State:
     differences = _differences(stored, requested)
     if differences:
         raise ConfigError(
-            f"resume: the settings differ from the checkpoint's in {out}: "
+            f"--resume: the settings differ from the checkpoint's in {out}: "
             + "; ".join(differences)
             + ". Resume with the original settings, or start a new session in another directory"
         )
@@ -424,7 +424,9 @@ def _resume(config: SessionConfig, out: Path) -> _State:
             )
         wall = float(payload["wall_s"])
     except (KeyError, TypeError, ValueError) as err:
-        raise ConfigError(f"resume: checkpoint in {out} is inconsistent ({err}), refused") from None
+        raise ConfigError(
+            f"--resume: checkpoint in {out} is inconsistent ({err}), refused"
+        ) from None
     q_init = arrays.get("q_init")
     if critic is not None:
         critic = np.ascontiguousarray(critic)
@@ -455,7 +457,7 @@ def _differences(stored: Any, requested: Any) -> list[str]:
 
 def _refuse_existing(out: Path) -> None:
     if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} exists and is not a directory")
+        raise ConfigError(f"--out: {out} exists and is not a directory")
     if not out.exists():
         return
     present = [name for name in OWN_FILES if (out / name).exists()]
@@ -472,8 +474,7 @@ def _refuse_existing(out: Path) -> None:
     else:
         what = f"files of an online session ({', '.join(present)})"
     raise ConfigError(
-        f"out: {out} already holds {what}; resume it (resume=True, territory online --resume) "
-        "or choose another directory"
+        f"--out: {out} already holds {what}; continue it with --resume or choose another directory"
     )
 
 

@@ -285,42 +285,47 @@ def play_session(task: SessionTask) -> dict[str, Any]:
 
 def _check_out(out: Path, marker: dict[str, Any], resume: bool) -> None:
     if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} exists and is not a directory")
+        raise ConfigError(f"--out: {out} exists and is not a directory")
     path = out / MARKER
     if path.is_file():
         try:
             stored = json.loads(path.read_text())
         except ValueError:
-            raise ConfigError(f"out: {path} is unreadable; choose another directory") from None
+            raise ConfigError(f"--out: {path} is unreadable; choose another directory") from None
         if not isinstance(stored, dict) or stored.get("format") != FORMAT:
-            raise ConfigError(f"out: {path} is not a replicate-sessions file of this tool")
+            raise ConfigError(f"--out: {path} is not a replicate-sessions file of this tool")
         differences = difference_lines(stored, marker)
         if differences:
             shown = brief_differences(differences)
+            if resume:
+                raise ConfigError(
+                    f"--resume: {out} holds replicate sessions with other settings ({shown}); "
+                    "resume with the original settings or choose another directory"
+                )
             raise ConfigError(
-                f"resume: {out} holds replicate sessions with other settings ({shown}); "
-                "resume with the original settings or choose another directory"
+                f"--out: {out} already holds replicate sessions, with other settings ({shown}); "
+                "choose another directory"
             )
         if not resume:
             raise ConfigError(
-                f"out: {out} already holds {marker['replicates']} replicate sessions; continue "
-                "them with resume (territory online --resume) or choose another directory"
+                f"--out: {out} already holds {marker['replicates']} replicate sessions; continue "
+                "them with --resume or choose another directory"
             )
         return
     if resume:
         raise ConfigError(
-            f"resume: nothing to resume, {out} holds no replicate sessions ({MARKER}); "
-            "start them without resume"
+            f"--resume: nothing to resume, {out} holds no replicate sessions ({MARKER}); "
+            "start them without --resume"
         )
     if out.is_dir():
         present = [name for name in OWN_FILES if (out / name).exists()]
         if present:
             raise ConfigError(
-                f"out: {out} holds a single online session ({', '.join(present)}); "
+                f"--out: {out} holds a single online session ({', '.join(present)}); "
                 "choose another directory"
             )
         if any(p.name.startswith("session-") for p in out.iterdir()):
-            raise ConfigError(f"out: {out} holds session directories but no {MARKER}")
+            raise ConfigError(f"--out: {out} holds session directories but no {MARKER}")
 
 
 # -- the aggregate ---------------------------------------------------------------------------

@@ -39,7 +39,7 @@ from learning.qtable import Table, load_qtable, save_qtable
 from sim import atomic
 from sim.validate import ConfigError, brief_differences, check_int
 
-_KEPT = "the finished cells are stored: run the study again with resume to continue"
+_KEPT = "the finished cells are stored: run the study again with --resume to continue"
 
 
 @dataclass
@@ -172,35 +172,34 @@ def _task(spec: StudySpec, cell, tables: dict[str, Table]) -> CellTask:
 def prepare_out(out: Path, spec: StudySpec, resume: bool) -> None:
     """Raise :class:`ConfigError` unless ``out`` may receive (or continue) this study."""
     if out.exists() and not out.is_dir():
-        raise ConfigError(f"out: {out} exists and is not a directory")
+        raise ConfigError(f"--out: {out} exists and is not a directory")
     marker = out / so.MARKER
     if marker.is_file():
         try:
             stored = _read_json(marker)
             stored.pop("source", None)
         except ValueError:
-            raise ConfigError(f"out: {marker} is unreadable; choose another directory") from None
+            raise ConfigError(f"--out: {marker} is unreadable; choose another directory") from None
         if stored.get("format") != spec.normal["format"]:
-            raise ConfigError(f"out: {marker} is not a study file of this tool")
+            raise ConfigError(f"--out: {marker} is not a study file of this tool")
         differences = spec_differences(stored, spec.normal)
         if differences:
             shown = brief_differences(differences)
             raise ConfigError(
-                f"out: {out} holds a different study ({stored.get('name')!r}: {shown}); "
+                f"--out: {out} holds a different study ({stored.get('name')!r}: {shown}); "
                 "choose another directory"
             )
         if not resume:
             finished = len(so.load_cells(out, spec))
             raise ConfigError(
-                f"out: {out} already holds this study ({finished} of {len(spec.cells)} cells "
-                "finished); continue it with resume (territory study --resume) or choose "
-                "another directory"
+                f"--out: {out} already holds this study ({finished} of {len(spec.cells)} cells "
+                "finished); continue it with --resume or choose another directory"
             )
         return
     if resume:
-        raise ConfigError(f"resume: {out} holds no study to resume (no {so.MARKER})")
+        raise ConfigError(f"--resume: {out} holds no study to resume (no {so.MARKER})")
     if out.is_dir() and any(out.iterdir()):
-        raise ConfigError(f"out: {out} is not empty and holds no study; choose a new directory")
+        raise ConfigError(f"--out: {out} is not empty and holds no study; choose a new directory")
 
 
 def _read_json(path: Path) -> dict[str, Any]:

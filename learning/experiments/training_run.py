@@ -168,9 +168,9 @@ def load_simulations(out: Path, config: TrainingConfig) -> dict[int, SimulationR
                 a[f"{name}_trajectory"], str(a[f"{name}_outcome"]), payoff, int(steps), dt
             )
         if int(a["index"]) != i or a["test_payoffs"].shape != (config.epochs,):
-            raise ConfigError(f"out: {path} does not belong to this training run")
+            raise ConfigError(f"--out: {path} does not belong to this training run")
         if ("critic" in a) != (config.learner == "facl"):
-            raise ConfigError(f"out: {path} was made by another learner than {config.learner}")
+            raise ConfigError(f"--out: {path} was made by another learner than {config.learner}")
         sims[i] = SimulationResult(
             i,
             a["test_payoffs"],

@@ -288,3 +288,63 @@ def test_fuzzed_gym_calls_work_or_raise_a_value_error(kind, action, start):
     except ValueError:
         pass  # the documented refusal (ConfigError is one)
     assert time.perf_counter() - begin < 5
+
+
+def test_a_json_file_as_a_table_names_what_was_expected(run_cli, tmp_path):
+    summary = tmp_path / "summary.json"
+    summary.write_text('{"payoff": 4.0}\n')
+    assert_every_table_command_refuses(
+        run_cli, summary, "not a Q-table .npz file (it holds JSON or text)", tmp_path / "o"
+    )
+    assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize(
+    "args, hint",
+    [
+        (["play", "--seeed", "3"], "--seeed: did you mean --seed?"),
+        (["train", "--guard", "optimal", "--jsn"], "--jsn: did you mean --json?"),
+        (["play", "--invader", "nee"], "invalid choice: 'nee'"),
+        (["plya"], "(did you mean play?)"),
+    ],
+)
+def test_a_misspelled_option_or_choice_suggests_the_closest(run_cli, tmp_path, args, hint):
+    code, out, err = run_cli([*args, "--out", tmp_path / "o"] if args != ["plya"] else args)
+    assert one_line_refusal(code, err) and hint in err and out == ""
+    assert "did you mean" in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_an_unknown_word_gets_no_made_up_suggestion(run_cli):
+    code, _, err = run_cli(["play", "--zzzzzz"])
+    assert one_line_refusal(code, err) and "did you mean" not in err
+
+
+def test_evaluate_refuses_to_replace_an_evaluation_without_force(run_cli, tmp_path, table):
+    args = ["evaluate", "--qtable", table, "--guard", "optimal", "--games", "1", "--json"]
+    out = tmp_path / "ev"
+    assert run_cli([*args, "--out", out])[0] == 0
+    before = (out / "games.csv").read_text()
+    assert before.splitlines()[1].startswith("1,")  # games numbered from 1, as online's
+    code, _, err = run_cli([*args, "--seed", "5", "--out", out])
+    assert one_line_refusal(code, err) and "--out" in err and "--force" in err
+    assert (out / "games.csv").read_text() == before
+    assert run_cli([*args, "--seed", "5", "--out", out, "--force"])[0] == 0
+
+
+def test_messages_name_the_options_as_typed(run_cli, tmp_path):
+    online = ["online", "--guard", "optimal", "--games", "2", "--json"]
+    assert run_cli([*online, "--out", tmp_path / "s"])[0] == 0
+    code, _, err = run_cli([*online, "--out", tmp_path / "s"])
+    assert one_line_refusal(code, err) and err.split("error: ")[1].startswith("--out: ")
+    assert "--resume" in err and "resume=True" not in err
+    code, _, err = run_cli([*online, "--resume", "--out", tmp_path / "none"])
+    assert one_line_refusal(code, err) and err.split("error: ")[1].startswith("--resume: ")
+
+
+def test_a_new_run_into_occupied_replicates_says_occupied_not_resume(run_cli, tmp_path):
+    online = ["online", "--guard", "optimal", "--games", "2", "--replicates", "2", "--json"]
+    assert run_cli([*online, "--out", tmp_path / "r"])[0] == 0
+    code, _, err = run_cli([*online, "--seed", "9", "--out", tmp_path / "r"])
+    assert one_line_refusal(code, err)
+    assert "--out: " in err and "already holds replicate sessions" in err and "resume:" not in err
