@@ -20,6 +20,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
+from learning.cli.common import number_in, positive_int, script_parser
 from learning.training import LEARNERS, TrainingConfig, run_simulation, run_training
 
 
@@ -78,11 +79,25 @@ def run(epochs: int = 5, seconds: float = 2.0, study: bool = True) -> dict[str, 
     return figures
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--epochs", type=int, default=5, help="epochs of the common workload")
-    parser.add_argument("--seconds", type=float, default=2.0, help="compiled timing budget [s]")
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--epochs",
+        type=positive_int,
+        default=5,
+        help="epochs of the workload both loops run (the first epochs of one simulation)",
+    )
+    parser.add_argument(
+        "--seconds",
+        type=number_in(0.0, low_open=True),
+        default=2.0,
+        help="time budget of each compiled timing [s]",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     f = run(args.epochs, args.seconds)
     print(
         f"FQL learning loop vs optimal guard: first {f['epochs']} epochs of a simulation "

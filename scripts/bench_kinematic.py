@@ -14,6 +14,7 @@ import time
 
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
+from learning.cli.common import number_in, script_parser
 from learning.kernel import CompiledGames
 from sim.backend import KinematicBackend
 from sim.config import GameConfig
@@ -60,10 +61,19 @@ def run(seconds: float = 2.0) -> dict[str, float]:
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seconds", type=float, default=2.0, help="time per loop [s]")
-    figures = run(parser.parse_args().seconds)
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--seconds",
+        type=number_in(0.0, low_open=True),
+        default=2.0,
+        help="time budget of each loop's timing [s]",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    figures = run(build_parser().parse_args(argv).seconds)
     print("kinematic game, NE invader vs optimal guard, (5,5) vs (5,25), one core")
     print(f"  compiled whole-game loop : {figures['compiled_steps_per_s']:>12,.0f} steps/s")
     print(f"  plain per-step Python    : {figures['plain_python_steps_per_s']:>12,.0f} steps/s")

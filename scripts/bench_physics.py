@@ -27,6 +27,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
+from learning.cli.common import non_negative_int, positive_int, script_parser
 from learning.fql import FQLConfig, FQLInvader
 from learning.fuzzy import default_rule_base
 from learning.kernel import CompiledGames
@@ -238,12 +239,20 @@ def run(
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--games", type=int, default=3, help="repeats of the game (best kept)")
-    parser.add_argument("--seed", type=int, default=0)
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--games", type=positive_int, default=3, help="repeats of the game (the best is kept)"
+    )
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=0, help="seed of the game's noise and jitter"
+    )
     parser.add_argument("--profile", action="store_true", help="also print a cProfile top 15")
-    parser.add_argument("--substeps", type=int, help="physics substeps (default: the backend's)")
+    parser.add_argument(
+        "--substeps",
+        type=positive_int,
+        help="physics substeps per 10 ms control step (default: the backend's)",
+    )
     parser.add_argument(
         "--learning", action="store_true", help="the invader learns as it plays (online game)"
     )
@@ -251,9 +260,13 @@ def main() -> None:
         "--tracker-filter",
         choices=["none", "kalman"],
         default="none",
-        help="the state estimator between the tracker and the players (default: none)",
+        help="the state estimator between the tracker and the players",
     )
-    args = parser.parse_args()
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     f = run(args.games, args.seed, args.profile, args.substeps, args.learning, args.tracker_filter)
     mode = "learning (epoch-0 factors)" if f["learning"] else "greedy"
     print(

@@ -23,6 +23,7 @@ from concurrent.futures import ThreadPoolExecutor
 import numpy as np
 from numba import njit  # not cached: the tests load this file under another module name
 
+from learning.cli.common import positive_int, script_parser
 from learning.fuzzy import default_rule_base
 from learning.training import TrainingConfig, run_training
 from sim.config import GameConfig
@@ -151,11 +152,19 @@ def simple_study(guard: str, runs: int, epochs: int, seed: int) -> tuple[float, 
     return float(np.mean([v for v, _ in results])), sum(n for _, n in results)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--runs", type=int, default=10)
-    parser.add_argument("--epochs", type=int, default=400)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--runs", type=positive_int, default=10, help="simulations per guard, in both loops"
+    )
+    parser.add_argument(
+        "--epochs", type=positive_int, default=400, help="epochs per simulation, in both loops"
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     simple_study("optimal", 1, 1, 0)  # compile (or load the cache) outside the timing
     run_training(TrainingConfig(guard="optimal", runs=1, epochs=1))
     rows = []

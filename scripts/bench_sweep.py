@@ -29,6 +29,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
+from learning.cli.common import positive_int, script_parser
 from learning.experiments.study import parse_study
 from learning.experiments.study_run import run_study
 from learning.qtable import QTable, save_qtable
@@ -105,13 +106,27 @@ def run(
         }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--cells", type=int, default=8)
-    parser.add_argument("--games", type=int, default=24)
-    parser.add_argument("--repeats", type=int, default=3)
-    parser.add_argument("--backend", choices=["physics", "kinematic"], default="physics")
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument("--cells", type=positive_int, default=8, help="cells of the study")
+    parser.add_argument("--games", type=positive_int, default=24, help="games per cell")
+    parser.add_argument(
+        "--repeats",
+        type=positive_int,
+        default=3,
+        help="runs of the study per worker count, interleaved (the median is kept)",
+    )
+    parser.add_argument(
+        "--backend",
+        choices=["physics", "kinematic"],
+        default="physics",
+        help="physics: frozen-table games on the robots; kinematic: online sessions on the model",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     f = run(args.cells, args.games, repeats=args.repeats, backend=args.backend)
     what = (
         "physics games (frozen table vs optimal guard)"

@@ -18,6 +18,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
+from learning.cli.common import number_in, positive_int, script_parser
 from sim.config import GameConfig
 from sim.physics import (
     DEFAULT_WHEEL_SEPARATION,
@@ -25,6 +26,7 @@ from sim.physics import (
     PhysicsParams,
 )
 from sim.physics.calibration import measure_turn
+from sim.physics.params import FRICTION_RANGE
 
 OMEGA = 0.5
 """Commanded turn rate [rad/s] (the game's only non-zero magnitude)."""
@@ -74,12 +76,31 @@ def _print(rows, speeds_mps) -> None:
         print(f"{s:6.3f}  {y1:16.4f} {e1 * 100:7.2f}%  {y2:16.4f} {e2 * 100:7.2f}%")
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--floor-friction", type=float, default=PhysicsParams().floor_friction)
-    parser.add_argument("--substeps", type=int, default=PhysicsParams().substeps)
-    parser.add_argument("--fine-step", type=float, default=0.01, help="grid step of the search")
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--floor-friction",
+        type=number_in(*FRICTION_RANGE),
+        default=PhysicsParams().floor_friction,
+        help="floor friction coefficient the drive is calibrated on",
+    )
+    parser.add_argument(
+        "--substeps",
+        type=positive_int,
+        default=PhysicsParams().substeps,
+        help="physics substeps per 10 ms control step",
+    )
+    parser.add_argument(
+        "--fine-step",
+        type=number_in(0.0, 1.0, low_open=True),
+        default=0.01,
+        help="grid step of the search for the wheel-separation multiplier",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     config = GameConfig()
     params = PhysicsParams.ideal(floor_friction=args.floor_friction, substeps=args.substeps)
     print(

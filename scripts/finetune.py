@@ -9,7 +9,7 @@ schedule, the first warm-started from the table. Prints the last-20 level of eac
 95 % interval over the sessions, and the reach counts.
 
     python scripts/finetune.py [--preset paper] [--sessions 5] [--games 20] [--seed 0]
-                               [--out runs/finetune]
+                               [--out runs/finetune] [--quick]
 """
 
 from __future__ import annotations
@@ -18,6 +18,7 @@ import argparse
 import time
 from pathlib import Path
 
+from learning.cli.common import non_negative_int, positive_int, script_parser
 from learning.experiments.evaluate import evaluate_table
 from learning.experiments.replicates import run_replicates
 from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
@@ -32,6 +33,8 @@ WORLDS = {
     "wet floor (friction 0.3)": PhysicsParams(floor_friction=0.3),
 }
 GAMES = {"optimal": 100, "irrational": 50}
+QUICK = {"sessions": 2, "online": 3, "games": 2, "epochs": 20}
+"""``--quick``: replicate sessions, games per session, frozen games and training epochs."""
 
 
 def run(
@@ -82,17 +85,57 @@ def run(
     return results
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", choices=("paper", "improved"), default="paper")
-    parser.add_argument("--sessions", type=int, default=5)
-    parser.add_argument("--games", type=int, default=20, help="frozen evaluation games")
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("runs/finetune"))
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--preset",
+        choices=("paper", "improved"),
+        default="paper",
+        help="the training preset of the sim-trained table, and so the learner",
+    )
+    parser.add_argument(
+        "--sessions", type=positive_int, default=5, help="replicate sessions per online setup"
+    )
+    parser.add_argument(
+        "--games", type=positive_int, default=20, help="games of the frozen table's evaluation"
+    )
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=0, help="root seed of training and sessions"
+    )
+    parser.add_argument(
+        "--out",
+        type=Path,
+        help="output directory (default: runs/finetune, or runs/finetune-quick with --quick)",
+    )
+    parser.add_argument(
+        "--quick",
+        action="store_true",
+        help=f"a smoke run: {QUICK['sessions']} sessions of {QUICK['online']} games, "
+        f"{QUICK['games']} frozen games, {QUICK['epochs']} training epochs (numbers not "
+        "comparable with a full run)",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     start = time.perf_counter()
-    run(args.sessions, args.games, args.seed, args.out, preset_name=args.preset)
-    print(f"({time.perf_counter() - start:.0f} s; sessions in {args.out}/)")
+    if args.quick:
+        out = args.out or Path("runs/finetune-quick")
+        online = dict.fromkeys(GAMES, QUICK["online"])
+        run(
+            QUICK["sessions"],
+            QUICK["games"],
+            args.seed,
+            out,
+            epochs=QUICK["epochs"],
+            online_games=online,
+            preset_name=args.preset,
+        )
+    else:
+        out = args.out or Path("runs/finetune")
+        run(args.sessions, args.games, args.seed, out, preset_name=args.preset)
+    print(f"({time.perf_counter() - start:.0f} s; sessions in {out}/)")
 
 
 if __name__ == "__main__":

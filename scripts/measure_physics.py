@@ -28,6 +28,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
+from learning.cli.common import positive_int, script_parser
 from robots import urdf_path
 from robots.description import TYRE_COLLISION
 from sim.backend import KinematicBackend
@@ -352,15 +353,22 @@ def substeps(repeats: int) -> None:
         print(f"   {n:2d} substeps: " + ",  ".join(cells))
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
     parser.add_argument(
         "--part",
         choices=("wheels", "substeps", "compliance", "inertia", "solver", "all"),
         default="all",
+        help="which measurement to run (docs/physics.md has a section for each)",
     )
-    parser.add_argument("--repeats", type=int, default=3, help="timing repeats (best is kept)")
-    args = parser.parse_args()
+    parser.add_argument(
+        "--repeats", type=positive_int, default=3, help="timing repeats (the best is kept)"
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     if args.part in ("wheels", "all"):
         wheels(args.repeats)
     if args.part in ("substeps", "all"):

@@ -14,8 +14,10 @@ and K/J = 3 comes within 0.1 of NE, which is what the ``tuned-fql`` preset uses.
 
 from __future__ import annotations
 
+import argparse
 import math
 
+from learning.cli.common import script_parser
 from learning.training import REACH_TEST_INVADER, ne_benchmark
 from sim.backend import KinematicBackend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
@@ -69,7 +71,12 @@ def run(ratios=(1, 2, 2.5, 3, 4, 5, 8, 15, 100)) -> list[tuple[float, float, str
     return rows
 
 
-def main() -> None:
+def build_parser() -> argparse.ArgumentParser:
+    return script_parser(__doc__)  # no options: --help describes the script and runs nothing
+
+
+def main(argv: list[str] | None = None) -> None:
+    build_parser().parse_args(argv)
     print(f"NE invader vs optimal guard from (5,5): {ne_benchmark('optimal'):.3f}")
     print(" K/J   payoff (5,5)         payoff (7,7)")
     for r, pa, oa, pb, ob in run():

@@ -16,6 +16,7 @@ import json
 import time
 from pathlib import Path
 
+from learning.cli.common import non_negative_int, positive_int, script_parser
 from learning.experiments import sim_to_real as s2r
 from learning.experiments.stats import format_interval
 from learning.experiments.training_outputs import write_training
@@ -67,16 +68,47 @@ def run(
     return summary
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--preset", choices=sorted(PRESETS), default="paper")
-    parser.add_argument("--games", type=int, default=10)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--out", type=Path, default=Path("runs/sim-to-real"))
-    parser.add_argument("--train-optimal", type=Path)
-    parser.add_argument("--train-irrational", type=Path)
-    parser.add_argument("--workers", type=int)
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--preset",
+        choices=sorted(PRESETS),
+        default="paper",
+        help="training preset of the tables (when they are trained here)",
+    )
+    parser.add_argument(
+        "--games", type=positive_int, default=10, help="games per table on each setup"
+    )
+    parser.add_argument(
+        "--seed", type=non_negative_int, default=0, help="root seed of training and games"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("runs/sim-to-real"), help="output directory"
+    )
+    parser.add_argument(
+        "--train-optimal",
+        type=Path,
+        metavar="DIR",
+        help="a finished training run vs the optimal guard to take the tables from "
+        "(default: train them here)",
+    )
+    parser.add_argument(
+        "--train-irrational",
+        type=Path,
+        metavar="DIR",
+        help="the same for the irrational guard",
+    )
+    parser.add_argument(
+        "--workers",
+        type=positive_int,
+        metavar="N",
+        help="processes the evaluations run on (default: all cores)",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     start = time.perf_counter()
     given = {"optimal": args.train_optimal, "irrational": args.train_irrational}
     summary = run(args.games, args.seed, args.out, given, args.workers, preset_name=args.preset)

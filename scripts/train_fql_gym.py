@@ -35,6 +35,7 @@ import gymnasium as gym
 import numpy as np
 
 import sim.envs  # noqa: F401  (registers GuardingTerritory-v0)
+from learning.cli.common import non_negative_int, positive_int, script_parser
 from learning.facl import ACFactors, FACLConfig, decide, new_ac_workspace, reset_ac_workspace
 from learning.facl import temporal_difference as ac_temporal_difference
 from learning.fql import (
@@ -217,15 +218,35 @@ def native(
     return run_simulation(config, run_index, stream)
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--epochs", type=int, default=400)
-    parser.add_argument("--seed", type=int, default=0)
-    parser.add_argument("--guard", choices=("optimal", "irrational"), default="optimal")
-    parser.add_argument("--preset", choices=sorted(PRESETS), default="paper")
-    parser.add_argument("--run-index", type=int, default=0, help="simulation index in the study")
-    parser.add_argument("--compare", action="store_true", help="also run the native loop")
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument("--epochs", type=positive_int, default=400, help="training epochs")
+    parser.add_argument("--seed", type=non_negative_int, default=0, help="root seed of the study")
+    parser.add_argument(
+        "--guard",
+        choices=("optimal", "irrational"),
+        default="optimal",
+        help="the guard trained and tested against",
+    )
+    parser.add_argument(
+        "--preset", choices=sorted(PRESETS), default="paper", help="the learner's settings"
+    )
+    parser.add_argument(
+        "--run-index",
+        type=non_negative_int,
+        default=0,
+        help="simulation index in the study (its random stream)",
+    )
+    parser.add_argument(
+        "--compare",
+        action="store_true",
+        help="also run the native loop and say whether the tables are identical",
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     kwargs = dict(
         epochs=args.epochs,
         seed=args.seed,

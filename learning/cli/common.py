@@ -77,6 +77,27 @@ class Parser(argparse.ArgumentParser):
         return message
 
 
+def script_parser(doc: str | None) -> Parser:
+    """The parser of a script in ``scripts/``: one-line errors with suggestions, defaults shown.
+
+    The description is the first paragraph of the script's docstring ``doc``, whole (not cut
+    at its first line break); ``--help`` prints it and every option, and runs nothing.
+    """
+    first = " ".join((doc or "").strip().split("\n\n")[0].split())
+    return Parser(description=first, formatter_class=_DefaultsShown)
+
+
+class _DefaultsShown(argparse.HelpFormatter):
+    """Appends ``(default: X)`` to an option's help unless it has no default or says its own."""
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        nothing = action.default is None or action.default is False
+        if nothing or action.default is argparse.SUPPRESS or "(default" in text:
+            return text
+        return f"{text} (default: %(default)s)" if action.option_strings else text
+
+
 def point(text: str) -> tuple[float, float]:
     parts = text.split(",")
     if len(parts) != 2:

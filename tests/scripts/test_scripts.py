@@ -1,6 +1,7 @@
 """Every script runs end to end at a tiny budget."""
 
 import importlib.util
+import sys
 from pathlib import Path
 
 import pytest
@@ -13,6 +14,7 @@ SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 def load(name):
     spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(name, module)  # a dataclass in the script looks its module up
     spec.loader.exec_module(module)
     return module
 
@@ -76,3 +78,36 @@ def test_the_simple_baseline_loop_plays_the_same_game():
     # Different draws, the same game: the same order of payoff and of game length.
     assert 2.0 < mean < 30.0 and steps > 0
     assert 0.5 < steps / sum(s.steps for s in ours.simulations) < 2.0
+
+
+ALL_SCRIPTS = sorted(p.stem for p in SCRIPTS.glob("*.py"))
+
+
+@pytest.mark.parametrize("name", ALL_SCRIPTS)
+def test_help_describes_every_option_and_runs_nothing(name, monkeypatch, capsys):
+    module = load(name)
+    parser = module.build_parser()
+    for action in parser._actions:
+        assert action.help and action.help.strip(), f"{name}: {action.option_strings} has no help"
+    ran = []
+    monkeypatch.setattr(module, "run", lambda *a, **k: ran.append(a), raising=False)
+    with pytest.raises(SystemExit) as exit:
+        module.main(["--help"])
+    assert exit.value.code == 0 and not ran
+    text = capsys.readouterr().out
+    assert text.startswith("usage:") and parser.description in " ".join(text.split())
+    assert parser.description.rstrip().endswith((".", ")")), parser.description  # not cut short
+
+
+def test_a_misspelled_script_option_suggests_the_closest(capsys):
+    with pytest.raises(SystemExit) as exit:
+        load("finetune").main(["--sesions", "2"])
+    assert exit.value.code == 2
+    assert "did you mean --sessions?" in capsys.readouterr().err
+
+
+def test_finetune_quick_is_small():
+    module = load("finetune")
+    assert module.QUICK["sessions"] <= 2 and module.QUICK["online"] <= 5
+    args = module.build_parser().parse_args(["--quick"])
+    assert args.quick and args.out is None
