@@ -33,7 +33,7 @@ WORLDS = {
     "wet floor (friction 0.3)": PhysicsParams(floor_friction=0.3),
 }
 GAMES = {"optimal": 100, "irrational": 50}
-QUICK = {"sessions": 2, "online": 3, "games": 2, "epochs": 20}
+QUICK = {"sessions": 1, "online": 3, "games": 2, "epochs": 20}
 """``--quick``: replicate sessions, games per session, frozen games and training epochs."""
 
 

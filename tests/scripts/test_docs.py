@@ -1,0 +1,66 @@
+"""The documented examples run as written and print what the docs say (scripts/check_docs.py).
+
+The ``quick`` and ``synopsis`` examples of README.md and docs/*.md run here, each document's
+in order in one directory (an example may use the files an earlier one wrote); the ``long``
+ones run in ``python scripts/check_docs.py`` before a release.
+"""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[2]
+spec = importlib.util.spec_from_file_location("check_docs", ROOT / "scripts" / "check_docs.py")
+check_docs = importlib.util.module_from_spec(spec)
+sys.modules.setdefault("check_docs", check_docs)
+spec.loader.exec_module(check_docs)
+
+EXAMPLES, GENERATED = check_docs.collect()
+TESTED = ("quick", "synopsis")
+DOCUMENTS = sorted({e.path for e in EXAMPLES if e.kind in TESTED})
+
+
+def test_the_docs_have_tested_examples():
+    counts = {kind: sum(e.kind == kind for e in EXAMPLES) for kind in check_docs.KINDS}
+    assert counts["quick"] >= 6 and counts["synopsis"] >= 8 and counts["long"] >= 3
+    assert sum(e.expected is not None for e in EXAMPLES if e.kind == "quick") >= 5
+
+
+@pytest.mark.parametrize("path", DOCUMENTS, ids=lambda p: p.name)
+def test_documented_examples_run_as_written(path, tmp_path):
+    for name in (".venv", "scripts"):
+        (tmp_path / name).symlink_to(ROOT / name)
+    failed = []
+    for example in (e for e in EXAMPLES if e.path == path):
+        if example.kind in (*TESTED, "file"):
+            ok, text = check_docs.run_example(example, tmp_path, timeout=300)
+            if not ok:
+                failed.append(f"{example.where}: {text}")
+    assert not failed, "\n".join(failed)
+
+
+def test_the_comparison_and_the_synopsis_check_can_fail():
+    assert check_docs.matches("a ... s\n...\nend", "a 3.2 s\nx\ny\nend\n")
+    assert not check_docs.matches("payoff 3.976", "payoff 3.977")
+    assert not check_docs.matches("a\nb", "a\n")
+    problems = check_docs.synopsis_problems(".venv/bin/territory play [--seeed S] [--seed S]")
+    assert problems == ["--seeed: no such option of territory play"]
+    assert check_docs.synopsis_problems("scripts/finetune.py [--quick] [--fast]") == [
+        "--fast: no such option of scripts/finetune.py"
+    ]
+
+
+def test_a_marker_without_a_fenced_block_is_refused(tmp_path):
+    page = tmp_path / "page.md"
+    page.write_text("<!-- example: quick -->\ntext, no block\n")
+    with pytest.raises(ValueError, match="fenced block"):
+        check_docs.parse(page)
+
+
+@pytest.mark.parametrize(
+    "block", [b for b in GENERATED if "study_cells.py" in b.command], ids=lambda b: b.command
+)
+def test_the_generated_study_tables_are_current(block):
+    assert check_docs.run_generated(block, timeout=120) == block.text
