@@ -96,11 +96,30 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.01,
         help="grid step of the search for the wheel-separation multiplier",
     )
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the output as a fenced block, as docs/physics.md holds it "
+        "(scripts/check_docs.py --tables pastes it there)",
+    )
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
+    if args.markdown:
+        import contextlib
+        import io
+
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            _measure(args)
+        print("```\n" + buf.getvalue().rstrip("\n") + "\n```")
+    else:
+        _measure(args)
+
+
+def _measure(args: argparse.Namespace) -> None:
     config = GameConfig()
     params = PhysicsParams.ideal(floor_friction=args.floor_friction, substeps=args.substeps)
     print(

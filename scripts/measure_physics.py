@@ -364,11 +364,30 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--repeats", type=positive_int, default=3, help="timing repeats (the best is kept)"
     )
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the output as a fenced block, as docs/physics.md holds it "
+        "(scripts/check_docs.py --tables pastes it there)",
+    )
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
+    if args.markdown:
+        import contextlib
+        import io
+
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf):
+            _measure(args)
+        print("```\n" + buf.getvalue().rstrip("\n") + "\n```")
+    else:
+        _measure(args)
+
+
+def _measure(args: argparse.Namespace) -> None:
     if args.part in ("wheels", "all"):
         wheels(args.repeats)
     if args.part in ("substeps", "all"):

@@ -73,9 +73,20 @@ def wrap_title(ax: Axes, text: str, fontsize: float) -> str:
     columns = spec.get_gridspec().ncols if spec is not None else 1
     width_in = 0.85 * ax.get_figure().get_figwidth() / columns
     chars = max(20, int(width_in * 72 / (0.55 * fontsize)))
-    return "\n".join(
-        textwrap.fill(line, width=chars, break_on_hyphens=False) for line in text.split("\n")
-    )
+    out = []
+    for line in text.split("\n"):
+        # Break after "; " where possible, never inside "a +- b" (a no-break space holds it).
+        pieces = line.replace(" +- ", "\u00a0+-\u00a0").split("; ")
+        current = ""
+        for piece in pieces:
+            joined = f"{current}; {piece}" if current else piece
+            if len(joined) <= chars or not current:
+                current = joined
+            else:
+                out += textwrap.wrap(current + ";", width=chars, break_on_hyphens=False)
+                current = piece
+        out += textwrap.wrap(current, width=chars, break_on_hyphens=False) or [""]
+    return "\n".join(out).replace("\u00a0", " ")
 
 
 def place_legend(ax: Axes, fontsize: float = 8, ncol: int | None = None) -> None:

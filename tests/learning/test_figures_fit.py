@@ -248,3 +248,15 @@ def test_sim_to_real_and_reproduce_figures_fit(tmp_path, saved):
                         w.writerow([run, epoch, 4.0 + rng.random(), "captured"])
     reproduce.plot_learning_curves(tmp_path / "learning-curves.png", tmp_path)
     assert_fit(saved, 4)
+
+
+def test_titles_wrap_after_semicolons_and_keep_a_plus_minus_b_together():
+    from sim.plotting import new_figure, wrap_title
+
+    ax = new_figure(7.0, 4.5).add_subplot()
+    text = "Test payoff vs optimal guard (paper preset, arithmetic); final 11.792 +- 3.274"
+    assert wrap_title(ax, text, 10) == (
+        "Test payoff vs optimal guard (paper preset, arithmetic);\nfinal 11.792 +- 3.274"
+    )
+    long = "word " * 60
+    assert all(len(line) <= 80 for line in wrap_title(ax, long, 10).split("\n"))
