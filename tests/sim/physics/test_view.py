@@ -62,3 +62,21 @@ def test_bad_render_settings(tmp_path):
     record = kinematic_ne_game()
     with pytest.raises(ValueError, match="fps"):
         record_gif(short_record(record, 5), tmp_path / "x.gif", fps=0)
+
+
+def test_gif_caption_and_colour_key_sit_in_a_strip_above_the_arena(tmp_path):
+    from sim.physics.view import CAPTION_EM, TRAIL_RGB
+
+    out = tmp_path / "game.gif"
+    record_gif(short_record(kinematic_ne_game(), 30), out, C, fps=10, size=240)
+    with Image.open(out) as gif:
+        gif.seek(gif.n_frames - 1)
+        rgb = np.asarray(gif.convert("RGB"), dtype=int)
+    font = max(10, round(240 * CAPTION_EM))
+    strip = rgb[: 2 * round(1.3 * font) + 6]
+    for colour in TRAIL_RGB.values():  # both swatches of the key, in the strip
+        near = np.abs(strip - np.array(colour)).sum(axis=2) < 60
+        assert near.sum() >= (font // 2) ** 2
+    dark = (strip.sum(axis=2) < 200).sum()
+    assert dark > 50  # the caption's text
+    assert (strip == 255).all(axis=2).mean() > 0.6  # on white, not on the floor or the wall
