@@ -371,6 +371,27 @@ class _Player:
         return OUTCOME_NAMES.index(rec.outcome), rec.steps, rec.payoff, rec if record else None
 
 
+def greedy_payoffs(
+    config: TrainingConfig,
+    tables: tuple[np.ndarray, ...],
+    starts: Sequence[tuple[Pose, Pose]],
+    rng: np.random.Generator,
+    game: GameConfig | None = None,
+) -> np.ndarray:
+    """Payoffs [units] of ``tables`` played greedily from each ``(invader, guard)`` start pair.
+
+    ``tables`` as :meth:`TrainingConfig.new_tables` makes them (FQL ``(q,)``, the
+    actor-critic ``(actor, critic)``; copied, never changed), played against
+    ``config.guard`` with :meth:`TrainingConfig.greedy` (no learning, no exploring) by the
+    compiled loop; ``rng`` breaks FQL's ties between equal Q-values.
+    """
+    game = game or GameConfig()
+    play = _Player("compiled", game, default_rule_base(), config)
+    greedy = config.greedy()
+    copies = tuple(t.copy() for t in tables)
+    return np.array([play(i, g, copies, greedy, rng, record=False)[2] for i, g in starts])
+
+
 def simulation_seeds(config: TrainingConfig) -> list[np.random.SeedSequence]:
     """The seed sequence of each simulation: children of ``SeedSequence(config.seed)``."""
     return np.random.SeedSequence(config.seed).spawn(config.runs)

@@ -12,13 +12,13 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from learning.cli import evaluate, online, play, reproduce, study, train
+from learning.cli import evaluate, online, play, reproduce, study, train, tune
 from learning.cli.common import Parser, UsageError
 from learning.experiments.executor import ExecutorError
 from robots.description import DescriptionError
 from sim.validate import ConfigError
 
-SUBCOMMANDS = (play, train, evaluate, online, reproduce, study)
+SUBCOMMANDS = (play, train, evaluate, online, reproduce, study, tune)
 """The subcommands' modules, in the order ``territory --help`` lists them."""
 
 

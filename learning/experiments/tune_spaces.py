@@ -1,0 +1,195 @@
+"""The search spaces of ``territory tune``: what each search varies, and over which ranges.
+
+A space names the parameters a search samples (each a range, some on a log scale), the
+setting a trial's parameters make (:meth:`Space.build`: a training configuration, or the
+actor-critic's online schedule), the shipped setting it re-derives (:meth:`Space.shipped`,
+read from the preset itself, so it stays in step with :mod:`learning.presets`) and the seeds
+it is tuned on (:data:`learning.presets.TUNING`). Every shipped value lies inside its range,
+and every point of the ranges is a valid setting, so no trial is ever invalid.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any
+
+from learning.experiments.session_config import ONLINE_AC_SCHEDULE
+from learning.facl import ACSchedule, FACLConfig
+from learning.fql import LearningSchedule
+from learning.presets import TUNING, preset
+from learning.training import TrainingConfig
+from sim.validate import check_choice
+
+KINDS = ("training", "online")
+"""What a trial of a space runs: train-test training runs, or online learning sessions."""
+
+
+@dataclass(frozen=True)
+class Param:
+    """One searched parameter: a float in ``[low, high]``, sampled uniformly or log-uniformly."""
+
+    name: str
+    low: float
+    high: float
+    log: bool = False
+
+    def contains(self, value: float) -> bool:
+        """``value`` lies in the range (both ends included)."""
+        return self.low <= value <= self.high
+
+
+@dataclass(frozen=True)
+class Space:
+    """A named search space (see the module docstring)."""
+
+    name: str
+    """The space's name: ``territory tune --space NAME`` and the study's name in its storage."""
+    preset: str
+    """The key of :data:`learning.presets.TUNING` whose search this re-runs."""
+    kind: str
+    """``training`` (the objective trains tables) or ``online`` (it plays online sessions)."""
+    learner: str
+    """The learner tuned: ``fql`` or ``facl``."""
+    params: tuple[Param, ...]
+    """The searched parameters, in the order trials sample them."""
+    seeds: tuple[int, ...]
+    """The tuning seeds: root seeds of training runs, or seeds of online sessions."""
+    build: Callable[[dict[str, float]], Any]
+    """Parameters -> the setting: a :class:`TrainingConfig` (``training``), or the
+    :class:`FACLConfig` of an online session (``online``)."""
+    shipped: Callable[[], dict[str, float]]
+    """The shipped setting's values of :attr:`params`, read from the preset."""
+    what: str
+    """What the space searches, in a sentence."""
+
+    def __post_init__(self) -> None:
+        check_choice("kind", self.kind, KINDS)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The parameters' names."""
+        return tuple(p.name for p in self.params)
+
+
+# -- tuned-fql: FQL's decays and K -----------------------------------------------------------
+
+_FQL_SCHEDULE = ("alpha0", "alpha_decay", "gamma0", "gamma_decay", "epsilon0", "epsilon_decay")
+
+
+def fql_config(params: dict[str, float]) -> TrainingConfig:
+    """The ``tuned-fql`` preset with a trial's schedule and ``reward_k``."""
+    base = preset("tuned-fql")
+    schedule = LearningSchedule(**{k: float(params[k]) for k in _FQL_SCHEDULE})
+    fql = replace(base.fql, schedule=schedule, reward_k=float(params["reward_k"]))
+    return replace(base, fql=fql)
+
+
+def _fql_shipped() -> dict[str, float]:
+    fql = preset("tuned-fql").fql
+    return {**{k: getattr(fql.schedule, k) for k in _FQL_SCHEDULE}, "reward_k": fql.reward_k}
+
+
+# -- facl: the actor-critic's training settings ------------------------------------------------
+
+_AC_SCHEDULE = ("actor_rate0", "critic_rate0", "sigma0", "sigma_decay")
+
+
+def facl_config(params: dict[str, float]) -> TrainingConfig:
+    """The ``improved`` preset with a trial's step sizes, exploration, traces and discount."""
+    base = preset("improved")
+    schedule = replace(base.facl.schedule, **{k: float(params[k]) for k in _AC_SCHEDULE})
+    facl = replace(
+        base.facl, schedule=schedule, lam=float(params["lam"]), gamma=float(params["gamma"])
+    )
+    return replace(base, facl=facl)
+
+
+def _facl_shipped() -> dict[str, float]:
+    facl = preset("improved").facl
+    return {
+        **{k: getattr(facl.schedule, k) for k in _AC_SCHEDULE},
+        "lam": facl.lam,
+        "gamma": facl.gamma,
+    }
+
+
+# -- facl-online: the actor-critic's online schedule -------------------------------------------
+
+_ONLINE = ("sigma_decay", "actor_rate0", "critic_rate0")
+
+
+def online_schedule(params: dict[str, float]) -> ACSchedule:
+    """:data:`ONLINE_AC_SCHEDULE` with a trial's exploration decay and initial step sizes."""
+    return replace(ONLINE_AC_SCHEDULE, **{k: float(params[k]) for k in _ONLINE})
+
+
+def online_config(params: dict[str, float]) -> FACLConfig:
+    """The actor-critic of an ``improved`` online session with a trial's schedule."""
+    return replace(FACLConfig(), schedule=online_schedule(params))
+
+
+def _online_shipped() -> dict[str, float]:
+    return {k: getattr(ONLINE_AC_SCHEDULE, k) for k in _ONLINE}
+
+
+SPACES: dict[str, Space] = {
+    "tuned-fql": Space(
+        name="tuned-fql",
+        preset="tuned-fql",
+        kind="training",
+        learner="fql",
+        params=(
+            Param("alpha0", 0.05, 0.6, log=True),
+            Param("alpha_decay", 0.95, 1.0),
+            Param("gamma0", 0.0, 0.95),
+            Param("gamma_decay", 0.7, 1.0),
+            Param("epsilon0", 0.05, 0.5),
+            Param("epsilon_decay", 0.95, 1.0),
+            Param("reward_k", 1.0, 4.0),
+        ),
+        seeds=TUNING["tuned-fql"].seeds,
+        build=fql_config,
+        shipped=_fql_shipped,
+        what="FQL's learning-rate, discount and exploration schedules (eq. 13) and K of eq. (12)",
+    ),
+    "facl": Space(
+        name="facl",
+        preset="improved",
+        kind="training",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.01, 0.4, log=True),
+            Param("critic_rate0", 0.1, 0.8, log=True),
+            Param("sigma0", 0.3, 0.9),
+            Param("sigma_decay", 0.98, 1.0),
+            Param("lam", 0.0, 0.95),
+            Param("gamma", 0.8, 0.99),
+        ),
+        # The first three of the preset's seeds (11-13): a trial stays short.
+        seeds=TUNING["improved"].seeds[:3],
+        build=facl_config,
+        shipped=_facl_shipped,
+        what="the actor-critic's initial step sizes, exploration and its decay, "
+        "trace decay and discount",
+    ),
+    "facl-online": Space(
+        name="facl-online",
+        preset="improved-online",
+        kind="online",
+        learner="facl",
+        params=(
+            Param("sigma_decay", 0.9, 1.0),
+            Param("actor_rate0", 0.01, 0.2, log=True),
+            Param("critic_rate0", 0.1, 0.8, log=True),
+        ),
+        seeds=TUNING["improved-online"].seeds,
+        build=online_config,
+        shipped=_online_shipped,
+        what="the actor-critic's online schedule: exploration decay per game and the "
+        "initial step sizes",
+    ),
+}
+"""The spaces of ``territory tune --space``."""
+SHIPPED_PRESET = {"tuned-fql": "tuned-fql", "facl": "improved", "facl-online": "improved (online)"}
+"""The shipped setting each space re-derives, as the outputs name it."""
