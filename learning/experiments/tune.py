@@ -626,13 +626,20 @@ def _finish(study, space, url, budget, trials, seed, workers, cores, log) -> dic
         "evaluation": {
             "best": best_eval,
             "shipped": cached["evaluation"],
-            "difference": best_eval["mean"] - cached["evaluation"]["mean"],
+            # Table by table (or session by session): the same seeds, simulation streams and
+            # start pairs, so the pair differs only by the parameters.
+            "difference": _paired(best_eval, cached["evaluation"]),
         },
         "sampler": {"name": "TPESampler", "seed": seed, "worker_seeds": "seed + worker index"},
         "workers": workers,
         "trials_wall_s": float(sum(durations)),
         "files": dict(FILES),
     }
+
+
+def _paired(best: dict[str, Any], shipped: dict[str, Any]) -> dict[str, Any]:
+    diff = np.asarray(best["values"]) - np.asarray(shipped["values"])
+    return {"what": "best minus shipped, paired", **mean_interval(diff.ravel())}
 
 
 def _budget_dict(space: Space, budget: Budget) -> dict[str, Any]:
@@ -720,5 +727,7 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
     width = max(len(label), len(mine))
     lines.append(f"    {mine:<{width}} : {format_interval(ev['best'], 3)}")
     lines.append(f"    {label:<{width}} : {format_interval(ev['shipped'], 3)}")
+    diff = format_interval(ev["difference"], 3)
+    lines.append(f"    best - shipped, {unit[:-1]} by {unit[:-1]}: {diff}")
     lines.append(f"  wrote {Path(summary['files']['summary']).parent}/")
     return lines

@@ -109,6 +109,10 @@ def test_a_four_trial_study_writes_its_outputs(tmp_path, name):
         ev = stored["evaluation"][who]
         assert ev["n"] == n and ev["seeds"] == [100, 101, 102]
         assert ev["ci_low"] <= ev["mean"] <= ev["ci_high"]
+    diff = stored["evaluation"]["difference"]
+    ev = stored["evaluation"]
+    assert diff["n"] == n
+    assert diff["mean"] == pytest.approx(ev["best"]["mean"] - ev["shipped"]["mean"], abs=1e-12)
     b = Budget(**TINY) if budget else None
     again = evaluate(space, stored["best"]["params"], (100, 101, 102), b)
     assert again.value == pytest.approx(stored["evaluation"]["best"]["mean"], rel=1e-12)
@@ -191,6 +195,7 @@ def test_cli_runs_a_study_and_prints_both_evaluation_lines(run_cli, tmp_path):
     assert code == 0, stderr
     assert "best (trial" in stdout and "shipped tuned-fql" in stdout
     assert "alpha0" in stdout and "evaluation on seeds 100, 101, 102" in stdout
+    assert "best - shipped, table by table: " in stdout
     assert stderr.count("tune tuned-fql: trial ") == 2  # a line per finished trial
     code, stdout, stderr = run_cli([*args, "--resume", "--trials", 3, "--json"])
     assert code == 0, stderr
