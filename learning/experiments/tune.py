@@ -560,7 +560,7 @@ def tune(
             log.write(f"tune {chosen.name}: trial {number} was left RUNNING: marked FAIL\n")
         done = len(study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,)))
         n = max(1, min(workers or cores, trials - done))
-        deadline = None if timeout is None else started + timeout
+        deadline = None if timeout is None else time.time() + timeout
         if done < trials:
             log.write(
                 f"tune {chosen.name}: {done} / {trials} trials complete; running the rest on "
@@ -715,6 +715,8 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
         f"  best trial {best['trial']}: {best['tuning_value']:.4f} on the tuning seeds "
         f"(shipped {summary['shipped_preset']}: {shipped['tuning_value']:.4f})",
     ]
+    if summary["trials_complete"] < summary["trials_requested"]:
+        lines.append("  stopped before the budget (--timeout): --resume continues the study")
     width = max(len(n) for n in best["params"])
     for name, value in best["params"].items():
         lines.append(f"    {name:<{width}} = {value:.4g}  (shipped {shipped['params'][name]:.4g})")

@@ -177,6 +177,16 @@ def test_reap_fails_only_trials_no_live_process_will_finish(tmp_path):
     assert study.trials[young.number].state == TrialState.RUNNING
 
 
+def test_timeout_stops_a_study_and_resume_finishes_it(tmp_path):
+    summary = tune("facl", tmp_path, trials=500, workers=1, timeout=3.0, **TINY)
+    assert 1 <= summary["trials_complete"] < 500
+    assert json.loads((tmp_path / "tune.json").read_text())["trials_complete"] == len(
+        [r for r in _rows(tmp_path) if r["state"] == "COMPLETE"]
+    )
+    more = summary["trials_complete"] + 2
+    assert tune("facl", tmp_path, trials=more, workers=1, resume=True)["trials_complete"] == more
+
+
 @pytest.mark.slow
 def test_parallel_workers_stop_at_exactly_the_requested_trials(tmp_path):
     summary = tune("facl", tmp_path, trials=3, workers=2, seed=5, **TINY)
