@@ -207,6 +207,7 @@ OPTIONS = {
     "train": ["--runs", "--epochs", "--seed", "--alpha-decay", "--guard"],
     "evaluate": ["--games", "--seed", "--guard", "--workers"],
     "online": ["--games", "--seed", "--replicates", "--guard"],
+    "tune": ["--trials", "--seed", "--timeout", "--starts", "--workers"],
 }
 
 
@@ -234,6 +235,8 @@ def test_fuzzed_arguments_end_in_0_or_2_without_a_traceback(
     args += ["--runs=1", "--epochs=1"] if command == "train" else []
     args += ["--games=1", "--backend=kinematic"] if command == "online" else []
     args += ["--games=1"] if command == "evaluate" else []
+    tiny = ["--space=facl", "--trials=1", "--runs=1", "--epochs=1", "--starts=1", "--workers=1"]
+    args += tiny if command == "tune" else []
     start = time.perf_counter()
     code, _, err = run_cli([*args, "--out", tmp_path / "fuzz"])
     assert code in (0, 2), err
