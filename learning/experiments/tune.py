@@ -48,7 +48,7 @@ from dataclasses import asdict, dataclass, replace
 from datetime import datetime
 from functools import partial
 from pathlib import Path
-from typing import Any, TextIO
+from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
@@ -66,6 +66,9 @@ from sim.limits import MAX_EPOCHS, MAX_RUNS
 from sim.policies import GUARD_OPTIMAL, Pose
 from sim.starts import TrainingRegion
 from sim.validate import ConfigError, check_choice, check_int, check_number
+
+if TYPE_CHECKING:
+    import optuna
 
 ONLINE_GAMES = 100
 """Learning games of one online session of the ``facl-online`` objective [-] (paper 7.2)."""
@@ -264,7 +267,7 @@ def _sqlite_file(url: str) -> Path | None:
     return Path(parsed.database) if parsed.get_backend_name() == "sqlite" else None
 
 
-def open_storage(url: str):
+def open_storage(url: str) -> optuna.storages.RDBStorage:
     """The Optuna RDB storage at ``url``, with heartbeats (raises :class:`ConfigError`)."""
     import optuna
     from sqlalchemy.exc import SQLAlchemyError
@@ -327,7 +330,7 @@ def _this_process() -> dict[str, Any]:
     return {"host": socket.gethostname(), "pid": pid, "token": _process_token(pid)}
 
 
-def reap_dead_trials(study, before: datetime) -> list[int]:
+def reap_dead_trials(study: optuna.Study, before: datetime) -> list[int]:
     """Mark FAIL the RUNNING trials of ``study`` no live process will finish; their numbers.
 
     A trial that recorded a process on this host which is gone; or one that recorded none
@@ -376,7 +379,6 @@ def _work(worker: _Worker) -> int:
     from optuna.trial import TrialState
 
     optuna.logging.set_verbosity(optuna.logging.WARNING)
-    warnings.filterwarnings("ignore", category=optuna.exceptions.ExperimentalWarning)
     space = SPACES[worker.space]
     sampler = optuna.samplers.TPESampler(seed=worker.sampler_seed)
     study = optuna.load_study(
@@ -648,7 +650,7 @@ def _budget_dict(space: Space, budget: Budget) -> dict[str, Any]:
     return asdict(budget)
 
 
-def trials_csv(study, space: Space) -> str:
+def trials_csv(study: optuna.Study, space: Space) -> str:
     """``trials.csv``: number, state, value, every parameter, duration [s] of every trial."""
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
@@ -663,7 +665,7 @@ def trials_csv(study, space: Space) -> str:
     return buf.getvalue()
 
 
-def plot_history(study, summary: dict[str, Any], path: Path) -> None:
+def plot_history(study: optuna.Study, summary: dict[str, Any], path: Path) -> None:
     """``history.png``: each complete trial's objective, the running best, the shipped value."""
     from optuna.trial import TrialState
 
