@@ -233,7 +233,8 @@ def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str,
 
 
 def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> Table:
-    from learning.training import preset, run_training
+    from learning.presets import preset
+    from learning.training import run_training
 
     train = spec.train or {}
     path = out / so.TABLES_DIR / f"{guard}.npz"
