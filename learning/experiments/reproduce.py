@@ -403,8 +403,9 @@ def _ci(s: dict[str, Any], digits: int = 2) -> str:
 
 
 LEGEND = (
-    "a +- b sd: mean and sample standard deviation (ddof = 1) over games; a +- b (n=N): mean and the half width "
-    "of its 95 % t interval over N independent draws (trained tables or sessions)."
+    "a +- b sd: mean and sample standard deviation (ddof = 1) over games; a +- b (n=N): mean "
+    "and the half width of its 95 % t interval over N independent draws (trained tables or "
+    "sessions)."
 )
 
 
