@@ -17,6 +17,7 @@ import math
 
 import numpy as np
 
+from learning.cli.common import script_parser
 from sim.physics import TrackerParams
 from sim.physics.estimator import PoseFilter
 
@@ -77,13 +78,15 @@ def errors(turn_rate: float, latency: int, sigma: float = 0.02, seed: int = 0) -
     }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument(
-        "--noise", type=float, default=0.02, help="tracker position noise, std [m] (default 0.02)"
-    )
-    parser.add_argument("--seed", type=int, default=0, help="seed of the noise (default 0)")
-    args = parser.parse_args()
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument("--noise", type=float, default=0.02, help="tracker position noise, std [m]")
+    parser.add_argument("--seed", type=int, default=0, help="seed of the tracker noise")
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     print(f"tracker position noise {1000 * args.noise:g} mm; RMS errors after 2 s, raw -> filtered")
     print("| path | latency | position [mm] | one step's move [mm] | heading [mrad] |")
     print("| --- | --- | --- | --- | --- |")
