@@ -1,0 +1,459 @@
+"""The team game, many invaders against many guards, on the kinematic model (docs/rules.md §6).
+
+``N`` invaders against ``M`` guards, ``1 <= N, M <= 8``; ``1v1`` is the game of §1 bit for bit.
+This module holds the team's configuration (:class:`TeamConfig`, its starts and their checks)
+and its rules as ``register_jitable`` functions over pose arrays: pairwise values, per-invader
+termination, the team payoff, the guard teams' desired headings (``optimal``: an assignment of
+guards to invaders by pairwise outcomes; ``irrational``: nearest chase) and the benchmark
+invaders' (``ne``: pairwise NE against the most constraining guard; ``straight``). The plain
+runner and the compiled whole-game loop (:mod:`sim.team_game`) compose these same functions.
+
+Pose arrays are ``float64[k, 3]`` rows ``(x [units], y [units], phi [rad])``; ``status`` is
+``int64[N]`` of :mod:`sim.rules` outcome codes (``RUNNING`` while an invader plays).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass, field
+from typing import NamedTuple
+
+import numpy as np
+from numba.extending import register_jitable
+
+from sim.assignment import (
+    AssignmentWorkspace,
+    assigned_column,
+    new_assignment_workspace,
+    solve_assignment,
+)
+from sim.config import GameConfig
+from sim.geometry import closest_interception_point, distance, heading_to
+from sim.kinematics import euler_step, steer
+from sim.policies import (
+    FIXED_INVADERS,
+    GUARD_IRRATIONAL,
+    GUARDS,
+    INVADER_STRAIGHT,
+    Pose,
+)
+from sim.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, payoff, start_pose
+from sim.validate import ConfigError
+
+MAX_PLAYERS = 8
+"""Most players of one team [-]."""
+MAX_COLUMNS = 2 * MAX_PLAYERS
+"""Most assignment columns: ``n ceil(M / n) < M + n <= 16`` [-]."""
+TIE_WEIGHT = 1e-6
+"""Weight of the guard-invader distance [units/units] in the assignment values: it hands
+ties (several guards against which an invader reaches first, V = 0) to the nearest guards."""
+
+TEAM_GUARDS = GUARDS
+"""Guard team names: ``optimal`` (assignment by pairwise values), ``irrational`` (nearest)."""
+TEAM_INVADERS = FIXED_INVADERS
+"""Benchmark invader team names: ``ne`` (pairwise NE), ``straight`` (towards T)."""
+
+DEFAULT_INVADER_STARTS: tuple[tuple[float, float], ...] = (
+    (5.0, 5.0),
+    (9.0, 5.0),
+    (5.0, 9.0),
+    (9.0, 9.0),
+    (13.0, 5.0),
+    (5.0, 13.0),
+    (13.0, 9.0),
+    (9.0, 13.0),
+)
+"""Default starts of invaders ``I_0 .. I_7`` [units], headings 0; ``N`` invaders take the first
+``N`` (``I_0`` at the paper's (5, 5))."""
+DEFAULT_GUARD_STARTS: tuple[tuple[float, float], ...] = (
+    (5.0, 25.0),
+    (10.0, 25.0),
+    (15.0, 25.0),
+    (20.0, 25.0),
+    (25.0, 25.0),
+    (25.0, 20.0),
+    (25.0, 15.0),
+    (25.0, 10.0),
+)
+"""Default starts of guards ``G_0 .. G_7`` [units], headings 0 (``G_0`` at the paper's (5, 25))."""
+
+_TEAMS = re.compile(r"([0-9]+)v([0-9]+)")
+
+
+def parse_teams(teams: object) -> tuple[int, int]:
+    """``"NvM"`` as ``(N, M)``; a :class:`ConfigError` naming ``teams`` otherwise."""
+    match = _TEAMS.fullmatch(teams) if isinstance(teams, str) else None
+    n, m = (int(match[1]), int(match[2])) if match else (0, 0)
+    if not (1 <= n <= MAX_PLAYERS and 1 <= m <= MAX_PLAYERS):
+        raise ConfigError(f"teams: must be NvM with 1 <= N, M <= {MAX_PLAYERS}, got {teams!r}")
+    return n, m
+
+
+@dataclass(frozen=True)
+class TeamConfig:
+    """One team game: its shape ``teams = "NvM"``, every player's start and the rules.
+
+    ``invader_starts`` / ``guard_starts`` hold ``N`` / ``M`` poses ``(x, y)`` or
+    ``(x, y, phi)`` [units, rad]; ``None`` takes the first ``N`` / ``M`` of
+    :data:`DEFAULT_INVADER_STARTS` / :data:`DEFAULT_GUARD_STARTS`. The starts are checked
+    (docs/rules.md §6): every player inside the arena, every invader outside the territory and
+    more than the capture distance from every guard; players of one team may stand anywhere
+    relative to each other. They are stored as tuples of :class:`sim.policies.Pose`.
+    """
+
+    teams: str = "1v1"
+    invader_starts: tuple | None = None
+    guard_starts: tuple | None = None
+    game: GameConfig = field(default_factory=GameConfig)
+
+    def __post_init__(self) -> None:
+        n, m = parse_teams(self.teams)
+        invaders = _poses("invader_starts", self.invader_starts, DEFAULT_INVADER_STARTS, n, self)
+        guards = _poses("guard_starts", self.guard_starts, DEFAULT_GUARD_STARTS, m, self)
+        c = self.game
+        for i, a in enumerate(invaders):
+            d = distance(a.x, a.y, c.territory_x, c.territory_y)
+            if d <= c.territory_radius:
+                raise ConfigError(
+                    f"invader_starts[{i}]: ({a.x:g}, {a.y:g}) is inside the territory; the "
+                    f"distance to ({c.territory_x:g}, {c.territory_y:g}) must exceed "
+                    f"{c.territory_radius:g}"
+                )
+            for g, b in enumerate(guards):
+                d = distance(a.x, a.y, b.x, b.y)
+                if d <= c.capture_distance:
+                    raise ConfigError(
+                        f"invader_starts[{i}]: starts {d:g} from guard_starts[{g}], within the "
+                        f"capture distance; allowed distance > {c.capture_distance:g}"
+                    )
+        object.__setattr__(self, "invader_starts", invaders)
+        object.__setattr__(self, "guard_starts", guards)
+
+    @property
+    def n_invaders(self) -> int:
+        """``N`` [-]."""
+        return len(self.invader_starts)  # type: ignore[arg-type]
+
+    @property
+    def n_guards(self) -> int:
+        """``M`` [-]."""
+        return len(self.guard_starts)  # type: ignore[arg-type]
+
+    def start_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """The starts as fresh ``float64[N, 3]`` and ``float64[M, 3]`` pose arrays."""
+        return (
+            np.array(self.invader_starts, dtype=np.float64).reshape(-1, 3),
+            np.array(self.guard_starts, dtype=np.float64).reshape(-1, 3),
+        )
+
+
+def _poses(
+    name: str, value: object, default: tuple, count: int, team: TeamConfig
+) -> tuple[Pose, ...]:
+    if value is None:
+        value = default[:count]
+    try:
+        items = list(value)  # type: ignore[call-overload]
+    except TypeError:
+        raise ConfigError(f"{name}: must be a list of (x, y[, phi]) poses, got {value!r}") from None
+    if len(items) != count:
+        raise ConfigError(
+            f"{name}: must hold {count} poses (one per player of {team.teams}), got {len(items)}"
+        )
+    return tuple(start_pose(f"{name}[{k}]", item, team.game) for k, item in enumerate(items))
+
+
+def draw_team_starts(
+    rng: np.random.Generator, n: int, m: int, config: GameConfig | None = None
+) -> tuple[tuple[Pose, ...], tuple[Pose, ...]]:
+    """Random legal starts of an ``n``v``m`` game, headings 0 [units, rad].
+
+    Guards uniform on the whole arena, then each invader uniform on the arena, drawn again
+    while it is inside the territory or within the capture distance of a guard: every draw is
+    ``rng.random()``, in that order, so a seed fixes the starts.
+    """
+    c = config or GameConfig()
+    guards = tuple(Pose(c.arena * rng.random(), c.arena * rng.random(), 0.0) for _ in range(m))
+    invaders = []
+    while len(invaders) < n:
+        x, y = c.arena * rng.random(), c.arena * rng.random()
+        if distance(x, y, c.territory_x, c.territory_y) <= c.territory_radius:
+            continue
+        if any(distance(x, y, g.x, g.y) <= c.capture_distance for g in guards):
+            continue
+        invaders.append(Pose(x, y, 0.0))
+    return tuple(invaders), guards
+
+
+# -- the rules, shared by both loops ----------------------------------------------------------
+
+
+class TeamWorkspace(NamedTuple):
+    """Scratch arrays of one team control step (compiled code does not allocate)."""
+
+    pairs: np.ndarray
+    """``float64[4, 8, 8]``, indexed ``[., g, i]``: the pairwise value ``V`` [units], the
+    guard-invader distance [units], and ``P*`` x and y [units] of each pair."""
+    values: np.ndarray
+    """``float64[8, 16]``: the assignment values ``W`` of guards (rows) against columns."""
+    column_invader: np.ndarray
+    """``int64[16]``: the invader of each assignment column."""
+    target: np.ndarray
+    """``int64[8]``: the invader each guard goes for this step."""
+    assign: AssignmentWorkspace
+    """The solver's scratch arrays."""
+
+
+def new_team_workspace() -> TeamWorkspace:
+    """A workspace for any team game up to 8v8."""
+    k = MAX_PLAYERS
+    return TeamWorkspace(
+        np.zeros((4, k, k)),
+        np.zeros((k, MAX_COLUMNS)),
+        np.zeros(MAX_COLUMNS, dtype=np.int64),
+        np.zeros(k, dtype=np.int64),
+        new_assignment_workspace(MAX_COLUMNS),
+    )
+
+
+@register_jitable
+def pair_tables(
+    inv: np.ndarray, n: int, status: np.ndarray, grd: np.ndarray, m: int, p, ws: TeamWorkspace
+) -> None:
+    """Fill ``ws.pairs`` for every invader still playing against every guard.
+
+    ``V[g, i] = |P*(I_i, G_g) - T|`` [units], ``P*`` of docs/rules.md §2 for that pair alone
+    (0 when the invader reaches T first), the distance ``|G_g - I_i|`` [units] and ``P*``.
+    ``p`` is a :class:`sim.config.KernelParams`.
+    """
+    k = p.guard_speed / p.invader_speed
+    tx, ty = p.territory_x, p.territory_y
+    for i in range(n):
+        if status[i] != RUNNING:
+            continue
+        ix, iy = inv[i, 0], inv[i, 1]
+        for g in range(m):
+            gx, gy = grd[g, 0], grd[g, 1]
+            px, py = closest_interception_point(ix, iy, gx, gy, k, tx, ty)
+            ws.pairs[0, g, i] = distance(px, py, tx, ty)
+            ws.pairs[1, g, i] = distance(ix, iy, gx, gy)
+            ws.pairs[2, g, i] = px
+            ws.pairs[3, g, i] = py
+
+
+@register_jitable
+def constraining_guard(i: int, m: int, ws: TeamWorkspace) -> int:
+    """``argmax_g V[g, i]``: ties to the nearest guard, then the lowest index (needs the tables)."""
+    best = 0
+    for g in range(1, m):
+        v, vb = ws.pairs[0, g, i], ws.pairs[0, best, i]
+        if v > vb or (v == vb and ws.pairs[1, g, i] < ws.pairs[1, best, i]):
+            best = g
+    return best
+
+
+@register_jitable
+def invader_headings(
+    kind: int,
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    m: int,
+    p,
+    ws: TeamWorkspace,
+    out: np.ndarray,
+) -> None:
+    """Desired heading [rad] of every invader still playing into ``out[i]`` (needs the tables).
+
+    ``ne``: towards its ``P*`` against its most constraining guard (:func:`constraining_guard`),
+    the pairwise Nash-equilibrium benchmark; ``straight``: towards the territory centre.
+    """
+    for i in range(n):
+        if status[i] != RUNNING:
+            continue
+        if kind == INVADER_STRAIGHT:
+            out[i] = heading_to(inv[i, 0], inv[i, 1], p.territory_x, p.territory_y)
+        else:
+            g = constraining_guard(i, m, ws)
+            out[i] = heading_to(inv[i, 0], inv[i, 1], ws.pairs[2, g, i], ws.pairs[3, g, i])
+
+
+@register_jitable
+def assign_guards(n: int, status: np.ndarray, m: int, ws: TeamWorkspace) -> None:
+    """The optimal guard team's assignment into ``ws.target[g]`` (needs the tables).
+
+    Over the ``n'`` invaders still playing, each repeated ``c = ceil(M / n')`` times as
+    columns in invader-index order, guards are assigned to distinct columns maximising the sum
+    of ``W[g, col] = V[g, i] - 1e-6 |G_g - I_i|`` (:func:`sim.assignment.solve_assignment`).
+    """
+    playing = 0
+    for i in range(n):
+        if status[i] == RUNNING:
+            playing += 1
+    c = (m + playing - 1) // playing
+    cols = 0
+    for i in range(n):
+        if status[i] != RUNNING:
+            continue
+        for _ in range(c):
+            ws.column_invader[cols] = i
+            cols += 1
+    for g in range(m):
+        for col in range(cols):
+            i = ws.column_invader[col]
+            ws.values[g, col] = ws.pairs[0, g, i] - TIE_WEIGHT * ws.pairs[1, g, i]
+    solve_assignment(ws.values, m, cols, ws.assign)
+    for g in range(m):
+        ws.target[g] = ws.column_invader[assigned_column(ws.assign, g)]
+
+
+@register_jitable
+def nearest_invader(g: int, grd: np.ndarray, inv: np.ndarray, n: int, status: np.ndarray) -> int:
+    """The invader still playing nearest guard ``g`` (lowest index on ties)."""
+    best = -1
+    best_d = math.inf
+    for i in range(n):
+        if status[i] != RUNNING:
+            continue
+        d = distance(grd[g, 0], grd[g, 1], inv[i, 0], inv[i, 1])
+        if d < best_d:
+            best = i
+            best_d = d
+    return best
+
+
+@register_jitable
+def guard_headings(
+    kind: int,
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    ws: TeamWorkspace,
+    out: np.ndarray,
+) -> None:
+    """Desired heading [rad] of every guard into ``out[g]``; its invader in ``ws.target[g]``.
+
+    ``optimal``: towards ``P*`` of its pair with the invader :func:`assign_guards` gives it
+    (needs the tables); ``irrational``: towards the nearest invader still playing.
+    """
+    if kind == GUARD_IRRATIONAL:
+        for g in range(m):
+            i = nearest_invader(g, grd, inv, n, status)
+            ws.target[g] = i
+            out[g] = heading_to(grd[g, 0], grd[g, 1], inv[i, 0], inv[i, 1])
+        return
+    assign_guards(n, status, m, ws)
+    for g in range(m):
+        i = ws.target[g]
+        out[g] = heading_to(grd[g, 0], grd[g, 1], ws.pairs[2, g, i], ws.pairs[3, g, i])
+
+
+@register_jitable
+def move_team(
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    head_i: np.ndarray,
+    head_g: np.ndarray,
+    p,
+    w_i: np.ndarray,
+    w_g: np.ndarray,
+) -> None:
+    """Steer every player to its desired heading and advance it one Euler step, in place.
+
+    The turn-rate commands [rad/s] go to ``w_i`` / ``w_g`` (NaN for an invader that has
+    finished: it no longer moves). Every command is taken from the same state (§1).
+    """
+    for i in range(n):
+        if status[i] == RUNNING:
+            w_i[i] = steer(head_i[i], inv[i, 2], p.max_turn_rate, p.dt)
+        else:
+            w_i[i] = math.nan
+    for g in range(m):
+        w_g[g] = steer(head_g[g], grd[g, 2], p.max_turn_rate, p.dt)
+    for i in range(n):
+        if status[i] == RUNNING:
+            x, y, phi = euler_step(
+                inv[i, 0], inv[i, 1], inv[i, 2], p.invader_speed, w_i[i], p.dt, p.arena
+            )
+            inv[i, 0] = x
+            inv[i, 1] = y
+            inv[i, 2] = phi
+    for g in range(m):
+        x, y, phi = euler_step(
+            grd[g, 0], grd[g, 1], grd[g, 2], p.guard_speed, w_g[g], p.dt, p.arena
+        )
+        grd[g, 0] = x
+        grd[g, 1] = y
+        grd[g, 2] = phi
+
+
+@register_jitable
+def invader_outcome(i: int, inv: np.ndarray, grd: np.ndarray, m: int, steps: int, p) -> int:
+    """Outcome code of invader ``i`` after ``steps`` control steps (docs/rules.md §6).
+
+    ``captured`` if some guard's centre is within the capture distance; else ``reached`` if
+    it is within the territory radius of T; else ``timeout`` at the time limit; else running.
+    """
+    ix, iy = inv[i, 0], inv[i, 1]
+    for g in range(m):
+        if distance(ix, iy, grd[g, 0], grd[g, 1]) <= p.capture_distance:
+            return CAPTURED
+    if distance(ix, iy, p.territory_x, p.territory_y) <= p.territory_radius:
+        return REACHED
+    if steps >= p.max_steps:
+        return TIMEOUT
+    return RUNNING
+
+
+@register_jitable
+def update_outcomes(
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    finished: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    steps: int,
+    p,
+) -> int:
+    """Check every invader still playing, in index order; return how many still play.
+
+    An invader that finishes gets its outcome in ``status[i]`` and ``steps`` in
+    ``finished[i]``; from then on it stops where it is and every rule ignores it.
+    """
+    playing = 0
+    for i in range(n):
+        if status[i] != RUNNING:
+            continue
+        code = invader_outcome(i, inv, grd, m, steps, p)
+        if code == RUNNING:
+            playing += 1
+        else:
+            status[i] = code
+            finished[i] = steps
+    return playing
+
+
+@register_jitable
+def team_payoff(inv: np.ndarray, n: int, p) -> float:
+    """The team payoff [units]: the mean of the invaders' distances to T (they minimise it)."""
+    total = 0.0
+    for i in range(n):
+        total += payoff(inv[i, 0], inv[i, 1], p)
+    return total / n
+
+
+@register_jitable
+def reached_count(status: np.ndarray, n: int) -> int:
+    """How many invaders reached the territory [-]."""
+    count = 0
+    for i in range(n):
+        if status[i] == REACHED:
+            count += 1
+    return count

@@ -1,0 +1,358 @@
+"""Team games on the kinematic model: the readable per-step runner and the compiled loop.
+
+:func:`play_team_game` plays one game step by step in Python, the players as policy objects
+(:class:`TeamInvaders`, :class:`TeamGuards`). :func:`team_game_kernel` is the same game as one
+loop, compiled as :data:`team_game_compiled` (:class:`CompiledTeamGames` drives it); both
+compose the very same ``register_jitable`` rules of :mod:`sim.team` in the same order, and
+tests keep them bit-identical (and ``1v1`` identical to :func:`sim.game.play_game`).
+
+Trajectory layout (:func:`trajectory_columns`): row ``k`` is the state at ``t = k dt``, the
+poses of ``I_0 .. I_{N-1}`` then ``G_0 .. G_{M-1}`` (x, y, phi each), then the turn rates
+applied from ``k`` to ``k + 1`` of the invaders and of the guards (NaN once an invader has
+finished, and on the last row). For ``1v1`` it is :data:`sim.record.TRAJECTORY_COLUMNS`.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from numba.extending import register_jitable
+
+from sim import jit
+from sim.config import GameConfig, KernelParams
+from sim.record import GameRecord
+from sim.rules import OUTCOME_NAMES, RUNNING, payoff
+from sim.team import (
+    TEAM_GUARDS,
+    TEAM_INVADERS,
+    TeamConfig,
+    TeamWorkspace,
+    guard_headings,
+    invader_headings,
+    move_team,
+    new_team_workspace,
+    pair_tables,
+    reached_count,
+    team_payoff,
+    update_outcomes,
+)
+from sim.validate import check_choice
+
+
+def trajectory_columns(n: int, m: int) -> tuple[str, ...]:
+    """Column names of an ``n``v``m`` trajectory (``1v1``: the two-player game's columns)."""
+    if n == m == 1:
+        return (
+            "invader_x",
+            "invader_y",
+            "invader_phi",
+            "guard_x",
+            "guard_y",
+            "guard_phi",
+            "invader_omega",
+            "guard_omega",
+        )
+    poses = [f"{role}{k}_{q}" for role, count in (("invader", n), ("guard", m))
+             for k in range(count) for q in ("x", "y", "phi")]  # fmt: skip
+    omegas = [f"{role}{k}_omega" for role, count in (("invader", n), ("guard", m))
+              for k in range(count)]  # fmt: skip
+    return (*poses, *omegas)
+
+
+@dataclass(frozen=True)
+class TeamRecord:
+    """One team game: outcome, payoff and steps of every invader, the team figures, the path."""
+
+    outcomes: tuple[str, ...]
+    """Each invader's ``captured``, ``reached`` or ``timeout``."""
+    payoffs: tuple[float, ...]
+    """Each invader's distance to T when it finished [units]."""
+    invader_steps: tuple[int, ...]
+    """The control step at which each invader finished [-]."""
+    steps: int
+    """Control steps of the whole game [-]."""
+    dt: float
+    """Control period [s]."""
+    n_guards: int
+    """``M`` [-]."""
+    trajectory: np.ndarray | None = None
+    """``(steps + 1, 4 (N + M))`` in :func:`trajectory_columns` layout, or ``None``."""
+
+    @property
+    def n_invaders(self) -> int:
+        """``N`` [-]."""
+        return len(self.outcomes)
+
+    @property
+    def team_payoff(self) -> float:
+        """The mean of the invaders' payoffs [units] (invaders minimise, guards maximise)."""
+        return float(_mean(np.array(self.payoffs)))
+
+    @property
+    def reached(self) -> int:
+        """How many invaders reached the territory [-]."""
+        return sum(o == "reached" for o in self.outcomes)
+
+    @property
+    def duration_s(self) -> float:
+        """Game time [s]."""
+        return self.steps * self.dt
+
+    def summary(self) -> dict:
+        """The headline numbers as a JSON-ready dict (``payoff`` is the team payoff)."""
+        return {
+            "payoff": self.team_payoff,
+            "reached": self.reached,
+            "invaders": [
+                {"outcome": o, "payoff": float(v), "steps": int(s)}
+                for o, v, s in zip(self.outcomes, self.payoffs, self.invader_steps, strict=True)
+            ],
+            "steps": int(self.steps),
+            "duration_s": float(self.duration_s),
+        }
+
+    def game_record(self) -> GameRecord:
+        """A ``1v1`` game as the two-player :class:`sim.record.GameRecord` (same layout)."""
+        if self.n_invaders != 1 or self.n_guards != 1 or self.trajectory is None:
+            raise ValueError("game_record: only a recorded 1v1 team game is a two-player game")
+        return GameRecord(
+            trajectory=self.trajectory,
+            outcome=self.outcomes[0],
+            payoff=self.payoffs[0],
+            steps=self.steps,
+            dt=self.dt,
+        )
+
+
+def _mean(values: np.ndarray) -> float:
+    # The loops' own sum, in index order (team_payoff), so every path gives the same bits.
+    total = 0.0
+    for v in values:
+        total += float(v)
+    return total / len(values)
+
+
+class TeamInvaders:
+    """The benchmark invader team: ``ne`` (pairwise NE) or ``straight`` (docs/rules.md §6).
+
+    ``ne`` steers each invader towards its ``P*`` against its most constraining guard; it is a
+    benchmark, not a proven equilibrium of the team game.
+    """
+
+    def __init__(self, config: GameConfig, strategy: str) -> None:
+        self.kind = TEAM_INVADERS[check_choice("invaders", strategy, TEAM_INVADERS)]
+        self.name = strategy
+        self._p = config.kernel()
+        self._ws = new_team_workspace()
+
+    def headings(
+        self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray, out: np.ndarray
+    ) -> None:
+        """Desired headings [rad] of the invaders still playing, into ``out``."""
+        n, m = len(inv), len(grd)
+        pair_tables(inv, n, status, grd, m, self._p, self._ws)
+        invader_headings(self.kind, inv, n, status, m, self._p, self._ws, out)
+
+
+class TeamGuards:
+    """The guard team: ``optimal`` (assignment by pairwise values) or ``irrational`` (nearest)."""
+
+    def __init__(self, config: GameConfig, strategy: str) -> None:
+        self.kind = TEAM_GUARDS[check_choice("guards", strategy, TEAM_GUARDS)]
+        self.name = strategy
+        self._p = config.kernel()
+        self._ws = new_team_workspace()
+
+    def headings(
+        self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray, out: np.ndarray
+    ) -> None:
+        """Desired headings [rad] of every guard, into ``out``."""
+        n, m = len(inv), len(grd)
+        pair_tables(inv, n, status, grd, m, self._p, self._ws)
+        guard_headings(self.kind, inv, n, status, grd, m, self._ws, out)
+
+
+def play_team_game(team: TeamConfig, invaders: str = "ne", guards: str = "optimal") -> TeamRecord:
+    """Play one team game on the kinematic model, step by step, and return its record.
+
+    Every player chooses from the same state; all move one Euler step; then every invader
+    still playing is checked, in index order (docs/rules.md §6). The game ends when no
+    invader plays (at the time limit the rest end as ``timeout``).
+    """
+    p = team.game.kernel()
+    invader_team = TeamInvaders(team.game, invaders)
+    guard_team = TeamGuards(team.game, guards)
+    inv, grd = team.start_arrays()
+    n, m = len(inv), len(grd)
+    status = np.full(n, RUNNING, dtype=np.int64)
+    finished = np.zeros(n, dtype=np.int64)
+    head_i, head_g = np.zeros(n), np.zeros(m)
+    w_i, w_g = np.zeros(n), np.zeros(m)
+    rows = [np.concatenate([inv.ravel(), grd.ravel(), np.full(n + m, math.nan)])]
+    steps = 0
+    playing = n
+    while playing > 0:
+        invader_team.headings(inv, status, grd, head_i)
+        guard_team.headings(inv, status, grd, head_g)
+        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        rows[-1][3 * (n + m) :] = np.concatenate([w_i, w_g])
+        steps += 1
+        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        rows.append(np.concatenate([inv.ravel(), grd.ravel(), np.full(n + m, math.nan)]))
+    return TeamRecord(
+        outcomes=tuple(OUTCOME_NAMES[int(s)] for s in status),
+        payoffs=tuple(float(payoff(inv[i, 0], inv[i, 1], p)) for i in range(n)),
+        invader_steps=tuple(int(s) for s in finished),
+        steps=steps,
+        dt=p.dt,
+        n_guards=m,
+        trajectory=np.array(rows),
+    )
+
+
+# -- the compiled whole game ------------------------------------------------------------------
+
+
+@register_jitable
+def team_game_kernel(
+    p: KernelParams,
+    invader_kind: int,
+    guard_kind: int,
+    inv: np.ndarray,
+    grd: np.ndarray,
+    status: np.ndarray,
+    finished: np.ndarray,
+    heads: np.ndarray,
+    ws: TeamWorkspace,
+    trajectory: np.ndarray,
+) -> int:
+    """Play one team game from the poses in ``inv`` / ``grd``; return the control steps.
+
+    ``inv`` (``float64[N, 3]``) and ``grd`` (``float64[M, 3]``) hold the starts and receive the
+    final poses [units, rad]; ``status`` (``int64[N]``, all ``RUNNING`` on entry) receives each
+    invader's outcome code and ``finished`` the step it finished at; ``heads`` is a
+    ``float64[4, 8]`` scratch of desired headings and commands. If ``trajectory`` has rows
+    (``p.max_steps + 1`` of :func:`trajectory_columns` width) it receives the game; pass a
+    ``(0, width)`` array to skip recording.
+    """
+    n, m = inv.shape[0], grd.shape[0]
+    record = trajectory.shape[0] > 0
+    head_i, head_g, w_i, w_g = heads[0], heads[1], heads[2], heads[3]
+    if record:
+        _record_state(trajectory, 0, inv, n, grd, m)
+    steps = 0
+    playing = n
+    while playing > 0:
+        pair_tables(inv, n, status, grd, m, p, ws)
+        invader_headings(invader_kind, inv, n, status, m, p, ws, head_i)
+        guard_headings(guard_kind, inv, n, status, grd, m, ws, head_g)
+        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        if record:
+            base = 3 * (n + m)
+            for i in range(n):
+                trajectory[steps, base + i] = w_i[i]
+            for g in range(m):
+                trajectory[steps, base + n + g] = w_g[g]
+        steps += 1
+        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        if record:
+            _record_state(trajectory, steps, inv, n, grd, m)
+    return steps
+
+
+@register_jitable
+def _record_state(
+    trajectory: np.ndarray, row: int, inv: np.ndarray, n: int, grd: np.ndarray, m: int
+) -> None:
+    for i in range(n):
+        for q in range(3):
+            trajectory[row, 3 * i + q] = inv[i, q]
+    for g in range(m):
+        for q in range(3):
+            trajectory[row, 3 * (n + g) + q] = grd[g, q]
+    for k in range(3 * (n + m), 4 * (n + m)):
+        trajectory[row, k] = math.nan
+
+
+team_game_compiled = jit.compiled(team_game_kernel)
+"""The compiled :func:`team_game_kernel` (same signature and results)."""
+
+
+@register_jitable
+def team_result(inv: np.ndarray, status: np.ndarray, p) -> tuple[float, int]:
+    """``(team payoff [units], reached count)`` of a finished game."""
+    n = inv.shape[0]
+    return team_payoff(inv, n, p), reached_count(status, n)
+
+
+class CompiledTeamGames:
+    """Plays kinematic team games through :data:`team_game_compiled`, reusing one workspace.
+
+    Not thread-safe: give each thread its own instance.
+    """
+
+    def __init__(self, config: GameConfig | None = None) -> None:
+        self.config = config or GameConfig()
+        self._p = self.config.kernel()
+        self._ws = new_team_workspace()
+        self._heads = np.zeros((4, 8))
+
+    def play(
+        self,
+        team: TeamConfig,
+        invaders: str = "ne",
+        guards: str = "optimal",
+        record: bool = False,
+    ) -> TeamRecord:
+        """One game of ``team`` (its rules must be this player's ``config``)."""
+        if team.game != self.config:
+            raise ValueError("CompiledTeamGames.play: the team's game rules differ from mine")
+        inv_kind = TEAM_INVADERS[check_choice("invaders", invaders, TEAM_INVADERS)]
+        guard_kind = TEAM_GUARDS[check_choice("guards", guards, TEAM_GUARDS)]
+        inv, grd = team.start_arrays()
+        return self._run(inv_kind, guard_kind, inv, grd, record)
+
+    def play_arrays(
+        self, invader_kind: int, guard_kind: int, inv: np.ndarray, grd: np.ndarray
+    ) -> tuple[float, int, int]:
+        """The hot path: one game from pose arrays (overwritten with the final poses).
+
+        Returns ``(team payoff [units], reached count, control steps)``; the starts are not
+        checked (draw them with :func:`sim.team.draw_team_starts` or check a
+        :class:`sim.team.TeamConfig`).
+        """
+        n = inv.shape[0]
+        status = np.zeros(n, dtype=np.int64)
+        finished = np.zeros(n, dtype=np.int64)
+        steps = team_game_compiled(
+            self._p, invader_kind, guard_kind, inv, grd, status, finished, self._heads,
+            self._ws, _NO_TRAJECTORY[n + grd.shape[0]],
+        )  # fmt: skip
+        value, reached = team_result(inv, status, self._p)
+        return float(value), int(reached), int(steps)
+
+    def _run(self, inv_kind, guard_kind, inv, grd, record) -> TeamRecord:
+        n, m = len(inv), len(grd)
+        status = np.zeros(n, dtype=np.int64)
+        finished = np.zeros(n, dtype=np.int64)
+        width = 4 * (n + m)
+        trajectory = np.zeros((self._p.max_steps + 1, width)) if record else _NO_TRAJECTORY[n + m]
+        steps = team_game_compiled(
+            self._p, inv_kind, guard_kind, inv, grd, status, finished, self._heads, self._ws,
+            trajectory,
+        )  # fmt: skip
+        return TeamRecord(
+            outcomes=tuple(OUTCOME_NAMES[int(s)] for s in status),
+            payoffs=tuple(float(payoff(inv[i, 0], inv[i, 1], self._p)) for i in range(n)),
+            invader_steps=tuple(int(s) for s in finished),
+            steps=int(steps),
+            dt=self._p.dt,
+            n_guards=m,
+            trajectory=trajectory[: steps + 1].copy() if record else None,
+        )
+
+
+_NO_TRAJECTORY = {k: np.zeros((0, 4 * k)) for k in range(2, 17)}
+"""An empty trajectory of each width: the compiled loop then records nothing."""
