@@ -91,3 +91,19 @@ def test_the_simple_baseline_loop_plays_the_same_game(guard):
         assert (payoff, steps) == (sim.test_payoffs[-1], sim.final_test.steps)
     mean, steps = bench.simple_study(guard, 2, 5, 0)
     assert math.isfinite(mean) and steps > 0
+
+
+def test_bench_team():
+    f = load("bench_team").run(seconds=0.05, games=3, seed=1)
+    s = f["speed"]
+    assert s["1v1_steps_per_s"] > 0 and s["2v2_steps_per_s"] > 0
+    assert s["ratio_per_invader"] == pytest.approx(2 * s["ratio_per_step"])
+    shapes = ["2v1", "1v2", "2v2", "3v2", "2v3", "3v3"]
+    assert [f"{n}v{m}" for n, m in f["default_starts"]] == shapes
+    assert [f"{n}v{m}" for n, m in f["random_starts"]] == shapes
+    # 2v1 from the default starts: I_0 plays the paper's 1v1 against G_0 (NE 3.976), I_1 reaches.
+    value, reached, n = f["default_starts"][2, 1]["ne", "optimal"]
+    assert (reached, n) == (1, 2) and 2.9 < value < 3.0
+    cell = f["random_starts"][2, 2]
+    assert cell["optimal"]["n"] == cell["irrational"]["n"] == 3 and cell["invaders"] == 6
+    assert 0 <= cell["reached_optimal"] <= 6
