@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from matplotlib.axes import Axes
@@ -18,6 +19,9 @@ from matplotlib.patches import Circle, Rectangle
 from sim import atomic
 from sim.config import GameConfig
 from sim.record import GameRecord
+
+if TYPE_CHECKING:
+    from sim.team_game import TeamRecord
 
 INVADER_COLOUR = "tab:red"
 GUARD_COLOUR = "tab:blue"
@@ -144,5 +148,59 @@ def plot_games(
     ax.set_title(
         f"{title}\n{len(records)} games, payoff {payoffs.mean():.3f} +- {payoffs.std():.3f}"
     )
+    ax.legend(loc="upper right", fontsize=8)
+    save_figure(fig, path)
+
+
+def plot_team_game(
+    record: TeamRecord,
+    config: GameConfig,
+    path: str | os.PathLike[str],
+    title: str = "",
+) -> None:
+    """Write a team game's paths as a PNG: every player, one colour per team.
+
+    Invaders in :data:`INVADER_COLOUR`, guards in :data:`GUARD_COLOUR`, each path labelled
+    ``I_k`` / ``G_k`` at its start (o); an end (x), the capture circles round the guards' final
+    positions. ``record`` is a :class:`sim.team_game.TeamRecord` with its trajectory.
+    """
+    if record.trajectory is None:
+        raise ValueError("plot_team_game: the game was played without a trajectory")
+    traj = record.trajectory
+    n, m = record.n_invaders, record.n_guards
+    fig, ax = arena_figure(config)
+    for role, count, first, colour in (("I", n, 0, INVADER_COLOUR), ("G", m, n, GUARD_COLOUR)):
+        for k in range(count):
+            col = 3 * (first + k)
+            xs, ys = traj[:, col], traj[:, col + 1]
+            name = ("invaders" if role == "I" else "guards") if k == 0 else None
+            ax.plot(xs, ys, color=colour, lw=1.4, label=name)
+            ax.plot(xs[0], ys[0], "o", color=colour, ms=6)
+            ax.plot(xs[-1], ys[-1], "x", color=colour, ms=8, mew=2)
+            ax.annotate(
+                f"{role}{k}",
+                (xs[0], ys[0]),
+                textcoords="offset points",
+                xytext=(4, 4),
+                fontsize=8,
+                color=colour,
+            )
+            if role == "G":
+                ax.add_patch(
+                    Circle(
+                        (xs[-1], ys[-1]),
+                        config.capture_distance,
+                        fill=False,
+                        ls="--",
+                        color=GUARD_COLOUR,
+                        alpha=0.6,
+                        label="capture distance" if k == 0 else None,
+                    )
+                )
+    subtitle = (
+        f"team payoff {record.team_payoff:.3f}, {record.reached} / {n} reached, "
+        f"{record.duration_s:.2f} s"
+    )
+    ax.set_title(f"{title}\n{subtitle}" if title else subtitle)
     ax.legend(loc="upper right", fontsize=8)
     save_figure(fig, path)

@@ -108,25 +108,9 @@ class TeamConfig:
     game: GameConfig = field(default_factory=GameConfig)
 
     def __post_init__(self) -> None:
-        n, m = parse_teams(self.teams)
-        invaders = _poses("invader_starts", self.invader_starts, DEFAULT_INVADER_STARTS, n, self)
-        guards = _poses("guard_starts", self.guard_starts, DEFAULT_GUARD_STARTS, m, self)
-        c = self.game
-        for i, a in enumerate(invaders):
-            d = distance(a.x, a.y, c.territory_x, c.territory_y)
-            if d <= c.territory_radius:
-                raise ConfigError(
-                    f"invader_starts[{i}]: ({a.x:g}, {a.y:g}) is inside the territory; the "
-                    f"distance to ({c.territory_x:g}, {c.territory_y:g}) must exceed "
-                    f"{c.territory_radius:g}"
-                )
-            for g, b in enumerate(guards):
-                d = distance(a.x, a.y, b.x, b.y)
-                if d <= c.capture_distance:
-                    raise ConfigError(
-                        f"invader_starts[{i}]: starts {d:g} from guard_starts[{g}], within the "
-                        f"capture distance; allowed distance > {c.capture_distance:g}"
-                    )
+        invaders, guards = check_team_starts(
+            self.game, self.teams, self.invader_starts, self.guard_starts
+        )
         object.__setattr__(self, "invader_starts", invaders)
         object.__setattr__(self, "guard_starts", guards)
 
@@ -148,8 +132,44 @@ class TeamConfig:
         )
 
 
+def check_team_starts(
+    config: GameConfig,
+    teams: object,
+    invader_starts: object = None,
+    guard_starts: object = None,
+    names: tuple[str, str] = ("invader_starts", "guard_starts"),
+) -> tuple[tuple[Pose, ...], tuple[Pose, ...]]:
+    """The start poses of a legal ``teams`` game, or a one-line :class:`ConfigError`.
+
+    ``None`` takes the default starts. Every player inside the arena; every invader outside
+    the territory and more than the capture distance from every guard (docs/rules.md §6).
+    ``names`` are what the messages call the two lists (``--invader-start`` on the command
+    line); a pose is named ``NAME[k]``, ``k`` from 0.
+    """
+    n, m = parse_teams(teams)
+    invaders = _poses(names[0], invader_starts, DEFAULT_INVADER_STARTS, n, "invader", config)
+    guards = _poses(names[1], guard_starts, DEFAULT_GUARD_STARTS, m, "guard", config)
+    c = config
+    for i, a in enumerate(invaders):
+        d = distance(a.x, a.y, c.territory_x, c.territory_y)
+        if d <= c.territory_radius:
+            raise ConfigError(
+                f"{names[0]}[{i}]: ({a.x:g}, {a.y:g}) is inside the territory; the "
+                f"distance to ({c.territory_x:g}, {c.territory_y:g}) must exceed "
+                f"{c.territory_radius:g}"
+            )
+        for g, b in enumerate(guards):
+            d = distance(a.x, a.y, b.x, b.y)
+            if d <= c.capture_distance:
+                raise ConfigError(
+                    f"{names[0]}[{i}]: starts {d:g} from {names[1]}[{g}], within the "
+                    f"capture distance; allowed distance > {c.capture_distance:g}"
+                )
+    return invaders, guards
+
+
 def _poses(
-    name: str, value: object, default: tuple, count: int, team: TeamConfig
+    name: str, value: object, default: tuple, count: int, role: str, config: GameConfig
 ) -> tuple[Pose, ...]:
     if value is None:
         value = default[:count]
@@ -159,9 +179,10 @@ def _poses(
         raise ConfigError(f"{name}: must be a list of (x, y[, phi]) poses, got {value!r}") from None
     if len(items) != count:
         raise ConfigError(
-            f"{name}: must hold {count} poses (one per player of {team.teams}), got {len(items)}"
+            f"{name}: needs {count} start{'s' if count > 1 else ''} (one per {role}), "
+            f"got {len(items)}"
         )
-    return tuple(start_pose(f"{name}[{k}]", item, team.game) for k, item in enumerate(items))
+    return tuple(start_pose(f"{name}[{k}]", item, config) for k, item in enumerate(items))
 
 
 def draw_team_starts(

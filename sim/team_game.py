@@ -14,13 +14,14 @@ finished, and on the last row). For ``1v1`` it is :data:`sim.record.TRAJECTORY_C
 
 from __future__ import annotations
 
+import io
 import math
 from dataclasses import dataclass
 
 import numpy as np
 from numba.extending import register_jitable
 
-from sim import jit
+from sim import atomic, jit
 from sim.config import GameConfig, KernelParams
 from sim.record import GameRecord
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
@@ -112,6 +113,23 @@ class TeamRecord:
             "steps": int(self.steps),
             "duration_s": float(self.duration_s),
         }
+
+    def to_csv(self, path: str) -> None:
+        """Write the trajectory as CSV (``step, t_s``, then :func:`trajectory_columns`)."""
+        if self.trajectory is None:
+            raise ValueError("to_csv: the game was played without a trajectory")
+        columns = trajectory_columns(self.n_invaders, self.n_guards)
+        buf = io.StringIO()
+        steps = np.arange(self.steps + 1)
+        np.savetxt(
+            buf,
+            np.column_stack([steps, steps * self.dt, self.trajectory]),
+            delimiter=",",
+            header=",".join(("step", "t_s", *columns)),
+            comments="",
+            fmt=["%d", "%.2f"] + ["%.17g"] * len(columns),
+        )
+        atomic.write_text(path, buf.getvalue())
 
     def game_record(self) -> GameRecord:
         """A ``1v1`` game as the two-player :class:`sim.record.GameRecord` (same layout)."""

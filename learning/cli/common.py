@@ -51,6 +51,20 @@ def point(text: str) -> tuple[float, float]:
     return x, y
 
 
+def pose(text: str) -> tuple[float, ...]:
+    """An option type: ``X,Y`` or ``X,Y,PHI`` (finite numbers; [units, rad])."""
+    parts = text.split(",")
+    try:
+        values = tuple(float(v) for v in parts)
+    except ValueError:
+        values = ()
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected X,Y or X,Y,PHI (numbers), got {text!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"must be finite numbers, got {text!r}")
+    return values
+
+
 def finite(text: str) -> float:
     try:
         value = float(text)

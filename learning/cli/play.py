@@ -34,21 +34,29 @@ def add(p: argparse.ArgumentParser) -> None:
         "jitter and tracker noise (default: 0)",
     )
     common.add_guard(p, default="optimal")
+    p.add_argument(
+        "--teams",
+        default="1v1",
+        metavar="NvM",
+        help="N invaders against M guards, 1 <= N, M <= 8, on the kinematic model "
+        "(docs/rules.md §6; default: 1v1, the two-player game); --invader ne is the pairwise-NE "
+        "benchmark team, --guard optimal the assignment guards, irrational the nearest chase",
+    )
     for role, start in (("invader", DEFAULT_INVADER_START), ("guard", DEFAULT_GUARD_START)):
         x, y = start
         p.add_argument(
             f"--{role}-start",
-            type=common.point,
-            default=start,
-            metavar="X,Y",
-            help=f"{role} start [units] (default: {x:g},{y:g})",
+            type=common.pose,
+            action="append",
+            metavar="X,Y[,PHI]",
+            help=f"{role} start [units, rad] (default: {x:g},{y:g}); with --teams NvM, give "
+            f"it once per {role} (default: the starts of docs/rules.md §6)",
         )
         p.add_argument(
             f"--{role}-heading",
             type=common.finite,
-            default=0.0,
             metavar="RAD",
-            help=f"{role} start heading [rad] (default: 0)",
+            help=f"{role} start heading [rad] (default: 0; 1v1 only)",
         )
     common.add_out(p, "runs/play", Path("runs/play"))
     p.add_argument(
@@ -72,15 +80,18 @@ def _run_play(args: argparse.Namespace) -> int:
     from sim.policies import Guard
 
     config = GameConfig()
-    common.check_start(config, args.invader_start, args.guard_start)
+    teams = _teams(args)
+    if teams != (1, 1):
+        return _run_team_play(args, config, teams)
+    invader_start = _single_start(args, "invader", DEFAULT_INVADER_START)
+    guard_start = _single_start(args, "guard", DEFAULT_GUARD_START)
+    common.check_start(config, invader_start[:2], guard_start[:2])
     common.check_backend_args(args)
     if args.record is not None and args.record.suffix.lower() != ".gif":
         raise common.UsageError(f"--record: expected a .gif file name, got {str(args.record)!r}")
     if args.record is not None:
         common.check_writable("--record", args.record.parent)
     claim(args.out, PLAY)
-    invader_start = Pose(*args.invader_start, args.invader_heading)
-    guard_start = Pose(*args.guard_start, args.guard_heading)
     invader = _make_invader(args, config)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     world_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(args.seed).spawn(2)[1]))
@@ -145,3 +156,104 @@ def _make_invader(args: argparse.Namespace, config: GameConfig):
 
     # Tie-breaking draws from default_rng(seed), exactly as the study's reach test does.
     return load_qtable(args.qtable).greedy_invader(config, np.random.default_rng(args.seed))
+
+
+def _teams(args: argparse.Namespace) -> tuple[int, int]:
+    from sim.team import parse_teams
+    from sim.validate import ConfigError
+
+    try:
+        return parse_teams(args.teams)
+    except ConfigError as err:
+        raise common.UsageError(f"--{err}") from None
+
+
+def _single_start(args: argparse.Namespace, role: str, default: tuple[float, float]) -> Pose:
+    """The one start of ``role`` in a 1v1 game: ``--ROLE-start`` and ``--ROLE-heading``."""
+    starts = getattr(args, f"{role}_start") or [default]
+    if len(starts) > 1:
+        raise common.UsageError(
+            f"--{role}-start: given {len(starts)} times; 1v1 takes one (more need --teams NvM)"
+        )
+    start = starts[0]
+    heading = getattr(args, f"{role}_heading")
+    if len(start) == 3 and heading is not None:
+        raise common.UsageError(
+            f"--{role}-heading: the start {','.join(f'{v:g}' for v in start)} already gives "
+            "a heading"
+        )
+    phi = start[2] if len(start) == 3 else (heading if heading is not None else 0.0)
+    return Pose(start[0], start[1], phi)
+
+
+def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[int, int]) -> int:
+    """``territory play --teams NvM``: one team game on the kinematic model (docs/rules.md §6)."""
+    from learning.experiments.outdir import PLAY, claim
+    from sim.plotting import plot_team_game
+    from sim.team import TeamConfig, check_team_starts
+    from sim.team_game import play_team_game
+
+    shape = args.teams
+    if args.backend != "kinematic":
+        raise common.UsageError(f"--backend: --teams {shape} runs on the kinematic model only")
+    common.check_backend_args(args)
+    if args.invader not in FIXED_INVADERS:
+        raise common.UsageError(
+            f"--invader: --teams {shape} takes one of {', '.join(FIXED_INVADERS)}, "
+            f"got {args.invader!r}"
+        )
+    for flag, value in (
+        ("--qtable", args.qtable),
+        ("--record", args.record),
+        ("--invader-heading", args.invader_heading),
+        ("--guard-heading", args.guard_heading),
+    ):
+        if value is not None:
+            hint = " (give headings as X,Y,PHI in the starts)" if "heading" in flag else ""
+            raise common.UsageError(f"{flag}: only with 1v1 teams{hint}")
+    invaders, guards = check_team_starts(
+        config,
+        shape,
+        args.invader_start,
+        args.guard_start,
+        names=("--invader-start", "--guard-start"),
+    )
+    team = TeamConfig(shape, invaders, guards, config)
+    claim(args.out, PLAY)
+    record = play_team_game(team, args.invader, args.guard)
+    out: Path = args.out
+    files = {
+        "record": str(out / "game.csv"),
+        "plot": str(out / "trajectory.png"),
+        "summary": str(out / "summary.json"),
+    }
+    summary = {
+        **record.summary(),
+        "teams": shape,
+        "invader": args.invader,
+        "guard": args.guard,
+        "backend": "kinematic",
+        "invader_starts": [list(p) for p in team.invader_starts],
+        "guard_starts": [list(p) for p in team.guard_starts],
+        "note": "ne invaders: the pairwise-NE benchmark, not a proven equilibrium of the team game",
+        "files": files,
+    }
+    with atomic.staged_dir(out) as stage:
+        record.to_csv(stage / "game.csv")
+        title = f"{shape}: {args.invader} invaders vs {args.guard} guards"
+        plot_team_game(record, config, stage / "trajectory.png", title=title)
+        atomic.write_json(stage / PLAY, {"kind": "play", **summary})
+        atomic.write_json(stage / "summary.json", summary)
+    if args.json:
+        common.print_json(summary)
+    else:
+        print(
+            f"{shape} after {record.duration_s:.2f} s ({record.steps} steps): team payoff "
+            f"{record.team_payoff:.4f} units, {record.reached} / {record.n_invaders} reached"
+        )
+        for k, (o, v, n) in enumerate(
+            zip(record.outcomes, record.payoffs, record.invader_steps, strict=True)
+        ):
+            print(f"  invader {k}: {o} after {n} steps, payoff {v:.4f} units")
+        print(f"wrote {files['record']}, {files['plot']}, {files['summary']}")
+    return 0

@@ -57,11 +57,11 @@ def test_default_starts_are_documented_and_legal():
     [
         (
             {"teams": "2v1", "invader_starts": [(5, 5)]},
-            "invader_starts: must hold 2 poses (one per player of 2v1), got 1",
+            "invader_starts: needs 2 starts (one per invader), got 1",
         ),
         (
             {"teams": "1v2", "guard_starts": [(5, 25), (9, 25), (1, 1)]},
-            "guard_starts: must hold 2 poses (one per player of 1v2), got 3",
+            "guard_starts: needs 2 starts (one per guard), got 3",
         ),
         (
             {"teams": "2v2", "invader_starts": [(5, 5), (10.5, 25)]},

@@ -106,3 +106,80 @@ def test_console_script_bad_input_has_no_traceback(tmp_path):
     assert proc.stdout == ""
     assert proc.stderr.strip().startswith("territory play: error: --invader-start")
     assert len(proc.stderr.strip().splitlines()) == 1
+
+
+def test_play_teams_json_files_and_figure(tmp_path, capsys):
+    from sim.team import TeamConfig
+    from sim.team_game import play_team_game
+
+    out = tmp_path / "team"
+    args = ["play", "--teams", "2v3", "--guard", "irrational", "--out", str(out), "--json"]
+    assert main([*args, "--invader-start", "5,5", "--invader-start", "9,5,1.5"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    team = TeamConfig("2v3", [(5, 5), (9, 5, 1.5)])
+    rec = play_team_game(team, "ne", "irrational")
+    assert summary["payoff"] == rec.team_payoff and summary["reached"] == rec.reached
+    assert summary["invaders"] == [
+        {"outcome": o, "payoff": v, "steps": n}
+        for o, v, n in zip(rec.outcomes, rec.payoffs, rec.invader_steps, strict=True)
+    ]
+    assert summary["invader_starts"] == [[5.0, 5.0, 0.0], [9.0, 5.0, 1.5]]
+    assert summary["guard_starts"][2] == [15.0, 25.0, 0.0] and summary["teams"] == "2v3"
+    assert "not a proven equilibrium" in summary["note"]
+    rows = list(csv.DictReader(open(out / "game.csv")))
+    assert len(rows) == rec.steps + 1 and float(rows[0]["guard2_x"]) == 15.0
+    assert float(rows[-1]["invader1_x"]) == rec.trajectory[-1, 3]
+    assert (out / "trajectory.png").stat().st_size > 10_000
+
+
+def test_play_teams_text(tmp_path, capsys):
+    assert main(["play", "--teams", "3v2", "--out", str(tmp_path / "t")]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith("3v2 after ") and "/ 3 reached" in lines[0]
+    assert [line.split(":")[0] for line in lines[1:4]] == [f"  invader {k}" for k in range(3)]
+
+
+def test_explicit_1v1_is_todays_game(tmp_path, capsys):
+    assert main(["play", "--out", str(tmp_path / "a"), "--json"]) == 0
+    default = json.loads(capsys.readouterr().out)
+    assert main(["play", "--teams", "1v1", "--out", str(tmp_path / "b"), "--json"]) == 0
+    explicit = json.loads(capsys.readouterr().out)
+    assert "invaders" not in default and "reached" not in default
+    for s in (default, explicit):
+        del s["files"]
+    assert explicit == default
+    assert main(["play", "--invader-start", "7,7,0.5", "--out", str(tmp_path / "c"), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["invader_start"] == [7.0, 7.0, 0.5]
+
+
+TEAM_BAD = [
+    (["--teams", "0v2"], "--teams: must be NvM with 1 <= N, M <= 8, got '0v2'"),
+    (["--teams", "9v1"], "--teams: must be NvM with 1 <= N, M <= 8, got '9v1'"),
+    (["--teams", "2x2"], "--teams: must be NvM with 1 <= N, M <= 8, got '2x2'"),
+    (["--teams", "2v2", "--backend", "physics"], "--backend: --teams 2v2 runs on the kinematic"),
+    (["--teams", "2v2", "--invader", "fql"], "--invader: --teams 2v2 takes one of ne, straight"),
+    (["--teams", "2v2", "--invader-start", "5,5"], "--invader-start: needs 2 starts"),
+    (["--teams", "1v2", "--guard-start", "5,25"], "--guard-start: needs 2 starts"),
+    (
+        ["--teams", "2v2", "--invader-start", "5,5", "--invader-start", "10,24"],
+        "--invader-start[1]: starts 1 from --guard-start[1], within the capture distance",
+    ),
+    (["--teams", "2v1", "--guard-start", "40,3"], "--guard-start[0]: (40, 3) is outside"),
+    (["--teams", "1v2", "--invader-start", "20,16"], "--invader-start[0]: (20, 16) is inside"),
+    (["--teams", "2v2", "--invader-heading", "1"], "--invader-heading: only with 1v1"),
+    (["--teams", "2v2", "--record", "x.gif"], "--record: only with 1v1"),
+    (["--invader-start", "5,5", "--invader-start", "6,6"], "--invader-start: given 2 times"),
+    (["--guard-start", "5,25,1", "--guard-heading", "2"], "--guard-heading: the start"),
+    (["--teams", "2v2", "--invader-start", "5"], "--invader-start: expected X,Y or X,Y,PHI"),
+]
+
+
+@pytest.mark.parametrize("extra, phrase", TEAM_BAD)
+def test_bad_team_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, extra, phrase):
+    out = tmp_path / "out"
+    with pytest.raises(SystemExit) as exc:
+        raise SystemExit(main(["play", "--out", str(out), *extra]))
+    assert exc.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and phrase in err and "Traceback" not in err
+    assert not out.exists()
