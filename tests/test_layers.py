@@ -10,7 +10,8 @@ import pytest
     ("modules", "above"),
     [
         (
-            "sim, sim.backends, sim.game, sim.physics, sim.physics.view, sim.envs, sim.pz_env",
+            "sim, sim.backends, sim.game, sim.physics, sim.physics.view, sim.envs, sim.pz_env, "
+            "sim.assignment, sim.team, sim.team_game, sim.plotting",
             ("learning",),
         ),
         (

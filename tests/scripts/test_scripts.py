@@ -49,9 +49,12 @@ def test_bench_physics(learning):
 def test_sim_to_real(tmp_path, name):
     summary = load("sim_to_real").run(games=1, out=tmp_path, runs=2, epochs=3, preset_name=name)
     setups = summary["guards"]["optimal"]
-    assert list(setups) == ["kinematic", "physics", "physics-uncalibrated", "physics-touch"]
+    assert list(setups) == [
+        "kinematic", "kinematic-jitter", "physics", "physics-uncalibrated", "physics-touch",
+    ]  # fmt: skip
     assert len(setups["physics"]["gaps"]) == 2 and (tmp_path / "gaps.png").is_file()
-    assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 4 * 3
+    # A header, then per guard and setup two tables and the NE invader.
+    assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 5 * 3
 
 
 @pytest.mark.slow
