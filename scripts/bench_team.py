@@ -3,7 +3,8 @@
 1. Speed: the compiled 2v2 team loop (NE invaders vs the assignment guards, default starts)
    beside today's compiled 1v1 loop (NE vs optimal, (5, 5) vs (5, 25)), in the same process:
    control steps per second, and invader control steps per second (a 2v2 step moves two
-   invaders), whose ratio to the 1v1 figure has a target of at least 40 %.
+   invaders), whose ratio to the 1v1 figure has a target of at least 40 %; the ratio of the
+   plain control steps per second is printed beside it.
 2. The team benchmark from the default starts, for 2v1, 1v2, 2v2, 3v2, 2v3, 3v3: team payoff
    (the mean of the invaders' distances to T) and how many reached, pairwise-NE and straight
    invaders against both guard teams. The NE invaders are a benchmark, not a proven
@@ -35,6 +36,8 @@ from sim.policies import GUARD_IRRATIONAL, GUARD_OPTIMAL, INVADER_NE, Pose
 from sim.team import TeamConfig, draw_team_starts
 from sim.team_game import CompiledTeamGames
 
+ROUNDS = 5
+"""Alternating measurement rounds of each loop; the best round of each is reported."""
 SHAPES = ((2, 1), (1, 2), (2, 2), (3, 2), (2, 3), (3, 3))
 PAIRS = (
     ("ne", "optimal"),
@@ -56,7 +59,10 @@ def _rate(play_one, seconds: float) -> tuple[float, int]:
 
 
 def speed(seconds: float, config: GameConfig) -> dict[str, float]:
-    """Control steps per second of the 1v1 and the 2v2 compiled loops, about ``seconds`` each."""
+    """Control steps per second of the 1v1 and the 2v2 compiled loops, about ``seconds`` each.
+
+    Each loop's figure is the best of :data:`ROUNDS` alternating rounds.
+    """
     one = CompiledGames(config)
     i0, g0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
     one.play(INVADER_NE, GUARD_OPTIMAL, i0, g0)  # load or build the compiled code first
@@ -68,8 +74,15 @@ def speed(seconds: float, config: GameConfig) -> dict[str, float]:
         return games.play_arrays(INVADER_NE, GUARD_OPTIMAL, inv0.copy(), grd0.copy())[2]
 
     play_2v2()
-    rate_1v1, n_1v1 = _rate(lambda: one.play(INVADER_NE, GUARD_OPTIMAL, i0, g0)[1], seconds)
-    rate_2v2, n_2v2 = _rate(play_2v2, seconds)
+    # Alternating short rounds, the best of each: on a shared machine a burst of other work
+    # then slows one round of each loop rather than one loop's whole measurement.
+    rate_1v1 = rate_2v2 = 0.0
+    n_1v1 = n_2v2 = 0
+    for _ in range(ROUNDS):
+        r, k = _rate(lambda: one.play(INVADER_NE, GUARD_OPTIMAL, i0, g0)[1], seconds / ROUNDS)
+        rate_1v1, n_1v1 = max(rate_1v1, r), n_1v1 + k
+        r, k = _rate(play_2v2, seconds / ROUNDS)
+        rate_2v2, n_2v2 = max(rate_2v2, r), n_2v2 + k
     return {
         "1v1_steps_per_s": rate_1v1,
         "2v2_steps_per_s": rate_2v2,
@@ -141,7 +154,10 @@ def main() -> None:
     args = parser.parse_args()
     f = run(args.seconds, args.games, args.seed)
     s = f["speed"]
-    print("speed, compiled loops, one core (NE invaders vs assignment / optimal guards)")
+    print(
+        f"speed, compiled loops, one core (NE invaders vs assignment / optimal guards; "
+        f"best of {ROUNDS} alternating rounds)"
+    )
     print(f"  1v1 loop, (5,5) vs (5,25)   : {s['1v1_steps_per_s']:>12,.0f} steps/s")
     print(f"  2v2 team loop, default starts: {s['2v2_steps_per_s']:>12,.0f} steps/s")
     print(

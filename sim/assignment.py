@@ -19,6 +19,13 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
+# Rows of the workspace arrays (indexed in place: faster in compiled code than row views).
+_U, _V, _COST = 0, 1, 2
+"""Float rows: row potentials, column potentials, shortest path cost to each column."""
+_PATH, _ROW_OF, _LEFT, _ROW_SEEN, _COL_SEEN, _COL_OF = 0, 1, 2, 3, 4, 5
+"""Int rows: the path's previous row, the row of each column (-1 free), the columns left to
+scan, the rows and columns the path has reached, the column of each row."""
+
 
 class AssignmentWorkspace(NamedTuple):
     """Scratch arrays of :func:`solve_assignment` for up to ``max_cols`` columns."""
@@ -40,82 +47,75 @@ def solve_assignment(w: np.ndarray, rows: int, cols: int, ws: AssignmentWorkspac
     """Maximise the total of ``w[:rows, :cols]`` over assignments of rows to distinct columns.
 
     ``rows <= cols`` (every row gets a column); ``w`` finite. The column of row ``r`` is left
-    in ``ws.ints[5, r]`` (:func:`assigned_column`). Returns ``False`` if the matrix has no
+    in the workspace (read it with :func:`assigned_column`). Returns ``False`` if the matrix has no
     feasible assignment (``rows > cols``), ``True`` otherwise. Values are unitless here: the
     team game passes payoffs [units].
     """
     if rows > cols:
         return False
-    u = ws.floats[0]
-    v = ws.floats[1]
-    spc = ws.floats[2]
-    path = ws.ints[0]
-    row4col = ws.ints[1]
-    remaining = ws.ints[2]
-    sr = ws.ints[3]
-    sc = ws.ints[4]
-    col4row = ws.ints[5]
+    f = ws.floats
+    k = ws.ints
     for r in range(rows):
-        u[r] = 0.0
-        col4row[r] = -1
+        f[_U, r] = 0.0
+        k[_COL_OF, r] = -1
     for j in range(cols):
-        v[j] = 0.0
-        path[j] = -1
-        row4col[j] = -1
+        f[_V, j] = 0.0
+        k[_PATH, j] = -1
+        k[_ROW_OF, j] = -1
     for cur in range(rows):
         # Shortest augmenting path from row ``cur`` on the reduced costs (cost = -w).
         min_val = 0.0
         n_left = cols
         for it in range(cols):
             # Reverse order: a constant matrix gives the identity (as scipy does).
-            remaining[it] = cols - it - 1
+            k[_LEFT, it] = cols - it - 1
         for r in range(rows):
-            sr[r] = 0
+            k[_ROW_SEEN, r] = 0
         for j in range(cols):
-            sc[j] = 0
-            spc[j] = math.inf
+            k[_COL_SEEN, j] = 0
+            f[_COST, j] = math.inf
         i = cur
         sink = -1
         while sink == -1:
             index = -1
             lowest = math.inf
-            sr[i] = 1
+            k[_ROW_SEEN, i] = 1
             for it in range(n_left):
-                j = remaining[it]
-                reduced = min_val + (-w[i, j]) - u[i] - v[j]
-                if reduced < spc[j]:
-                    path[j] = i
-                    spc[j] = reduced
+                j = k[_LEFT, it]
+                reduced = min_val + (-w[i, j]) - f[_U, i] - f[_V, j]
+                if reduced < f[_COST, j]:
+                    k[_PATH, j] = i
+                    f[_COST, j] = reduced
                 # Among equal costs prefer a free column: it ends the path.
-                if spc[j] < lowest or (spc[j] == lowest and row4col[j] == -1):
-                    lowest = spc[j]
+                if f[_COST, j] < lowest or (f[_COST, j] == lowest and k[_ROW_OF, j] == -1):
+                    lowest = f[_COST, j]
                     index = it
             min_val = lowest
             if min_val == math.inf:
                 return False
-            j = remaining[index]
-            if row4col[j] == -1:
+            j = k[_LEFT, index]
+            if k[_ROW_OF, j] == -1:
                 sink = j
             else:
-                i = row4col[j]
-            sc[j] = 1
+                i = k[_ROW_OF, j]
+            k[_COL_SEEN, j] = 1
             n_left -= 1
-            remaining[index] = remaining[n_left]
+            k[_LEFT, index] = k[_LEFT, n_left]
         # Update the potentials.
-        u[cur] += min_val
+        f[_U, cur] += min_val
         for r in range(rows):
-            if sr[r] == 1 and r != cur:
-                u[r] += min_val - spc[col4row[r]]
+            if k[_ROW_SEEN, r] == 1 and r != cur:
+                f[_U, r] += min_val - f[_COST, k[_COL_OF, r]]
         for j in range(cols):
-            if sc[j] == 1:
-                v[j] -= min_val - spc[j]
+            if k[_COL_SEEN, j] == 1:
+                f[_V, j] -= min_val - f[_COST, j]
         # Augment along the path back to row ``cur``.
         j = sink
         while True:
-            i = path[j]
-            row4col[j] = i
-            previous = col4row[i]
-            col4row[i] = j
+            i = k[_PATH, j]
+            k[_ROW_OF, j] = i
+            previous = k[_COL_OF, i]
+            k[_COL_OF, i] = j
             j = previous
             if i == cur:
                 break
@@ -125,4 +125,4 @@ def solve_assignment(w: np.ndarray, rows: int, cols: int, ws: AssignmentWorkspac
 @register_jitable
 def assigned_column(ws: AssignmentWorkspace, row: int) -> int:
     """The column :func:`solve_assignment` gave ``row``."""
-    return ws.ints[5, row]
+    return ws.ints[_COL_OF, row]

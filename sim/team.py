@@ -307,11 +307,29 @@ def assign_guards(n: int, status: np.ndarray, m: int, ws: TeamWorkspace) -> None
     Over the ``n'`` invaders still playing, each repeated ``c = ceil(M / n')`` times as
     columns in invader-index order, guards are assigned to distinct columns maximising the sum
     of ``W[g, col] = V[g, i] - 1e-6 |G_g - I_i|`` (:func:`sim.assignment.solve_assignment`).
+    One invader playing, or one guard, is settled without the solver, as the solver would.
     """
     playing = 0
+    last = -1
     for i in range(n):
         if status[i] == RUNNING:
             playing += 1
+            last = i
+    if playing == 1:  # every column is this invader: every guard goes for it
+        for g in range(m):
+            ws.target[g] = last
+        return
+    if m == 1:  # one row: the solver takes the largest value, the first column on ties
+        best = -1
+        best_w = -math.inf
+        for i in range(n):
+            if status[i] == RUNNING:
+                w = ws.pairs[0, 0, i] - TIE_WEIGHT * ws.pairs[1, 0, i]
+                if w > best_w:
+                    best = i
+                    best_w = w
+        ws.target[0] = best
+        return
     c = (m + playing - 1) // playing
     cols = 0
     for i in range(n):

@@ -172,3 +172,27 @@ def test_team_payoff_is_the_mean_distance():
 
 def test_policy_codes_are_the_two_player_ones():
     assert (INVADER_NE, GUARD_OPTIMAL) == (0, 0)
+
+
+def test_assignment_shortcuts_match_the_solver():
+    from sim.assignment import new_assignment_workspace, solve_assignment
+
+    rng = np.random.default_rng(3)
+    solver_ws = new_assignment_workspace(16)
+    shapes = [(1, 1), (1, 4), (3, 1), (5, 1), (2, 2), (3, 5), (8, 8)]
+    for _ in range(40):
+        for n, m in shapes:
+            ws = new_team_workspace()
+            ws.pairs[0, :m, :n] = np.where(rng.random((m, n)) < 0.4, 0.0, rng.uniform(1, 9, (m, n)))
+            ws.pairs[0, :m, :n] = np.round(ws.pairs[0, :m, :n], 1)  # exact ties too
+            ws.pairs[1, :m, :n] = rng.uniform(2.0, 40.0, (m, n))
+            status = np.where(rng.random(n) < 0.3, CAPTURED, RUNNING).astype(np.int64)
+            if not (status == RUNNING).any():
+                status[rng.integers(n)] = RUNNING
+            assign_guards(n, status, m, ws)
+            live = np.flatnonzero(status == RUNNING)
+            columns = np.repeat(live, -(-m // len(live)))
+            w = np.zeros((8, 16))
+            w[:m, : len(columns)] = ws.pairs[0, :m][:, columns] - 1e-6 * ws.pairs[1, :m][:, columns]
+            assert solve_assignment(w, m, len(columns), solver_ws)
+            assert list(ws.target[:m]) == list(columns[solver_ws.ints[5, :m]])
