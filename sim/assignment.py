@@ -19,7 +19,7 @@ from typing import NamedTuple
 import numpy as np
 from numba.extending import register_jitable
 
-# Rows of the workspace arrays (indexed in place: faster in compiled code than row views).
+# Rows of the workspace arrays, indexed in place (no row views are made).
 _U, _V, _COST = 0, 1, 2
 """Float rows: row potentials, column potentials, shortest path cost to each column."""
 _PATH, _ROW_OF, _LEFT, _ROW_SEEN, _COL_SEEN, _COL_OF = 0, 1, 2, 3, 4, 5
