@@ -40,17 +40,6 @@ class Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def point(text: str) -> tuple[float, float]:
-    parts = text.split(",")
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}")
-    try:
-        x, y = (float(v) for v in parts)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}") from None
-    return x, y
-
-
 def pose(text: str) -> tuple[float, ...]:
     """An option type: ``X,Y`` or ``X,Y,PHI`` (finite numbers; [units, rad])."""
     parts = text.split(",")
