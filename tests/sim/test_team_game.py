@@ -128,3 +128,20 @@ def test_unknown_strategies_are_refused():
 
 def test_policy_codes_match_the_two_player_game():
     assert (INVADER_NE, GUARD_OPTIMAL) == (0, 0)
+
+
+def test_csv_and_figure_of_a_team_game(tmp_path):
+    from sim.plotting import plot_team_game
+
+    rec = play_team_game(TeamConfig("3v2"))
+    rec.to_csv(str(tmp_path / "game.csv"))
+    lines = (tmp_path / "game.csv").read_text().splitlines()
+    assert lines[0].split(",")[:5] == ["step", "t_s", "invader0_x", "invader0_y", "invader0_phi"]
+    assert len(lines) == rec.steps + 2 and lines[1].startswith("0,0.00,5,5,0,9,5,0")
+    plot_team_game(rec, C, tmp_path / "team.png", title="3v2")
+    assert (tmp_path / "team.png").stat().st_size > 10_000
+    bare = GAMES.play(TeamConfig("3v2"))
+    with pytest.raises(ValueError, match="without a trajectory"):
+        plot_team_game(bare, C, tmp_path / "x.png")
+    with pytest.raises(ValueError, match="without a trajectory"):
+        bare.to_csv(str(tmp_path / "x.csv"))
