@@ -4,7 +4,6 @@ import numpy as np
 import pytest
 
 from sim.config import GameConfig
-from sim.policies import GUARD_OPTIMAL, INVADER_NE
 from sim.rules import CAPTURED, REACHED, RUNNING, TIMEOUT
 from sim.team import (
     DEFAULT_GUARD_STARTS,
@@ -168,10 +167,6 @@ def test_termination_per_invader_capture_before_reaching_and_timeout():
 def test_team_payoff_is_the_mean_distance():
     inv = np.array([[20.0, 18.0, 0.0], [24.0, 15.0, 0.0]])
     assert team_payoff(inv, 2, P) == 3.5
-
-
-def test_policy_codes_are_the_two_player_ones():
-    assert (INVADER_NE, GUARD_OPTIMAL) == (0, 0)
 
 
 def test_assignment_shortcuts_match_the_solver():

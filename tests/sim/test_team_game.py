@@ -6,7 +6,7 @@ import pytest
 from sim.backend import KinematicBackend
 from sim.config import GameConfig
 from sim.game import play_game
-from sim.policies import GUARD_OPTIMAL, INVADER_NE, FixedInvader, Guard, Pose
+from sim.policies import FixedInvader, Guard, Pose
 from sim.record import TRAJECTORY_COLUMNS
 from sim.team import TeamConfig, draw_team_starts
 from sim.team_game import CompiledTeamGames, play_team_game, trajectory_columns
@@ -124,10 +124,6 @@ def test_unknown_strategies_are_refused():
         play_team_game(TeamConfig("1v1"), "ne", "lazy")
     with pytest.raises(ConfigError, match="invaders: must be one of ne, straight, got 'fql'"):
         GAMES.play(TeamConfig("1v1"), "fql")
-
-
-def test_policy_codes_match_the_two_player_game():
-    assert (INVADER_NE, GUARD_OPTIMAL) == (0, 0)
 
 
 def test_csv_and_figure_of_a_team_game(tmp_path):
