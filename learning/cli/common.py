@@ -98,15 +98,18 @@ class _DefaultsShown(argparse.HelpFormatter):
         return f"{text} (default: %(default)s)" if action.option_strings else text
 
 
-def point(text: str) -> tuple[float, float]:
+def pose(text: str) -> tuple[float, ...]:
+    """An option type: ``X,Y`` or ``X,Y,PHI`` (finite numbers; [units, rad])."""
     parts = text.split(",")
-    if len(parts) != 2:
-        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}")
     try:
-        x, y = (float(v) for v in parts)
+        values = tuple(float(v) for v in parts)
     except ValueError:
-        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}") from None
-    return x, y
+        values = ()
+    if len(values) not in (2, 3):
+        raise argparse.ArgumentTypeError(f"expected X,Y or X,Y,PHI (numbers), got {text!r}")
+    if not all(math.isfinite(v) for v in values):
+        raise argparse.ArgumentTypeError(f"must be finite numbers, got {text!r}")
+    return values
 
 
 def finite(text: str) -> float:
