@@ -18,7 +18,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from learning.cli.common import number_in, positive_int, script_parser
+from learning.cli.common import add_markdown, number_in, positive_int, print_fenced, script_parser
 from sim.config import GameConfig
 from sim.physics import (
     DEFAULT_WHEEL_SEPARATION,
@@ -96,27 +96,13 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.01,
         help="grid step of the search for the wheel-separation multiplier",
     )
-    parser.add_argument(
-        "--markdown",
-        action="store_true",
-        help="print the output as a fenced block, as docs/physics.md holds it "
-        "(scripts/check_docs.py --tables pastes it there)",
-    )
+    add_markdown(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
-    if args.markdown:
-        import contextlib
-        import io
-
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            _measure(args)
-        print("```\n" + buf.getvalue().rstrip("\n") + "\n```")
-    else:
-        _measure(args)
+    print_fenced(_measure, args)
 
 
 def _measure(args: argparse.Namespace) -> None:

@@ -28,7 +28,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from learning.cli.common import positive_int, script_parser
+from learning.cli.common import add_markdown, positive_int, print_fenced, script_parser
 from robots import urdf_path
 from robots.description import TYRE_COLLISION
 from sim.backend import KinematicBackend
@@ -364,27 +364,13 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--repeats", type=positive_int, default=3, help="timing repeats (the best is kept)"
     )
-    parser.add_argument(
-        "--markdown",
-        action="store_true",
-        help="print the output as a fenced block, as docs/physics.md holds it "
-        "(scripts/check_docs.py --tables pastes it there)",
-    )
+    add_markdown(parser)
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
-    if args.markdown:
-        import contextlib
-        import io
-
-        buf = io.StringIO()
-        with contextlib.redirect_stdout(buf):
-            _measure(args)
-        print("```\n" + buf.getvalue().rstrip("\n") + "\n```")
-    else:
-        _measure(args)
+    print_fenced(_measure, args)
 
 
 def _measure(args: argparse.Namespace) -> None:

@@ -87,6 +87,30 @@ def script_parser(doc: str | None) -> Parser:
     return Parser(description=first, formatter_class=_DefaultsShown)
 
 
+def add_markdown(parser: argparse.ArgumentParser) -> None:
+    """``--markdown``: a script prints its output as the fenced block the docs hold."""
+    parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the output as a fenced block, as docs/physics.md holds it "
+        "(scripts/check_docs.py --tables pastes it there)",
+    )
+
+
+def print_fenced(measure, args: argparse.Namespace) -> None:
+    """Run ``measure(args)``; with ``args.markdown`` print what it prints as a fenced block."""
+    if not args.markdown:
+        measure(args)
+        return
+    import contextlib
+    import io
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        measure(args)
+    print("```\n" + buf.getvalue().rstrip("\n") + "\n```")
+
+
 class _DefaultsShown(argparse.HelpFormatter):
     """Appends ``(default: X)`` to an option's help unless it has no default or says its own."""
 
