@@ -30,7 +30,19 @@ def outcome_after_step(
     territory radius; else ``timeout`` at the time limit; else ``running``. ``p`` is a
     :class:`sim.config.KernelParams`.
     """
-    if contact or distance(ix, iy, gx, gy) <= p.capture_distance:
+    return outcome_given_capture(
+        contact or distance(ix, iy, gx, gy) <= p.capture_distance, ix, iy, steps, p
+    )
+
+
+@register_jitable
+def outcome_given_capture(captured: bool, ix: float, iy: float, steps: int, p) -> int:
+    """Outcome code once capture is decided: the one termination order of both games.
+
+    ``captured``, else ``reached`` if the invader at ``(ix, iy)`` [units] is within the
+    territory radius, else ``timeout`` at the time limit, else ``running``.
+    """
+    if captured:
         return CAPTURED
     if distance(ix, iy, p.territory_x, p.territory_y) <= p.territory_radius:
         return REACHED

@@ -38,7 +38,7 @@ from sim.policies import (
     INVADER_STRAIGHT,
     Pose,
 )
-from sim.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, payoff, start_pose
+from sim.rules import REACHED, RUNNING, outcome_given_capture, payoff, start_pose
 from sim.validate import ConfigError
 
 MAX_PLAYERS = 8
@@ -441,14 +441,12 @@ def invader_outcome(i: int, inv: np.ndarray, grd: np.ndarray, m: int, steps: int
     it is within the territory radius of T; else ``timeout`` at the time limit; else running.
     """
     ix, iy = inv[i, 0], inv[i, 1]
+    captured = False
     for g in range(m):
         if distance(ix, iy, grd[g, 0], grd[g, 1]) <= p.capture_distance:
-            return CAPTURED
-    if distance(ix, iy, p.territory_x, p.territory_y) <= p.territory_radius:
-        return REACHED
-    if steps >= p.max_steps:
-        return TIMEOUT
-    return RUNNING
+            captured = True
+            break
+    return outcome_given_capture(captured, ix, iy, steps, p)
 
 
 @register_jitable

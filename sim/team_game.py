@@ -23,7 +23,7 @@ from numba.extending import register_jitable
 
 from sim import atomic, jit
 from sim.config import GameConfig, KernelParams
-from sim.record import GameRecord
+from sim.record import TRAJECTORY_COLUMNS, GameRecord
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
 from sim.team import (
     TEAM_GUARDS,
@@ -45,16 +45,7 @@ from sim.validate import check_choice
 def trajectory_columns(n: int, m: int) -> tuple[str, ...]:
     """Column names of an ``n``v``m`` trajectory (``1v1``: the two-player game's columns)."""
     if n == m == 1:
-        return (
-            "invader_x",
-            "invader_y",
-            "invader_phi",
-            "guard_x",
-            "guard_y",
-            "guard_phi",
-            "invader_omega",
-            "guard_omega",
-        )
+        return TRAJECTORY_COLUMNS
     poses = [f"{role}{k}_{q}" for role, count in (("invader", n), ("guard", m))
              for k in range(count) for q in ("x", "y", "phi")]  # fmt: skip
     omegas = [f"{role}{k}_omega" for role, count in (("invader", n), ("guard", m))
