@@ -392,6 +392,33 @@ def guard_headings(
 
 
 @register_jitable
+def steer_team(
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    head_i: np.ndarray,
+    head_g: np.ndarray,
+    p,
+    w_i: np.ndarray,
+    w_g: np.ndarray,
+) -> None:
+    """Every player's turn-rate command [rad/s] towards its desired heading.
+
+    Into ``w_i`` / ``w_g`` (NaN for an invader that has finished), from the headings of
+    ``inv`` / ``grd``.
+    """
+    for i in range(n):
+        if status[i] == RUNNING:
+            w_i[i] = steer(head_i[i], inv[i, 2], p.max_turn_rate, p.dt)
+        else:
+            w_i[i] = math.nan
+    for g in range(m):
+        w_g[g] = steer(head_g[g], grd[g, 2], p.max_turn_rate, p.dt)
+
+
+@register_jitable
 def move_team(
     inv: np.ndarray,
     n: int,
@@ -409,13 +436,7 @@ def move_team(
     The turn-rate commands [rad/s] go to ``w_i`` / ``w_g`` (NaN for an invader that has
     finished: it no longer moves). Every command is taken from the same state (§1).
     """
-    for i in range(n):
-        if status[i] == RUNNING:
-            w_i[i] = steer(head_i[i], inv[i, 2], p.max_turn_rate, p.dt)
-        else:
-            w_i[i] = math.nan
-    for g in range(m):
-        w_g[g] = steer(head_g[g], grd[g, 2], p.max_turn_rate, p.dt)
+    steer_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
     for i in range(n):
         if status[i] == RUNNING:
             x, y, phi = euler_step(

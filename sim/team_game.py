@@ -36,9 +36,11 @@ from sim.team import (
     new_team_workspace,
     pair_tables,
     reached_count,
+    steer_team,
     team_payoff,
     update_outcomes,
 )
+from sim.team_backend import TeamBackend
 from sim.validate import check_choice
 
 
@@ -183,17 +185,28 @@ class TeamGuards:
         guard_headings(self.kind, inv, n, status, grd, m, self._ws, out)
 
 
-def play_team_game(team: TeamConfig, invaders: str = "ne", guards: str = "optimal") -> TeamRecord:
-    """Play one team game on the kinematic model, step by step, and return its record.
+def play_team_game(
+    team: TeamConfig,
+    invaders: str = "ne",
+    guards: str = "optimal",
+    backend: TeamBackend | None = None,
+) -> TeamRecord:
+    """Play one team game step by step and return its record.
 
-    Every player chooses from the same state; all move one Euler step; then every invader
-    still playing is checked, in index order (docs/rules.md §6). The game ends when no
-    invader plays (at the time limit the rest end as ``timeout``).
+    Every player chooses from the same state; all move one control period; then every
+    invader still playing is checked, in index order (docs/rules.md §6). The game ends when
+    no invader plays (at the time limit the rest end as ``timeout``). Without ``backend`` the
+    players move by :func:`sim.team.move_team` on the kinematic model; with one, the
+    players choose from the poses it reports as seen, it moves them, and the rules judge its
+    true poses.
     """
     p = team.game.kernel()
     invader_team = TeamInvaders(team.game, invaders)
     guard_team = TeamGuards(team.game, guards)
     inv, grd = team.start_arrays()
+    seen_inv, seen_grd = inv, grd
+    if backend is not None:
+        inv, grd, seen_inv, seen_grd, _ = backend.reset(inv, grd)
     n, m = len(inv), len(grd)
     status = np.full(n, RUNNING, dtype=np.int64)
     finished = np.zeros(n, dtype=np.int64)
@@ -203,9 +216,13 @@ def play_team_game(team: TeamConfig, invaders: str = "ne", guards: str = "optima
     steps = 0
     playing = n
     while playing > 0:
-        invader_team.headings(inv, status, grd, head_i)
-        guard_team.headings(inv, status, grd, head_g)
-        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        invader_team.headings(seen_inv, status, seen_grd, head_i)
+        guard_team.headings(seen_inv, status, seen_grd, head_g)
+        if backend is None:
+            move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        else:
+            steer_team(seen_inv, n, status, seen_grd, m, head_i, head_g, p, w_i, w_g)
+            inv, grd, seen_inv, seen_grd, _ = backend.step(w_i, w_g, status == RUNNING)
         rows[-1][3 * (n + m) :] = np.concatenate([w_i, w_g])
         steps += 1
         playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)

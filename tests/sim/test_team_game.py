@@ -9,6 +9,7 @@ from sim.game import play_game
 from sim.policies import FixedInvader, Guard, Pose
 from sim.record import TRAJECTORY_COLUMNS
 from sim.team import TeamConfig, draw_team_starts
+from sim.team_backend import KinematicTeamBackend
 from sim.team_game import CompiledTeamGames, play_team_game, trajectory_columns
 from sim.validate import ConfigError
 
@@ -141,3 +142,24 @@ def test_csv_and_figure_of_a_team_game(tmp_path):
         plot_team_game(bare, C, tmp_path / "x.png")
     with pytest.raises(ValueError, match="without a trajectory"):
         bare.to_csv(str(tmp_path / "x.csv"))
+
+
+@pytest.mark.parametrize("shape", [(1, 1), (2, 2), (3, 2)])
+def test_the_kinematic_team_backend_gives_the_same_bits(shape):
+    """The backend-driven runner on the ideal model is the built-in per-step game, to the bit."""
+    n, m = shape
+    for seed in range(3):
+        team = _random_team(100 + seed, n, m)
+        for guards in ("optimal", "irrational"):
+            ref = play_team_game(team, "ne", guards)
+            got = play_team_game(team, "ne", guards, backend=KinematicTeamBackend(C))
+            assert got.outcomes == ref.outcomes and got.payoffs == ref.payoffs
+            np.testing.assert_array_equal(got.trajectory, ref.trajectory)
+
+
+def test_a_finished_invader_is_held_by_the_backend():
+    backend = KinematicTeamBackend(C)
+    backend.reset(np.array([[5.0, 5.0, 0.0], [9.0, 5.0, 0.0]]), np.array([[5.0, 25.0, 0.0]]))
+    obs = backend.step(np.zeros(2), np.zeros(1), np.array([True, False]))
+    assert obs.invaders[1].tolist() == [9.0, 5.0, 0.0] and obs.invaders[0, 0] > 5.0
+    assert not obs.contact.any()
