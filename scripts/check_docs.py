@@ -7,7 +7,8 @@ command has; ``file NAME`` writes the block to NAME for the examples after it. W
 (``<!-- example: quick output -->``) the next fenced block is what the example prints; a
 ``...`` in it matches any text (a whole ``...`` line: any lines); with ``error`` the example
 must be refused (exit code 2) and its stderr is compared. A generated table sits
-between ``<!-- generated: COMMAND -->`` and ``<!-- end generated -->``; COMMAND prints it.
+between ``<!-- generated: COMMAND -->`` and ``<!-- end generated -->``; COMMAND prints it
+(its measured times, marked ``~``, may differ from run to run; every other figure must not).
 
     python scripts/check_docs.py [--kind long] [--tables] [--write] [--list]
 
@@ -255,6 +256,22 @@ def run_generated(block: Generated, timeout: float = TIMEOUT) -> str:
     return done.stdout.strip("\n")
 
 
+_TIMED = re.compile(r"~[0-9][0-9.,]*")
+
+
+def same_table(expected: str, actual: str) -> bool:
+    """Whether two generated blocks agree: exactly, but for their ``~`` timings.
+
+    A measured time or rate (printed ``~283`` by :func:`learning.cli.common.timed`) matches any
+    other in its place; every other figure must be the same, spacing aside.
+    """
+
+    def mask(text: str) -> list[list[str]]:
+        return [_TIMED.sub("~#", line).split() for line in text.strip("\n").split("\n")]
+
+    return mask(expected) == mask(actual)
+
+
 def paste(block: Generated, text: str) -> None:
     """Replace ``block``'s lines in its file with ``text``."""
     source = block.path.read_text()
@@ -298,13 +315,14 @@ def check_tables(write: bool, only: str | None) -> list[str]:
         start = time.perf_counter()
         text = run_generated(block)
         wall = time.perf_counter() - start
-        same = text == block.text
-        print(f"{'same' if same else 'DIFF'} {where} `{block.command}` ({wall:.1f} s)")
-        if not same:
-            if write:
-                paste(block, text)
-            else:
-                differ.append(f"{where}: `{block.command}` now prints\n{text}")
+        exact = text == block.text
+        same = exact or same_table(block.text, text)
+        verdict = "same" if exact else "same but for its ~timings" if same else "DIFF"
+        print(f"{verdict} {where} `{block.command}` ({wall:.1f} s)")
+        if write and not exact:
+            paste(block, text)
+        elif not same:
+            differ.append(f"{where}: `{block.command}` now prints\n{text}")
     return differ
 
 

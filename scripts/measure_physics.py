@@ -28,7 +28,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np
 
-from learning.cli.common import add_markdown, positive_int, print_fenced, script_parser
+from learning.cli.common import add_markdown, positive_int, print_fenced, script_parser, timed
 from robots import urdf_path
 from robots.description import TYRE_COLLISION
 from sim.backend import KinematicBackend
@@ -130,7 +130,7 @@ def solver(repeats: int) -> None:
         cost = min(_bare_step_cost(params, 500) for _ in range(repeats)) / params.substeps
         print(
             f"  {iterations:10d} {payoffs[0]:13.4f} {payoffs[1]:13.4f} {yaw:8.4f} "
-            f"{cost * 1e6:10.1f}"
+            f"{timed(cost * 1e6, 10, 1)}"
         )
 
 
@@ -258,7 +258,8 @@ def wheels(repeats: int) -> None:
             yaw2 = measure_turn(0.35, 0.5, 2.0, params, urdf=urdf).yaw_rate
             yaw_sd = _yaw_rate_spread(params, urdf)
             print(
-                f"{name:9s} {cost / params.substeps * 1e6:10.1f} {speed:10.4f} {speed_sd:9.4f} "
+                f"{name:9s} {timed(cost / params.substeps * 1e6, 10, 1)} {speed:10.4f} "
+                f"{speed_sd:9.4f} "
                 f"{drift:9.4f} {z_sd * 1e3:8.3f} {yaw1:8.3f} {yaw2:8.3f} {yaw_sd:7.3f}"
             )
     print(
@@ -330,8 +331,8 @@ def substeps(repeats: int) -> None:
         payoffs = [_closed_loop_payoff(params, guard) for guard in ("optimal", "irrational")]
         print(
             f"{n:8d} {100 * n:10d} {pos.max() * 1e3:14.2f} {heading.max() * 1e3:20.2f} "
-            f"{payoffs[0]:13.4f} {payoffs[1]:13.4f} {cost * 1e6:15.0f} {bare * 1e6:15.0f} "
-            f"{0.01 / cost:16.0f}"
+            f"{payoffs[0]:13.4f} {payoffs[1]:13.4f} {timed(cost * 1e6, 15)} "
+            f"{timed(bare * 1e6, 15)} {timed(0.01 / cost, 16)}"
         )
     model = np.hypot(
         reference[:, [0, 3]] - kinematic[:, [0, 3]], reference[:, [1, 4]] - kinematic[:, [1, 4]]

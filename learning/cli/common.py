@@ -111,6 +111,15 @@ def print_fenced(measure, args: argparse.Namespace) -> None:
     print("```\n" + buf.getvalue().rstrip("\n") + "\n```")
 
 
+def timed(value: float, width: int, decimals: int = 0) -> str:
+    """A measured time or rate, right-aligned in ``width``, marked ``~`` as varying run to run.
+
+    The docs' generated tables compare every other figure exactly; ``scripts/check_docs.py``
+    compares these only in their place (a machine's speed drifts, a payoff does not).
+    """
+    return f"~{value:.{decimals}f}".rjust(width)
+
+
 class _DefaultsShown(argparse.HelpFormatter):
     """Appends ``(default: X)`` to an option's help unless it has no default or says its own."""
 

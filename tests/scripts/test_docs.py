@@ -52,6 +52,14 @@ def test_the_comparison_and_the_synopsis_check_can_fail():
     ]
 
 
+def test_generated_tables_differ_only_in_their_timings():
+    old = "substeps  payoff  us\n       1  4.0813  ~228\n"
+    assert check_docs.same_table(old, "substeps  payoff    us\n       1  4.0813  ~1285\n")
+    assert not check_docs.same_table(old, "substeps  payoff  us\n       1  4.0814  ~228\n")
+    assert not check_docs.same_table(old, "substeps  payoff  us\n       1  4.0813  228\n")
+    assert not check_docs.same_table(old, old + "       2  4.1195  ~325\n")
+
+
 def test_a_marker_without_a_fenced_block_is_refused(tmp_path):
     page = tmp_path / "page.md"
     page.write_text("<!-- example: quick -->\ntext, no block\n")
