@@ -27,12 +27,12 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
 from sim import jit
 from sim.config import GameConfig, KernelParams
 from sim.inputs import position_reward, state_inputs
+from sim.jit import register_jitable
 from sim.kinematics import steer
 from sim.policies import GameState
 from sim.validate import check_choice, check_int, check_number
@@ -370,8 +370,8 @@ class ACInvader:
         self._p = config.kernel()
         self._ws = new_ac_workspace(rule_base.n_rules, critic.shape[1])
         self._learning = bool(is_learning(factors))
-        self._decide = decide_compiled if compiled else decide
-        self._after = after_step_compiled if compiled else after_step
+        self._decide = decide_compiled.dispatcher if compiled else decide
+        self._after = after_step_compiled.dispatcher if compiled else after_step
         self._step = 0
 
     def reset(self) -> None:

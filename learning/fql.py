@@ -14,12 +14,12 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
 from sim import jit
 from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.inputs import position_reward, state_inputs
+from sim.jit import register_jitable
 from sim.kinematics import steer
 from sim.policies import GameState
 from sim.validate import check_choice, check_number
@@ -481,7 +481,11 @@ class FQLInvader:
         self._ints, self._floats = workspace_buffers()
         self._ws = workspace_views(self._ints, self._floats)
         self._compiled = compiled
-        self._top_up = top_up_compiled if compiled else top_up
+        self._top_up = top_up_compiled.dispatcher if compiled else top_up
+        # The builds themselves, resolved once: a step calls them without the lazy wrapper.
+        if compiled:
+            self._command = invader_command_compiled.dispatcher
+            self._learn = invader_learn_compiled.dispatcher
         self._p = config.kernel()
         # Everything but the poses, as the flat arrays the step functions take.
         self._fixed = (q, pack_constants(rule_base, factors, config), self._ints, self._floats)
@@ -498,9 +502,7 @@ class FQLInvader:
         if DRAW_BLOCK - self._ws.cursor[0] < DRAWS_PER_STEP:
             self._top_up(self.rng, self._ws)
         if self._compiled:
-            self._n, self._q_taken, omega = invader_command_compiled(
-                *self._fixed, i.x, i.y, i.phi, g.x, g.y
-            )
+            self._n, self._q_taken, omega = self._command(*self._fixed, i.x, i.y, i.phi, g.x, g.y)
             return omega
         # Plain Python calls the step functions directly, without the flat packing that only
         # makes the compiled call cheap: the baseline is the algorithm, not the plumbing.
@@ -515,7 +517,7 @@ class FQLInvader:
             return
         (i0, g0), (i1, g1) = state, next_state
         if self._compiled:
-            invader_learn_compiled(
+            self._learn(
                 *self._fixed,
                 i0.x,
                 i0.y,

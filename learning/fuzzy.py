@@ -14,9 +14,9 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 
 from sim.inputs import D_LIMIT, HEADINGS
+from sim.jit import register_jitable
 
 THETA_CENTRES: tuple[float, ...] = tuple(k * math.pi / 4.0 for k in range(9))
 """Centres of the 9 angle sets ZE, SS, SM, SL, MS, MM, ML, LS, LM [rad] (paper 4.1)."""

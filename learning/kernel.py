@@ -12,7 +12,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import register_jitable
 
 from learning.facl import (
     ACFactors,
@@ -38,6 +37,7 @@ from learning.fuzzy import RuleBase, default_rule_base
 from sim import jit
 from sim.config import GameConfig, KernelParams
 from sim.inputs import position_reward
+from sim.jit import register_jitable
 from sim.kinematics import euler_step, steer
 from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, guard_heading, pose_array
 from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer

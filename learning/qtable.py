@@ -74,9 +74,17 @@ class QTable:
         """Factors of greedy play (no learning, no exploring) with this table's defuzzification."""
         return FQLConfig(defuzz=self.defuzz).greedy()
 
-    def greedy_invader(self, config: GameConfig, rng: np.random.Generator) -> FQLInvader:
-        """An invader playing a copy of this table greedily; ``rng`` breaks ties between actions."""
-        return FQLInvader(self.q.copy(), self.rule_base, self.greedy_factors(), config, rng)
+    def greedy_invader(
+        self, config: GameConfig, rng: np.random.Generator, compiled: bool = True
+    ) -> FQLInvader:
+        """An invader playing a copy of this table greedily; ``rng`` breaks ties between actions.
+
+        ``compiled=False``: plain Python, the same numbers (one game plays faster so than
+        numba loads).
+        """
+        return FQLInvader(
+            self.q.copy(), self.rule_base, self.greedy_factors(), config, rng, compiled
+        )
 
 
 @dataclass(frozen=True)
@@ -103,8 +111,13 @@ class ACTable:
                 f"{n} rules and {self.facl.heading_sets} heading sets"
             )
 
-    def greedy_invader(self, config: GameConfig, rng: np.random.Generator) -> ACInvader:
-        """An invader playing copies of these tables, no exploring (``rng`` is not drawn)."""
+    def greedy_invader(
+        self, config: GameConfig, rng: np.random.Generator, compiled: bool = True
+    ) -> ACInvader:
+        """An invader playing copies of these tables, no exploring (``rng`` is not drawn).
+
+        ``compiled=False``: plain Python, the same numbers.
+        """
         return ACInvader(
             self.actor.copy(),
             self.critic.copy(),
@@ -112,6 +125,7 @@ class ACTable:
             self.facl.greedy(),
             config,
             rng,
+            compiled,
         )
 
 

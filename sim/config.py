@@ -11,8 +11,8 @@ from dataclasses import asdict, dataclass
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 
+from sim.jit import register_jitable
 from sim.validate import ConfigError
 
 METRES_PER_UNIT: float = 8.3 / 30.0

@@ -14,7 +14,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import register_jitable
+
+from sim.jit import register_jitable
 
 _WRAP_EXACT = 64.0 * math.pi
 """Angles within this [rad] are wrapped turn by turn, exactly as they always were."""

@@ -8,9 +8,8 @@ from __future__ import annotations
 
 import math
 
-from numba.extending import register_jitable
-
 from sim.geometry import wrap_angle
+from sim.jit import register_jitable
 
 
 @register_jitable

@@ -13,11 +13,11 @@ from __future__ import annotations
 from typing import NamedTuple, Protocol
 
 import numpy as np
-from numba.extending import register_jitable
 
 from sim import jit
 from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.geometry import closest_interception_point, heading_to, radius_aware_point
+from sim.jit import register_jitable
 from sim.kinematics import steer
 
 # Policy codes the compiled loop dispatches on.
@@ -153,6 +153,8 @@ class _SteeringPolicy:
         self._params = np.array(self._p, dtype=np.float64)
         self._kind = kind
         self._compiled = compiled
+        # The build itself, resolved once: a step calls it without the lazy wrapper.
+        self._command = fixed_command_compiled.dispatcher if compiled else None
 
     def reset(self) -> None:
         pass
@@ -160,7 +162,7 @@ class _SteeringPolicy:
     def command(self, state: GameState) -> float:
         (ix, iy, iphi), (gx, gy, gphi) = state
         if self._compiled:
-            return fixed_command_compiled(
+            return self._command(
                 self._is_guard, self._kind, ix, iy, iphi, gx, gy, gphi, self._params
             )
         # Plain Python: the rules directly (no flat packing; see fixed_command).

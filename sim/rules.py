@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import math
 
-from numba.extending import register_jitable
-
 from sim.config import GameConfig
 from sim.geometry import distance
+from sim.jit import register_jitable
 from sim.policies import Pose
 from sim.validate import ConfigError
 

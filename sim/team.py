@@ -20,7 +20,6 @@ from dataclasses import dataclass, field
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 
 from sim.assignment import (
     AssignmentWorkspace,
@@ -30,6 +29,7 @@ from sim.assignment import (
 )
 from sim.config import GameConfig
 from sim.geometry import closest_interception_point, distance, heading_to
+from sim.jit import register_jitable
 from sim.kinematics import euler_step, steer
 from sim.policies import (
     GUARD_IRRATIONAL,

@@ -19,10 +19,10 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba.extending import register_jitable
 
 from sim import atomic, jit
 from sim.config import GameConfig, KernelParams
+from sim.jit import register_jitable
 from sim.record import TRAJECTORY_COLUMNS, GameRecord
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
 from sim.team import (

@@ -65,6 +65,11 @@ def add(p: argparse.ArgumentParser) -> None:
         metavar="FILE.gif",
         help="also render a top-down animation of the game (headless)",
     )
+    p.add_argument(
+        "--no-plot",
+        action="store_true",
+        help="write no trajectory.png (the game and summary only; faster)",
+    )
     common.add_backend_args(p)
     common.add_json(p)
     p.set_defaults(handler=_run_play)
@@ -76,7 +81,6 @@ def _run_play(args: argparse.Namespace) -> int:
     from learning.experiments.outdir import PLAY, claim
     from sim.backends import make_backend
     from sim.game import play_game
-    from sim.plotting import plot_game
     from sim.policies import Guard
 
     config = GameConfig()
@@ -97,15 +101,15 @@ def _run_play(args: argparse.Namespace) -> int:
     world_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(args.seed).spawn(2)[1]))
     backend = make_backend(args.backend, config, rng=world_rng, params=params, gui=args.gui)
     try:
-        record = play_game(backend, invader, Guard(config, args.guard), invader_start, guard_start)
+        # One game: plain Python plays it in less time than numba takes to load.
+        guard = Guard(config, args.guard, compiled=False)
+        record = play_game(backend, invader, guard, invader_start, guard_start)
     finally:
         backend.close()
     out: Path = args.out
-    files = {
-        "record": str(out / "game.csv"),
-        "plot": str(out / "trajectory.png"),
-        "summary": str(out / "summary.json"),
-    }
+    files = {"record": str(out / "game.csv"), "summary": str(out / "summary.json")}
+    if not args.no_plot:
+        files["plot"] = str(out / "trajectory.png")
     if args.record is not None:
         files["animation"] = str(args.record)
     summary = {
@@ -120,8 +124,11 @@ def _run_play(args: argparse.Namespace) -> int:
     }
     with atomic.staged_dir(out) as stage:
         record.to_csv(stage / "game.csv")
-        title = f"{args.invader} invader vs {args.guard} guard"
-        plot_game(record, config, stage / "trajectory.png", title=title)
+        if not args.no_plot:
+            from sim.plotting import plot_game
+
+            title = f"{args.invader} invader vs {args.guard} guard"
+            plot_game(record, config, stage / "trajectory.png", title=title)
         if args.record is not None:
             from sim.physics.view import record_gif
 
@@ -135,7 +142,7 @@ def _run_play(args: argparse.Namespace) -> int:
             f"{record.outcome} after {record.duration_s:.2f} s ({record.steps} steps): "
             f"payoff {record.payoff:.4f} units"
         )
-        print(f"wrote {files['record']}, {files['plot']}, {files['summary']}")
+        print(f"wrote {', '.join(files[k] for k in ('record', 'plot', 'summary') if k in files)}")
     return 0
 
 
@@ -145,7 +152,7 @@ def _make_invader(args: argparse.Namespace, config: GameConfig):
     if args.invader != "fql":
         if args.qtable is not None:
             raise common.UsageError("--qtable: only used with --invader fql")
-        return FixedInvader(config, args.invader)
+        return FixedInvader(config, args.invader, compiled=False)
     if args.qtable is None:
         raise common.UsageError(
             "--qtable: required with --invader fql (a .npz file from territory train)"
@@ -155,7 +162,9 @@ def _make_invader(args: argparse.Namespace, config: GameConfig):
     from learning.qtable import load_qtable
 
     # Tie-breaking draws from default_rng(seed), exactly as the study's reach test does.
-    return load_qtable(args.qtable).greedy_invader(config, np.random.default_rng(args.seed))
+    # One game: plain Python plays it in less time than numba takes to load (same numbers).
+    table = load_qtable(args.qtable)
+    return table.greedy_invader(config, np.random.default_rng(args.seed), compiled=False)
 
 
 def _teams(args: argparse.Namespace) -> tuple[int, int]:

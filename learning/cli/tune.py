@@ -20,8 +20,8 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory tune`` on ``p``."""
-    from learning.experiments.tune import MAX_TRIALS, MAX_TUNE_SEED, STORAGE_FILE
-    from learning.experiments.tune_spaces import SPACES
+    # Not learning.experiments.tune: its imports (Optuna's helpers, SciPy) are for running.
+    from learning.experiments.tune_spaces import MAX_TRIALS, MAX_TUNE_SEED, SPACES, STORAGE_FILE
 
     p.add_argument(
         "--space",

@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from learning.experiments import outdir
 from learning.qtable import ACTable, QTable, Table, save_qtable
 from sim import atomic
 from sim.plotting import finish_axes, new_figure, plot_game, save_figure
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
     from learning.experiments.session_config import SessionConfig
 
 CHECKPOINT = "checkpoint.npz"
-CONFIG_FILE = "session.json"
+CONFIG_FILE = outdir.SESSION
 GAMES_CSV = "games.csv"
 QTABLE = "qtable.npz"
 SUMMARY = "summary.json"

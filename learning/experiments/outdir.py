@@ -10,16 +10,19 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from learning.experiments import online_outputs, training_outputs
 from sim.validate import ConfigError
 
+TRAINING = "training.json"
+"""The marker of a training run (``territory train``)."""
+SESSION = "session.json"
+"""The marker of an online session (``territory online``)."""
 PLAY = "play.json"
 """The marker of a played game (``territory play``)."""
 EVALUATION = "evaluation.json"
 """The marker of an evaluation (``territory evaluate``)."""
 MARKERS = {
-    training_outputs.MARKER: "a training run",
-    online_outputs.CONFIG_FILE: "an online session",
+    TRAINING: "a training run",
+    SESSION: "an online session",
     # Named here, not imported: these modules import the evaluation, which imports this one.
     "replicates.json": "replicate sessions",
     "report.json": "a reproduction",

@@ -13,7 +13,6 @@ from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
-from scipy import stats
 
 
 def mean_interval(values: Iterable[float], confidence: float = 0.95) -> dict[str, Any]:
@@ -29,6 +28,8 @@ def mean_interval(values: Iterable[float], confidence: float = 0.95) -> dict[str
         none = dict.fromkeys(("sd", "half_width", "ci_low", "ci_high"))
         return {"n": n, "mean": mean, **none}
     sd = float(x.std(ddof=1))
+    from scipy import stats  # here: importing scipy.stats takes longer than most commands
+
     half = float(stats.t.ppf(0.5 + confidence / 2.0, n - 1) * sd / math.sqrt(n))
     return {
         "n": n,

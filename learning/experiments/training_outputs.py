@@ -23,6 +23,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.experiments import outdir
 from learning.qtable import save_qtable
 from learning.training import TrainingConfig, TrainingResult
 from sim import atomic
@@ -31,7 +32,7 @@ from sim.rules import OUTCOME_NAMES
 from sim.stats import sample_sd
 from sim.validate import ConfigError, brief_differences, difference_lines
 
-MARKER = "training.json"
+MARKER = outdir.TRAINING
 _OWN_FILES = (
     MARKER,
     "test_payoffs.csv",

@@ -53,7 +53,14 @@ from typing import TYPE_CHECKING, Any, TextIO
 import numpy as np
 
 from learning.experiments.stats import format_interval, mean_interval
-from learning.experiments.tune_spaces import SHIPPED_PRESET, SPACES, Space
+from learning.experiments.tune_spaces import (
+    MAX_TRIALS,
+    MAX_TUNE_SEED,
+    SHIPPED_PRESET,
+    SPACES,
+    STORAGE_FILE,
+    Space,
+)
 from learning.facl import FACLConfig
 from learning.fuzzy import default_rule_base
 from learning.kernel import CompiledACGames
@@ -76,12 +83,8 @@ ONLINE_TAIL = 20
 """Last games of a session whose mean payoff is its value [-]."""
 EVALUATION_COUNT = 3
 """How many of :data:`learning.presets.EVALUATION_SEEDS` the best trial is re-run on [-]."""
-MAX_TRIALS = 100_000
-"""Most trials one study may be asked for [-]."""
 MAX_STARTS = 10_000
 """Most start pairs each final table is played from [-]."""
-MAX_TUNE_SEED = 2**31 - 1
-"""Largest sampler seed: worker ``i`` seeds its sampler with ``seed + i`` (numpy: < 2**32)."""
 HEARTBEAT_S = 60
 """Seconds between the heartbeats of a running trial in the storage [s]."""
 GRACE_S = 600
@@ -94,8 +97,6 @@ ONLINE_STREAM = 9
 """Second word of the seed of an online session's exploration: ``default_rng([seed, 9])``."""
 FILES = {"summary": "tune.json", "trials": "trials.csv", "history": "history.png"}
 """What :func:`tune` writes in ``out``."""
-STORAGE_FILE = "tune.db"
-"""The default storage: this SQLite file in ``out``."""
 
 
 @dataclass(frozen=True)

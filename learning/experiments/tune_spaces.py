@@ -25,6 +25,14 @@ KINDS = ("training", "online")
 """What a trial of a space runs: train-test training runs, or online learning sessions."""
 
 
+MAX_TRIALS = 100_000
+"""Most trials one study may be asked for [-]."""
+MAX_TUNE_SEED = 2**31 - 1
+"""Largest sampler seed: worker ``i`` seeds its sampler with ``seed + i`` (numpy: < 2**32)."""
+STORAGE_FILE = "tune.db"
+"""The default storage: this SQLite file in ``out``."""
+
+
 @dataclass(frozen=True)
 class Param:
     """One searched parameter: a float in ``[low, high]``, sampled uniformly or log-uniformly."""

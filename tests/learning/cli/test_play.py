@@ -25,6 +25,21 @@ def test_play_json_and_files(tmp_path, capsys):
     assert json.loads((out / "summary.json").read_text())["payoff"] == summary["payoff"]
 
 
+def test_play_without_a_plot_loads_neither_numba_nor_matplotlib(tmp_path):
+    """One game is played in plain Python: the heavy imports are for commands that need them."""
+    out = tmp_path / "play"
+    code = (
+        "import sys; from learning.cli import main; "
+        f"assert main(['play', '--out', {str(out)!r}, '--no-plot', '--json']) == 0; "
+        "print(sorted(m for m in ('numba', 'matplotlib', 'scipy', 'pybullet') if m in sys.modules))"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip().splitlines()[-1] == "[]"
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["payoff"] == pytest.approx(3.9762474329310216)
+    assert "plot" not in summary["files"] and not (out / "trajectory.png").exists()
+
+
 def test_play_options(tmp_path, capsys):
     args = [
         "play",
