@@ -163,30 +163,37 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
-def main(argv: list[str] | None = None) -> None:
-    args = build_parser().parse_args(argv)
+def run(runs: int = 10, epochs: int = 400) -> dict:
+    """Both guards' study in both loops (compiled code loaded first); return the figures."""
     simple_study("optimal", 1, 1, 0)  # compile (or load the cache) outside the timing
     run_training(TrainingConfig(guard="optimal", runs=1, epochs=1))
     rows = []
     for guard in ("optimal", "irrational"):
         t = time.perf_counter()
-        mean, steps = simple_study(guard, args.runs, args.epochs, 0)
+        mean, steps = simple_study(guard, runs, epochs, 0)
         simple_s = time.perf_counter() - t
         t = time.perf_counter()
-        result = run_training(TrainingConfig(guard=guard, runs=args.runs, epochs=args.epochs))
+        result = run_training(TrainingConfig(guard=guard, runs=runs, epochs=epochs))
         ours_s = time.perf_counter() - t
         ours_steps = sum(s.steps for s in result.simulations)
         rows.append((guard, simple_s, mean, steps, ours_s, result.final_payoffs.mean(), ours_steps))
+    simple = sum(r[1] for r in rows)
+    ours = sum(r[4] for r in rows)
+    return {"rows": rows, "simple_s": simple, "ours_s": ours, "ratio": ours / simple}
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    figures = run(args.runs, args.epochs)
     print(
         f"paper study, {args.runs} runs x {args.epochs} epochs per guard, {os.cpu_count()} threads"
     )
-    for guard, ss, sm, sn, os_, om, on in rows:
+    for guard, ss, sm, sn, os_, om, on in figures["rows"]:
         print(
             f"  vs {guard:<10s} simple loop {ss:6.2f} s ({sn / ss:,.0f} steps/s, final {sm:.3f})"
             f"   territory's loop {os_:6.2f} s ({on / os_:,.0f} steps/s, final {om:.3f})"
         )
-    simple = sum(r[1] for r in rows)
-    ours = sum(r[4] for r in rows)
+    simple, ours = figures["simple_s"], figures["ours_s"]
     print(f"  both guards: simple loop {simple:.2f} s, territory's loop {ours:.2f} s")
     print(
         f"  ratio territory / simple: {ours / simple:.2f} x (below 1: faster than the simple loop)"

@@ -1,0 +1,170 @@
+"""The README's speed table, measured now: every benchmark script run in this one process.
+
+Each row comes from a benchmark's own ``run()`` (``bench_kinematic.py``, ``bench_team.py``,
+``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``) and, for whole commands,
+from ``profile_commands.py`` (median of ``--repeats`` processes). Every figure is printed
+beside its baseline and its target; measured times and rates are marked ``~`` (they drift with
+the machine: run it on a quiet one). ``--markdown`` prints the table as the README holds it
+(``scripts/check_docs.py --tables --write`` pastes it there).
+
+    python scripts/speed_table.py [--seconds 2] [--repeats 3] [--markdown]
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib.util
+import json
+import os
+import statistics
+import sys
+import tempfile
+from pathlib import Path
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from learning.cli.common import number_in, positive_int, script_parser, timed
+
+SCRIPTS = Path(__file__).resolve().parent
+
+
+def _script(name: str):
+    """A benchmark script of this folder as a module."""
+    spec = importlib.util.spec_from_file_location(f"_speed_{name}", SCRIPTS / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module
+    spec.loader.exec_module(module)
+    return module
+
+
+def _met(ok: bool) -> str:
+    return "met" if ok else "**not met**"
+
+
+def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
+    """``(what, measured, target)`` of every row."""
+    out = []
+    k = _script("bench_kinematic").run(seconds)
+    out.append((
+        "compiled whole-game loop vs the plain Python runner (`bench_kinematic.py`)",
+        f"{timed(k['ratio'], 0, 1)} x ({timed(k['compiled_steps_per_s'] / 1e6, 0, 2)} M vs "
+        f"{timed(k['plain_python_steps_per_s'] / 1e3, 0, 1)} k steps/s)",
+        "-",
+    ))  # fmt: skip
+    t = _script("bench_team").speed(seconds, _script("bench_team").GameConfig())
+    out.append((
+        "compiled 2v2 team loop: invader steps/s against the 1v1 loop's steps/s (`bench_team.py`)",
+        f"{timed(100 * t['ratio_per_invader'], 0, 1)} % (per control step "
+        f"{timed(100 * t['ratio_per_step'], 0, 1)} %)",
+        f">= 40 %: {_met(t['ratio_per_invader'] >= 0.4)}",
+    ))  # fmt: skip
+    f = _script("bench_fql").run(seconds=seconds, study=False)
+    ac = f["learner_steps_per_s"]
+    out.append((
+        "compiled FQL learning loop vs plain Python (`bench_fql.py`)",
+        f"{timed(f['ratio'], 0, 1)} x ({timed(f['compiled_steps_per_s'] / 1e6, 0, 2)} M vs "
+        f"{timed(f['plain_python_steps_per_s'] / 1e3, 0, 1)} k steps/s)",
+        f">= 500 x: {_met(f['ratio'] >= 500)}",
+    ))  # fmt: skip
+    if "facl" in ac and "paper" in ac:
+        cost = ac["paper"] / ac["facl"]
+        out.append((
+            "actor-critic loop: time per control step against the paper FQL's (`bench_fql.py`)",
+            f"{timed(cost, 0, 2)} x ({timed(ac['facl'] / 1e6, 0, 1)} M steps/s)",
+            f"<= 1.5 x: {_met(cost <= 1.5)}",
+        ))  # fmt: skip
+    s = _script("bench_simple_loop").run()
+    out.append((
+        "the paper study, both guards (10 x 400 each), against a straightforward numba loop of "
+        "the same rules (`bench_simple_loop.py`)",
+        f"{timed(s['ours_s'], 0, 2)} s vs {timed(s['simple_s'], 0, 2)} s "
+        f"({timed(s['ratio'], 0, 2)} x)",
+        f"no slower: {_met(s['ratio'] <= 1.0)}",
+    ))  # fmt: skip
+    p = _script("bench_physics").run(games=3)
+    out.append((
+        "full physics game, one core (`bench_physics.py`): real-time factor; pipeline / bare "
+        "stepping",
+        f"{timed(p['rtf'], 0, 1)}; {timed(p['ratio'], 0, 3)} x",
+        f">= 50: {_met(p['rtf'] >= 50)}; <= 1.25 x: {_met(p['ratio'] <= 1.25)}",
+    ))  # fmt: skip
+    out += command_rows(repeats)
+    return out
+
+
+def command_rows(repeats: int) -> list[tuple[str, str, str]]:
+    """Whole commands, each the median of ``repeats`` processes (``profile_commands.py``)."""
+    pc = _script("profile_commands")
+    with tempfile.TemporaryDirectory(prefix="territory-speed-") as tmp:
+        work = Path(tmp)
+        table = pc.quick_table(work)
+        count = iter(range(10**6))
+
+        def wall(name: str) -> tuple[float, Path]:
+            command = next(c for c in pc.COMMANDS if c.name == name)
+            outs = [work / f"out-{next(count)}" for _ in range(repeats)]
+            runs = [pc.run_once(pc.command_argv(command, table, out))[0] for out in outs]
+            return statistics.median(runs), outs[0]
+
+        play, _ = wall("play")
+        play_json, _ = wall("play-json")
+        physics, evaluation = wall("evaluate-physics-10")
+        game_time = sum(json.loads((evaluation / "summary.json").read_text())["durations_s"])
+        train = wall("train-optimal")[0] + wall("train-irrational")[0]
+    return [
+        (
+            "`territory play` (one kinematic game, its plot and files), whole process",
+            f"{timed(play, 0, 2)} s",
+            f"<= 1.0 s: {_met(play <= 1.0)}",
+        ),
+        (
+            "`territory play --json --no-plot`, whole process",
+            f"{timed(play_json, 0, 2)} s",
+            f"<= 0.7 s: {_met(play_json <= 0.7)}",
+        ),
+        (
+            "`territory evaluate --backend physics --games 10`, whole process: wall; real-time "
+            "factor",
+            f"{timed(physics, 0, 2)} s for {game_time:.2f} s of games; "
+            f"{timed(game_time / physics, 0, 1)} x",
+            f">= 60 x: {_met(game_time / physics >= 60)}",
+        ),
+        (
+            "`territory train`, both guards (10 x 400 each), two whole processes",
+            f"{timed(train, 0, 2)} s",
+            f"<= 5 s: {_met(train <= 5.0)}",
+        ),
+    ]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = script_parser(__doc__)
+    parser.add_argument(
+        "--seconds",
+        type=number_in(0.1, 60.0),
+        default=2.0,
+        help="time budget of each in-process timing [s]",
+    )
+    parser.add_argument(
+        "--repeats", type=positive_int, default=3, help="processes per whole command (median)"
+    )
+    parser.add_argument(
+        "--markdown", action="store_true", help="print the Markdown table the README holds"
+    )
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    table = rows(args.seconds, args.repeats)
+    if args.markdown:
+        print("| what | measured | target |\n| --- | --- | --- |")
+        for what, measured, target in table:
+            print(f"| {what} | {measured} | {target} |")
+        return
+    for what, measured, target in table:
+        print(f"{what}\n    {measured}   (target {target})")
+
+
+if __name__ == "__main__":
+    main()
