@@ -38,6 +38,8 @@ from sim.record import GameRecord
 from sim.rules import OUTCOME_NAMES, check_starts
 from sim.starts import TrainingRegion
 from sim.stats import sample_sd
+from sim.team import TEAM_GUARDS, parse_teams
+from sim.team_game import TeamRecord
 from sim.validate import ConfigError, check_choice, check_int
 
 REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
@@ -82,9 +84,20 @@ class TrainingConfig:
     """Where the games are played: the ideal model, or the physics robots (headless)."""
     physics: PhysicsParams | None = None
     """The physics parameters for ``backend="physics"`` (None: the defaults)."""
+    teams: str = "1v1"
+    """``NvM``: ``N`` learning invaders sharing one table against ``M`` guards
+    (docs/rules.md §6; kinematic model, guard teams ``optimal`` and ``irrational``)."""
 
     def __post_init__(self) -> None:
         check_choice("guard", self.guard, GUARDS)
+        parse_teams(self.teams)
+        if self.teams != "1v1":
+            if self.backend != "kinematic":
+                raise ConfigError(f"teams: {self.teams} trains on the kinematic model only")
+            if self.guard not in TEAM_GUARDS:
+                raise ConfigError(
+                    f"guard: a team game takes one of {', '.join(TEAM_GUARDS)}, got {self.guard!r}"
+                )
         check_choice("learner", self.learner, LEARNERS)
         check_choice("backend", self.backend, BACKENDS)
         if self.backend == "physics" and self.physics is None:
@@ -122,8 +135,14 @@ class TrainingConfig:
         return ACTable(sim.q, sim.critic, self.facl, meta=meta or {})
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (also stored in every Q-table's metadata)."""
-        return asdict(self)
+        """JSON-ready form (also stored in every Q-table's metadata).
+
+        ``teams`` appears only when it is not ``1v1``: a 1v1 run's files stay as they were.
+        """
+        data = asdict(self)
+        if self.teams == "1v1":
+            del data["teams"]
+        return data
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> TrainingConfig:
@@ -157,12 +176,12 @@ class SimulationResult:
     test_payoffs: np.ndarray
     """Test payoff after each epoch [units]."""
     test_outcomes: np.ndarray
-    """Outcome code of each test game."""
+    """Outcome code of each test game (a team game: how many invaders reached)."""
     q: np.ndarray
     """Final table: FQL's Q-table, or the actor-critic's actor (a heading per rule [rad])."""
-    first_test: GameRecord
-    """The test game of the first epoch (paper Fig. 8/12)."""
-    final_test: GameRecord
+    first_test: GameRecord | TeamRecord
+    """The test game of the first epoch (paper Fig. 8/12; a team run's is a team record)."""
+    final_test: GameRecord | TeamRecord
     """The test game of the last epoch (paper Fig. 9/13)."""
     steps: int
     """Control steps played, training and test [-]."""
@@ -212,6 +231,8 @@ class TrainingResult:
 
     def summary(self) -> dict[str, Any]:
         """The headline numbers (``summary.json``)."""
+        if self.config.teams != "1v1":
+            return self._team_summary()
         final = self.final_payoffs
         curves = self.curves
         tail = max(1, min(50, curves.shape[1] // 4))
@@ -250,6 +271,37 @@ class TrainingResult:
             **self.extra,
         }
 
+    def _team_summary(self) -> dict[str, Any]:
+        """A team run's headline numbers: team payoffs, and how many reached, per run."""
+        final = self.final_payoffs
+        curves = self.curves
+        tail = max(1, min(50, curves.shape[1] // 4))
+        reached = [int(s.test_outcomes[-1]) for s in self.simulations]
+        return {
+            "teams": self.config.teams,
+            "guard": self.config.guard,
+            "backend": self.config.backend,
+            "preset": self.config.preset,
+            "learner": self.config.learner,
+            "defuzz": self.config.fql.defuzz,
+            "runs": self.config.runs,
+            "epochs": self.config.epochs,
+            "seed": self.config.seed,
+            "mean": float(final.mean()),
+            "std": sample_sd(final),
+            "final_payoffs": [float(v) for v in final],
+            "final_reached": reached,
+            "reached_mean": float(np.mean(reached)),
+            "median_run": self.median_run,
+            "converged_mean": float(curves[:, -tail:].mean()),
+            "converged_epochs": tail,
+            "ne_payoff": float(self.ne_payoff),
+            "gap_to_ne": float(final.mean() - self.ne_payoff),
+            "control_steps": int(sum(s.steps for s in self.simulations)),
+            "wall_s": float(self.wall_s),
+            **self.extra,
+        }
+
 
 def run_simulation(
     config: TrainingConfig,
@@ -266,9 +318,14 @@ def run_simulation(
     compiled loop: the same numbers, far slower (benchmark baseline and equivalence
     reference). ``engine="physics"`` plays on the physics robots (``config.physics``); their
     start jitter and tracker noise draw from a second stream spawned from ``seed``.
-    ``epochs`` overrides ``config.epochs`` (to time a prefix).
+    ``epochs`` overrides ``config.epochs`` (to time a prefix). A team run (``config.teams``
+    not ``1v1``) plays :func:`learning.team_training.run_team_simulation`.
     """
     game = game or GameConfig()
+    if config.teams != "1v1":
+        from learning.team_training import run_team_simulation
+
+        return run_team_simulation(config, index, seed, game, on_epoch, epochs)
     rng = np.random.Generator(np.random.PCG64(seed))
     rb = default_rule_base()
     tables = config.new_tables(rb)
@@ -458,6 +515,14 @@ def finish_training(
     if [s.index for s in sims] != list(range(config.runs)):
         raise ConfigError(f"runs: {config.runs} simulations are needed, got {len(sims)}")
     tables = [config.table(s) for s in sims]
+    if config.teams != "1v1":
+        from learning.team_training import evaluate_team_tables, team_benchmark
+
+        ne_team = team_benchmark(config.teams, config.guard, game)
+        evaluation = evaluate_team_tables(tables, config.teams, game)
+        result = TrainingResult(config, list(sims), ne_team.team_payoff, [], wall_s)
+        result.extra.update(ne_reached=ne_team.reached, evaluation=evaluation)
+        return result
     if config.backend == "physics":
         ne, reach = _physics_benchmarks(config, tables, game)
     else:

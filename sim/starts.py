@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sim.policies import Pose
+from sim.validate import ConfigError
 
 
 @dataclass(frozen=True)
@@ -29,6 +30,39 @@ class TrainingRegion:
         gx = _uniform(rng, self.guard_x)
         gy = _uniform(rng, self.guard_y)
         return Pose(ix, iy, 0.0), Pose(gx, gy, 0.0)
+
+    def draw_team(
+        self, rng: np.random.Generator, n: int, m: int, apart: float = 2.0
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """Uniform random starts of ``n`` invaders and ``m`` guards, headings 0 [units, rad].
+
+        Every invader's x, y in index order, then every guard's (``rng.random()`` each); a
+        guard within ``apart`` [units] of some invader is drawn again, so every invader starts
+        more than ``apart`` from every guard (the paper's two regions never come that close).
+        One of each draws what :meth:`draw` draws. Returns ``float64[n, 3]`` and ``[m, 3]``.
+        """
+        inv = np.zeros((n, 3))
+        grd = np.zeros((m, 3))
+        for i in range(n):
+            inv[i, 0] = _uniform(rng, self.invader_x)
+            inv[i, 1] = _uniform(rng, self.invader_y)
+        for g in range(m):
+            for _ in range(_MAX_TRIES):
+                grd[g, 0] = _uniform(rng, self.guard_x)
+                grd[g, 1] = _uniform(rng, self.guard_y)
+                gaps = np.hypot(inv[:, 0] - grd[g, 0], inv[:, 1] - grd[g, 1])
+                if np.all(gaps > apart):
+                    break
+            else:
+                raise ConfigError(
+                    f"region: no guard start more than {apart:g} from every invader after "
+                    f"{_MAX_TRIES} draws; widen the guard region"
+                )
+        return inv, grd
+
+
+_MAX_TRIES = 10_000
+"""Draws of one guard's start before a region is judged too crowded [-]."""
 
 
 def _uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:

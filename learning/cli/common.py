@@ -459,6 +459,29 @@ def add_guard(p: argparse.ArgumentParser, default: str | None = None) -> None:
         )
 
 
+def teams(text: str) -> str:
+    """An ``NvM`` team shape, ``1 <= N, M <= 8`` (docs/rules.md §6)."""
+    from sim.team import parse_teams
+
+    try:
+        parse_teams(text)
+    except ConfigError as err:
+        raise argparse.ArgumentTypeError(str(err).removeprefix("teams: ")) from None
+    return text
+
+
+def add_teams(p: argparse.ArgumentParser, what: str) -> None:
+    """``--teams NvM`` (default ``1v1``): ``what`` says what the N invaders do."""
+    p.add_argument(
+        "--teams",
+        type=teams,
+        default="1v1",
+        metavar="NvM",
+        help=f"N invaders against M guards, 1 <= N, M <= 8, on the kinematic model: {what} "
+        "(docs/rules.md §6; default: 1v1, the two-player game)",
+    )
+
+
 def add_seed(
     p: argparse.ArgumentParser, help: str = "root seed (default: 0)", default: int = 0
 ) -> None:

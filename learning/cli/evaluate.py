@@ -21,6 +21,7 @@ def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory evaluate`` on ``p``."""
     p.add_argument("--qtable", type=Path, required=True, metavar="FILE", help="Q-table (.npz)")
     common.add_guard(p)
+    common.add_teams(p, "every invader plays the table, against the guard team")
     p.add_argument("--games", type=common.positive_int, default=10, help="games (default: 10)")
     common.add_seed(p)
     common.add_out(p, "runs/evaluate-BACKEND-GUARD")
@@ -46,6 +47,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     from learning.qtable import load_qtable
 
     common.check_backend_args(args)
+    if args.teams != "1v1":
+        return _run_team_evaluate(args)
     table = load_qtable(args.qtable)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     out = args.out or Path(f"runs/evaluate-{args.backend}-{args.guard}")
@@ -70,6 +73,39 @@ def _run_evaluate(args: argparse.Namespace) -> int:
             f"{args.games} games on the {args.backend} backend vs the {args.guard} guard: "
             f"payoff {summary['mean']:.3f} +- {summary['std']:.3f}, "
             f"{summary['reached']} reached"
+        )
+        print(f"wrote {out}/")
+    return 0
+
+
+def _run_team_evaluate(args: argparse.Namespace) -> int:
+    """``territory evaluate --teams NvM``: the table shared by the invader team (kinematic)."""
+    from learning.experiments.evaluate import check_evaluation_out
+    from learning.experiments.team_evaluate import evaluate_team_table, write_team_evaluation
+    from learning.qtable import load_qtable
+    from sim.team import TEAM_GUARDS
+
+    if args.backend != "kinematic":
+        raise common.UsageError(f"--backend: --teams {args.teams} evaluates on kinematic only")
+    if args.guard not in TEAM_GUARDS:
+        raise common.UsageError(
+            f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
+            f"got {args.guard!r}"
+        )
+    table = load_qtable(args.qtable)
+    out = args.out or Path(f"runs/evaluate-kinematic-{args.guard}-{args.teams}")
+    check_evaluation_out(out, args.force)
+    records = evaluate_team_table(table, args.teams, args.guard, args.games, args.seed)
+    summary = write_team_evaluation(records, out, args.teams, args.guard, args.seed)
+    summary["qtable"] = str(args.qtable)
+    if args.json:
+        common.print_json(summary)
+    else:
+        print(
+            f"{args.teams}: {args.games} games of the shared table vs the {args.guard} guard "
+            f"team: team payoff {summary['mean']:.3f} +- {summary['std']:.3f}, "
+            f"{summary['reached_mean']:.2f} reached per game (pairwise-NE team "
+            f"{summary['ne_payoff']:.3f}, {summary['ne_reached']} reached)"
         )
         print(f"wrote {out}/")
     return 0

@@ -25,6 +25,9 @@ def add(p: argparse.ArgumentParser) -> None:
     from learning.training import LEARNERS
 
     common.add_guard(p)
+    common.add_teams(
+        p, "one table shared by all invaders, against the optimal or irrational guard team"
+    )
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
@@ -82,7 +85,17 @@ def training_from_args(args: argparse.Namespace):
             f"--learner {args.learner}: the {chosen} preset is the {PRESETS[chosen]().learner} "
             f"learner (--preset {LEARNER_PRESETS[args.learner]} is {args.learner}'s)"
         )
-    overrides = {"guard": args.guard, "seed": args.seed}
+    overrides = {"guard": args.guard, "seed": args.seed, "teams": args.teams}
+    if args.teams != "1v1":
+        from sim.team import TEAM_GUARDS
+
+        if args.backend != "kinematic":
+            raise common.UsageError(f"--backend: --teams {args.teams} trains on kinematic only")
+        if args.guard not in TEAM_GUARDS:
+            raise common.UsageError(
+                f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
+                f"got {args.guard!r}"
+            )
     for name in ("runs", "epochs", "defuzz"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
@@ -115,6 +128,7 @@ def _run_train(args: argparse.Namespace) -> int:
         raise common.UsageError("--force: not with --resume")
     config = training_from_args(args)
     suffix = "-physics" if config.backend == "physics" else ""
+    suffix += "" if config.teams == "1v1" else f"-{config.teams}"
     out = args.out or Path(f"runs/train-{config.guard}-{config.preset}{suffix}")
     # Matplotlib loads while the simulations run (they release the GIL): off the critical path.
     threading.Thread(target=importlib.import_module, args=("sim.plotting",), daemon=True).start()
@@ -129,9 +143,30 @@ def _run_train(args: argparse.Namespace) -> int:
         )
     if args.json:
         common.print_json(summary)
+    elif config.teams != "1v1":
+        _print_team_summary(summary)
     else:
         _print_train_summary(summary)
     return 0
+
+
+def _print_team_summary(s: dict) -> None:
+    print(
+        f"{s['teams']}: {s['learner'].upper()} invaders sharing one table vs the {s['guard']} "
+        f"guard team ({s['preset']}, {s['backend']}), {s['runs']} runs x {s['epochs']} epochs "
+        f"in {s['wall_s']:.2f} s"
+    )
+    print(
+        f"  final team payoff : {s['mean']:.3f} +- {s['std']:.3f} (pairwise-NE team "
+        f"{s['ne_payoff']:.3f}, a benchmark, not an equilibrium of the team game)"
+    )
+    print(f"  reached (mean)    : {s['reached_mean']:.2f} of {s['teams'].split('v')[0]}")
+    for guard, e in s["evaluation"].items():
+        print(
+            f"  greedy vs {guard:10s}: {e['mean']:.3f} (NE team {e['ne_payoff']:.3f}), "
+            f"reached {sum(e['reached'])} over {len(e['reached'])} tables"
+        )
+    print(f"  wrote {Path(s['files']['curves']).parent}/")
 
 
 def _print_train_summary(s: dict) -> None:

@@ -113,7 +113,7 @@ def write_training(
     result: TrainingResult, out: Path, game: GameConfig | None = None
 ) -> dict[str, Any]:
     """Write every output of a finished training run to ``out``; return the summary (with paths)."""
-    from sim.plotting import plot_game  # matplotlib: imported only once there is a result
+    from sim.plotting import plot_game, plot_team_game  # matplotlib: only once there is a result
 
     game = game or GameConfig()
     cfg = result.config
@@ -136,10 +136,14 @@ def write_training(
     _write_curves(result, out / "test_payoffs.csv")
     sim0 = result.simulations[0]
     label = f"{cfg.label} invader vs {cfg.guard} guard, run 00"
-    plot_game(sim0.first_test, game, out / "first_test_epoch.png", title=f"{label}, epoch 1")
-    plot_game(
-        sim0.final_test, game, out / "final_test_epoch.png", title=f"{label}, epoch {cfg.epochs}"
-    )
+    plot = plot_game
+    if cfg.teams != "1v1":
+        label = (
+            f"{cfg.teams}: {cfg.label} invaders (one shared table) vs {cfg.guard} guards, run 00"
+        )
+        plot = plot_team_game
+    plot(sim0.first_test, game, out / "first_test_epoch.png", title=f"{label}, epoch 1")
+    plot(sim0.final_test, game, out / "final_test_epoch.png", title=f"{label}, epoch {cfg.epochs}")
     plot_payoff_curve(result, out / "payoff_curve.png")
     summary = {
         **result.summary(),
@@ -157,10 +161,13 @@ def write_training(
 
 def _write_curves(result: TrainingResult, path: Path) -> None:
     buf = io.StringIO()
-    buf.write("run,epoch,payoff,outcome\n")
+    team = result.config.teams != "1v1"
+    # A team game's payoff is the team payoff; its outcome, how many invaders reached.
+    buf.write("run,epoch,payoff,reached\n" if team else "run,epoch,payoff,outcome\n")
     for sim in result.simulations:
         for j, (value, code) in enumerate(zip(sim.test_payoffs, sim.test_outcomes, strict=True)):
-            buf.write(f"{sim.index},{j + 1},{value:.17g},{OUTCOME_NAMES[code]}\n")
+            outcome = int(code) if team else OUTCOME_NAMES[code]
+            buf.write(f"{sim.index},{j + 1},{value:.17g},{outcome}\n")
     atomic.write_text(path, buf.getvalue())
 
 
@@ -180,13 +187,13 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     ax.plot(
         epochs, mean, color="tab:red", lw=1.5, label=f"{cfg.label} invader, mean of {len(curves)}"
     )
-    ax.axhline(
-        result.ne_payoff, color="k", ls="--", lw=1.2, label=f"NE invader ({result.ne_payoff:.3f})"
-    )
+    ne = "NE invader" if cfg.teams == "1v1" else "pairwise-NE team"
+    ax.axhline(result.ne_payoff, color="k", ls="--", lw=1.2, label=f"{ne} ({result.ne_payoff:.3f})")
     ax.axhline(2.0, color="tab:green", ls=":", lw=1.0, label="territory reached (2)")
     ax.set_xlim(1, max(2, epochs[-1]))  # one epoch still spans an axis
+    shape = "" if cfg.teams == "1v1" else f"{cfg.teams} team "
     title = (
-        f"Test payoff vs {cfg.guard} guard ({cfg.preset} preset, {_settings(cfg)}); "
+        f"{shape}Test payoff vs {cfg.guard} guard ({cfg.preset} preset, {_settings(cfg)}); "
         f"final {curves[:, -1].mean():.3f} +- {sample_sd(curves[:, -1]):.3f}"
     )
     finish_axes(ax, "epoch", "payoff [units]", title, legend_size=8)

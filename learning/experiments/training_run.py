@@ -40,6 +40,7 @@ from learning.training import (
 from sim import atomic
 from sim.config import GameConfig
 from sim.record import GameRecord
+from sim.team_game import TeamRecord
 from sim.validate import ConfigError
 
 SIMULATION = "simulation.npz"
@@ -143,7 +144,14 @@ def store_simulation(out: Path, sim: SimulationResult) -> None:
     if sim.critic is not None:
         arrays["critic"] = sim.critic
     for name in _RECORDS:
-        rec: GameRecord = getattr(sim, name)
+        rec = getattr(sim, name)
+        if isinstance(rec, TeamRecord):
+            arrays[f"{name}_trajectory"] = rec.trajectory
+            arrays[f"{name}_team"] = np.array([rec.steps, rec.dt, rec.n_guards])
+            arrays[f"{name}_outcomes"] = np.array(rec.outcomes)
+            arrays[f"{name}_payoffs"] = np.array(rec.payoffs)
+            arrays[f"{name}_invader_steps"] = np.array(rec.invader_steps)
+            continue
         arrays[f"{name}_trajectory"] = rec.trajectory
         arrays[f"{name}_header"] = np.array([rec.payoff, rec.steps, rec.dt])
         arrays[f"{name}_outcome"] = np.array(rec.outcome)
@@ -163,6 +171,18 @@ def load_simulations(out: Path, config: TrainingConfig) -> dict[int, SimulationR
         a = atomic.read_npz(path, "stored simulation", ("q", "test_payoffs"), ConfigError)
         records = {}
         for name in _RECORDS:
+            if f"{name}_team" in a:
+                steps, dt, n_guards = (float(v) for v in a[f"{name}_team"])
+                records[name] = TeamRecord(
+                    outcomes=tuple(str(o) for o in a[f"{name}_outcomes"]),
+                    payoffs=tuple(float(v) for v in a[f"{name}_payoffs"]),
+                    invader_steps=tuple(int(v) for v in a[f"{name}_invader_steps"]),
+                    steps=int(steps),
+                    dt=dt,
+                    n_guards=int(n_guards),
+                    trajectory=a[f"{name}_trajectory"],
+                )
+                continue
             payoff, steps, dt = (float(v) for v in a[f"{name}_header"])
             records[name] = GameRecord(
                 a[f"{name}_trajectory"], str(a[f"{name}_outcome"]), payoff, int(steps), dt

@@ -1,0 +1,56 @@
+"""``--teams NvM`` on train, evaluate and online: refusals, and the team runs' files."""
+
+import json
+
+import pytest
+
+from learning.fuzzy import default_rule_base
+from learning.qtable import QTable, save_qtable
+
+COMMANDS = {
+    "train": ["train", "--guard", "optimal", "--runs", "1", "--epochs", "1"],
+    "evaluate": ["evaluate", "--guard", "optimal", "--games", "1"],
+    "online": ["online", "--guard", "optimal", "--backend", "kinematic", "--games", "1"],
+}
+
+
+@pytest.fixture(scope="module")
+def table(tmp_path_factory):
+    path = tmp_path_factory.mktemp("t") / "q.npz"
+    save_qtable(path, QTable.zeros(rule_base=default_rule_base()))
+    return path
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+@pytest.mark.parametrize("teams", ["0v2", "9v1", "2x2"])
+def test_bad_teams_are_one_line_refusals_naming_teams(run_cli, tmp_path, table, command, teams):
+    args = [*COMMANDS[command], "--teams", teams, "--out", tmp_path / "o"]
+    if command == "evaluate":
+        args += ["--qtable", table]
+    code, _, err = run_cli(args)
+    assert code == 2 and err.count("\n") == 1 and "--teams" in err and teams in err
+    assert not (tmp_path / "o").exists()
+
+
+def test_team_guards_only(run_cli, tmp_path):
+    code, _, err = run_cli([*COMMANDS["train"], "--teams", "2v2", "--guard", "optimal-r"])
+    assert code == 2 and err.count("\n") == 1 and "--guard" in err and "irrational" in err
+
+
+def test_team_train_then_evaluate(run_cli, tmp_path):
+    out = tmp_path / "train"
+    code, _, err = run_cli([*COMMANDS["train"], "--teams", "2v1", "--epochs", "2", "--out", out])
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["teams"] == "2v1" and len(summary["final_reached"]) == 1
+    assert set(summary["evaluation"]) == {"optimal", "irrational"}
+    assert summary["ne_payoff"] > 0.0 and (out / "run-00" / "qtable.npz").is_file()
+    assert (out / "test_payoffs.csv").read_text().startswith("run,epoch,payoff,reached\n")
+    ev = tmp_path / "ev"
+    code, _, err = run_cli(
+        [*COMMANDS["evaluate"], "--teams", "3v2", "--qtable", out / "run-00" / "qtable.npz",
+         "--games", "2", "--out", ev]
+    )  # fmt: skip
+    assert code == 0, err
+    lines = (ev / "games.csv").read_text().splitlines()
+    assert len(lines) == 3 and len(lines[1].split(",")[3].split()) == 3  # three invaders
