@@ -23,6 +23,11 @@ DESCRIPTION = (
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory online`` on ``p``."""
     common.add_guard(p)
+    common.add_teams(
+        p,
+        "one table shared by all invaders, learning online from the team's default starts "
+        "against the optimal or irrational guard team",
+    )
     p.add_argument("--games", type=common.positive_int, default=100, help="games (default: 100)")
     p.add_argument(
         "--preset",
@@ -98,6 +103,7 @@ def session_from_args(args: argparse.Namespace):
         qtable_init=init,
         qtable_init_sha256=digest,
         physics=physics,
+        teams=args.teams,
         **learner,
     )
 
@@ -109,7 +115,28 @@ def _table_learner(path: str) -> str:
 
 
 def _out(args: argparse.Namespace) -> Path:
-    return args.out or Path(f"runs/online-{args.backend}-{args.guard}")
+    suffix = "" if args.teams == "1v1" else f"-{args.teams}"
+    return args.out or Path(f"runs/online-{args.backend}-{args.guard}{suffix}")
+
+
+def _check_team_args(args: argparse.Namespace) -> None:
+    """Refuse what a team session cannot do yet, in one line, before anything runs."""
+    from learning.experiments.online import physics_team_backend_class
+    from sim.team import TEAM_GUARDS
+    from sim.validate import ConfigError
+
+    if args.guard not in TEAM_GUARDS:
+        raise common.UsageError(
+            f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
+            f"got {args.guard!r}"
+        )
+    if args.replicates is not None:
+        raise common.UsageError(f"--replicates: not with --teams {args.teams} (one session)")
+    if args.backend == "physics":
+        try:
+            physics_team_backend_class()
+        except ConfigError as err:
+            raise common.UsageError(f"--{err}") from None
 
 
 def _warm_start(args: argparse.Namespace) -> tuple[str | None, str | None]:
@@ -139,6 +166,8 @@ def _run_online(args: argparse.Namespace) -> int:
     from learning.qtable import load_qtable
 
     common.check_backend_args(args)
+    if args.teams != "1v1":
+        _check_team_args(args)
     if args.qtable_init is not None and not args.qtable_init.is_file():
         raise common.UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
     if args.replicates is None:
@@ -208,6 +237,14 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
 
 
 def _online_line(summary: dict, config) -> str:
+    if config.teams != "1v1":
+        return (
+            f"online {config.teams} team session (one shared table) vs the {config.guard} guard "
+            f"team on the {config.backend} backend, {summary['games_played']} games "
+            f"({_learner_words(config)}): last {summary['last_n']} team payoffs "
+            f"{summary['last_mean']:.3f} +- {summary['last_std']:.3f} (pairwise-NE team "
+            f"{summary['ne_payoff']:.3f}); {summary['reached_mean']:.2f} invaders reached per game"
+        )
     return (
         f"online session vs the {config.guard} guard on the {config.backend} backend, "
         f"{summary['games_played']} games ({_learner_words(config)}): last "

@@ -71,6 +71,8 @@ from learning.facl import ACFactors, ACInvader
 from learning.fql import FQLInvader, StepFactors
 from learning.fuzzy import default_rule_base
 from learning.qtable import QTable, Table
+from learning.team_kernel import TeamACL, TeamFQL, play_team_learning_game
+from learning.team_training import greedy_team_games, team_benchmark, team_test_starts
 from learning.training import ne_benchmark
 from sim import atomic
 from sim.backend import Backend
@@ -79,6 +81,9 @@ from sim.game import play_game
 from sim.limits import MAX_GAMES
 from sim.policies import Guard, Pose
 from sim.record import GameRecord
+from sim.team import parse_teams
+from sim.team_backend import KinematicTeamBackend, TeamBackend
+from sim.team_game import TeamGuards, TeamRecord
 from sim.validate import ConfigError, check_int, difference_lines
 
 CHECKPOINT_KIND = "territory-online-checkpoint"
@@ -88,11 +93,41 @@ CHECKPOINT_VERSION = 1
 _INVADER_STREAM, _WORLD_STREAM, _EVALUATION_STREAM = 0, 1, 2  # SeedSequence children
 
 
-def session_backend(config: SessionConfig, rng: np.random.Generator) -> Backend:
-    """The session's backend, drawing its start jitter (and tracker noise) from ``rng``."""
+def session_backend(config: SessionConfig, rng: np.random.Generator) -> Backend | TeamBackend:
+    """The session's backend, drawing its start jitter (and tracker noise) from ``rng``.
+
+    A team session (``config.teams`` not ``1v1``) gets a team backend
+    (:func:`team_session_backend`).
+    """
+    if config.teams != "1v1":
+        return team_session_backend(config, rng)
     return make_backend(
         config.backend, config.game, rng=rng, params=config.physics, start_jitter=True
     )
+
+
+def team_session_backend(config: SessionConfig, rng: np.random.Generator) -> TeamBackend:
+    """The team backend of a team session: the kinematic model, or the robots when built.
+
+    The kinematic team model is ideal: no start jitter and no tracker, so ``rng`` is not
+    drawn. The robots' team backend draws its start jitter and tracker noise from ``rng``.
+    """
+    if config.backend == "kinematic":
+        return KinematicTeamBackend(config.game)
+    physics_team = physics_team_backend_class()
+    return physics_team(config.game, config.physics, teams=parse_teams(config.teams), rng=rng)
+
+
+def physics_team_backend_class() -> type:
+    """The robots' team backend class, or a :class:`ConfigError` naming ``backend``."""
+    try:
+        from sim.physics.team_backend import PhysicsTeamBackend
+    except ImportError:
+        raise ConfigError(
+            "backend: team sessions run on the kinematic model only in this build (no physics "
+            "team backend); use --backend kinematic"
+        ) from None
+    return PhysicsTeamBackend
 
 
 @dataclass
@@ -191,9 +226,12 @@ def run_session(
             _checkpoint(out, config, state)
         remove_stale_temp_files(out)
         atomic.write_json(out / CONFIG_FILE, config.to_dict())
-        ne = ne_benchmark(
-            config.guard, config.invader_start[:2], config.guard_start[:2], config.game
-        )
+        if config.teams != "1v1":
+            ne = team_benchmark(config.teams, config.guard, config.game).team_payoff
+        else:
+            ne = ne_benchmark(
+                config.guard, config.invader_start[:2], config.guard_start[:2], config.game
+            )
         views = {"ne_payoff": ne, "reference_level": reference_level}
         summary = write_views(out, config, state.tables(), state.log, state.wall_s, **views)
         if progress is not None:
@@ -215,6 +253,10 @@ def _play(
     # Plays the remaining games; returns the summary the views were last written with.
     rb = default_rule_base()
     i0, g0 = Pose(*config.invader_start), Pose(*config.guard_start)
+    team = config.teams != "1v1"
+    if team:
+        team_starts = team_test_starts(config.teams, config.game)
+        team_guards = TeamGuards(config.game, config.guard)
     backend = world(config, state.world_rng)
     run_start, earlier_runs = time.perf_counter(), state.wall_s
     summary: dict[str, Any] = {}
@@ -226,13 +268,23 @@ def _play(
                 # The fall-back: the table as given.
                 state.q[:] = state.q_init if state.q_init is not None else load_init_table(config).q
             # The invader updates state.q (and the critic) in place as it plays.
-            if state.critic is None:
+            if team:
+                learners: TeamFQL | TeamACL
+                if state.critic is None:
+                    learners = TeamFQL(state.q, rb, factors, config.game, state.invader_rng)
+                else:
+                    learners = TeamACL(
+                        state.q, state.critic, rb, factors, config.game, state.invader_rng
+                    )
+                record = play_team_learning_game(backend, learners, team_guards, *team_starts)
+            elif state.critic is None:
                 invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
             else:
                 invader = ACInvader(
                     state.q, state.critic, rb, factors, config.game, state.invader_rng
                 )
-            record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
+            if not team:
+                record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
             now = time.perf_counter()
             row = _log_row(k, config.epoch(k), factors, config.learner, phase, record, now - start)
             state.log.append(row)
@@ -253,15 +305,23 @@ def _log_row(
     f: StepFactors | ACFactors,
     learner: str,
     phase: str,
-    rec: GameRecord,
+    rec: GameRecord | TeamRecord,
     wall: float,
 ) -> dict[str, Any]:
     start = rec.trajectory[0]
     factors = {name: getattr(f, name) for name in FACTOR_COLUMNS[learner]}
+    if isinstance(rec, TeamRecord):
+        # The team payoff, every invader's outcome and how many reached; the start columns
+        # hold I_0's and G_0's poses.
+        n = rec.n_invaders
+        start = np.concatenate([start[0:3], start[3 * n : 3 * n + 3]])
+        result = {"payoff": float(rec.team_payoff), "outcome": " ".join(rec.outcomes),
+                  "reached": rec.reached}  # fmt: skip
+    else:
+        result = {"payoff": float(rec.payoff), "outcome": rec.outcome}
     return {
         "game": k + 1,
-        "payoff": float(rec.payoff),
-        "outcome": rec.outcome,
+        **result,
         "phase": phase,
         # steps * dt, rounded off its float noise (15.290000000000001 -> 15.29) [s].
         "duration_s": round(rec.duration_s, 9),
@@ -330,9 +390,7 @@ def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
             "world": state.world_rng.bit_generator.state,
         },
         "log": state.log,
-        "last_game": None
-        if last is None
-        else {"outcome": last.outcome, "payoff": last.payoff, "steps": last.steps, "dt": last.dt},
+        "last_game": _last_game_fields(last),
         "wall_s": state.wall_s,
     }
     trajectory = np.zeros((0, 8)) if last is None else last.trajectory
@@ -342,6 +400,37 @@ def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
     if state.q_init is not None:  # a warm start resumes without its file (moved, deleted)
         arrays["q_init"] = state.q_init
     save_checkpoint(out / CHECKPOINT, payload, arrays)
+
+
+def _last_game_fields(last: GameRecord | TeamRecord | None) -> dict[str, Any] | None:
+    if last is None:
+        return None
+    if isinstance(last, TeamRecord):
+        return {
+            "outcomes": list(last.outcomes),
+            "payoffs": list(last.payoffs),
+            "invader_steps": list(last.invader_steps),
+            "steps": last.steps,
+            "dt": last.dt,
+            "n_guards": last.n_guards,
+        }
+    return {"outcome": last.outcome, "payoff": last.payoff, "steps": last.steps, "dt": last.dt}
+
+
+def _last_game_record(last: dict[str, Any] | None, trajectory: np.ndarray):
+    if last is None:
+        return None
+    if "outcomes" in last:
+        return TeamRecord(
+            outcomes=tuple(last["outcomes"]),
+            payoffs=tuple(float(v) for v in last["payoffs"]),
+            invader_steps=tuple(int(v) for v in last["invader_steps"]),
+            steps=int(last["steps"]),
+            dt=float(last["dt"]),
+            n_guards=int(last["n_guards"]),
+            trajectory=trajectory,
+        )
+    return GameRecord(trajectory, last["outcome"], last["payoff"], last["steps"], last["dt"])
 
 
 def _require_checkpoint(out: Path) -> None:
@@ -412,16 +501,7 @@ def _resume(config: SessionConfig, out: Path) -> _State:
         log = [{"phase": "learn", **row} for row in payload["log"]]
         if payload["games_done"] != len(log) or len(log) > config.games:
             raise ValueError(f"games_done {payload['games_done']} vs {len(log)} log rows")
-        last = payload["last_game"]
-        record = None
-        if last is not None:
-            record = GameRecord(
-                arrays["last_trajectory"],
-                last["outcome"],
-                last["payoff"],
-                last["steps"],
-                last["dt"],
-            )
+        record = _last_game_record(payload["last_game"], arrays["last_trajectory"])
         wall = float(payload["wall_s"])
     except (KeyError, TypeError, ValueError) as err:
         raise ConfigError(
@@ -495,6 +575,11 @@ def evaluate_qtable(table: Table, config: SessionConfig, games: int = 10) -> np.
             f"table: trained with defuzz={table.defuzz!r}, the session uses {config.fql.defuzz!r}"
         )
     root = np.random.SeedSequence(config.seed).spawn(3)[_EVALUATION_STREAM]
+    if config.teams != "1v1":
+        if config.backend != "kinematic":
+            raise ConfigError("reference table: a team session's level is measured on kinematic")
+        records = greedy_team_games(table, config.teams, config.guard, games, root, config.game)
+        return np.array([r.team_payoff for r in records])
     return evaluate_on_setup(table, config, games, root).payoffs
 
 

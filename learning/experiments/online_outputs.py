@@ -28,9 +28,10 @@ import numpy as np
 
 from learning.qtable import ACTable, QTable, Table, save_qtable
 from sim import atomic
-from sim.plotting import finish_axes, new_figure, plot_game, save_figure
+from sim.plotting import finish_axes, new_figure, plot_game, plot_team_game, save_figure
 from sim.record import GameRecord
 from sim.stats import sample_sd
+from sim.team_game import TeamRecord
 
 if TYPE_CHECKING:
     from learning.experiments.session_config import SessionConfig
@@ -78,11 +79,20 @@ FACTOR_COLUMNS = {
 ``ACFactors``)."""
 
 
-def game_columns(learner: str) -> tuple[str, ...]:
-    """The columns of ``games.csv`` for ``learner``: :data:`GAME_COLUMNS` with its factors."""
+def game_columns(learner: str, team: bool = False) -> tuple[str, ...]:
+    """The columns of ``games.csv`` for ``learner``: :data:`GAME_COLUMNS` with its factors.
+
+    A team session (``team``) has ``reached`` (how many invaders reached) after ``outcome``
+    (every invader's, space-separated); its payoff is the team payoff and its start columns
+    are ``I_0``'s and ``G_0``'s.
+    """
     fql = FACTOR_COLUMNS["fql"]
     at = GAME_COLUMNS.index(fql[0])
-    return (*GAME_COLUMNS[:at], *FACTOR_COLUMNS[learner], *GAME_COLUMNS[at + len(fql) :])
+    columns = (*GAME_COLUMNS[:at], *FACTOR_COLUMNS[learner], *GAME_COLUMNS[at + len(fql) :])
+    if team:
+        k = columns.index("outcome") + 1
+        columns = (*columns[:k], "reached", *columns[k:])
+    return columns
 
 
 LAST_N = 20
@@ -111,7 +121,7 @@ def write_views(
 
     ``tables`` is what the invader learns: ``(q,)``, or ``(actor, critic)`` for the actor-critic.
     """
-    atomic.write_text(out / GAMES_CSV, games_csv_text(log, config.learner))
+    atomic.write_text(out / GAMES_CSV, games_csv_text(log, config.learner, config.teams != "1v1"))
     meta = {
         "trained_by": "territory online",
         "session": config.to_dict(),
@@ -138,9 +148,9 @@ def write_views(
     return summary
 
 
-def games_csv_text(log: list[dict[str, Any]], learner: str = "fql") -> str:
+def games_csv_text(log: list[dict[str, Any]], learner: str = "fql", team: bool = False) -> str:
     """The log as CSV: :func:`game_columns`, floats in shortest round-trip form (exact)."""
-    return rows_csv_text(log, game_columns(learner))
+    return rows_csv_text(log, game_columns(learner, team))
 
 
 def rows_csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
@@ -174,10 +184,18 @@ def session_summary(
     ``last_mean`` (how fast a warm start settles compared with a zero start).
     """
     payoffs = np.array([row["payoff"] for row in log], dtype=np.float64)
-    reached = [row["outcome"] == "reached" for row in log]
+    team = config.teams != "1v1"
+    n = int(config.teams.split("v")[0])
+    # A team game counts as reached when every invader reached.
+    reached = [row["reached"] == n if team else row["outcome"] == "reached" for row in log]
     tail = payoffs[-LAST_N:]
     last_mean = float(tail.mean()) if tail.size else math.nan
+    extra = {}
+    if team:
+        counts = [row["reached"] for row in log]
+        extra = {"teams": config.teams, "reached_mean": float(np.mean(counts)) if counts else 0.0}
     return {
+        **extra,
         "guard": config.guard,
         "backend": config.backend,
         "learner": config.learner,
@@ -253,7 +271,7 @@ def write_figures(
     out: Path,
     config: SessionConfig,
     log: list[dict[str, Any]],
-    last_game: GameRecord | None,
+    last_game: GameRecord | TeamRecord | None,
     ne_payoff: float,
     reference_level: float | None,
 ) -> None:
@@ -261,7 +279,8 @@ def write_figures(
     if not log or last_game is None:
         return
     plot_payoff_per_game(out / PAYOFF_FIGURE, config, log, ne_payoff, reference_level)
-    plot_game(
+    plot = plot_team_game if isinstance(last_game, TeamRecord) else plot_game
+    plot(
         last_game,
         config.game,
         out / LAST_GAME_FIGURE,
@@ -320,4 +339,9 @@ def plot_payoff_per_game(
 def session_words(config: SessionConfig) -> str:
     """``vs GUARD guard (BACKEND, START, SCHEDULE schedule)``, for figure titles."""
     start = "zero table" if config.qtable_init is None else "from a table"
+    if config.teams != "1v1":
+        return (
+            f"{config.teams}, one shared table, vs {config.guard} guard team "
+            f"({config.backend}, {start}, {config.schedule} schedule)"
+        )
     return f"vs {config.guard} guard ({config.backend}, {start}, {config.schedule} schedule)"

@@ -29,6 +29,7 @@ from sim.limits import MAX_GAMES, MAX_SEED
 from sim.physics import PhysicsParams
 from sim.policies import GUARDS
 from sim.rules import check_starts
+from sim.team import TEAM_GUARDS, parse_teams
 from sim.validate import ConfigError, check_choice, check_int, check_keys
 
 ONLINE_SCHEDULES = ("paper", "finetune")
@@ -93,9 +94,18 @@ class SessionConfig:
     """Physics parameters; their start jitter also applies on the kinematic backend."""
     game: GameConfig = field(default_factory=GameConfig)
     """The rules of the game."""
+    teams: str = "1v1"
+    """``NvM``: ``N`` invaders sharing the one learning table against the ``M`` guards of a
+    guard team (docs/rules.md §6), every game from the team's default starts (the two start
+    fields are then unused)."""
 
     def __post_init__(self) -> None:
         check_choice("guard", self.guard, GUARDS)
+        parse_teams(self.teams)
+        if self.teams != "1v1" and self.guard not in TEAM_GUARDS:
+            raise ConfigError(
+                f"guard: a team game takes one of {', '.join(TEAM_GUARDS)}, got {self.guard!r}"
+            )
         check_choice("backend", self.backend, BACKENDS)
         check_int("games", self.games, 1, MAX_GAMES)
         check_int("seed", self.seed, 0, MAX_SEED)
@@ -157,8 +167,14 @@ class SessionConfig:
         return (self.factors(k) if phase == "learn" else self.fql.greedy()), phase
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready form (``session.json``, the checkpoint, the Q-table's metadata)."""
-        return _json_normal(asdict(self))
+        """JSON-ready form (``session.json``, the checkpoint, the Q-table's metadata).
+
+        ``teams`` appears only when it is not ``1v1``: a 1v1 session's files stay as they were.
+        """
+        data = asdict(self)
+        if self.teams == "1v1":
+            del data["teams"]
+        return _json_normal(data)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> SessionConfig:

@@ -1,0 +1,74 @@
+"""Team online sessions: exact resume, and a 3v2 session's files."""
+
+import json
+
+import numpy as np
+import pytest
+
+from learning.experiments.online import run_session
+from learning.experiments.session_config import SessionConfig
+from learning.fuzzy import default_rule_base
+from learning.team_kernel import CompiledTeamLearning
+from learning.team_training import team_test_starts
+from sim.policies import GUARD_OPTIMAL
+from sim.validate import ConfigError
+
+
+class Interrupt(Exception):
+    pass
+
+
+def interrupt_after(n):
+    def progress(done, total, running):
+        if done == n:
+            raise Interrupt
+
+    return progress
+
+
+def without_wall(path):
+    lines = path.read_text().splitlines()
+    head = lines[0].split(",")
+    keep = [k for k, name in enumerate(head) if not name.startswith("wall")]
+    return [[row.split(",")[k] for k in keep] for row in lines]
+
+
+@pytest.mark.parametrize("learner", ["fql", "facl"])
+def test_a_team_session_resumes_exactly(tmp_path, learner):
+    extra = {} if learner == "fql" else {"learner": "facl"}
+    cfg = SessionConfig(guard="optimal", backend="kinematic", games=3, seed=4, teams="3v2", **extra)
+    whole = run_session(cfg, tmp_path / "whole")
+    out = tmp_path / "cut"
+    with pytest.raises(Interrupt):
+        run_session(cfg, out, progress=interrupt_after(2))
+    resumed = run_session(cfg, out, resume=True)
+    assert resumed.q.tobytes() == whole.q.tobytes() and np.any(whole.q != 0.0)
+    if learner == "facl":
+        assert resumed.critic.tobytes() == whole.critic.tobytes()
+    assert without_wall(out / "games.csv") == without_wall(whole.out / "games.csv")
+    head = (out / "games.csv").read_text().splitlines()[:2]
+    assert head[0].split(",")[2:4] == ["outcome", "reached"]
+    assert len(head[1].split(",")[2].split()) == 3  # every invader's outcome
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["teams"] == "3v2" and summary["games_played"] == 3
+
+
+def test_a_team_session_game_is_the_compiled_team_game(tmp_path):
+    # The session plays step by step through the team backend; its first game is the
+    # compiled loop's from the same tables, factors and generator.
+    cfg = SessionConfig(guard="optimal", backend="kinematic", games=1, seed=5, teams="2v1")
+    result = run_session(cfg, tmp_path / "s")
+    rb = default_rule_base()
+    q = np.zeros((rb.n_rules, rb.n_actions))
+    rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(5).spawn(3)[0]))
+    rec = CompiledTeamLearning(rb).play(
+        GUARD_OPTIMAL, *team_test_starts("2v1"), (q,), cfg.factors(0), rng
+    )
+    assert result.log[0]["payoff"] == rec.team_payoff and result.log[0]["steps"] == rec.steps
+    assert q.tobytes() == result.q.tobytes()
+
+
+def test_team_sessions_take_team_guards_only():
+    with pytest.raises(ConfigError, match="guard"):
+        SessionConfig(guard="optimal-r", backend="kinematic", teams="2v2")
+    assert "teams" not in SessionConfig().to_dict()
