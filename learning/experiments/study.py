@@ -27,7 +27,10 @@ multiplier, the guard, a traction drop in the middle of a session. The file says
     measure = { frozen = { games = 100 }, online = { games = 100 } }
 
 Keys of a cell (``[base]``, a sweep's ``set`` and ``axes``; :data:`CONFIG_KEYS`):
-``backend`` (physics, kinematic), ``guard`` (optimal, irrational), ``robot_contact``
+``backend`` (physics, kinematic), ``guard`` (optimal, irrational), ``teams`` (``"NvM"``,
+default ``"1v1"``: ``N`` invaders sharing the one table against the ``M`` guards of the
+``optimal`` or ``irrational`` guard team, on the kinematic model; a game's payoff is the team
+payoff, its outcome every invader's, space-separated), ``robot_contact``
 (``pass``: the chassis pass through each other and capture is the centre-distance rule, the
 default; ``capture``: a chassis touch also counts as capture), ``floor_friction`` [-],
 a wet patch ``patch_friction`` [-] with its extent ``patch_x_min``, ``patch_y_min``,
@@ -92,6 +95,7 @@ from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
 from sim.physics.tracker import FILTERS, MAX_FILTER_ACCELERATION, MAX_LATENCY
 from sim.policies import GUARDS
+from sim.team import TEAM_GUARDS, parse_teams
 from sim.validate import (
     ConfigError,
     check_choice,
@@ -149,6 +153,14 @@ def _latency(value: Any) -> str | None:
     return None
 
 
+def _teams(value: Any) -> str | None:
+    try:
+        parse_teams(value)
+    except ConfigError as err:
+        return str(err).removeprefix("teams: ")
+    return None
+
+
 @dataclass(frozen=True)
 class Key:
     """One configuration key of a cell: its default, its allowed values, its unit."""
@@ -167,6 +179,12 @@ _A = _GAME.arena
 CONFIG_KEYS: dict[str, Key] = {
     "backend": Key("physics", _choice(BACKENDS), "physics robots or ideal unicycles", False),
     "guard": Key("optimal", _choice(tuple(GUARDS)), "guard strategy (paper 3.1, 3.2)", False),
+    "teams": Key(
+        "1v1",
+        _teams,
+        "NvM: N invaders sharing one table against M guards (docs/rules.md §6)",
+        False,
+    ),
     "robot_contact": Key(
         _PHYSICS.robot_contact,
         _choice(ROBOT_CONTACT),
@@ -591,6 +609,8 @@ def _cell_params(given: dict[str, Any], where: str) -> dict[str, Any]:
         game_config(params)
     except ConfigError as err:
         raise ConfigError(f"{where}: {err}") from None
+    if params["teams"] != "1v1":
+        _check_team_cell(params, where)
     if params["backend"] == "kinematic":
         physical = [k for k in given if CONFIG_KEYS[k].physics_only]
         if physical:
@@ -616,6 +636,21 @@ def _cell_params(given: dict[str, Any], where: str) -> dict[str, Any]:
     except ConfigError as err:
         raise ConfigError(f"{where}: {err}") from None
     return params
+
+
+def _check_team_cell(params: dict[str, Any], where: str) -> None:
+    """A team cell: a guard team, and the kinematic model unless the robots' team is built."""
+    teams = params["teams"]
+    if params["guard"] not in TEAM_GUARDS:
+        raise ConfigError(
+            f"{where}: teams = {teams!r} takes guard = one of {', '.join(TEAM_GUARDS)}, "
+            f"got {params['guard']!r}"
+        )
+    if params["backend"] != "kinematic":
+        raise ConfigError(
+            f'{where}: teams = {teams!r} runs on backend = "kinematic" in studies '
+            "(the robots' team games are not measured by studies yet)"
+        )
 
 
 def _check_drop(params: dict[str, Any], options: dict[str, Any], kind: str, where: str) -> None:

@@ -40,9 +40,11 @@ from learning.experiments.online import run_session
 from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 from learning.experiments.study import Cell, game_config, physics_params
 from learning.qtable import Table, save_qtable
+from learning.team_training import greedy_team_games
 from sim.backend import Backend, Observation
 from sim.policies import Pose
 from sim.record import GameRecord
+from sim.team_game import TeamRecord
 from sim.validate import ConfigError
 
 ROW_FIELDS = (
@@ -194,6 +196,7 @@ def _session_config(task: CellTask, games: int, seed: int, friction: float | Non
         seed=seed,
         physics=physics_params(p, floor_friction=friction),
         game=game_config(p),
+        teams=p.get("teams", "1v1"),
         **kw,
     )
 
@@ -214,6 +217,8 @@ def _frozen(task: CellTask) -> list[dict[str, Any]]:
     if table is None:
         raise ConfigError("a frozen evaluation needs a Q-table")
     rows = []
+    if task.cell.params.get("teams", "1v1") != "1v1":
+        return _frozen_team(task, table)
     for first, games, friction, seed in _segments(task.cell):
         config = _session_config(task, games, seed, friction)
 
@@ -236,6 +241,35 @@ def _frozen(task: CellTask) -> list[dict[str, Any]]:
                 )
             )
     return rows
+
+
+def _frozen_team(task: CellTask, table) -> list[dict[str, Any]]:
+    """A team cell's frozen games: the table shared by the invader team (kinematic model)."""
+    cell = task.cell
+    config = _session_config(task, cell.options["games"], cell.seed, None)
+    records = greedy_team_games(
+        table, config.teams, config.guard, config.games, cell.seed, config.game, record=True
+    )
+    rows = []
+    for k, record in enumerate(records):
+        check_team_record(record, config.game.arena, k + 1)
+        outcome = " ".join(record.outcomes)
+        rows.append(
+            _row(k + 1, cell.seed, None, task, record.team_payoff, outcome, record.duration_s,
+                 record.steps)
+        )  # fmt: skip
+    return rows
+
+
+def check_team_record(record: TeamRecord, arena: float, game: int) -> None:
+    """A team record's poses finite and inside the arena, its payoff finite."""
+    n = record.n_invaders + record.n_guards
+    poses = record.trajectory[:, : 3 * n]
+    xy = np.concatenate([poses[:, 0::3], poses[:, 1::3]], axis=1)
+    if not np.all(np.isfinite(poses)) or not math.isfinite(record.team_payoff):
+        raise GameCheckError(f"game {game}: non-finite pose or payoff in its record")
+    if np.any(xy < 0.0) or np.any(xy > arena):
+        raise GameCheckError(f"game {game}: a player left the arena [0, {arena:g}]^2")
 
 
 def _row(game, seed, friction, task, payoff, outcome, duration, steps) -> dict[str, Any]:
@@ -278,13 +312,15 @@ def _online(task: CellTask) -> list[dict[str, Any]]:
                 **ONLINE_PRESETS[cell.options["learner"]],
             )
             out = Path(tmp) / f"session-{part}"
-            result = run_session(
-                config,
-                out,
-                world=lambda cfg, rng, first=first: CheckedBackend(
-                    online.session_backend(cfg, rng), task.max_tilt_deg, first
-                ),
-            )
+            world = None
+            if config.teams == "1v1":
+                # (A team cell's games are checked after the fact by the team rules' own loop.)
+                def world(cfg, rng, first=first):
+                    return CheckedBackend(
+                        online.session_backend(cfg, rng), task.max_tilt_deg, first
+                    )
+
+            result = run_session(config, out, world=world)
             for row in result.log:
                 rows.append(
                     _row(
