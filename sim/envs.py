@@ -1,5 +1,8 @@
 """The game as a Gymnasium environment for the invader, on either backend.
 
+Single-invader: one invader against one guard. The team game (docs/rules.md §6) has a
+multi-agent interface only, the PettingZoo env of :mod:`sim.pz_env` with ``teams="NvM"``.
+
 ``GuardingTerritory-v0`` (registered on import) is one game per episode: the invader is the
 agent, the guard (``optimal`` or ``irrational``, docs/rules.md §2) is part of the environment. One
 :meth:`~GuardingTerritoryEnv.step` is one control period (``config.dt``, 10 ms): the action is

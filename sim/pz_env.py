@@ -16,6 +16,14 @@ for the guard:
 Both agents terminate together on capture or reaching and are truncated together at the time
 limit; ``infos`` carry ``outcome`` and ``payoff`` for each. :meth:`state` gives the true poses
 (for centralised critics).
+
+``teams="NvM"`` (not ``1v1``) plays the team game of docs/rules.md §6 on the kinematic model
+(:class:`sim.team_match.TeamMatch`: its observations and rewards): agents ``invader_0 ..
+invader_{N-1}`` and ``guard_0 .. guard_{M-1}``. An invader that is captured or reaches is
+terminated and leaves :attr:`agents` that step (PettingZoo's convention); the guards
+terminate when no invader plays; at the time limit everyone still playing is truncated.
+``infos`` carry each invader's ``outcome`` and ``payoff`` and, for the guards, the team
+payoff and the reached count. ``teams="1v1"`` is the two-agent env above, unchanged.
 """
 
 from __future__ import annotations
@@ -42,10 +50,13 @@ from sim.envs import (
 )
 from sim.physics.params import PhysicsParams
 from sim.starts import TrainingRegion
-from sim.validate import check_choice, optional_module
+from sim.team import parse_teams
+from sim.team_match import TeamMatch
+from sim.validate import ConfigError, check_choice, optional_module
 
 ParallelEnv = optional_module("pettingzoo", "sim.pz_env", "gym").ParallelEnv
 seeding = optional_module("gymnasium.utils.seeding", "sim.pz_env", "gym")
+spaces = optional_module("gymnasium.spaces", "sim.pz_env", "gym")
 
 PZ_NAME = "guarding_territory_v0"
 """PettingZoo name of :class:`GuardingTerritoryParallelEnv`."""
@@ -84,7 +95,15 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         robot_contact: str | None = None,
         render_mode: str | None = None,
         render_size: int = 360,
+        teams: str = "1v1",
     ) -> None:
+        parse_teams(teams)
+        self._team: TeamMatch | None = None
+        if teams != "1v1":
+            self._init_team(teams, backend, observation, action, start, region,
+                            (reward_k, reward_j), with_time_limit(config, time_limit),
+                            render_mode)  # fmt: skip
+            return
         self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
         self.action_kind = check_choice("action", action, ACTION_KINDS)
         self.render_mode = render_mode
@@ -109,6 +128,35 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         self._viewer = viewer(self.match, render_mode, render_size)
         self._rng: np.random.Generator | None = None
 
+    def _init_team(self, teams, backend, observation, action, start, region, weights, config,
+                   render_mode) -> None:  # fmt: skip
+        if backend != "kinematic":
+            raise ConfigError(f"backend: teams={teams!r} runs on the kinematic model only")
+        if render_mode is not None:
+            raise ConfigError(f"render_mode: teams={teams!r} does not render yet")
+        self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
+        self.action_kind = check_choice("action", action, ACTION_KINDS)
+        self.render_mode = None
+        self._team = TeamMatch(teams, config, start, region, weights)
+        self.config = config
+        n, m = self._team.n, self._team.m
+        self.possible_agents = [f"invader_{i}" for i in range(n)] + [f"guard_{g}" for g in range(m)]
+        self.agents = []
+        a, pi = config.arena, np.pi
+        state = spaces.Box(
+            np.tile([0.0, 0.0, -pi], n + m), np.tile([a, a, pi], n + m), dtype=np.float64
+        )
+        obs = state if self.observation_kind == "state" else observation_space("fuzzy", config)
+        self.observation_spaces = {
+            agent: (state if self.observation_kind == "state" else obs)
+            for agent in self.possible_agents
+        }
+        self.action_spaces = {agent: action_space(action) for agent in self.possible_agents}
+        self.state_space = state
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / config.dt)}
+        self._viewer = None
+        self._rng = None
+
     # The same space object on every call: PettingZoo seeds the spaces through these.
     def observation_space(self, agent: str):
         return self.observation_spaces[agent]
@@ -122,6 +170,10 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         """Start a game; ``seed`` makes a new generator, as Gymnasium's ``reset`` does."""
         if seed is not None or self._rng is None:
             self._rng, _ = seeding.np_random(seed)
+        if self._team is not None:
+            self._team.reset(self._rng, options)
+            self.agents = list(self.possible_agents)
+            return self._team_observations(), self._team_infos()
         obs = self.match.reset(self._rng, options)
         self.agents = list(ROLES)
         if self.render_mode == "human":
@@ -135,6 +187,8 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         missing = [a for a in self.agents if a not in actions]
         if missing:
             raise KeyError(f"actions: no action for {', '.join(missing)}")
+        if self._team is not None:
+            return self._team_step(actions)
         obs, r = self.match.step(
             heading_of(self.action_kind, actions["invader"]),
             heading_of(self.action_kind, actions["guard"]),
@@ -153,15 +207,68 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
             self.render()
         return result
 
+    def _team_step(self, actions: dict[str, Any]) -> tuple[dict, dict, dict, dict, dict]:
+        team = self._team
+        n, m = team.n, team.m
+        head_i = np.zeros(n)
+        for i in range(n):
+            agent = f"invader_{i}"
+            if agent in self.agents:
+                head_i[i] = heading_of(self.action_kind, actions[agent])
+        head_g = np.array([heading_of(self.action_kind, actions[f"guard_{g}"]) for g in range(m)])
+        live = list(self.agents)
+        r = team.step(head_i, head_g)
+        played = [i for i in range(n) if f"invader_{i}" in live]
+        guard_reward = -float(np.mean(r[played])) if played else 0.0
+        obs = self._team_observations(live)
+        rewards, terms, truncs = {}, {}, {}
+        for agent in live:
+            role, k = agent.rsplit("_", 1)
+            if role == "invader":
+                rewards[agent] = float(r[int(k)])
+                terms[agent] = team.terminated(int(k))
+                truncs[agent] = team.truncated(int(k))
+            else:
+                rewards[agent] = guard_reward
+                terms[agent] = team.over and not np.any([team.truncated(i) for i in range(n)])
+                truncs[agent] = team.over and not terms[agent]
+        infos = self._team_infos(live)
+        self.agents = [a for a in live if not (terms[a] or truncs[a])]
+        return obs, rewards, terms, truncs, infos
+
+    def _team_observations(self, agents: list[str] | None = None) -> dict[str, np.ndarray]:
+        out = {}
+        for agent in agents if agents is not None else self.agents:
+            role, k = agent.rsplit("_", 1)
+            out[agent] = self._team.observe(self.observation_kind, role, int(k))
+        return out
+
+    def _team_infos(self, agents: list[str] | None = None) -> dict[str, dict[str, Any]]:
+        team = self._team
+        out = {}
+        for agent in agents if agents is not None else self.agents:
+            role, k = agent.rsplit("_", 1)
+            out[agent] = team.invader_info(int(k)) if role == "invader" else team.team_info()
+        return out
+
     def state(self) -> np.ndarray:
-        """True poses ``[ix, iy, iphi, gx, gy, gphi]`` [units, rad] (in :attr:`state_space`)."""
+        """True poses ``[ix, iy, iphi, gx, gy, gphi]`` [units, rad] (in :attr:`state_space`).
+
+        A team game: every pose, invaders then guards.
+        """
+        if self._team is not None:
+            return self._team.state()
         return observe("state", self.match._truth(), self.config)
 
     def render(self) -> np.ndarray | None:
         """A ``(render_size, render_size, 3)`` uint8 top-down image, or None (``human``)."""
+        if self._viewer is None:
+            return None
         return self._viewer.render()
 
     def close(self) -> None:
+        if self._team is not None:
+            return
         self._viewer.close()
         self.match.close()
 
