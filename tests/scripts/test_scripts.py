@@ -148,3 +148,12 @@ def test_bench_team():
     cell = f["random_starts"][2, 2]
     assert cell["optimal"]["n"] == cell["irrational"]["n"] == 3 and cell["invaders"] == 6
     assert 0 <= cell["reached_optimal"] <= 6
+
+
+def test_team_learning():
+    f = load("team_learning").run(seeds=(100, 101), epochs=1, workers=1)
+    assert set(f) == {"2v2", "3v2"}
+    for shape in f.values():
+        assert shape["ne_payoff"] > 0.0 and len(shape["rows"]) == 2
+        for row in shape["rows"].values():
+            assert row["payoff"]["n"] == 2 and row["payoff"]["half_width"] is not None
