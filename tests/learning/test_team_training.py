@@ -46,3 +46,19 @@ def test_a_team_config_keeps_1v1_files_and_round_trips():
     assert "teams" not in config.to_dict()
     team = replace(config, teams="3v2")
     assert TrainingConfig.from_dict(team.to_dict()) == team
+
+
+def test_a_stored_team_simulation_loads_back_exactly(tmp_path):
+    from learning.experiments.training_run import load_simulations, store_simulation
+
+    config = preset("paper", teams="2v1", runs=1, epochs=2, seed=3)
+    sim = run_simulation(config, 0, simulation_seeds(config)[0])
+    store_simulation(tmp_path, sim)
+    back = load_simulations(tmp_path, config)[0]
+    assert np.array_equal(back.q, sim.q) and np.array_equal(back.test_outcomes, sim.test_outcomes)
+    for name in ("first_test", "final_test"):
+        a, b = getattr(sim, name), getattr(back, name)
+        assert (a.outcomes, a.payoffs, a.invader_steps, a.steps) == (
+            b.outcomes, b.payoffs, b.invader_steps, b.steps,
+        )  # fmt: skip
+        assert np.array_equal(a.trajectory, b.trajectory, equal_nan=True)

@@ -32,6 +32,15 @@ def test_bad_teams_are_one_line_refusals_naming_teams(run_cli, tmp_path, table, 
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.parametrize("command", ["train", "evaluate"])
+def test_team_runs_on_the_robots_are_refused(run_cli, tmp_path, table, command):
+    args = [*COMMANDS[command], "--teams", "2v2", "--backend", "physics", "--out", tmp_path / "o"]
+    if command == "evaluate":
+        args += ["--qtable", table]
+    code, _, err = run_cli(args)
+    assert code == 2 and err.count("\n") == 1 and "--backend" in err and "kinematic" in err
+
+
 def test_team_guards_only(run_cli, tmp_path):
     code, _, err = run_cli([*COMMANDS["train"], "--teams", "2v2", "--guard", "optimal-r"])
     assert code == 2 and err.count("\n") == 1 and "--guard" in err and "irrational" in err
