@@ -10,6 +10,7 @@ from learning.experiments.session_config import SessionConfig
 from learning.fuzzy import default_rule_base
 from learning.team_kernel import CompiledTeamLearning
 from learning.team_training import team_test_starts
+from sim.config import GameConfig
 from sim.policies import GUARD_OPTIMAL
 from sim.validate import ConfigError
 
@@ -36,7 +37,11 @@ def without_wall(path):
 @pytest.mark.parametrize("learner", ["fql", "facl"])
 def test_a_team_session_resumes_exactly(tmp_path, learner):
     extra = {} if learner == "fql" else {"learner": "facl"}
-    cfg = SessionConfig(guard="optimal", backend="kinematic", games=3, seed=4, teams="3v2", **extra)
+    # Games of at most 6 s (600 steps): resume is what is checked, not the level.
+    short = GameConfig(time_limit=6.0)
+    cfg = SessionConfig(
+        guard="optimal", backend="kinematic", games=3, seed=4, teams="3v2", game=short, **extra
+    )
     whole = run_session(cfg, tmp_path / "whole")
     out = tmp_path / "cut"
     with pytest.raises(Interrupt):
