@@ -31,7 +31,6 @@ import math
 from typing import NamedTuple
 
 import numpy as np
-from numba.extending import register_jitable
 
 from learning.facl import (
     _HEADING,
@@ -56,6 +55,7 @@ from learning.fuzzy import MAX_FIRING, RuleBase
 from sim import jit
 from sim.config import GameConfig, KernelParams
 from sim.inputs import position_reward
+from sim.jit import register_jitable
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
 from sim.team import (
     MAX_PLAYERS,
