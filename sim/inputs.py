@@ -70,3 +70,54 @@ def position_reward(
         k,
         j,
     )
+
+
+@register_jitable
+def guard_inputs(
+    ix: float, iy: float, gx: float, gy: float, tx: float, ty: float, d_limit: float
+) -> tuple[float, float, float]:
+    """A learning guard's ``(theta_G [rad], e1 [units], e2 [units])`` (docs/rules.md §7).
+
+    ``theta_G = atan2(y_T - y_G, x_T - x_G)`` in ``[0, 2 pi)``; ``e1 = x_I - x_G`` and
+    ``e2 = y_I - y_G`` clipped to ``[-d_limit, d_limit]``: the invader's inputs with the two
+    players' roles exchanged, so the same partitions and rules serve both sides.
+    """
+    return state_inputs(gx, gy, ix, iy, tx, ty, d_limit)
+
+
+@register_jitable
+def guard_reward(
+    d_it0: float, d_it1: float, d_ig0: float, d_ig1: float, k: float, j: float
+) -> float:
+    """``r_G = K (d_IT(t+1) - d_IT(t)) + J (d_IG(t) - d_IG(t+1))``; distances [units].
+
+    The guard is paid for the invader moving away from the territory and for closing in on
+    the invader (docs/rules.md §7).
+    """
+    return k * (d_it1 - d_it0) + j * (d_ig0 - d_ig1)
+
+
+@register_jitable
+def guard_position_reward(
+    ix0: float,
+    iy0: float,
+    gx0: float,
+    gy0: float,
+    ix1: float,
+    iy1: float,
+    gx1: float,
+    gy1: float,
+    tx: float,
+    ty: float,
+    k: float,
+    j: float,
+) -> float:
+    """:func:`guard_reward` of a step, from positions [units] (as :func:`position_reward`)."""
+    return guard_reward(
+        distance(ix0, iy0, tx, ty),
+        distance(ix1, iy1, tx, ty),
+        distance(ix0, iy0, gx0, gy0),
+        distance(ix1, iy1, gx1, gy1),
+        k,
+        j,
+    )

@@ -1,0 +1,279 @@
+"""The learning guard: FQL and the actor-critic from the guard's side (docs/rules.md §7).
+
+The guard sees ``(theta_G, e1, e2)`` (:func:`sim.inputs.guard_inputs`: its bearing to the
+territory and the invader's offset from it), fuzzified by the same partitions and 225 rules
+as the invader's inputs. Its action, or the actor's continuous output, is a heading
+**relative to its bearing to the invader** (``frame="relative"``, 0 = straight at the
+invader), so a zero actor is the irrational guard; ``frame="global"`` reads it as a global
+heading instead. It is paid :func:`sim.inputs.guard_reward` and maximises the payoff.
+
+The learners' own step functions do the work: the guard's inputs are the invader's with the
+players exchanged, so :func:`learning.fql.fql_act` and :func:`learning.facl.decide` are
+called with the guard's position where the invader's goes. Every piece is
+``register_jitable``: the compiled loops (:mod:`learning.guard_kernel`) and the per-step
+:class:`FQLGuard` / :class:`ACGuard` run the same code.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.extending import register_jitable
+
+from learning.facl import (
+    _HEADING,
+    _PENDING,
+    _REWARD,
+    ACFactors,
+    decide,
+    is_learning,
+    new_ac_workspace,
+    reset_ac_workspace,
+    temporal_difference,
+)
+from learning.fql import (
+    DRAW_BLOCK,
+    DRAWS_PER_STEP,
+    StepFactors,
+    fql_act,
+    fql_learn,
+    top_up,
+    workspace_buffers,
+    workspace_views,
+)
+from learning.fuzzy import RuleBase
+from sim.config import GameConfig, KernelParams
+from sim.geometry import heading_to
+from sim.inputs import guard_position_reward
+from sim.kinematics import steer
+from sim.policies import GameState
+from sim.validate import check_choice
+
+FRAMES: dict[str, bool] = {"relative": True, "global": False}
+"""How a guard's action is read: relative to its bearing to the invader, or global."""
+ROLES = ("invader", "guard")
+"""The sides a table file can play."""
+
+
+def check_frame(frame: str) -> bool:
+    """``True`` for the relative frame; a :class:`~sim.validate.ConfigError` for a bad name."""
+    check_choice("frame", frame, FRAMES)
+    return FRAMES[frame]
+
+
+@register_jitable
+def frame_offset(relative: bool, ix: float, iy: float, gx: float, gy: float) -> float:
+    """The angle [rad] a guard's action is added to: its bearing to the invader, or 0."""
+    return heading_to(gx, gy, ix, iy) if relative else 0.0
+
+
+@register_jitable
+def guard_fql_act(
+    q: np.ndarray,
+    rb: RuleBase,
+    f: StepFactors,
+    ix: float,
+    iy: float,
+    gx: float,
+    gy: float,
+    p: KernelParams,
+    ws,
+    fired: int,
+    relative: bool,
+) -> tuple[int, float, float]:
+    """The FQL guard's step: ``(n firing, desired global heading [rad], Q(x_t))``.
+
+    :func:`learning.fql.fql_act` on the guard's inputs (the players exchanged); the action
+    is then turned from the guard's frame into a global heading.
+    """
+    n, u, q_taken = fql_act(q, rb, f, gx, gy, ix, iy, p, ws, fired)
+    return n, u + frame_offset(relative, ix, iy, gx, gy), q_taken
+
+
+@register_jitable
+def guard_fql_learn(
+    q: np.ndarray,
+    rb: RuleBase,
+    f: StepFactors,
+    ws,
+    n: int,
+    q_taken: float,
+    r: float,
+    ix: float,
+    iy: float,
+    gx: float,
+    gy: float,
+    done: bool,
+    p: KernelParams,
+) -> int:
+    """:func:`learning.fql.fql_learn` on the guard's inputs of the new state ``(ix, ..., gy)``."""
+    return fql_learn(q, rb, f, ws, n, q_taken, r, gx, gy, ix, iy, done, p)
+
+
+@register_jitable
+def guard_decide(
+    actor: np.ndarray,
+    critic: np.ndarray,
+    rb: RuleBase,
+    f: ACFactors,
+    ix: float,
+    iy: float,
+    gx: float,
+    gy: float,
+    gphi: float,
+    p: KernelParams,
+    ws,
+    rng,
+    learning: bool,
+) -> float:
+    """A new actor-critic decision of the guard: the held relative heading ``U'`` [rad].
+
+    :func:`learning.facl.decide` on the guard's inputs, its critic reading the guard's own
+    heading ``gphi``; the caller steers to ``guard_heading_now`` every step.
+    """
+    return decide(actor, critic, rb, f, gx, gy, gphi, ix, iy, p, ws, rng, learning)
+
+
+@register_jitable
+def guard_heading_now(ws, relative: bool, ix: float, iy: float, gx: float, gy: float) -> float:
+    """The actor-critic guard's desired global heading [rad]: the held action in its frame.
+
+    The frame moves with the invader between decisions, so a zero actor chases every step.
+    """
+    return ws.state[_HEADING] + frame_offset(relative, ix, iy, gx, gy)
+
+
+@register_jitable
+def guard_after_step(
+    actor: np.ndarray,
+    critic: np.ndarray,
+    f: ACFactors,
+    ws,
+    ix0: float,
+    iy0: float,
+    gx0: float,
+    gy0: float,
+    ix1: float,
+    iy1: float,
+    gx1: float,
+    gy1: float,
+    done: bool,
+    p: KernelParams,
+) -> None:
+    """Add one step's guard reward to the pending decision; settle it when the game ended."""
+    ws.state[_REWARD] += guard_position_reward(
+        ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, p.territory_x, p.territory_y, f.reward_k, f.reward_j
+    )
+    if done and ws.state[_PENDING] != 0.0:
+        temporal_difference(actor, critic, f, ws, 0.0)
+
+
+class FQLGuard:
+    """The FQL guard as a per-step policy for :func:`sim.game.play_game` (plain Python).
+
+    Learns in :meth:`observe` when ``factors.alpha > 0`` (``q`` updated in place); every
+    random number comes from ``rng``. The readable form of the compiled loop.
+    """
+
+    name = "fql-guard"
+
+    def __init__(
+        self,
+        q: np.ndarray,
+        rule_base: RuleBase,
+        factors: StepFactors,
+        config: GameConfig,
+        rng: np.random.Generator,
+        frame: str = "relative",
+    ) -> None:
+        if q.shape != (rule_base.n_rules, rule_base.n_actions):
+            raise ValueError(f"qtable: shape {q.shape} does not fit the rule base")
+        self.q, self.rule_base, self.factors, self.rng = q, rule_base, factors, rng
+        self._relative = check_frame(frame)
+        self._ws = workspace_views(*workspace_buffers())
+        self._p = config.kernel()
+        self._n = 0
+        self._q_taken = 0.0
+
+    def reset(self) -> None:
+        self._ws.cursor[0] = DRAW_BLOCK
+        self._n = 0
+
+    def command(self, state: GameState) -> float:
+        i, g = state
+        if DRAW_BLOCK - self._ws.cursor[0] < DRAWS_PER_STEP:
+            top_up(self.rng, self._ws)
+        p = self._p
+        self._n, heading, self._q_taken = guard_fql_act(
+            self.q, self.rule_base, self.factors, i.x, i.y, g.x, g.y, p, self._ws, -1,
+            self._relative,
+        )  # fmt: skip
+        return steer(heading, g.phi, p.max_turn_rate, p.dt)
+
+    def observe(self, state: GameState, next_state: GameState, done: bool) -> None:
+        if self.factors.alpha == 0.0:
+            return
+        (i0, g0), (i1, g1) = state, next_state
+        p, f = self._p, self.factors
+        r = guard_position_reward(
+            i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, p.territory_x, p.territory_y,
+            f.reward_k, f.reward_j,
+        )  # fmt: skip
+        guard_fql_learn(
+            self.q, self.rule_base, f, self._ws, self._n, self._q_taken, r,
+            i1.x, i1.y, g1.x, g1.y, done, p,
+        )  # fmt: skip
+
+
+class ACGuard:
+    """The actor-critic guard as a per-step policy for :func:`sim.game.play_game` (plain Python).
+
+    Learns when ``factors`` has a step size (``actor``, ``critic`` updated in place); its
+    exploration draws from ``rng``.
+    """
+
+    name = "facl-guard"
+
+    def __init__(
+        self,
+        actor: np.ndarray,
+        critic: np.ndarray,
+        rule_base: RuleBase,
+        factors: ACFactors,
+        config: GameConfig,
+        rng: np.random.Generator,
+        frame: str = "relative",
+    ) -> None:
+        if actor.shape != (rule_base.n_rules,) or critic.shape[:1] != (rule_base.n_rules,):
+            raise ValueError(f"actor-critic tables: shapes {actor.shape}, {critic.shape}")
+        self.actor, self.critic, self.rule_base = actor, critic, rule_base
+        self.factors, self.rng = factors, rng
+        self._relative = check_frame(frame)
+        self._p = config.kernel()
+        self._ws = new_ac_workspace(rule_base.n_rules, critic.shape[1])
+        self._learning = bool(is_learning(factors))
+        self._step = 0
+
+    def reset(self) -> None:
+        reset_ac_workspace(self._ws)
+        self._step = 0
+
+    def command(self, state: GameState) -> float:
+        i, g = state
+        f, p = self.factors, self._p
+        if self._step % f.hold == 0:
+            guard_decide(
+                self.actor, self.critic, self.rule_base, f, i.x, i.y, g.x, g.y, g.phi, p,
+                self._ws, self.rng, self._learning,
+            )  # fmt: skip
+        self._step += 1
+        heading = guard_heading_now(self._ws, self._relative, i.x, i.y, g.x, g.y)
+        return steer(heading, g.phi, p.max_turn_rate, p.dt)
+
+    def observe(self, state: GameState, next_state: GameState, done: bool) -> None:
+        if not self._learning:
+            return
+        (i0, g0), (i1, g1) = state, next_state
+        guard_after_step(
+            self.actor, self.critic, self.factors, self._ws,
+            i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, done, self._p,
+        )  # fmt: skip

@@ -1,0 +1,320 @@
+"""Compiled games with a learning guard: against a fixed invader, or both sides learning.
+
+:func:`play_fql_pair_kernel` and :func:`play_facl_pair_kernel` play one kinematic game whose
+guard is the FQL (or actor-critic) guard of :mod:`learning.guard`, and whose invader is a
+fixed strategy (a :data:`sim.policies.FIXED_INVADERS` code) or, for the code
+:data:`LEARNING_INVADER`, the same learner on the invader's side. Each side learns when its
+factors have a step size and draws only from its own generator, so either may be frozen
+(greedy factors) while the other trains: the best responses of an exploitability test.
+They compose the same ``register_jitable`` pieces in the same order as
+:func:`sim.game.play_game` with :class:`learning.guard.FQLGuard` / :class:`~learning.guard.ACGuard`
+and the invader learners' per-step policies; ``tests/learning/test_guard.py`` checks it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba.extending import register_jitable
+
+from learning.facl import (
+    ACFactors,
+    ACWorkspace,
+    after_step,
+    decide,
+    is_learning,
+    new_ac_workspace,
+    reset_ac_workspace,
+)
+from learning.fql import (
+    DRAW_BLOCK,
+    DRAWS_PER_STEP,
+    StepFactors,
+    Workspace,
+    adopt_next,
+    fql_act,
+    fql_learn,
+    new_workspace,
+    top_up,
+)
+from learning.fuzzy import RuleBase, default_rule_base
+from learning.guard import (
+    guard_after_step,
+    guard_decide,
+    guard_fql_act,
+    guard_fql_learn,
+    guard_heading_now,
+)
+from learning.kernel import _as_ac_floats, _as_floats, _record_pose
+from sim import jit
+from sim.config import GameConfig, KernelParams
+from sim.inputs import guard_position_reward, position_reward
+from sim.kinematics import euler_step, steer
+from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, pose_array
+from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
+from sim.rules import RUNNING, outcome_after_step, payoff
+
+LEARNING_INVADER = INVADER_FQL
+"""Invader code of the kernels' learning invader (the kernel's own learner)."""
+
+
+@register_jitable
+def _move_both(
+    p: KernelParams,
+    desired_i: float,
+    desired_g: float,
+    ix: float,
+    iy: float,
+    iphi: float,
+    gx: float,
+    gy: float,
+    gphi: float,
+    trajectory: np.ndarray,
+    step: int,
+    record: bool,
+) -> tuple[float, float, float, float, float, float]:
+    """Steer both players to their desired headings [rad]; one Euler step each."""
+    w_i = steer(desired_i, iphi, p.max_turn_rate, p.dt)
+    w_g = steer(desired_g, gphi, p.max_turn_rate, p.dt)
+    if record:
+        trajectory[step, 6] = w_i
+        trajectory[step, 7] = w_g
+    nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
+    ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
+    return nix, niy, niphi, ngx, ngy, ngphi
+
+
+@register_jitable
+def play_fql_pair_kernel(
+    p: KernelParams,
+    invader_kind: int,
+    relative: bool,
+    start: np.ndarray,
+    rb: RuleBase,
+    q_i: np.ndarray,
+    f_i: StepFactors,
+    rng_i,
+    ws_i: Workspace,
+    q_g: np.ndarray,
+    f_g: StepFactors,
+    rng_g,
+    ws_g: Workspace,
+    trajectory: np.ndarray,
+) -> tuple[int, int, float]:
+    """One game of the FQL guard (``q_g``) against a fixed or the FQL invader (``q_i``).
+
+    Returns ``(outcome code, steps, payoff [units])``; ``start`` as
+    :func:`sim.policies.pose_array`; ``trajectory`` as in :func:`learning.kernel.play_game_kernel`.
+    """
+    ix, iy, iphi = start[0], start[1], start[2]
+    gx, gy, gphi = start[3], start[4], start[5]
+    record = trajectory.shape[0] > 0
+    fql_i = invader_kind == LEARNING_INVADER
+    learn_i = fql_i and f_i.alpha > 0.0
+    learn_g = f_g.alpha > 0.0
+    ws_i.cursor[0] = DRAW_BLOCK
+    ws_g.cursor[0] = DRAW_BLOCK
+    n_i = n_g = 0
+    fired_i = fired_g = -1
+    qt_i = qt_g = 0.0
+    if record:
+        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+    steps = 0
+    code = RUNNING
+    tx, ty = p.territory_x, p.territory_y
+    while code == RUNNING:
+        if fql_i:
+            if DRAW_BLOCK - ws_i.cursor[0] < DRAWS_PER_STEP:
+                top_up(rng_i, ws_i)
+            n_i, desired_i, qt_i = fql_act(q_i, rb, f_i, ix, iy, gx, gy, p, ws_i, fired_i)
+        else:
+            desired_i = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
+        if DRAW_BLOCK - ws_g.cursor[0] < DRAWS_PER_STEP:
+            top_up(rng_g, ws_g)
+        n_g, desired_g, qt_g = guard_fql_act(
+            q_g, rb, f_g, ix, iy, gx, gy, p, ws_g, fired_g, relative
+        )
+        nix, niy, niphi, ngx, ngy, ngphi = _move_both(
+            p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
+        )
+        steps += 1
+        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
+        done = code != RUNNING
+        if learn_i:
+            r = position_reward(
+                ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f_i.reward_k, f_i.reward_j
+            )
+            fired_i = fql_learn(q_i, rb, f_i, ws_i, n_i, qt_i, r, nix, niy, ngx, ngy, done, p)
+            adopt_next(ws_i, fired_i)
+        if learn_g:
+            r = guard_position_reward(
+                ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f_g.reward_k, f_g.reward_j
+            )
+            fired_g = guard_fql_learn(q_g, rb, f_g, ws_g, n_g, qt_g, r, nix, niy, ngx, ngy, done, p)
+            adopt_next(ws_g, fired_g)
+        ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
+        if record:
+            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+    return code, steps, payoff(ix, iy, p)
+
+
+@register_jitable
+def play_facl_pair_kernel(
+    p: KernelParams,
+    invader_kind: int,
+    relative: bool,
+    start: np.ndarray,
+    rb: RuleBase,
+    actor_i: np.ndarray,
+    critic_i: np.ndarray,
+    f_i: ACFactors,
+    rng_i,
+    ws_i: ACWorkspace,
+    actor_g: np.ndarray,
+    critic_g: np.ndarray,
+    f_g: ACFactors,
+    rng_g,
+    ws_g: ACWorkspace,
+    trajectory: np.ndarray,
+) -> tuple[int, int, float]:
+    """One game of the actor-critic guard against a fixed or the actor-critic invader.
+
+    Each side decides every its own ``f.hold`` control steps; returns as
+    :func:`play_fql_pair_kernel`.
+    """
+    ix, iy, iphi = start[0], start[1], start[2]
+    gx, gy, gphi = start[3], start[4], start[5]
+    record = trajectory.shape[0] > 0
+    ac_i = invader_kind == LEARNING_INVADER
+    learn_i = ac_i and is_learning(f_i)
+    learn_g = is_learning(f_g)
+    reset_ac_workspace(ws_i)
+    reset_ac_workspace(ws_g)
+    desired_i = 0.0
+    if record:
+        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+    steps = 0
+    code = RUNNING
+    while code == RUNNING:
+        if ac_i:
+            if steps % f_i.hold == 0:
+                desired_i = decide(
+                    actor_i, critic_i, rb, f_i, ix, iy, iphi, gx, gy, p, ws_i, rng_i, learn_i
+                )
+        else:
+            desired_i = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
+        if steps % f_g.hold == 0:
+            guard_decide(actor_g, critic_g, rb, f_g, ix, iy, gx, gy, gphi, p, ws_g, rng_g, learn_g)
+        desired_g = guard_heading_now(ws_g, relative, ix, iy, gx, gy)
+        nix, niy, niphi, ngx, ngy, ngphi = _move_both(
+            p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
+        )
+        steps += 1
+        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
+        done = code != RUNNING
+        if learn_i:
+            after_step(actor_i, critic_i, f_i, ws_i, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p)
+        if learn_g:
+            guard_after_step(
+                actor_g, critic_g, f_g, ws_g, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
+            )
+        ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
+        if record:
+            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+    return code, steps, payoff(ix, iy, p)
+
+
+play_fql_pair_compiled = jit.compiled(play_fql_pair_kernel)
+"""The compiled :func:`play_fql_pair_kernel`."""
+play_facl_pair_compiled = jit.compiled(play_facl_pair_kernel)
+"""The compiled :func:`play_facl_pair_kernel`."""
+
+
+class PairGames:
+    """Plays learning-guard games through the compiled pair kernels, reusing workspaces.
+
+    ``learner`` is ``fql`` or ``facl`` (both sides' learner when the invader learns);
+    ``heading_sets`` sizes the actor-critic critics (guard, invader). Not thread-safe.
+    """
+
+    def __init__(
+        self,
+        learner: str,
+        heading_sets: tuple[int, int] = (8, 8),
+        config: GameConfig | None = None,
+        rule_base: RuleBase | None = None,
+    ) -> None:
+        self.learner = learner
+        self.config = config or GameConfig()
+        self.rule_base = rule_base or default_rule_base()
+        self._p = self.config.kernel()
+        n = self.rule_base.n_rules
+        self._no_trajectory = np.zeros((0, len(TRAJECTORY_COLUMNS)))
+        self._trajectory = np.zeros((self._p.max_steps + 1, len(TRAJECTORY_COLUMNS)))
+        self._unused_rng = np.random.default_rng(0)
+        if learner == "fql":
+            self._ws_g, self._ws_i = new_workspace(), new_workspace()
+            self._unused = (np.zeros((n, self.rule_base.n_actions)),)
+        else:
+            self._ws_g = new_ac_workspace(n, heading_sets[0])
+            self._ws_i = new_ac_workspace(n, heading_sets[1])
+            self._unused = (np.zeros(n), np.zeros((n, heading_sets[1])))
+
+    def play(
+        self,
+        invader: int,
+        invader_start: Pose,
+        guard_start: Pose,
+        guard_tables: tuple[np.ndarray, ...],
+        guard_factors: StepFactors | ACFactors,
+        guard_rng: np.random.Generator,
+        invader_tables: tuple[np.ndarray, ...] | None = None,
+        invader_factors: StepFactors | ACFactors | None = None,
+        invader_rng: np.random.Generator | None = None,
+        relative: bool = True,
+        record: bool = False,
+    ) -> tuple[int, int, float, GameRecord | None]:
+        """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``.
+
+        ``invader`` is a fixed invader's code or :data:`LEARNING_INVADER` (then
+        ``invader_tables``, ``invader_factors`` and ``invader_rng`` are needed). Tables are
+        updated in place by a side whose factors have a step size.
+        """
+        if invader == LEARNING_INVADER and (
+            invader_tables is None or invader_factors is None or invader_rng is None
+        ):
+            raise ValueError("the learning invader needs its tables, factors and generator")
+        tables_i = invader_tables if invader_tables is not None else self._unused
+        rng_i = invader_rng if invader_rng is not None else self._unused_rng
+        trajectory = self._trajectory if record else self._no_trajectory
+        start = pose_array(invader_start, guard_start)
+        if self.learner == "fql":
+            f_i = invader_factors or StepFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0)
+            code, steps, value = play_fql_pair_compiled(
+                self._p, int(invader), bool(relative), start, self.rule_base,
+                tables_i[0], _as_floats(f_i), rng_i, self._ws_i,
+                guard_tables[0], _as_floats(guard_factors), guard_rng, self._ws_g, trajectory,
+            )  # fmt: skip
+        else:
+            self._check_ac(guard_tables, self._ws_g, "guard")
+            if invader == LEARNING_INVADER:
+                self._check_ac(tables_i, self._ws_i, "invader")
+            f_i = invader_factors or ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1)
+            code, steps, value = play_facl_pair_compiled(
+                self._p, int(invader), bool(relative), start, self.rule_base,
+                tables_i[0], tables_i[1], _as_ac_floats(f_i), rng_i, self._ws_i,
+                guard_tables[0], guard_tables[1], _as_ac_floats(guard_factors), guard_rng,
+                self._ws_g, trajectory,
+            )  # fmt: skip
+        rec = (
+            record_from_buffer(self._trajectory, code, steps, value, self._p.dt) if record else None
+        )
+        return int(code), int(steps), float(value), rec
+
+    def _check_ac(self, tables, ws: ACWorkspace, side: str) -> None:
+        # Compiled code does not check bounds: the traces must fit the critic exactly.
+        actor, critic = tables
+        if actor.shape != (self.rule_base.n_rules,) or critic.size != ws.trace_v.size:
+            raise ValueError(
+                f"{side} actor-critic tables: shapes {actor.shape}, {critic.shape} do not fit "
+                f"this player's workspace"
+            )

@@ -1,0 +1,120 @@
+"""The learning guard: its inputs and reward by hand, and compiled loop = per-step form."""
+
+import math
+
+import numpy as np
+import pytest
+
+from learning.facl import ACInvader, FACLConfig
+from learning.fql import FQLConfig, FQLInvader
+from learning.fuzzy import default_rule_base
+from learning.guard import ACGuard, FQLGuard
+from learning.guard_kernel import LEARNING_INVADER, PairGames
+from learning.kernel import CompiledGames
+from sim.backend import KinematicBackend
+from sim.config import GameConfig
+from sim.game import play_game
+from sim.inputs import guard_inputs, guard_position_reward
+from sim.policies import FIXED_INVADERS, GUARD_IRRATIONAL, INVADER_NE, FixedInvader, Pose
+
+C = GameConfig()
+RB = default_rule_base()
+I0, G0 = Pose(8.0, 10.0, 0.0), Pose(3.0, 24.0, 0.0)
+
+
+def test_guard_inputs_by_hand():
+    theta, e1, e2 = guard_inputs(5.0, 5.0, 5.0, 25.0, 20.0, 15.0, 20.0)
+    assert theta == pytest.approx(2 * math.pi - math.atan2(10.0, 15.0))
+    assert (e1, e2) == (0.0, -20.0)
+    # The invader's offset from the guard is clipped to [-20, 20].
+    theta, e1, e2 = guard_inputs(0.0, 0.0, 25.0, 30.0, 20.0, 15.0, 20.0)
+    assert theta == pytest.approx(math.pi + math.atan2(15.0, 5.0))
+    assert (e1, e2) == (-20.0, -20.0)
+    theta, e1, e2 = guard_inputs(22.0, 13.0, 20.0, 10.0, 20.0, 15.0, 20.0)
+    assert theta == pytest.approx(math.pi / 2)
+    assert (e1, e2) == (2.0, 3.0)
+
+
+def test_guard_reward_by_hand():
+    # d_IT 10 -> 9 (the invader closes in: -2), d_IG 5 -> sqrt(17) (the guard closes in).
+    r = guard_position_reward(10.0, 15.0, 10.0, 20.0, 11.0, 15.0, 10.0, 19.0, 20.0, 15.0, 2.0, 1.0)
+    assert r == pytest.approx(2.0 * (9.0 - 10.0) + (5.0 - math.sqrt(17.0)))
+    # The invader pushed away and the guard still: K times the distance gained.
+    r = guard_position_reward(10.0, 15.0, 0.0, 0.0, 9.0, 15.0, 0.0, 0.0, 20.0, 15.0, 2.0, 1.0)
+    assert r == pytest.approx(2.0 + 1.0 * (math.hypot(10, 15) - math.hypot(9, 15)))
+
+
+def test_a_zero_actor_guard_is_the_irrational_guard():
+    facl = FACLConfig(init="zero")
+    actor, critic = facl.new_tables(RB)
+    games = PairGames("facl", (facl.heading_sets, facl.heading_sets), C)
+    rng = np.random.default_rng(0)
+    *_, rec = games.play(INVADER_NE, I0, G0, (actor, critic), facl.greedy(), rng, record=True)
+    ref = CompiledGames(C).record(INVADER_NE, GUARD_IRRATIONAL, I0, G0)
+    assert rec == ref
+
+
+@pytest.mark.parametrize("frame", ["relative", "global"])
+def test_fql_guard_compiled_equals_per_step(frame):
+    f = FQLConfig().factors(0)
+    q_fast, q_plain = np.zeros((225, 8)), np.zeros((225, 8))
+    games = PairGames("fql", config=C)
+    relative = frame == "relative"
+    *_, fast = games.play(
+        FIXED_INVADERS["ne"], I0, G0, (q_fast,), f, np.random.default_rng(5),
+        relative=relative, record=True,
+    )  # fmt: skip
+    guard = FQLGuard(q_plain, RB, f, C, np.random.default_rng(5), frame)
+    plain = play_game(KinematicBackend(C), FixedInvader(C, "ne"), guard, I0, G0)
+    assert fast == plain
+    assert np.array_equal(q_fast, q_plain) and np.count_nonzero(q_fast) > 0
+
+
+def test_facl_guard_compiled_equals_per_step():
+    facl = FACLConfig(init="zero", hold=100)
+    f = facl.factors(0)
+    a1, c1 = facl.new_tables(RB)
+    a2, c2 = facl.new_tables(RB)
+    games = PairGames("facl", (8, 8), C)
+    *_, fast = games.play(
+        FIXED_INVADERS["straight"], I0, G0, (a1, c1), f, np.random.default_rng(2), record=True
+    )
+    guard = ACGuard(a2, c2, RB, f, C, np.random.default_rng(2))
+    plain = play_game(KinematicBackend(C), FixedInvader(C, "straight"), guard, I0, G0)
+    assert fast == plain
+    assert np.array_equal(a1, a2) and np.array_equal(c1, c2) and np.count_nonzero(a1) > 0
+
+
+def test_both_sides_learning_compiled_equals_per_step():
+    f = FQLConfig().factors(0)
+    qi1, qg1, qi2, qg2 = (np.zeros((225, 8)) for _ in range(4))
+    *_, fast = PairGames("fql", config=C).play(
+        LEARNING_INVADER, I0, G0, (qg1,), f, np.random.default_rng(3),
+        (qi1,), f, np.random.default_rng(4), record=True,
+    )  # fmt: skip
+    invader = FQLInvader(qi2, RB, f, C, np.random.default_rng(4), compiled=False)
+    guard = FQLGuard(qg2, RB, f, C, np.random.default_rng(3))
+    plain = play_game(KinematicBackend(C), invader, guard, I0, G0)
+    assert fast == plain
+    assert np.array_equal(qi1, qi2) and np.array_equal(qg1, qg2)
+    assert np.count_nonzero(qi1) > 0 and np.count_nonzero(qg1) > 0
+    facl = FACLConfig(hold=50)
+    fa = facl.factors(0)
+    gi = FACLConfig(init="zero", hold=100)
+    fg = gi.factors(0)
+    ti1, tg1, ti2, tg2 = (
+        facl.new_tables(RB),
+        gi.new_tables(RB),
+        facl.new_tables(RB),
+        gi.new_tables(RB),
+    )
+    *_, fast = PairGames("facl", (8, 8), C).play(
+        LEARNING_INVADER, I0, G0, tg1, fg, np.random.default_rng(3),
+        ti1, fa, np.random.default_rng(4), record=True,
+    )  # fmt: skip
+    invader = ACInvader(*ti2, RB, fa, C, np.random.default_rng(4), compiled=False)
+    guard = ACGuard(*tg2, RB, fg, C, np.random.default_rng(3))
+    plain = play_game(KinematicBackend(C), invader, guard, I0, G0)
+    assert fast == plain
+    for x, y in zip((*ti1, *tg1), (*ti2, *tg2), strict=True):
+        assert np.array_equal(x, y)
