@@ -16,7 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+from learning.facl import ACSchedule
 from learning.fql import FQLConfig, LearningSchedule
+from learning.guard_training import GUARD_FACL, GuardTrainingConfig
 from learning.training import TrainingConfig
 from sim.validate import check_choice
 
@@ -43,6 +45,32 @@ PRESETS: dict[str, Callable[[], TrainingConfig]] = {
 found; ``improved`` the actor-critic, the closest to NE."""
 LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 """The preset that holds each learner's default settings."""
+
+
+def _improved_guard() -> GuardTrainingConfig:
+    # scripts/tune_guard.py: 27 schedules on seeds 41-43; the slow decay (0.999 a game for
+    # step sizes and exploration) keeps the guard exploring while the invader's line changes.
+    schedule = ACSchedule(
+        actor_rate0=0.04, actor_decay=0.999, critic_decay=0.999, sigma0=0.6, sigma_decay=0.999
+    )
+    return GuardTrainingConfig(
+        learner="facl", facl=replace(GUARD_FACL, schedule=schedule), preset="improved"
+    )
+
+
+GUARD_PRESETS: dict[str, Callable[[], GuardTrainingConfig]] = {
+    "paper": lambda: GuardTrainingConfig(preset="paper"),
+    "improved": _improved_guard,
+}
+"""A learning guard's settings (``territory train --learn guard``): ``paper`` is FQL with the
+paper's schedule from the guard's side; ``improved`` the actor-critic guard's own schedule
+(decisions held 1 s, slowly decaying exploration)."""
+
+
+def guard_preset(name: str, **overrides: Any) -> GuardTrainingConfig:
+    """The named guard preset with some fields replaced (``invader``, ``runs``, ...)."""
+    check_choice("preset", name, GUARD_PRESETS)
+    return replace(GUARD_PRESETS[name](), **overrides)
 
 
 def preset(name: str, **overrides: Any) -> TrainingConfig:
@@ -90,6 +118,13 @@ TUNING: dict[str, Tuning] = {
         "territory tune --space facl-online",
         "the actor-critic's online exploration decay (0.995, 0.97, 0.95 a game) over physics "
         "sessions of seeds 61-65",
+    ),
+    "improved-guard": Tuning(
+        (41, 42, 43),
+        "training",
+        "python scripts/tune_guard.py",
+        "the actor-critic guard's step size, exploration and its decay (27 schedules, one "
+        "run per seed 41-43, against the NE invader)",
     ),
 }
 """Every setting chosen by a search: the seeds it was chosen on."""

@@ -27,6 +27,7 @@ import numpy as np
 from learning.facl import ACInvader, ACSchedule, FACLConfig
 from learning.fql import DEFUZZ, FQLConfig, FQLInvader, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
+from learning.guard import ACGuard, FQLGuard
 from sim import atomic
 from sim.config import GameConfig
 from sim.validate import ConfigError, choice_error
@@ -78,6 +79,11 @@ class QTable:
         """An invader playing a copy of this table greedily; ``rng`` breaks ties between actions."""
         return FQLInvader(self.q.copy(), self.rule_base, self.greedy_factors(), config, rng)
 
+    def greedy_guard(self, config: GameConfig, rng: np.random.Generator) -> FQLGuard:
+        """A guard playing a copy of this guard table greedily (docs/rules.md §7)."""
+        frame = self.meta.get("frame", "relative")
+        return FQLGuard(self.q.copy(), self.rule_base, self.greedy_factors(), config, rng, frame)
+
 
 @dataclass(frozen=True)
 class ACTable:
@@ -112,6 +118,18 @@ class ACTable:
             self.facl.greedy(),
             config,
             rng,
+        )
+
+    def greedy_guard(self, config: GameConfig, rng: np.random.Generator) -> ACGuard:
+        """A guard playing copies of these guard tables, no exploring (docs/rules.md §7)."""
+        return ACGuard(
+            self.actor.copy(),
+            self.critic.copy(),
+            self.rule_base,
+            self.facl.greedy(),
+            config,
+            rng,
+            self.meta.get("frame", "relative"),
         )
 
 
@@ -160,11 +178,15 @@ def check_game_rule_base(rb: RuleBase, where: str) -> None:
         )
 
 
-def load_qtable(path: str | os.PathLike[str], any_rule_base: bool = False) -> Table:
+def load_qtable(
+    path: str | os.PathLike[str], any_rule_base: bool = False, role: str = "invader"
+) -> Table:
     """Read and check a table file of any learner; raise :class:`QTableError` naming the misfit.
 
     The table must be over the game's rule base (docs/rules.md §3: 9 x 5 x 5 rules, the eight
     headings), as every command plays it; ``any_rule_base`` reads other partitions too.
+    ``role`` is the side the caller plays it on: a file records its side (``meta["role"]``,
+    ``invader`` when absent) and a table of the other side is refused.
     """
     where = f"Q-table {Path(path)}"
     arrays = atomic.read_npz(path, "Q-table", (*_RULE_BASE, "meta"), QTableError)
@@ -174,6 +196,13 @@ def load_qtable(path: str | os.PathLike[str], any_rule_base: bool = False) -> Ta
     if version != SCHEMA_VERSION:
         raise QTableError(
             f"{where}: schema_version {version!r} is not supported (expected {SCHEMA_VERSION})"
+        )
+    file_role = meta.get("role", "invader")
+    if file_role != role:
+        raise QTableError(
+            f"{where}: a {file_role} table, where an {role} table is expected"
+            if role == "invader"
+            else f"{where}: a {file_role} table, where a {role} table is expected"
         )
     learner = meta.get("learner", "fql")
     if learner not in LEARNER_VERSIONS:

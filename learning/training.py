@@ -132,7 +132,7 @@ class TrainingConfig:
         fql["schedule"] = LearningSchedule(**fql["schedule"])
         facl = dict(data.get("facl") or {"schedule": {}})
         facl["schedule"] = ACSchedule(**facl["schedule"])
-        region = {k: tuple(v) for k, v in data["region"].items()}
+        region = {k: tuple(v) if isinstance(v, list) else v for k, v in data["region"].items()}
         physics = data.get("physics")
         if physics is not None:
             physics = PhysicsParams.from_dict(physics)
