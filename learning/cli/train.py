@@ -7,7 +7,7 @@ import importlib
 import threading
 from pathlib import Path
 
-from learning.cli import common
+from learning.cli import common, guards
 
 NAME = "train"
 HELP = "train learning invaders: train-test runs of paper Algorithm 2"
@@ -23,8 +23,14 @@ def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory train`` on ``p``."""
     from learning.presets import PRESETS
     from learning.training import LEARNERS
+    from sim.policies import GUARDS
 
-    common.add_guard(p)
+    p.add_argument(
+        "--guard",
+        choices=sorted(GUARDS),
+        help="the guard the invader trains against (required with --learn invader)",
+    )
+    guards.add_train_options(p)
     p.add_argument(
         "--preset",
         choices=sorted(PRESETS),
@@ -82,7 +88,7 @@ def training_from_args(args: argparse.Namespace):
             f"--learner {args.learner}: the {chosen} preset is the {PRESETS[chosen]().learner} "
             f"learner (--preset {LEARNER_PRESETS[args.learner]} is {args.learner}'s)"
         )
-    overrides = {"guard": args.guard, "seed": args.seed}
+    overrides = {"guard": args.guard, "seed": args.seed, **guards.region_override(args)}
     for name in ("runs", "epochs", "defuzz"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
@@ -109,6 +115,11 @@ def training_from_args(args: argparse.Namespace):
 def _run_train(args: argparse.Namespace) -> int:
     from learning.experiments.training_run import train
 
+    if args.learn != "invader":
+        return guards.run_guard_train(args)
+    if args.guard is None:
+        raise common.UsageError("--guard: required with --learn invader (optimal, ...)")
+    guards.check_invader_only(args)
     common.check_backend_args(args)
     common.check_executor_args(args)
     if args.resume and args.force:

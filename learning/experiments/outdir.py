@@ -17,6 +17,8 @@ PLAY = "play.json"
 """The marker of a played game (``territory play``)."""
 EVALUATION = "evaluation.json"
 """The marker of an evaluation (``territory evaluate``)."""
+GUARD_TRAINING = "guard-training.json"
+"""The marker of a learning guard's training run (``territory train --learn guard|both``)."""
 MARKERS = {
     training_outputs.MARKER: "a training run",
     online_outputs.CONFIG_FILE: "an online session",
@@ -26,6 +28,7 @@ MARKERS = {
     "study.json": "a study",
     PLAY: "a played game",
     EVALUATION: "an evaluation",
+    GUARD_TRAINING: "a guard training run",
 }
 """Marker file -> the kind of run it marks."""
 

@@ -1,0 +1,158 @@
+"""The learning guard's command-line options (``territory train --learn guard|both``).
+
+Not a command of its own: :mod:`learning.cli.train` declares these options and hands a
+``--learn guard`` or ``--learn both`` run to :func:`run_guard_train`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+from pathlib import Path
+from typing import Any
+
+from learning.cli import common
+
+LEARN_CHOICES = ("invader", "guard", "both")
+"""``--learn``: which side learns (default: the invader, the paper's study)."""
+
+
+def add_train_options(p: argparse.ArgumentParser) -> None:
+    """``--learn``, ``--invader``, ``--region``, ``--frame`` and ``--br-seeds`` on ``p``."""
+    from sim.policies import FIXED_INVADERS
+    from sim.starts import REGIONS
+
+    p.add_argument(
+        "--learn",
+        choices=LEARN_CHOICES,
+        default="invader",
+        help="who learns: the invader (default), the guard against --invader, or both sides "
+        "from the same games (docs/rules.md §7)",
+    )
+    p.add_argument(
+        "--invader",
+        choices=sorted(FIXED_INVADERS),
+        help="the fixed invader a learning guard trains against (--learn guard; default: ne)",
+    )
+    p.add_argument(
+        "--region",
+        choices=sorted(REGIONS),
+        default="paper",
+        help="training starts: the paper's boxes (default) or anywhere in the arena under the "
+        "start rules (docs/rules.md §1)",
+    )
+    p.add_argument(
+        "--frame",
+        choices=["relative", "global"],
+        help="a learning guard's actions: headings relative to its bearing to the invader "
+        "(default; a zero actor is the irrational guard) or global headings",
+    )
+    p.add_argument(
+        "--br-seeds",
+        type=common.non_negative_int,
+        metavar="N",
+        help="--learn both: best responses trained per run and side for the exploitability "
+        "(default: 3; 0 skips them)",
+    )
+
+
+def region_override(args: argparse.Namespace) -> dict[str, Any]:
+    """``{"region": ...}`` for ``--region arena``; nothing for the default region."""
+    from sim.starts import REGIONS
+
+    return {} if args.region == "paper" else {"region": REGIONS[args.region]}
+
+
+def check_invader_only(args: argparse.Namespace) -> None:
+    """Refuse the guard's options on an invader's training run."""
+    for flag in ("invader", "frame", "br_seeds"):
+        if getattr(args, flag) is not None:
+            name = "--" + flag.replace("_", "-")
+            raise common.UsageError(f"{name}: only with --learn guard or --learn both")
+
+
+def guard_config_from_args(args: argparse.Namespace):
+    """The :class:`~learning.guard_training.GuardTrainingConfig` the arguments describe."""
+    from learning.presets import GUARD_PRESETS, guard_preset
+
+    for flag in ("guard", "defuzz", "alpha_decay", "gamma_decay", "epsilon_decay"):
+        if getattr(args, flag, None) is not None:
+            name = "--" + flag.replace("_", "-")
+            raise common.UsageError(f"{name}: not with --learn {args.learn}")
+    if args.backend != "kinematic":
+        raise common.UsageError(f"--backend: --learn {args.learn} trains on the kinematic model")
+    if args.resume:
+        raise common.UsageError(f"--resume: not with --learn {args.learn} (rerun with --force)")
+    if args.learn == "both" and args.invader is not None:
+        raise common.UsageError("--invader: only with --learn guard (both sides learn here)")
+    chosen = args.preset or ("improved" if args.learner == "facl" else "paper")
+    if chosen not in GUARD_PRESETS:
+        raise common.UsageError(
+            f"--preset {chosen}: with --learn {args.learn} one of {', '.join(GUARD_PRESETS)}"
+        )
+    if args.learner is not None and GUARD_PRESETS[chosen]().learner != args.learner:
+        raise common.UsageError(
+            f"--learner {args.learner}: the {chosen} guard preset is the "
+            f"{GUARD_PRESETS[chosen]().learner} learner"
+        )
+    overrides: dict[str, Any] = {"learn": args.learn, "seed": args.seed, **region_override(args)}
+    for name in ("runs", "epochs", "invader", "frame"):
+        if getattr(args, name) is not None:
+            overrides[name] = getattr(args, name)
+    return guard_preset(chosen, **overrides)
+
+
+def run_guard_train(args: argparse.Namespace) -> int:
+    """``territory train --learn guard|both``: train, write, print (or ``--json``)."""
+    from learning.experiments.guard_run import train_guards
+
+    config = guard_config_from_args(args)
+    if args.executor != "process":
+        raise common.UsageError(f"--executor: --learn {args.learn} runs on local threads")
+    who = config.invader if config.learn == "guard" else "both"
+    out = args.out or Path(f"runs/train-guard-{who}-{config.preset}")
+    br = 3 if args.br_seeds is None else args.br_seeds
+    summary = train_guards(
+        config, out, workers=args.workers or os.cpu_count() or 1, force=args.force, br_seeds=br
+    )
+    if args.json:
+        common.print_json(summary)
+    else:
+        print_guard_summary(summary)
+    return 0
+
+
+def print_guard_summary(s: dict[str, Any]) -> None:
+    """The human-readable lines of a guard training run."""
+    iv = s["interval"]
+    half = "" if iv["half_width"] is None else f" +- {iv['half_width']:.3f} (95 %)"
+    side = f"vs the {s['invader']} invader" if s["learn"] == "guard" else "co-learned with invader"
+    print(
+        f"{s['learner'].upper()} guard {side} ({s['preset']}, {s['frame']} frame, "
+        f"{s['region']} region), {s['runs']} runs x {s['epochs']} epochs; prior: {s['prior']}"
+    )
+    print(f"  final test payoff : {s['mean']:.3f}{half} (the guard maximises)")
+    fixed = s["fixed_guards"]
+    print(
+        f"  fixed guards      : optimal {fixed['optimal']:.3f}, optimal-r {fixed['optimal-r']:.3f}"
+        f", irrational {fixed['irrational']:.3f}"
+        + (" (vs the NE invader)" if s["learn"] == "both" else "")
+    )
+    print(f"  runs above optimal: {s['runs_above_optimal']} / {s['runs']}")
+    if "frozen_vs_analytic" in s:
+        fa = s["frozen_vs_analytic"]
+        print(
+            f"  frozen guard vs NE invader   : {fa['guard_vs_ne_invader']['mean']:.3f}; "
+            f"frozen invader vs optimal guard: {fa['invader_vs_optimal_guard']['mean']:.3f} "
+            f"(NE vs optimal {fa['ne_vs_optimal']:.3f})"
+        )
+    if "exploitability" in s:
+        ex = s["exploitability"]
+        for side_name in ("guard", "invader"):
+            e = ex[side_name]
+            hw = "" if e["half_width"] is None else f" +- {e['half_width']:.3f}"
+            print(
+                f"  exploitability of the {side_name:<7}: {e['mean']:.3f}{hw} "
+                f"({ex['seeds_per_run']} best responses per run; a lower bound)"
+            )
+    print(f"  wrote {Path(s['files']['summary']).parent}/")

@@ -1,0 +1,185 @@
+"""``territory train --learn guard|both`` as an experiment: runs, benchmarks, exploitability.
+
+:func:`train_guards` runs a :class:`learning.guard_training.GuardTrainingConfig`, writes each
+run's final tables (``guard-NN.npz``, and ``invader-NN.npz`` when both sides learn),
+the learning curves (``test_payoffs.csv``) and ``summary.json``, and returns the summary:
+
+- the final test payoffs with their mean and 95 % interval, beside the fixed guards' payoffs
+  against the same invader (the optimal guard is the benchmark; the guard maximises);
+- with both sides learning, each frozen side against the analytic opponent (the guard against
+  the NE invader, the invader against the optimal guard) and the **exploitability** of each
+  side (:func:`exploitability`).
+"""
+
+from __future__ import annotations
+
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.experiments import outdir
+from learning.experiments.outdir import claim
+from learning.experiments.stats import mean_interval
+from learning.guard_training import (
+    GuardSimulation,
+    GuardTrainingConfig,
+    best_response,
+    fixed_payoff,
+    guard_payoffs,
+    run_guard_simulations,
+)
+from learning.qtable import save_qtable
+from learning.training import TrainingConfig, greedy_payoffs
+from sim import atomic
+from sim.policies import Pose
+from sim.rules import OUTCOME_NAMES
+from sim.validate import ConfigError
+
+MARKER = outdir.GUARD_TRAINING
+"""The marker of a guard training run."""
+PRIOR = {
+    "facl": "zero actor = the irrational guard (chases the invader)",
+    "fql": "zero table = random relative headings (ties broken at random)",
+}
+"""What a fresh guard does before it learns, said beside every result."""
+_BR_STREAM = 1 << 22
+"""Spawn index of the best responses' seeds (far from the simulations' own)."""
+
+
+def exploitability(
+    config: GuardTrainingConfig, sims: list[GuardSimulation], seeds: int, workers: int = 1
+) -> dict[str, Any]:
+    """How much a fresh best response gains over the co-learned opponent, for each side.
+
+    Each run's final table of one side is frozen and a fresh learner of the other side trains
+    against it with the same budget (``config.epochs`` from ``config.region``), ``seeds``
+    times; the gain is ``payoff_co - payoff_BR`` when the guard is frozen (the invader lowers
+    the payoff) and ``payoff_BR - payoff_co`` when the invader is. Mean and 95 % half width
+    over runs x seeds. A lower bound: a stronger learner might exploit more.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    root = np.random.SeedSequence(config.seed)
+    jobs = []
+    for sim in sims:
+        for s in range(seeds):
+            for side in ("guard", "invader"):
+                seq = np.random.SeedSequence(
+                    root.entropy, spawn_key=(sim.index, _BR_STREAM + 2 * s + (side == "invader"))
+                )
+                frozen = sim.guard if side == "guard" else sim.invader
+                jobs.append((sim, side, frozen, seq))
+    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
+        payoffs = list(pool.map(lambda j: best_response(config, j[2], j[1], j[3]), jobs))
+    gains: dict[str, list[float]] = {"guard": [], "invader": []}
+    br: dict[str, list[float]] = {"guard": [], "invader": []}
+    for (sim, side, _, _), value in zip(jobs, payoffs, strict=True):
+        co = float(sim.test_payoffs[-1])
+        gains[side].append(co - value if side == "guard" else value - co)
+        br[side].append(float(value))
+    out: dict[str, Any] = {"seeds_per_run": seeds, "lower_bound": True}
+    for side in ("guard", "invader"):
+        stat = mean_interval(gains[side])
+        out[side] = {
+            "mean": stat["mean"],
+            "half_width": stat["half_width"],
+            "n": stat["n"],
+            "best_response_payoffs": br[side],
+            "best_response": "invader" if side == "guard" else "guard",
+        }
+    return out
+
+
+def summarise(
+    config: GuardTrainingConfig,
+    sims: list[GuardSimulation],
+    br_seeds: int = 0,
+    workers: int = 1,
+) -> dict[str, Any]:
+    """The headline numbers of a guard training run (``summary.json`` without file names)."""
+    final = np.array([s.test_payoffs[-1] for s in sims])
+    ti, tg = config.test_invader, config.test_guard
+    invader = "ne" if config.learn == "both" else config.invader
+    fixed = {g: fixed_payoff(invader, g, ti, tg) for g in ("optimal", "optimal-r", "irrational")}
+    stat = mean_interval(final)
+    summary: dict[str, Any] = {
+        "learn": config.learn,
+        "learner": config.learner,
+        "invader": config.invader if config.learn == "guard" else "learning",
+        "frame": config.frame,
+        "preset": config.preset,
+        "region": "arena" if config.region.anywhere else "paper",
+        "runs": config.runs,
+        "epochs": config.epochs,
+        "seed": config.seed,
+        "prior": PRIOR[config.learner],
+        "final_payoffs": [float(v) for v in final],
+        "final_outcomes": [OUTCOME_NAMES[s.test_outcomes[-1]] for s in sims],
+        "mean": stat["mean"],
+        "interval": stat,
+        "fixed_guards": fixed,
+        "optimal_payoff": fixed["optimal"],
+        "runs_above_optimal": int(np.sum(final > fixed["optimal"])),
+        "control_steps": int(sum(s.steps for s in sims)),
+    }
+    if config.learn == "both":
+        start = [(Pose(*ti, 0.0), Pose(*tg, 0.0))]
+        rng = np.random.default_rng(0)
+        vs_ne = [guard_payoffs(config, s.guard, "ne", start, rng)[0] for s in sims]
+        icfg = TrainingConfig(
+            guard="optimal", learner=config.learner, fql=config.invader_fql,
+            facl=config.invader_facl,
+        )  # fmt: skip
+        vs_opt = [greedy_payoffs(icfg, s.invader, start, rng)[0] for s in sims]
+        summary["co_learned"] = {"mean": stat["mean"], "half_width": stat["half_width"]}
+        summary["frozen_vs_analytic"] = {
+            "guard_vs_ne_invader": mean_interval(vs_ne),
+            "invader_vs_optimal_guard": mean_interval(vs_opt),
+            "ne_vs_optimal": fixed_payoff("ne", "optimal", ti, tg),
+        }
+        if br_seeds > 0:
+            summary["exploitability"] = exploitability(config, sims, br_seeds, workers)
+    return summary
+
+
+def train_guards(
+    config: GuardTrainingConfig,
+    out: str | Path,
+    workers: int = 1,
+    force: bool = False,
+    br_seeds: int = 0,
+) -> dict[str, Any]:
+    """Run ``config``, write its tables, curves and summary to ``out``; return the summary."""
+    out = Path(out)
+    claim(out, MARKER)
+    if not force and (out / MARKER).is_file():
+        raise ConfigError(
+            f"--out: {out} already holds a training run; choose another directory or pass --force"
+        )
+    sims = run_guard_simulations(config, workers)
+    summary = summarise(config, sims, br_seeds, workers)
+    meta = {"config": config.to_dict(), "kind": "guard-training"}
+    files: dict[str, str] = {}
+    with atomic.staged_dir(out) as stage:
+        for s in sims:
+            run_meta = {**meta, "run": s.index, "epochs": config.epochs}
+            save_qtable(stage / f"guard-{s.index:02d}.npz", config.guard_table(s.guard, run_meta))
+            if s.invader is not None:
+                table = config.invader_table(s.invader, run_meta)
+                save_qtable(stage / f"invader-{s.index:02d}.npz", table)
+        buf = io.StringIO()
+        buf.write("epoch," + ",".join(f"run_{s.index:02d}" for s in sims) + "\n")
+        for j in range(config.epochs):
+            buf.write(f"{j}," + ",".join(f"{s.test_payoffs[j]:.17g}" for s in sims) + "\n")
+        atomic.write_text(stage / "test_payoffs.csv", buf.getvalue())
+        files = {
+            "curves": str(out / "test_payoffs.csv"),
+            "guard_tables": [str(out / f"guard-{s.index:02d}.npz") for s in sims],
+            "summary": str(out / "summary.json"),
+        }
+        summary["files"] = files
+        atomic.write_json(stage / MARKER, {"kind": "guard-training", "config": config.to_dict()})
+        atomic.write_json(stage / "summary.json", summary)
+    return summary
