@@ -200,9 +200,7 @@ def load_qtable(
     file_role = meta.get("role", "invader")
     if file_role != role:
         raise QTableError(
-            f"{where}: a {file_role} table, where an {role} table is expected"
-            if role == "invader"
-            else f"{where}: a {file_role} table, where a {role} table is expected"
+            f"{where}: a table of the {file_role}, where one of the {role} is expected"
         )
     learner = meta.get("learner", "fql")
     if learner not in LEARNER_VERSIONS:

@@ -453,18 +453,31 @@ class Progress:
 # -- options several subcommands declare -------------------------------------------------------
 
 
-def add_guard(p: argparse.ArgumentParser, default: str | None = None) -> None:
-    """``--guard {optimal,irrational}``: required unless ``default`` is given."""
+def add_guard(p: argparse.ArgumentParser, default: str | None = None, table: bool = False) -> None:
+    """``--guard {optimal,irrational}``: required unless ``default`` is given.
+
+    ``table`` adds the choice ``table``: a learned guard read from ``--guard-qtable``.
+    """
     from sim.policies import GUARDS
 
+    choices = sorted(GUARDS) + (["table"] if table else [])
+    also = "; table: a learned guard (--guard-qtable)" if table else ""
     if default is None:
-        p.add_argument("--guard", choices=sorted(GUARDS), required=True, help="guard strategy")
+        p.add_argument("--guard", choices=choices, required=True, help=f"guard strategy{also}")
     else:
         p.add_argument(
             "--guard",
-            choices=sorted(GUARDS),
+            choices=choices,
             default=default,
-            help=f"guard strategy (default: {default})",
+            help=f"guard strategy (default: {default}){also}",
+        )
+    if table:
+        p.add_argument(
+            "--guard-qtable",
+            type=Path,
+            metavar="FILE",
+            help="a learned guard's table (.npz, from territory train --learn guard) for "
+            "--guard table",
         )
 
 

@@ -6,7 +6,7 @@ import argparse
 import os
 from pathlib import Path
 
-from learning.cli import common
+from learning.cli import common, guards
 
 NAME = "evaluate"
 HELP = "play a Q-table greedily for several games (sim-to-real test)"
@@ -19,8 +19,24 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory evaluate`` on ``p``."""
-    p.add_argument("--qtable", type=Path, required=True, metavar="FILE", help="Q-table (.npz)")
-    common.add_guard(p)
+    from sim.policies import FIXED_INVADERS
+
+    p.add_argument(
+        "--qtable", type=Path, metavar="FILE", help="the invader's Q-table (.npz); or --invader"
+    )
+    p.add_argument(
+        "--invader",
+        choices=sorted(FIXED_INVADERS),
+        help="a fixed invader instead of --qtable (e.g. ne against a learned --guard table)",
+    )
+    common.add_guard(p, table=True)
+    p.add_argument(
+        "--starts",
+        choices=["test", "arena"],
+        default="test",
+        help="test: every game from the test starts (default); arena: --games starts anywhere "
+        "in the arena (never a training start), judged by the regret to the NE invader",
+    )
     p.add_argument("--games", type=common.positive_int, default=10, help="games (default: 10)")
     common.add_seed(p)
     common.add_out(p, "runs/evaluate-BACKEND-GUARD")
@@ -46,7 +62,12 @@ def _run_evaluate(args: argparse.Namespace) -> int:
     from learning.qtable import load_qtable
 
     common.check_backend_args(args)
-    table = load_qtable(args.qtable)
+    if (args.qtable is None) == (args.invader is None):
+        raise common.UsageError("--qtable: give the invader's Q-table or --invader NAME (one)")
+    table = load_qtable(args.qtable) if args.qtable is not None else args.invader
+    guard_table = guards.guard_table_from_args(args)
+    if args.starts == "arena":
+        return guards.run_regret(args, table, guard_table)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     out = args.out or Path(f"runs/evaluate-{args.backend}-{args.guard}")
     check_evaluation_out(out, args.force)
@@ -60,9 +81,12 @@ def _run_evaluate(args: argparse.Namespace) -> int:
             params,
             progress=bar.to,
             workers=args.workers or os.cpu_count() or 1,
+            guard_table=guard_table,
         )
     summary = write_evaluation(evaluation, out)
-    summary["qtable"] = str(args.qtable)
+    summary["qtable"] = str(args.qtable) if args.qtable is not None else None
+    summary["invader"] = args.invader or "table"
+    summary["guard_qtable"] = str(args.guard_qtable) if args.guard_qtable is not None else None
     if args.json:
         common.print_json(summary)
     else:

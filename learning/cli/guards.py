@@ -156,3 +156,67 @@ def print_guard_summary(s: dict[str, Any]) -> None:
                 f"({ex['seeds_per_run']} best responses per run; a lower bound)"
             )
     print(f"  wrote {Path(s['files']['summary']).parent}/")
+
+
+def guard_table_from_args(args: argparse.Namespace):
+    """The guard table of ``--guard table --guard-qtable F`` (None for a fixed guard)."""
+    from learning.qtable import load_qtable
+
+    if args.guard != "table":
+        if args.guard_qtable is not None:
+            raise common.UsageError("--guard-qtable: only with --guard table")
+        return None
+    if args.guard_qtable is None:
+        raise common.UsageError("--guard table: needs --guard-qtable FILE")
+    return load_qtable(args.guard_qtable, role="guard")
+
+
+def guard_policy(args: argparse.Namespace, config, rng):
+    """The guard policy ``--guard`` names: a fixed strategy or a learned table played greedily.
+
+    ``rng`` breaks a learned FQL guard's ties.
+    """
+    from sim.policies import Guard
+
+    table = guard_table_from_args(args)
+    if table is None:
+        return Guard(config, args.guard)
+    return table.greedy_guard(config, rng)
+
+
+def run_regret(args: argparse.Namespace, table, guard_table) -> int:
+    """``territory evaluate --starts arena``: the regret to the NE invader, and its map."""
+    from learning.experiments.evaluate import MARKER, check_evaluation_out
+    from learning.experiments.regret import plot_regret_map, regret_from_arena
+    from sim import atomic
+
+    if args.backend != "kinematic":
+        raise common.UsageError("--starts arena: on the kinematic model only (--backend)")
+    if guard_table is not None:
+        raise common.UsageError("--starts arena: against a fixed --guard (the regret is to NE)")
+    out = args.out or Path(f"runs/evaluate-arena-{args.guard}")
+    check_evaluation_out(out, args.force)
+    result = regret_from_arena(table, args.guard, args.games, args.seed)
+    result["qtable"] = str(args.qtable) if args.qtable is not None else None
+    result["invader"] = args.invader or "table"
+    with atomic.staged_dir(out) as stage:
+        plot_regret_map(table, args.guard, stage / "regret_map.png")
+        result["files"] = {
+            "regret_map": str(out / "regret_map.png"),
+            "summary": str(out / "summary.json"),
+        }
+        atomic.write_json(stage / MARKER, {"kind": "evaluation", "backend": "kinematic"})
+        atomic.write_json(stage / "summary.json", result)
+    if args.json:
+        common.print_json({k: v for k, v in result.items() if k != "per_start"})
+    else:
+        r = result["regret"]
+        ci = r["intervals"]
+        print(
+            f"{args.games} arena starts vs the {args.guard} guard: regret to the NE invader "
+            f"mean {r['mean']:.3f} [{ci['mean'][0]:.3f}, {ci['mean'][1]:.3f}], "
+            f"median {r['median']:.3f}, p90 {r['p90']:.3f} [{ci['p90'][0]:.3f}, "
+            f"{ci['p90'][1]:.3f}], max {r['max']:.3f}"
+        )
+        print(f"wrote {out}/")
+    return 0

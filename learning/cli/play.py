@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from learning.cli import common
+from learning.cli import common, guards
 from sim import atomic
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.policies import FIXED_INVADERS, Pose
@@ -33,7 +33,7 @@ def add(p: argparse.ArgumentParser) -> None:
         "seed of the FQL invader's random tie-breaking and of the physics world's start "
         "jitter and tracker noise (default: 0)",
     )
-    common.add_guard(p, default="optimal")
+    common.add_guard(p, default="optimal", table=True)
     p.add_argument(
         "--teams",
         default="1v1",
@@ -77,7 +77,6 @@ def _run_play(args: argparse.Namespace) -> int:
     from sim.backends import make_backend
     from sim.game import play_game
     from sim.plotting import plot_game
-    from sim.policies import Guard
 
     config = GameConfig()
     teams = _teams(args)
@@ -93,11 +92,13 @@ def _run_play(args: argparse.Namespace) -> int:
         common.check_writable("--record", args.record.parent)
     claim(args.out, PLAY)
     invader = _make_invader(args, config)
+    guard_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(3)[2])
+    guard = guards.guard_policy(args, config, guard_rng)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     world_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(args.seed).spawn(2)[1]))
     backend = make_backend(args.backend, config, rng=world_rng, params=params, gui=args.gui)
     try:
-        record = play_game(backend, invader, Guard(config, args.guard), invader_start, guard_start)
+        record = play_game(backend, invader, guard, invader_start, guard_start)
     finally:
         backend.close()
     out: Path = args.out
@@ -113,6 +114,7 @@ def _run_play(args: argparse.Namespace) -> int:
         "invader": args.invader,
         "qtable": str(args.qtable) if args.qtable else None,
         "guard": args.guard,
+        "guard_qtable": str(args.guard_qtable) if args.guard_qtable else None,
         "backend": args.backend,
         "invader_start": list(invader_start),
         "guard_start": list(guard_start),

@@ -84,6 +84,7 @@ def evaluate_table(
     progress: Callable[[int, int], None] | None = None,
     world: Callable[[np.random.Generator], Backend] | None = None,
     workers: int = 1,
+    guard_table: Table | None = None,
 ) -> Evaluation:
     """Play ``table`` greedily ``games`` times against ``guard`` on ``backend``.
 
@@ -98,8 +99,11 @@ def evaluate_table(
     noise). So a game does not depend on the games before it, and ``workers`` processes
     (:mod:`learning.pool`; each builds its world once) give the very games one process
     does. ``world`` needs ``workers=1`` (a builder function does not cross into other processes).
+    ``guard_table`` (with ``guard="table"``) plays a learned guard greedily; its ties are
+    broken by the invader's stream.
     """
-    check_choice("guard", guard, GUARDS)
+    if guard_table is None or guard != "table":
+        check_choice("guard", guard, GUARDS)
     if isinstance(table, str) and table not in FIXED_INVADERS:
         raise ConfigError(
             f"invader: must be a Q-table or one of {', '.join(FIXED_INVADERS)}, got {table!r}"
@@ -111,7 +115,9 @@ def evaluate_table(
     config = config or GameConfig()
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     check_starts(config, invader_start, guard_start)
-    plan = _Plan(table, guard, backend, params, config, invader_start, guard_start, root)
+    plan = _Plan(
+        table, guard, backend, params, config, invader_start, guard_start, root, guard_table
+    )
     n = default_workers(games, workers)
     if n == 1:
         name, records = plan.play(range(games), world, progress)
@@ -143,6 +149,7 @@ class _Plan:
     invader_start: tuple[float, ...]
     guard_start: tuple[float, ...]
     root: np.random.SeedSequence
+    guard_table: Table | None = None
 
     def play(
         self,
@@ -166,7 +173,11 @@ class _Plan:
                     invader = FixedInvader(config, self.table)
                 else:
                     invader = self.table.greedy_invader(config, invader_rng)
-                records.append(play_game(env, invader, Guard(config, self.guard), i0, g0))
+                if self.guard_table is not None:
+                    guard = self.guard_table.greedy_guard(config, invader_rng)
+                else:
+                    guard = Guard(config, self.guard)
+                records.append(play_game(env, invader, guard, i0, g0))
                 if progress is not None:
                     progress(len(records), len(games))
         finally:

@@ -1,0 +1,120 @@
+"""Guard training runs, arena starts and regret, best responses, and their commands."""
+
+import json
+import math
+
+import numpy as np
+
+from learning.experiments.regret import arena_starts, regret_from_arena
+from learning.guard_kernel import LEARNING_INVADER
+from learning.guard_training import GuardTrainingConfig, best_response
+from learning.qtable import load_qtable
+from sim.config import GameConfig
+from sim.policies import Pose
+from sim.rules import check_starts
+
+C = GameConfig()
+
+
+def test_arena_starts_obey_the_start_rules_and_spread_over_the_arena():
+    starts = arena_starts(7, 300)
+    for i, g in starts:
+        check_starts(C, i, g)  # raises on an illegal pair
+    xs = np.array([[i.x, i.y, g.x, g.y] for i, g in starts])
+    assert xs.min() < 2.0 and xs.max() > 28.0
+    # Some guards start on or inside the territory: it is allowed.
+    assert any(math.hypot(g.x - 20, g.y - 15) < 5 for _, g in starts)
+    assert arena_starts(7, 5) == starts[:5] and arena_starts(8, 5) != starts[:5]
+
+
+def test_the_ne_invader_has_zero_regret():
+    r = regret_from_arena("ne", "optimal", 30, seed=3)["regret"]
+    assert r["n"] == 30
+    assert r["mean"] == r["median"] == r["p90"] == r["max"] == 0.0
+    straight = regret_from_arena("straight", "optimal", 30, seed=3)["regret"]
+    assert straight["mean"] > 0.0 and straight["max"] > 0.0
+
+
+def test_a_best_response_beats_the_frozen_untrained_opponent():
+    config = GuardTrainingConfig(learn="both", learner="fql", epochs=40, runs=1)
+    rb_zero = np.zeros((225, 8))
+    seq = np.random.SeedSequence(11)
+    games = config.games()
+    test = (Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0))
+    greedy = config.guard_greedy()
+
+    def untrained(rng_seed):  # a zero invader against the zero guard
+        rng = np.random.default_rng(rng_seed)
+        return games.play(
+            LEARNING_INVADER, *test, (rb_zero.copy(),), greedy, rng, (rb_zero.copy(),), greedy, rng
+        )[2]
+
+    base = np.mean([untrained(s) for s in range(3)])
+    invader_br = best_response(config, (rb_zero,), "guard", seq)
+    guard_br = best_response(config, (rb_zero,), "invader", seq)
+    assert invader_br < base  # the trained invader gets closer to the territory
+    assert guard_br > base  # the trained guard keeps the random invader further off
+    assert np.count_nonzero(rb_zero) == 0  # the frozen table is copied, never changed
+
+
+def test_train_a_guard_and_play_its_table(run_cli, tmp_path):
+    out = tmp_path / "g"
+    code, text, err = run_cli(
+        ["train", "--learn", "guard", "--learner", "facl", "--invader", "ne-r", "--runs", 2,
+         "--epochs", 3, "--out", out, "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    s = json.loads(text)
+    assert s["learn"] == "guard" and s["invader"] == "ne-r" and len(s["final_payoffs"]) == 2
+    assert s["interval"]["n"] == 2 and "irrational" in s["prior"]
+    table = load_qtable(out / "guard-00.npz", role="guard")
+    assert table.meta["role"] == "guard" and table.meta["frame"] == "relative"
+    code, _, err = run_cli(["evaluate", "--qtable", out / "guard-00.npz", "--guard", "optimal"])
+    assert code == 2 and "a table of the guard" in err and len(err.strip().splitlines()) == 1
+    code, text, err = run_cli(
+        ["evaluate", "--invader", "ne", "--guard", "table", "--guard-qtable", out / "guard-00.npz",
+         "--games", 1, "--out", tmp_path / "e", "--json", "--workers", 1]
+    )  # fmt: skip
+    assert code == 0, err
+    assert json.loads(text)["guard"] == "table"
+    code, text, err = run_cli(
+        ["play", "--guard", "table", "--guard-qtable", out / "guard-00.npz", "--out",
+         tmp_path / "p", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    assert json.loads(text)["guard_qtable"].endswith("guard-00.npz")
+
+
+def test_train_both_reports_exploitability(run_cli, tmp_path):
+    code, text, err = run_cli(
+        ["train", "--learn", "both", "--runs", 2, "--epochs", 3, "--br-seeds", 1,
+         "--out", tmp_path / "b", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    ex = json.loads(text)["exploitability"]
+    assert set(ex) >= {"guard", "invader"} and ex["lower_bound"] is True
+    assert {"mean", "half_width"} <= set(ex["guard"]) and ex["guard"]["n"] == 2
+
+
+def test_evaluate_from_arena_starts(run_cli, tmp_path):
+    code, text, err = run_cli(
+        ["evaluate", "--invader", "ne", "--guard", "optimal", "--starts", "arena", "--games", 20,
+         "--out", tmp_path / "r", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    regret = json.loads(text)["regret"]
+    assert {"mean", "median", "p90", "max", "intervals"} <= set(regret)
+    assert regret["max"] == 0.0
+    assert (tmp_path / "r" / "regret_map.png").stat().st_size > 10_000
+
+
+def test_guard_options_refused_where_they_do_not_belong(run_cli, tmp_path):
+    for args, flag in (
+        (["train", "--guard", "optimal", "--invader", "ne"], "--invader"),
+        (["train", "--learn", "guard", "--preset", "tuned-fql"], "--preset"),
+        (["train", "--learn", "guard", "--guard", "optimal"], "--guard"),
+        (["play", "--guard", "table"], "--guard"),
+        (["evaluate", "--guard", "optimal"], "--qtable"),
+    ):
+        code, _, err = run_cli([*args, "--out", tmp_path / "x"])
+        assert code == 2 and err.count("\n") == 1 and flag in err, (args, err)
