@@ -1,0 +1,225 @@
+"""Learning guards, starts anywhere, both sides learning: the figures and their targets.
+
+Three parts, every run trained on the held-out evaluation seeds 100-109 (one run per seed):
+
+1. learned guards (FQL with the paper's schedule, the actor-critic with its own ``improved``
+   schedule) against the NE and the straight invader, beside the optimal guard's payoff
+   against the same invader (the baseline, played here; the guard maximises);
+2. the regret to the NE invader from 200 arena starts no training drew (vs the optimal
+   guard) of the actor-critic and the paper's FQL invader, each trained on the paper's region
+   and on the whole arena; the straight invader is the simple baseline;
+3. both sides learning (each learner): the co-learned payoff, each frozen side against its
+   analytic opponent, and each side's exploitability (3 best responses per run; a lower bound).
+
+    python scripts/learning_guards.py            # the full figures (minutes)
+    python scripts/learning_guards.py --quick    # a smoke run: 2 seeds, short runs
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from typing import Any
+
+import numpy as np
+
+from learning.cli.common import script_parser
+from learning.experiments.guard_run import PRIOR, summarise
+from learning.experiments.regret import regret_from_arena
+from learning.experiments.stats import format_interval, mean_interval
+from learning.guard_training import fixed_payoff, run_guard_simulations
+from learning.presets import EVALUATION_SEEDS, guard_preset, preset
+from learning.training import run_training
+from sim.starts import REGIONS
+
+TARGETS = {
+    "guard_mean": 4.10,
+    "guard_runs_above": 8,
+    "regret_mean": 0.05,
+    "regret_p90": 0.15,
+}
+"""The targets the figures are reported against (met or not)."""
+
+
+def _guard_runs(name: str, invader: str, seeds, epochs: int | None, workers: int):
+    finals = []
+    for seed in seeds:
+        over = {"invader": invader, "runs": 1, "seed": seed}
+        if epochs is not None:
+            over["epochs"] = epochs
+        config = guard_preset(name, **over)
+        finals += [s.test_payoffs[-1] for s in run_guard_simulations(config, workers)]
+    return config, np.array(finals)
+
+
+def learned_guards(seeds, epochs, workers) -> list[dict[str, Any]]:
+    """Part 1: one row per (learner, invader)."""
+    rows = []
+    for name in ("paper", "improved"):
+        for invader in ("ne", "straight"):
+            config, finals = _guard_runs(name, invader, seeds, epochs, workers)
+            baseline = fixed_payoff(invader, "optimal")
+            stat = mean_interval(finals)
+            rows.append(
+                {
+                    "learner": config.label,
+                    "preset": name,
+                    "invader": invader,
+                    "finals": finals,
+                    "stat": stat,
+                    "optimal": baseline,
+                    "irrational": fixed_payoff(invader, "irrational"),
+                    "above": int(np.sum(finals > baseline)),
+                    "prior": PRIOR[config.learner],
+                }
+            )
+    return rows
+
+
+def regrets(seeds, epochs, games: int, workers: int) -> list[dict[str, Any]]:
+    """Part 2: one row per (learner, training region); regrets from ``games`` arena starts."""
+    start_seed = EVALUATION_SEEDS[0]
+    rows = []
+    for name in ("paper", "improved"):
+        for region in ("paper", "arena"):
+            per_run = []
+            for seed in seeds:
+                over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
+                if region != "paper":
+                    over["region"] = REGIONS[region]
+                if epochs is not None:
+                    over["epochs"] = epochs
+                config = preset(name, **over)
+                result = run_training(config, workers=workers)
+                table = config.table(result.simulations[0])
+                per_run.append(regret_from_arena(table, "optimal", games, start_seed)["regret"])
+            rows.append(
+                {
+                    "learner": config.label,
+                    "preset": name,
+                    "region": region,
+                    "mean": mean_interval([r["mean"] for r in per_run]),
+                    "median": mean_interval([r["median"] for r in per_run]),
+                    "p90": mean_interval([r["p90"] for r in per_run]),
+                    "max": mean_interval([r["max"] for r in per_run]),
+                }
+            )
+    straight = regret_from_arena("straight", "optimal", games, start_seed)["regret"]
+    rows.append({"learner": "straight invader (baseline)", "region": "-", "single": straight})
+    return rows
+
+
+def both_learning(seeds, epochs, br_seeds, workers) -> list[dict[str, Any]]:
+    """Part 3: one row per learner; the runs of all seeds pooled."""
+    rows = []
+    for name in ("paper", "improved"):
+        sims, config = [], None
+        for seed in seeds:
+            over: dict[str, Any] = {"learn": "both", "runs": 1, "seed": seed}
+            if epochs is not None:
+                over["epochs"] = epochs
+            config = guard_preset(name, **over)
+            sims.append(
+                summarise(config, run_guard_simulations(config, workers), br_seeds, workers)
+            )
+        assert config is not None
+        rows.append(
+            {
+                "learner": config.label,
+                "co": mean_interval([s["final_payoffs"][0] for s in sims]),
+                "guard_vs_ne": mean_interval(
+                    [s["frozen_vs_analytic"]["guard_vs_ne_invader"]["mean"] for s in sims]
+                ),
+                "invader_vs_opt": mean_interval(
+                    [s["frozen_vs_analytic"]["invader_vs_optimal_guard"]["mean"] for s in sims]
+                ),
+                "exploit_guard": mean_interval([v for s in sims for v in _gains(s, "guard")]),
+                "exploit_invader": mean_interval([v for s in sims for v in _gains(s, "invader")]),
+            }
+        )
+    return rows
+
+
+def _gains(summary: dict[str, Any], side: str) -> list[float]:
+    co = summary["final_payoffs"][0]
+    br = summary["exploitability"][side]["best_response_payoffs"]
+    return [co - v if side == "guard" else v - co for v in br]
+
+
+def _met(ok: bool) -> str:
+    return "met" if ok else "NOT met"
+
+
+def report(args: argparse.Namespace) -> None:
+    seeds = EVALUATION_SEEDS[:2] if args.quick else EVALUATION_SEEDS
+    epochs = 30 if args.quick else None
+    games = 20 if args.quick else args.games
+    br = 1 if args.quick else 3
+    start = time.perf_counter()
+    print(f"held-out seeds {seeds[0]}-{seeds[-1]}, one run each; epochs: {epochs or 'presets'}")
+    print("\n1. learned guards vs fixed invaders (final test payoff, the guard maximises)")
+    for r in learned_guards(seeds, epochs, args.workers):
+        s = r["stat"]
+        print(
+            f"  {r['learner']:<12} vs {r['invader']:<8}: {format_interval(s, 3)}"
+            f"  [{s['ci_low']:.3f}, {s['ci_high']:.3f}]  runs above optimal {r['above']}/"
+            f"{len(r['finals'])}; optimal guard {r['optimal']:.3f} (ratio "
+            f"{s['mean'] / r['optimal']:.3f}), irrational {r['irrational']:.3f}"
+        )
+        print(f"  {'':<12}    prior: {r['prior']}")
+        if r["preset"] == "improved" and r["invader"] == "ne":
+            ok = (
+                s["mean"] >= TARGETS["guard_mean"]
+                and s["ci_low"] > r["optimal"]
+                and r["above"] >= TARGETS["guard_runs_above"]
+            )
+            print(
+                f"  target (mean >= 4.10, interval above {r['optimal']:.3f}, >= 8 of 10 runs "
+                f"above): {_met(ok)}"
+            )
+    print(f"\n2. regret to the NE invader from {games} held-out arena starts (vs optimal guard)")
+    for r in regrets(seeds, epochs, games, args.workers):
+        if "single" in r:
+            x = r["single"]
+            print(
+                f"  {r['learner']}: mean {x['mean']:.3f}, median {x['median']:.3f}, "
+                f"p90 {x['p90']:.3f}, max {x['max']:.3f}"
+            )
+            continue
+        print(
+            f"  {r['learner']:<12} trained on {r['region']:<5}: "
+            f"mean {format_interval(r['mean'], 3)}"
+            f", median {r['median']['mean']:.3f}, p90 {format_interval(r['p90'], 3)}, "
+            f"max {r['max']['mean']:.3f}"
+        )
+        if r["preset"] == "improved" and r["region"] == "arena":
+            ok = r["mean"]["mean"] <= TARGETS["regret_mean"] and r["p90"]["mean"] <= 0.15
+            print(f"  target (mean <= 0.05, p90 <= 0.15): {_met(ok)}")
+    print("\n3. both sides learning (co-learned test payoff; exploitability is a lower bound)")
+    for r in both_learning(seeds, epochs, br, args.workers):
+        print(
+            f"  {r['learner']:<12}: co-learned {format_interval(r['co'], 3)}; frozen guard vs "
+            f"NE {format_interval(r['guard_vs_ne'], 3)}; frozen invader vs optimal "
+            f"{format_interval(r['invader_vs_opt'], 3)}"
+        )
+        print(
+            f"  {'':<12}  exploitability: guard {format_interval(r['exploit_guard'], 3)}, "
+            f"invader {format_interval(r['exploit_invader'], 3)} ({br} best responses per run)"
+        )
+    print(f"\nwall {time.perf_counter() - start:.0f} s (2 shared cores; other jobs running)")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = script_parser(__doc__)
+    p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 20 starts")
+    p.add_argument("--games", type=int, default=200, help="arena starts of the regret")
+    p.add_argument("--workers", type=int, default=2, help="threads")
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    report(build_parser().parse_args(argv))
+
+
+if __name__ == "__main__":
+    main()
