@@ -24,7 +24,7 @@ from typing import Any
 import numpy as np
 
 from learning.cli.common import script_parser
-from learning.experiments.guard_run import PRIOR, summarise
+from learning.experiments.guard_run import prior, summarise
 from learning.experiments.regret import regret_from_arena
 from learning.experiments.stats import format_interval, mean_interval
 from learning.guard_training import fixed_payoff, run_guard_simulations
@@ -41,10 +41,12 @@ TARGETS = {
 """The targets the figures are reported against (met or not)."""
 
 
-def _guard_runs(name: str, invader: str, seeds, epochs: int | None, workers: int):
+def _guard_runs(
+    name: str, invader: str, seeds, epochs: int | None, workers: int, frame: str = "relative"
+):
     finals = []
     for seed in seeds:
-        over = {"invader": invader, "runs": 1, "seed": seed}
+        over: dict[str, Any] = {"invader": invader, "runs": 1, "seed": seed, "frame": frame}
         if epochs is not None:
             over["epochs"] = epochs
         config = guard_preset(name, **over)
@@ -55,24 +57,25 @@ def _guard_runs(name: str, invader: str, seeds, epochs: int | None, workers: int
 def learned_guards(seeds, epochs, workers) -> list[dict[str, Any]]:
     """Part 1: one row per (learner, invader)."""
     rows = []
-    for name in ("paper", "improved"):
-        for invader in ("ne", "straight"):
-            config, finals = _guard_runs(name, invader, seeds, epochs, workers)
-            baseline = fixed_payoff(invader, "optimal")
-            stat = mean_interval(finals)
-            rows.append(
-                {
-                    "learner": config.label,
-                    "preset": name,
-                    "invader": invader,
-                    "finals": finals,
-                    "stat": stat,
-                    "optimal": baseline,
-                    "irrational": fixed_payoff(invader, "irrational"),
-                    "above": int(np.sum(finals > baseline)),
-                    "prior": PRIOR[config.learner],
-                }
-            )
+    cells = [(n, i, "relative") for n in ("paper", "improved") for i in ("ne", "straight")]
+    for name, invader, frame in [*cells, ("improved", "ne", "global")]:
+        config, finals = _guard_runs(name, invader, seeds, epochs, workers, frame)
+        baseline = fixed_payoff(invader, "optimal")
+        stat = mean_interval(finals)
+        rows.append(
+            {
+                "learner": config.label,
+                "preset": name,
+                "invader": invader,
+                "finals": finals,
+                "stat": stat,
+                "optimal": baseline,
+                "irrational": fixed_payoff(invader, "irrational"),
+                "above": int(np.sum(finals > baseline)),
+                "prior": prior(config.learner, frame),
+                "frame": frame,
+            }
+        )
     return rows
 
 
@@ -157,17 +160,18 @@ def report(args: argparse.Namespace) -> None:
     br = 1 if args.quick else 3
     start = time.perf_counter()
     print(f"held-out seeds {seeds[0]}-{seeds[-1]}, one run each; epochs: {epochs or 'presets'}")
+    parts = {int(p) for p in args.parts.split(",")}
     print("\n1. learned guards vs fixed invaders (final test payoff, the guard maximises)")
-    for r in learned_guards(seeds, epochs, args.workers):
+    for r in learned_guards(seeds, epochs, args.workers) if 1 in parts else []:
         s = r["stat"]
         print(
-            f"  {r['learner']:<12} vs {r['invader']:<8}: {format_interval(s, 3)}"
+            f"  {r['learner']:<12} vs {r['invader']:<8} ({r['frame']}): {format_interval(s, 3)}"
             f"  [{s['ci_low']:.3f}, {s['ci_high']:.3f}]  runs above optimal {r['above']}/"
             f"{len(r['finals'])}; optimal guard {r['optimal']:.3f} (ratio "
             f"{s['mean'] / r['optimal']:.3f}), irrational {r['irrational']:.3f}"
         )
         print(f"  {'':<12}    prior: {r['prior']}")
-        if r["preset"] == "improved" and r["invader"] == "ne":
+        if r["preset"] == "improved" and r["invader"] == "ne" and r["frame"] == "relative":
             ok = (
                 s["mean"] >= TARGETS["guard_mean"]
                 and s["ci_low"] > r["optimal"]
@@ -178,7 +182,7 @@ def report(args: argparse.Namespace) -> None:
                 f"above): {_met(ok)}"
             )
     print(f"\n2. regret to the NE invader from {games} held-out arena starts (vs optimal guard)")
-    for r in regrets(seeds, epochs, games, args.workers):
+    for r in regrets(seeds, epochs, games, args.workers) if 2 in parts else []:
         if "single" in r:
             x = r["single"]
             print(
@@ -196,7 +200,7 @@ def report(args: argparse.Namespace) -> None:
             ok = r["mean"]["mean"] <= TARGETS["regret_mean"] and r["p90"]["mean"] <= 0.15
             print(f"  target (mean <= 0.05, p90 <= 0.15): {_met(ok)}")
     print("\n3. both sides learning (co-learned test payoff; exploitability is a lower bound)")
-    for r in both_learning(seeds, epochs, br, args.workers):
+    for r in both_learning(seeds, epochs, br, args.workers) if 3 in parts else []:
         print(
             f"  {r['learner']:<12}: co-learned {format_interval(r['co'], 3)}; frozen guard vs "
             f"NE {format_interval(r['guard_vs_ne'], 3)}; frozen invader vs optimal "
@@ -214,6 +218,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 20 starts")
     p.add_argument("--games", type=int, default=200, help="arena starts of the regret")
     p.add_argument("--workers", type=int, default=2, help="threads")
+    p.add_argument("--parts", default="1,2,3", help="which parts to run, e.g. 2 or 1,3")
     return p
 
 

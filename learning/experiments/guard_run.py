@@ -43,7 +43,18 @@ PRIOR = {
     "facl": "zero actor = the irrational guard (chases the invader)",
     "fql": "zero table = random relative headings (ties broken at random)",
 }
-"""What a fresh guard does before it learns, said beside every result."""
+"""What a fresh guard does before it learns (relative frame), said beside every result."""
+
+
+def prior(learner: str, frame: str) -> str:
+    """What a fresh guard of ``learner`` does before it learns, in ``frame``."""
+    if frame == "relative":
+        return PRIOR[learner]
+    if learner == "facl":
+        return "zero actor = global heading 0 (global frame: not the irrational guard)"
+    return "zero table = random global headings (ties broken at random)"
+
+
 _BR_STREAM = 1 << 22
 """Spawn index of the best responses' seeds (far from the simulations' own)."""
 
@@ -114,7 +125,7 @@ def summarise(
         "runs": config.runs,
         "epochs": config.epochs,
         "seed": config.seed,
-        "prior": PRIOR[config.learner],
+        "prior": prior(config.learner, config.frame),
         "final_payoffs": [float(v) for v in final],
         "final_outcomes": [OUTCOME_NAMES[s.test_outcomes[-1]] for s in sims],
         "mean": stat["mean"],
