@@ -16,10 +16,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from learning.facl import ACSchedule
+from learning.facl import ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule
 from learning.guard_training import GUARD_FACL, GuardTrainingConfig
 from learning.training import TrainingConfig
+from sim.starts import ARENA_REGION
 from sim.validate import check_choice
 
 
@@ -35,14 +36,30 @@ def _tuned_fql() -> TrainingConfig:
     return TrainingConfig(preset="tuned-fql", fql=FQLConfig(schedule=schedule, reward_k=2.5))
 
 
+def _improved_arena() -> TrainingConfig:
+    # scripts/tune_arena.py: 8 schedules from the whole arena on seeds 44-46, judged by the
+    # regret to NE from arena starts; three times the epochs with a slower decay (0.998 a
+    # game) and a larger actor step size did best.
+    schedule = ACSchedule(actor_rate0=0.1, actor_decay=0.998, critic_decay=0.998, sigma_decay=0.998)
+    return TrainingConfig(
+        preset="improved-arena",
+        learner="facl",
+        epochs=1200,
+        facl=replace(FACLConfig(), schedule=schedule),
+        region=ARENA_REGION,
+    )
+
+
 PRESETS: dict[str, Callable[[], TrainingConfig]] = {
     "paper": lambda: TrainingConfig(preset="paper"),
     "tuned-fql": _tuned_fql,
     # The actor-critic's defaults are its tuned settings (learning.facl).
     "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
+    "improved-arena": _improved_arena,
 }
 """Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
-found; ``improved`` the actor-critic, the closest to NE."""
+found; ``improved`` the actor-critic, the closest to NE; ``improved-arena`` the actor-critic
+trained from anywhere in the arena (docs/rules.md §7)."""
 LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 """The preset that holds each learner's default settings."""
 
@@ -118,6 +135,13 @@ TUNING: dict[str, Tuning] = {
         "territory tune --space facl-online",
         "the actor-critic's online exploration decay (0.995, 0.97, 0.95 a game) over physics "
         "sessions of seeds 61-65",
+    ),
+    "improved-arena": Tuning(
+        (44, 45, 46),
+        "training",
+        "python scripts/tune_arena.py",
+        "the actor-critic's epochs, decay and actor step size from the whole arena (8 "
+        "schedules, one run per seed 44-46, by the regret to NE from arena starts of that seed)",
     ),
     "improved-guard": Tuning(
         (41, 42, 43),

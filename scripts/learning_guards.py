@@ -7,7 +7,8 @@ Three parts, every run trained on the held-out evaluation seeds 100-109 (one run
    against the same invader (the baseline, played here; the guard maximises);
 2. the regret to the NE invader from 200 arena starts no training drew (vs the optimal
    guard) of the actor-critic and the paper's FQL invader, each trained on the paper's region
-   and on the whole arena; the straight invader is the simple baseline;
+   and on the whole arena (and the ``improved-arena`` preset, the actor-critic's schedule for
+   the whole arena); the straight invader is the simple baseline;
 3. both sides learning (each learner): the co-learned payoff, each frozen side against its
    analytic opponent, and each side's exploitability (3 best responses per run; a lower bound).
 
@@ -83,30 +84,30 @@ def regrets(seeds, epochs, games: int, workers: int) -> list[dict[str, Any]]:
     """Part 2: one row per (learner, training region); regrets from ``games`` arena starts."""
     start_seed = EVALUATION_SEEDS[0]
     rows = []
-    for name in ("paper", "improved"):
-        for region in ("paper", "arena"):
-            per_run = []
-            for seed in seeds:
-                over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
-                if region != "paper":
-                    over["region"] = REGIONS[region]
-                if epochs is not None:
-                    over["epochs"] = epochs
-                config = preset(name, **over)
-                result = run_training(config, workers=workers)
-                table = config.table(result.simulations[0])
-                per_run.append(regret_from_arena(table, "optimal", games, start_seed)["regret"])
-            rows.append(
-                {
-                    "learner": config.label,
-                    "preset": name,
-                    "region": region,
-                    "mean": mean_interval([r["mean"] for r in per_run]),
-                    "median": mean_interval([r["median"] for r in per_run]),
-                    "p90": mean_interval([r["p90"] for r in per_run]),
-                    "max": mean_interval([r["max"] for r in per_run]),
-                }
-            )
+    cells = [(n, r) for n in ("paper", "improved") for r in ("paper", "arena")]
+    for name, region in [*cells, ("improved-arena", "arena")]:
+        per_run = []
+        for seed in seeds:
+            over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
+            if region != "paper" and name != "improved-arena":
+                over["region"] = REGIONS[region]
+            if epochs is not None:
+                over["epochs"] = epochs
+            config = preset(name, **over)
+            result = run_training(config, workers=workers)
+            table = config.table(result.simulations[0])
+            per_run.append(regret_from_arena(table, "optimal", games, start_seed)["regret"])
+        rows.append(
+            {
+                "learner": config.label,
+                "preset": name,
+                "region": region,
+                "mean": mean_interval([r["mean"] for r in per_run]),
+                "median": mean_interval([r["median"] for r in per_run]),
+                "p90": mean_interval([r["p90"] for r in per_run]),
+                "max": mean_interval([r["max"] for r in per_run]),
+            }
+        )
     straight = regret_from_arena("straight", "optimal", games, start_seed)["regret"]
     rows.append({"learner": "straight invader (baseline)", "region": "-", "single": straight})
     return rows
@@ -191,12 +192,12 @@ def report(args: argparse.Namespace) -> None:
             )
             continue
         print(
-            f"  {r['learner']:<12} trained on {r['region']:<5}: "
+            f"  {r['learner']:<12} ({r['preset']}) trained on {r['region']:<5}: "
             f"mean {format_interval(r['mean'], 3)}"
             f", median {r['median']['mean']:.3f}, p90 {format_interval(r['p90'], 3)}, "
             f"max {r['max']['mean']:.3f}"
         )
-        if r["preset"] == "improved" and r["region"] == "arena":
+        if r["preset"].startswith("improved") and r["region"] == "arena":
             ok = r["mean"]["mean"] <= TARGETS["regret_mean"] and r["p90"]["mean"] <= 0.15
             print(f"  target (mean <= 0.05, p90 <= 0.15): {_met(ok)}")
     print("\n3. both sides learning (co-learned test payoff; exploitability is a lower bound)")
