@@ -15,7 +15,8 @@ DESCRIPTION = (
     "Train learning invaders (the paper's FQL or the fuzzy actor-critic) from fresh tables: "
     "--runs independent simulations of --epochs (one training game from random starts, one "
     "greedy test game each). Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and "
-    "figures to --out."
+    "figures to --out. --learn guard trains a learning guard against a fixed --invader, --learn "
+    "both both sides (docs/rules.md §7)."
 )
 
 
