@@ -260,3 +260,11 @@ def test_titles_wrap_after_semicolons_and_keep_a_plus_minus_b_together():
     )
     long = "word " * 60
     assert all(len(line) <= 80 for line in wrap_title(ax, long, 10).split("\n"))
+
+
+def test_the_regret_map_fits(tmp_path, saved):
+    from learning.experiments.regret import plot_regret_map
+
+    plot_regret_map("straight", "optimal", tmp_path / "regret_map.png", cells=6)
+    assert "regret_map.png" in saved
+    assert_fit(saved, 1)
