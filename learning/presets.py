@@ -16,8 +16,11 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
+from learning.facl import ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule
+from learning.guard_training import GUARD_FACL, GuardTrainingConfig
 from learning.training import TrainingConfig
+from sim.starts import ARENA_REGION
 from sim.validate import check_choice
 
 
@@ -33,16 +36,58 @@ def _tuned_fql() -> TrainingConfig:
     return TrainingConfig(preset="tuned-fql", fql=FQLConfig(schedule=schedule, reward_k=2.5))
 
 
+def _improved_arena() -> TrainingConfig:
+    # scripts/tune_arena.py: 8 schedules from the whole arena on seeds 44-46, judged by the
+    # regret to NE from arena starts; three times the epochs with a slower decay (0.998 a
+    # game) and a larger actor step size did best.
+    schedule = ACSchedule(actor_rate0=0.1, actor_decay=0.998, critic_decay=0.998, sigma_decay=0.998)
+    return TrainingConfig(
+        preset="improved-arena",
+        learner="facl",
+        epochs=1200,
+        facl=replace(FACLConfig(), schedule=schedule),
+        region=ARENA_REGION,
+    )
+
+
 PRESETS: dict[str, Callable[[], TrainingConfig]] = {
     "paper": lambda: TrainingConfig(preset="paper"),
     "tuned-fql": _tuned_fql,
     # The actor-critic's defaults are its tuned settings (learning.facl).
     "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
+    "improved-arena": _improved_arena,
 }
 """Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
-found; ``improved`` the actor-critic, the closest to NE."""
+found; ``improved`` the actor-critic, the closest to NE; ``improved-arena`` the actor-critic
+trained from anywhere in the arena (docs/rules.md §7)."""
 LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 """The preset that holds each learner's default settings."""
+
+
+def _improved_guard() -> GuardTrainingConfig:
+    # scripts/tune_guard.py: 27 schedules on seeds 41-43; the slow decay (0.999 a game for
+    # step sizes and exploration) keeps the guard exploring while the invader's line changes.
+    schedule = ACSchedule(
+        actor_rate0=0.04, actor_decay=0.999, critic_decay=0.999, sigma0=0.6, sigma_decay=0.999
+    )
+    return GuardTrainingConfig(
+        learner="facl", facl=replace(GUARD_FACL, schedule=schedule), preset="improved"
+    )
+
+
+GUARD_PRESETS: dict[str, Callable[[], GuardTrainingConfig]] = {
+    "paper": lambda: GuardTrainingConfig(preset="paper"),
+    "improved": _improved_guard,
+}
+"""A learning guard's settings (``territory train --learn guard``): ``paper`` is FQL with the
+paper's schedule from the guard's side; ``improved`` the actor-critic guard's own schedule
+(decisions held 1 s, slowly decaying exploration)."""
+
+
+def guard_preset(name: str, **overrides: Any) -> GuardTrainingConfig:
+    """The named guard preset with some fields replaced (``invader``, ``runs``, ...)."""
+    check_choice("preset", name, GUARD_PRESETS)
+    return replace(GUARD_PRESETS[name](), **overrides)
 
 
 def preset(name: str, **overrides: Any) -> TrainingConfig:
@@ -90,6 +135,20 @@ TUNING: dict[str, Tuning] = {
         "territory tune --space facl-online",
         "the actor-critic's online exploration decay (0.995, 0.97, 0.95 a game) over physics "
         "sessions of seeds 61-65",
+    ),
+    "improved-arena": Tuning(
+        (44, 45, 46),
+        "training",
+        "python scripts/tune_arena.py",
+        "the actor-critic's epochs, decay and actor step size from the whole arena (8 "
+        "schedules, one run per seed 44-46, by the regret to NE from arena starts of that seed)",
+    ),
+    "improved-guard": Tuning(
+        (41, 42, 43),
+        "training",
+        "python scripts/tune_guard.py",
+        "the actor-critic guard's step size, exploration and its decay (27 schedules, one "
+        "run per seed 41-43, against the NE invader)",
     ),
 }
 """Every setting chosen by a search: the seeds it was chosen on."""

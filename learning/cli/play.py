@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from learning.cli import common
+from learning.cli import common, guards
 from sim import atomic
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.policies import FIXED_INVADERS, Pose
@@ -33,7 +33,7 @@ def add(p: argparse.ArgumentParser) -> None:
         "seed of the FQL invader's random tie-breaking and of the physics world's start "
         "jitter and tracker noise (default: 0)",
     )
-    common.add_guard(p, default="optimal")
+    common.add_guard(p, default="optimal", table=True)
     p.add_argument(
         "--teams",
         default="1v1",
@@ -81,7 +81,6 @@ def _run_play(args: argparse.Namespace) -> int:
     from learning.experiments.outdir import PLAY, claim
     from sim.backends import make_backend
     from sim.game import play_game
-    from sim.policies import Guard
 
     config = GameConfig()
     teams = _teams(args)
@@ -97,12 +96,13 @@ def _run_play(args: argparse.Namespace) -> int:
         common.check_writable("--record", args.record.parent)
     claim(args.out, PLAY)
     invader = _make_invader(args, config)
+    guard_rng = np.random.default_rng(np.random.SeedSequence(args.seed).spawn(3)[2])
+    # One game: plain Python plays it in less time than numba takes to load.
+    guard = guards.guard_policy(args, config, guard_rng, compiled=False)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     world_rng = np.random.Generator(np.random.PCG64(np.random.SeedSequence(args.seed).spawn(2)[1]))
     backend = make_backend(args.backend, config, rng=world_rng, params=params, gui=args.gui)
     try:
-        # One game: plain Python plays it in less time than numba takes to load.
-        guard = Guard(config, args.guard, compiled=False)
         record = play_game(backend, invader, guard, invader_start, guard_start)
     finally:
         backend.close()
@@ -117,6 +117,7 @@ def _run_play(args: argparse.Namespace) -> int:
         "invader": args.invader,
         "qtable": str(args.qtable) if args.qtable else None,
         "guard": args.guard,
+        "guard_qtable": str(args.guard_qtable) if args.guard_qtable else None,
         "backend": args.backend,
         "invader_start": list(invader_start),
         "guard_start": list(guard_start),

@@ -7,7 +7,7 @@ import importlib
 import threading
 from pathlib import Path
 
-from learning.cli import common
+from learning.cli import common, guards
 
 NAME = "train"
 HELP = "train learning invaders: train-test runs of paper Algorithm 2"
@@ -15,7 +15,8 @@ DESCRIPTION = (
     "Train learning invaders (the paper's FQL or the fuzzy actor-critic) from fresh tables: "
     "--runs independent simulations of --epochs (one training game from random starts, one "
     "greedy test game each). Writes run-NN/qtable.npz, test_payoffs.csv, summary.json and "
-    "figures to --out."
+    "figures to --out. --learn guard trains a learning guard against a fixed --invader, --learn "
+    "both both sides (docs/rules.md §7)."
 )
 
 
@@ -23,8 +24,14 @@ def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory train`` on ``p``."""
     from learning.presets import PRESETS
     from learning.training import LEARNERS
+    from sim.policies import GUARDS
 
-    common.add_guard(p)
+    p.add_argument(
+        "--guard",
+        choices=sorted(GUARDS),
+        help="the guard the invader trains against (required with --learn invader)",
+    )
+    guards.add_train_options(p)
     common.add_teams(
         p, "one table shared by all invaders, against the optimal or irrational guard team"
     )
@@ -85,12 +92,19 @@ def training_from_args(args: argparse.Namespace):
             f"--learner {args.learner}: the {chosen} preset is the {PRESETS[chosen]().learner} "
             f"learner (--preset {LEARNER_PRESETS[args.learner]} is {args.learner}'s)"
         )
-    overrides = {"guard": args.guard, "seed": args.seed, "teams": args.teams}
+    overrides = {
+        "guard": args.guard,
+        "seed": args.seed,
+        "teams": args.teams,
+        **guards.region_override(args),
+    }
     if args.teams != "1v1":
         from sim.team import TEAM_GUARDS
 
         if args.backend != "kinematic":
             raise common.UsageError(f"--backend: --teams {args.teams} trains on kinematic only")
+        if args.region != "paper":
+            raise common.UsageError(f"--region: --teams {args.teams} starts in the paper's region")
         if args.guard not in TEAM_GUARDS:
             raise common.UsageError(
                 f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
@@ -122,6 +136,13 @@ def training_from_args(args: argparse.Namespace):
 def _run_train(args: argparse.Namespace) -> int:
     from learning.experiments.training_run import train
 
+    if args.learn != "invader":
+        if args.teams != "1v1":
+            raise common.UsageError(f"--teams: {args.teams} trains learning invaders only")
+        return guards.run_guard_train(args)
+    if args.guard is None:
+        raise common.UsageError("--guard: required with --learn invader (optimal, ...)")
+    guards.check_invader_only(args)
     common.check_backend_args(args)
     common.check_executor_args(args)
     if args.resume and args.force:
