@@ -17,7 +17,6 @@ called with the guard's position where the invader's goes. Every piece is
 from __future__ import annotations
 
 import numpy as np
-from numba.extending import register_jitable
 
 from learning.facl import (
     _HEADING,
@@ -44,6 +43,7 @@ from learning.fuzzy import RuleBase
 from sim.config import GameConfig, KernelParams
 from sim.geometry import heading_to
 from sim.inputs import guard_position_reward
+from sim.jit import register_jitable
 from sim.kinematics import steer
 from sim.policies import GameState
 from sim.validate import check_choice

@@ -14,7 +14,6 @@ and the invader learners' per-step policies; ``tests/learning/test_guard.py`` ch
 from __future__ import annotations
 
 import numpy as np
-from numba.extending import register_jitable
 
 from learning.facl import (
     ACFactors,
@@ -48,6 +47,7 @@ from learning.kernel import _as_ac_floats, _as_floats, _record_pose
 from sim import jit
 from sim.config import GameConfig, KernelParams
 from sim.inputs import guard_position_reward, position_reward
+from sim.jit import register_jitable
 from sim.kinematics import euler_step, steer
 from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, pose_array
 from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer

@@ -41,22 +41,6 @@ class TrainingRegion:
             if not self.anywhere or legal_start(ix, iy, gx, gy):
                 return Pose(ix, iy, 0.0), Pose(gx, gy, 0.0)
 
-
-ARENA_REGION = TrainingRegion((0.0, 30.0), (0.0, 30.0), (0.0, 30.0), (0.0, 30.0), anywhere=True)
-"""Both players anywhere in the arena under the start rules, headings 0 (``--region arena``)."""
-REGIONS: dict[str, TrainingRegion] = {"paper": TrainingRegion(), "arena": ARENA_REGION}
-"""Named training regions: the paper's boxes (paper 6, Fig. 7) and the whole arena."""
-
-
-def legal_start(
-    ix: float, iy: float, gx: float, gy: float, config: GameConfig | None = None
-) -> bool:
-    """Whether positions [units] obey the start rules (docs/rules.md §1, as ``check_starts``)."""
-    c = config or GameConfig()
-    inside = all(0.0 <= v <= c.arena for v in (ix, iy, gx, gy))
-    outside_t = math.hypot(ix - c.territory_x, iy - c.territory_y) > c.territory_radius
-    return inside and outside_t and math.hypot(ix - gx, iy - gy) > c.capture_distance
-
     def draw_team(
         self, rng: np.random.Generator, n: int, m: int, apart: float = 2.0
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -85,6 +69,22 @@ def legal_start(
                     f"{_MAX_TRIES} draws; widen the guard region"
                 )
         return inv, grd
+
+
+ARENA_REGION = TrainingRegion((0.0, 30.0), (0.0, 30.0), (0.0, 30.0), (0.0, 30.0), anywhere=True)
+"""Both players anywhere in the arena under the start rules, headings 0 (``--region arena``)."""
+REGIONS: dict[str, TrainingRegion] = {"paper": TrainingRegion(), "arena": ARENA_REGION}
+"""Named training regions: the paper's boxes (paper 6, Fig. 7) and the whole arena."""
+
+
+def legal_start(
+    ix: float, iy: float, gx: float, gy: float, config: GameConfig | None = None
+) -> bool:
+    """Whether positions [units] obey the start rules (docs/rules.md §1, as ``check_starts``)."""
+    c = config or GameConfig()
+    inside = all(0.0 <= v <= c.arena for v in (ix, iy, gx, gy))
+    outside_t = math.hypot(ix - c.territory_x, iy - c.territory_y) > c.territory_radius
+    return inside and outside_t and math.hypot(ix - gx, iy - gy) > c.capture_distance
 
 
 _MAX_TRIES = 10_000
