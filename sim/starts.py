@@ -36,13 +36,18 @@ def _uniform(rng: np.random.Generator, bounds: tuple[float, float]) -> float:
     return lo + (hi - lo) * rng.random()
 
 
-def start_jitter(rng: np.random.Generator, position: float, heading: float) -> np.ndarray | None:
-    """The placement error of both robots' starts, or ``None`` when both deviations are 0.
+def start_jitter(
+    rng: np.random.Generator, position: float, heading: float, robots: int = 2
+) -> np.ndarray | None:
+    """The placement error of the robots' starts, or ``None`` when both deviations are 0.
 
-    ``(x, y, phi)`` of the invader then of the guard: Gaussian with standard deviation
-    ``position`` on each coordinate (in the caller's length unit) and ``heading`` [rad], six
-    ``standard_normal`` draws. Robots put down by hand on floor marks land a little off.
+    ``(x, y, phi)`` of each robot in turn (the invader then the guard; in a team game the
+    invaders then the guards, in index order): Gaussian with standard deviation ``position``
+    on each coordinate (in the caller's length unit) and ``heading`` [rad], ``3 robots``
+    ``standard_normal`` draws in that order, so the first two robots of a team game are placed
+    as the two players of a two-player game from the same generator. Robots put down by hand
+    on floor marks land a little off.
     """
     if position <= 0.0 and heading <= 0.0:
         return None
-    return rng.standard_normal(6) * np.array([position, position, heading] * 2)
+    return rng.standard_normal(3 * robots) * np.array([position, position, heading] * robots)

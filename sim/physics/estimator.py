@@ -3,7 +3,7 @@
 No real robot controller feeds raw motion-capture fixes to its policy: centimetre noise on a
 robot that moves 3.5-4.2 mm per 10 ms control period swamps the step-to-step differences the
 learner's reward is made of. :class:`PoseFilter` runs one constant-velocity Kalman filter per
-coordinate of both robots (x, y and heading; state: the value and its rate) on the fixes the
+coordinate of every robot (x, y and heading; state: the value and its rate) on the fixes the
 tracker hands out, and reports the estimate of *now*: the filtered pose of the fix's time
 carried ``latency`` control periods forward at the estimated rates. The players see that
 estimate (their fuzzy inputs, steering rule and reward); the rules still judge the true poses.
@@ -52,9 +52,13 @@ def steady_gains(noise: float, acceleration: float, dt: float) -> tuple[float, f
 
 
 class PoseFilter:
-    """Both robots' poses ``[ix, iy, iphi, gx, gy, gphi]`` [m, rad], estimated from fixes."""
+    """Every robot's pose, estimated from fixes [m, rad].
 
-    def __init__(self, params: TrackerParams, dt: float) -> None:
+    A pose vector is laid out as the tracker's: ``(x, y, phi)`` of each of ``robots`` robots
+    (two-player game: ``[ix, iy, iphi, gx, gy, gphi]``).
+    """
+
+    def __init__(self, params: TrackerParams, dt: float, robots: int = 2) -> None:
         position_noise = (
             params.position_noise
             if params.filter_position_noise is None
@@ -67,16 +71,16 @@ class PoseFilter:
         )
         position = steady_gains(position_noise, params.filter_acceleration, dt)
         heading = steady_gains(heading_noise, params.filter_turn_acceleration, dt)
-        self.gains = (position, position, heading) * 2
+        self.gains = (position, position, heading) * robots
         """``(value gain, rate gain)`` of each coordinate."""
         self._lead = float(params.latency)  # periods the fixes are late
-        self._value = [0.0] * 6
-        self._rate = [0.0] * 6  # per period
+        self._value = [0.0] * (3 * robots)
+        self._rate = [0.0] * (3 * robots)  # per period
 
     def reset(self, fix: tuple[float, ...]) -> tuple[float, ...]:
         """Start a game: the robots stand at ``fix`` (at rest); returns the estimate (the fix)."""
         self._value = list(fix)
-        self._rate = [0.0] * 6
+        self._rate = [0.0] * len(self.gains)
         return tuple(fix)
 
     def update(self, fix: tuple[float, ...]) -> tuple[float, ...]:

@@ -1,7 +1,7 @@
 """A motion-capture stand-in: the poses the robots' controllers see (docs/rules.md §4, paper 7).
 
 The lab's OptiTrack samples every robot at about 100 Hz and serves the poses over the network,
-a little late and a little noisy. :class:`Tracker` samples both robots once per control period,
+a little late and a little noisy. :class:`Tracker` samples every robot once per control period,
 adds Gaussian position and heading noise and hands each sample out ``latency`` control periods
 later. It works in metres and radians; the backend converts to game units.
 """
@@ -9,6 +9,8 @@ later. It works in metres and radians; the backend converts to game units.
 from __future__ import annotations
 
 from dataclasses import dataclass
+
+from operator import add
 
 import numpy as np
 
@@ -77,17 +79,22 @@ class TrackerParams:
 
 
 class Tracker:
-    """Samples both robots' poses each control period; returns noisy, delayed samples.
+    """Samples every robot's pose each control period; returns noisy, delayed samples.
 
-    A pose vector is ``[ix, iy, iphi, gx, gy, gphi]`` [m, rad]. All noise comes from ``rng``,
-    in blocks of :data:`NOISE_BLOCK` periods; with zero noise the generator is not used.
+    A pose vector holds ``(x, y, phi)`` [m, rad] of each of ``robots`` robots in turn: for the
+    two-player game ``[ix, iy, iphi, gx, gy, gphi]``; in a team game the invaders then the
+    guards. All noise comes from ``rng``, in blocks of :data:`NOISE_BLOCK` periods of
+    ``3 robots`` draws each; with zero noise the generator is not used. A tracker of two
+    robots draws exactly what the two-player game always drew.
     """
 
-    def __init__(self, params: TrackerParams, rng: np.random.Generator) -> None:
+    def __init__(self, params: TrackerParams, rng: np.random.Generator, robots: int = 2) -> None:
         self.params = params
         self._rng = rng
+        self.robots = robots
+        """How many robots a pose vector holds [-]."""
         self._scale = np.array(
-            [params.position_noise, params.position_noise, params.heading_noise] * 2
+            [params.position_noise, params.position_noise, params.heading_noise] * robots
         )
         self._noisy = bool(np.any(self._scale > 0.0))
         self._noise: list[list[float]] = []
@@ -119,10 +126,13 @@ class Tracker:
             return tuple(pose)
         if self._next == NOISE_BLOCK:
             # Python floats: the per-step sums below stay cheap scalar arithmetic.
-            self._noise = (self._rng.standard_normal((NOISE_BLOCK, 6)) * self._scale).tolist()
+            shape = (NOISE_BLOCK, len(self._scale))
+            self._noise = (self._rng.standard_normal(shape) * self._scale).tolist()
             self._next = 0
         n = self._noise[self._next]
         self._next += 1
+        if self.robots != 2:
+            return tuple(map(add, pose, n))
         return (
             pose[0] + n[0],
             pose[1] + n[1],

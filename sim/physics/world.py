@@ -1,4 +1,7 @@
-"""Building the PyBullet world: floor, walls, wet patches, the territory and two robots.
+"""Building the PyBullet world: floor, walls, wet patches, the territory and the robots.
+
+:func:`build_team_world` builds the arena with any number of invaders and guards (a team
+game); :func:`build_world`, the two-player world, is it with one of each, body for body.
 
 Also the small PyBullet plumbing every user of the physics shares: importing PyBullet without
 its banner, silencing C-level output, and headings from quaternions.
@@ -119,6 +122,17 @@ class World:
     guard: int
 
 
+@dataclass(frozen=True)
+class TeamWorld:
+    """Body ids of a built team world: the arena's, then each invader's and each guard's."""
+
+    floor: int
+    walls: tuple[int, ...]
+    patches: tuple[int, ...]
+    invaders: tuple[int, ...]
+    guards: tuple[int, ...]
+
+
 def yaw_quaternion(phi: float) -> tuple[float, float, float, float]:
     """Quaternion ``(x, y, z, w)`` of a rotation by ``phi`` [rad] about the vertical."""
     return (0.0, 0.0, math.sin(0.5 * phi), math.cos(0.5 * phi))
@@ -151,6 +165,34 @@ def build_world(
     their wheels (base at axle height), motors idle. ``visuals=False`` leaves out every
     visual shape (a headless game needs none; the robots' URDF visuals were a third of a
     rebuild's time); the bodies and so the physics are the same either way.
+    """
+    team = build_team_world(pb, client, config, params, robot, (invader,), (guard,), visuals)
+    return World(
+        floor=team.floor,
+        walls=team.walls,
+        patches=team.patches,
+        invader=team.invaders[0],
+        guard=team.guards[0],
+    )
+
+
+def build_team_world(
+    pb: ModuleType,
+    client: int,
+    config: GameConfig,
+    params: PhysicsParams,
+    robot: RobotDescription,
+    invaders: tuple[tuple[float, float, float], ...],
+    guards: tuple[tuple[float, float, float], ...],
+    visuals: bool = True,
+) -> TeamWorld:
+    """Reset the simulation and build floor, walls, patches and every robot.
+
+    ``invaders``/``guards`` are start poses ``(x [m], y [m], phi [rad])``; the bodies are made
+    in that order, the invaders (red) then the guards (blue), after the arena, as
+    :func:`build_world` makes its two. Every chassis collides with the floor and the walls,
+    and with every other chassis only under the touch rule (``robot_contact = "capture"``).
+    ``visuals`` as for :func:`build_world`.
     """
     cid = {"physicsClientId": client}
     pb.resetSimulation(**cid)
@@ -185,13 +227,31 @@ def build_world(
     check_patches(params, config)
     patches = tuple(_patch(pb, client, patch, visual) for patch in params.patches)
     _territory_marker(pb, client, config, visual)
-    return World(
+    return TeamWorld(
         floor=floor,
         walls=walls,
         patches=patches,
-        invader=_robot(pb, client, robot, invader, params, INVADER_RGBA, visuals),
-        guard=_robot(pb, client, robot, guard, params, GUARD_RGBA, visuals),
+        invaders=tuple(
+            _robot(pb, client, robot, pose, params, INVADER_RGBA, visuals) for pose in invaders
+        ),
+        guards=tuple(
+            _robot(pb, client, robot, pose, params, GUARD_RGBA, visuals) for pose in guards
+        ),
     )
+
+
+def chassis_mask(params: PhysicsParams) -> int:
+    """The collision mask of a playing chassis: floor and walls, other chassis by the rule."""
+    return _MASKS[_CHASSIS] | (_CHASSIS if params.robot_contact == "capture" else 0)
+
+
+def set_chassis_mask(pb: ModuleType, client: int, body: int, mask: int) -> None:
+    """Give ``body``'s chassis the collision ``mask`` (:func:`chassis_mask`, :data:`SOLO_MASK`)."""
+    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, mask, physicsClientId=client)
+
+
+SOLO_MASK = _MASKS[_CHASSIS]
+"""The collision mask of a chassis that meets no other chassis (floor and walls only)."""
 
 
 def ground_height(params: PhysicsParams, pose) -> float:
@@ -294,8 +354,7 @@ def _robot(
     )
     # PyBullet damps every body by default; a robot on wheels has no such drag.
     pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, **cid)
-    chassis_mask = _MASKS[_CHASSIS] | (_CHASSIS if params.robot_contact == "capture" else 0)
-    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, chassis_mask, **cid)
+    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, chassis_mask(params), **cid)
     for j in range(pb.getNumJoints(body, **cid)):
         pb.changeDynamics(body, j, linearDamping=0.0, angularDamping=0.0, **cid)
         pb.setCollisionFilterGroupMask(body, j, _WHEEL, _MASKS[_WHEEL], **cid)
