@@ -455,18 +455,22 @@ def move_team(
 
 
 @register_jitable
-def invader_outcome(i: int, inv: np.ndarray, grd: np.ndarray, m: int, steps: int, p) -> int:
+def invader_outcome(
+    i: int, inv: np.ndarray, grd: np.ndarray, m: int, steps: int, p, touched: bool = False
+) -> int:
     """Outcome code of invader ``i`` after ``steps`` control steps (docs/rules.md §6).
 
-    ``captured`` if some guard's centre is within the capture distance; else ``reached`` if
-    it is within the territory radius of T; else ``timeout`` at the time limit; else running.
+    ``captured`` if its body touches a guard's (``touched``: the robots' touch rule) or some
+    guard's centre is within the capture distance; else ``reached`` if it is within the
+    territory radius of T; else ``timeout`` at the time limit; else running.
     """
     ix, iy = inv[i, 0], inv[i, 1]
-    captured = False
-    for g in range(m):
-        if distance(ix, iy, grd[g, 0], grd[g, 1]) <= p.capture_distance:
-            captured = True
-            break
+    captured = touched
+    if not captured:
+        for g in range(m):
+            if distance(ix, iy, grd[g, 0], grd[g, 1]) <= p.capture_distance:
+                captured = True
+                break
     return outcome_given_capture(captured, ix, iy, steps, p)
 
 
@@ -480,17 +484,24 @@ def update_outcomes(
     m: int,
     steps: int,
     p,
+    contact: np.ndarray | None = None,
 ) -> int:
     """Check every invader still playing, in index order; return how many still play.
 
     An invader that finishes gets its outcome in ``status[i]`` and ``steps`` in
     ``finished[i]``; from then on it stops where it is and every rule ignores it.
+    ``contact`` (``bool[N]``, a team backend's :attr:`sim.team_backend.TeamObservation.contact`)
+    marks the invaders whose bodies touch a guard's: a capture, under the robots' touch rule.
+    ``None`` (the kinematic model, the compiled loop): no bodies, no touch.
     """
     playing = 0
     for i in range(n):
         if status[i] != RUNNING:
             continue
-        code = invader_outcome(i, inv, grd, m, steps, p)
+        if contact is None:
+            code = invader_outcome(i, inv, grd, m, steps, p)
+        else:
+            code = invader_outcome(i, inv, grd, m, steps, p, contact[i])
         if code == RUNNING:
             playing += 1
         else:

@@ -22,10 +22,11 @@ import numpy as np
 from numba.extending import register_jitable
 
 from sim import atomic, jit
-from sim.config import GameConfig, KernelParams
+from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.record import TRAJECTORY_COLUMNS, GameRecord
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
 from sim.team import (
+    MAX_PLAYERS,
     TEAM_GUARDS,
     TEAM_INVADERS,
     TeamConfig,
@@ -196,17 +197,19 @@ def play_team_game(
     Every player chooses from the same state; all move one control period; then every
     invader still playing is checked, in index order (docs/rules.md §6). The game ends when
     no invader plays (at the time limit the rest end as ``timeout``). Without ``backend`` the
-    players move by :func:`sim.team.move_team` on the kinematic model; with one, the
-    players choose from the poses it reports as seen, it moves them, and the rules judge its
-    true poses.
+    players move by :func:`sim.team.move_team` on the kinematic model, every rule run as plain
+    Python. With one, the players choose from the poses it reports as seen, it moves them, and
+    the rules judge its true poses and count its body contacts (the robots' touch rule); the
+    players' choice and the rules then run as compiled code (:data:`team_commands_compiled`,
+    the same functions: the same bits, tests compare them), since every step of a game on the
+    robots pays for them.
     """
+    if backend is not None:
+        return _play_on(backend, team, invaders, guards)
     p = team.game.kernel()
     invader_team = TeamInvaders(team.game, invaders)
     guard_team = TeamGuards(team.game, guards)
     inv, grd = team.start_arrays()
-    seen_inv, seen_grd = inv, grd
-    if backend is not None:
-        inv, grd, seen_inv, seen_grd, _ = backend.reset(inv, grd)
     n, m = len(inv), len(grd)
     status = np.full(n, RUNNING, dtype=np.int64)
     finished = np.zeros(n, dtype=np.int64)
@@ -216,17 +219,18 @@ def play_team_game(
     steps = 0
     playing = n
     while playing > 0:
-        invader_team.headings(seen_inv, status, seen_grd, head_i)
-        guard_team.headings(seen_inv, status, seen_grd, head_g)
-        if backend is None:
-            move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
-        else:
-            steer_team(seen_inv, n, status, seen_grd, m, head_i, head_g, p, w_i, w_g)
-            inv, grd, seen_inv, seen_grd, _ = backend.step(w_i, w_g, status == RUNNING)
+        invader_team.headings(inv, status, grd, head_i)
+        guard_team.headings(inv, status, grd, head_g)
+        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
         rows[-1][3 * (n + m) :] = np.concatenate([w_i, w_g])
         steps += 1
         playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
         rows.append(np.concatenate([inv.ravel(), grd.ravel(), np.full(n + m, math.nan)]))
+    return _record(inv, status, finished, steps, p, m, np.array(rows))
+
+
+def _record(inv, status, finished, steps, p, m, trajectory) -> TeamRecord:
+    n = len(inv)
     return TeamRecord(
         outcomes=tuple(OUTCOME_NAMES[int(s)] for s in status),
         payoffs=tuple(float(payoff(inv[i, 0], inv[i, 1], p)) for i in range(n)),
@@ -234,8 +238,92 @@ def play_team_game(
         steps=steps,
         dt=p.dt,
         n_guards=m,
-        trajectory=np.array(rows),
+        trajectory=trajectory,
     )
+
+
+def _play_on(backend: TeamBackend, team: TeamConfig, invaders: str, guards: str) -> TeamRecord:
+    # The hot loop of every team game on the robots (scripts/bench_team_physics.py): one
+    # compiled call for the players' commands, one for the rules, rows written in place.
+    p = team.game.kernel()
+    values = np.array(p, dtype=np.float64)
+    inv_kind = TEAM_INVADERS[check_choice("invaders", invaders, TEAM_INVADERS)]
+    guard_kind = TEAM_GUARDS[check_choice("guards", guards, TEAM_GUARDS)]
+    inv, grd, seen_inv, seen_grd, _ = backend.reset(*team.start_arrays())
+    n, m = len(inv), len(grd)
+    status = np.full(n, RUNNING, dtype=np.int64)
+    finished = np.zeros(n, dtype=np.int64)
+    heads = np.zeros((4, MAX_PLAYERS))
+    w_i, w_g = heads[2, :n], heads[3, :m]
+    ws = new_team_workspace()
+    poses = 3 * (n + m)
+    traj = np.full((p.max_steps + 1, 4 * (n + m)), math.nan)
+    traj[0, : 3 * n] = inv.ravel()
+    traj[0, 3 * n : poses] = grd.ravel()
+    commands, rules, step = team_commands_compiled, team_rules_compiled, backend.step
+    steps = 0
+    playing = n
+    while playing > 0:
+        commands(inv_kind, guard_kind, seen_inv, status, seen_grd, values, ws, heads)
+        traj[steps, poses : poses + n] = w_i
+        traj[steps, poses + n :] = w_g
+        inv, grd, seen_inv, seen_grd, contact = step(w_i, w_g, status == RUNNING)
+        steps += 1
+        playing = rules(inv, status, finished, grd, steps, values, contact)
+        traj[steps, : 3 * n] = inv.ravel()
+        traj[steps, 3 * n : poses] = grd.ravel()
+    return _record(inv, status, finished, steps, p, m, traj[: steps + 1].copy())
+
+
+@register_jitable
+def team_commands(
+    invader_kind: int,
+    guard_kind: int,
+    inv: np.ndarray,
+    status: np.ndarray,
+    grd: np.ndarray,
+    values: np.ndarray,
+    ws: TeamWorkspace,
+    heads: np.ndarray,
+) -> None:
+    """Every player's turn-rate command [rad/s] from the poses ``inv`` / ``grd`` it sees.
+
+    The invader team's and the guard team's desired headings, then the steering rule, as
+    :func:`play_team_game`'s players choose them: the invaders' commands into
+    ``heads[2, :N]`` (NaN once finished), the guards' into ``heads[3, :M]`` (``heads`` is a
+    ``float64[4, 8]`` scratch). ``values`` is ``np.array(KernelParams)``: numba checks every
+    field of a tuple argument on each call, which costs more than this.
+    """
+    p = kernel_params_from(values)
+    n, m = inv.shape[0], grd.shape[0]
+    pair_tables(inv, n, status, grd, m, p, ws)
+    invader_headings(invader_kind, inv, n, status, m, p, ws, heads[0])
+    guard_headings(guard_kind, inv, n, status, grd, m, ws, heads[1])
+    steer_team(inv, n, status, grd, m, heads[0], heads[1], p, heads[2], heads[3])
+
+
+team_commands_compiled = jit.compiled(team_commands)
+"""The compiled :func:`team_commands`."""
+
+
+@register_jitable
+def team_rules(
+    inv: np.ndarray,
+    status: np.ndarray,
+    finished: np.ndarray,
+    grd: np.ndarray,
+    steps: int,
+    values: np.ndarray,
+    contact: np.ndarray,
+) -> int:
+    """:func:`sim.team.update_outcomes` on a backend's true poses and contacts (compiled)."""
+    p = kernel_params_from(values)
+    n, m = inv.shape[0], grd.shape[0]
+    return update_outcomes(inv, n, status, finished, grd, m, steps, p, contact)
+
+
+team_rules_compiled = jit.compiled(team_rules)
+"""The compiled :func:`team_rules`."""
 
 
 # -- the compiled whole game ------------------------------------------------------------------

@@ -9,7 +9,6 @@ later. It works in metres and radians; the backend converts to game units.
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 from operator import add
 
 import numpy as np
