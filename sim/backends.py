@@ -2,7 +2,9 @@
 
 ``kinematic`` is the ideal model (:class:`sim.backend.KinematicBackend`); ``physics`` the two
 robots in PyBullet (:class:`sim.physics.PhysicsBackend`; PyBullet itself is imported only
-when one is built).
+when one is built). :func:`make_team_backend` builds the team game's backends the same way
+(:class:`sim.team_backend.KinematicTeamBackend`,
+:class:`sim.physics.team_backend.PhysicsTeamBackend`).
 """
 
 from __future__ import annotations
@@ -13,6 +15,9 @@ from sim.backend import Backend, JitteredKinematicBackend, KinematicBackend
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics.backend import PhysicsBackend
 from sim.physics.params import PhysicsParams
+from sim.physics.team_backend import PhysicsTeamBackend
+from sim.team import parse_teams
+from sim.team_backend import KinematicTeamBackend, TeamBackend
 from sim.validate import ConfigError, check_choice
 
 BACKENDS = ("kinematic", "physics")
@@ -50,3 +55,28 @@ def make_backend(
             rng,
         )
     return PhysicsBackend(config, params, rng=rng, gui=gui)
+
+
+def make_team_backend(
+    name: str,
+    config: GameConfig | None = None,
+    teams: str | tuple[int, int] = "1v1",
+    *,
+    rng: np.random.Generator | None = None,
+    params: PhysicsParams | None = None,
+    gui: bool = False,
+) -> TeamBackend:
+    """Build a team game's backend by name, for ``teams`` (``"NvM"`` or ``(N, M)``).
+
+    ``kinematic`` is the ideal model (it ignores ``rng``, ``params`` and ``gui``); ``physics``
+    the ``N + M`` robots in PyBullet, which needs ``rng`` (start jitter, tracker noise) and
+    takes ``params`` (default: the calibrated lab); PyBullet is imported only then.
+    """
+    config = config or GameConfig()
+    check_choice("backend", name, BACKENDS)
+    n, m = parse_teams(teams if isinstance(teams, str) else f"{teams[0]}v{teams[1]}")
+    if name == "kinematic":
+        return KinematicTeamBackend(config)
+    if rng is None:
+        raise ConfigError(f"rng: the {name} team backend needs a numpy.random.Generator")
+    return PhysicsTeamBackend(config, params or PhysicsParams(), teams=(n, m), rng=rng, gui=gui)

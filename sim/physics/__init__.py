@@ -3,6 +3,7 @@
 - :mod:`sim.physics.params`: :class:`PhysicsParams`, everything physical but the robot.
 - :mod:`sim.physics.world`: building the PyBullet world; PyBullet plumbing.
 - :mod:`sim.physics.backend`: :class:`PhysicsBackend`, the game's backend on that world.
+- :mod:`sim.physics.team_backend`: :class:`PhysicsTeamBackend`, the team game's (``N``v``M``).
 - :mod:`sim.physics.drive`: the wheel-velocity controller of a skid-steer robot.
 - :mod:`sim.physics.tracker`: the motion-capture stand-in the players see the world through.
 - :mod:`sim.physics.calibration`: measuring the yaw rate the drive really reaches.
@@ -23,6 +24,7 @@ from sim.physics.params import (
     WetPatch,
     check_patches,
 )
+from sim.physics.team_backend import PhysicsTeamBackend
 from sim.physics.tracker import TrackerParams
 
 __all__ = [
@@ -32,6 +34,7 @@ __all__ = [
     "UNCALIBRATED_WHEEL_SEPARATION",
     "PhysicsBackend",
     "PhysicsParams",
+    "PhysicsTeamBackend",
     "TrackerParams",
     "WetPatch",
     "check_patches",

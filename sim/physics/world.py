@@ -245,15 +245,6 @@ def chassis_mask(params: PhysicsParams) -> int:
     return _MASKS[_CHASSIS] | (_CHASSIS if params.robot_contact == "capture" else 0)
 
 
-def set_chassis_mask(pb: ModuleType, client: int, body: int, mask: int) -> None:
-    """Give ``body``'s chassis the collision ``mask`` (:func:`chassis_mask`, :data:`SOLO_MASK`)."""
-    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, mask, physicsClientId=client)
-
-
-SOLO_MASK = _MASKS[_CHASSIS]
-"""The collision mask of a chassis that meets no other chassis (floor and walls only)."""
-
-
 def ground_height(params: PhysicsParams, pose) -> float:
     """Height of the floor's surface under a robot's centre ``pose[:2]`` [m] (a patch's film)."""
     x, y = pose[0] / METRES_PER_UNIT, pose[1] / METRES_PER_UNIT

@@ -164,6 +164,22 @@ def test_termination_per_invader_capture_before_reaching_and_timeout():
     assert status[2] == TIMEOUT and finished[2] == P.max_steps
 
 
+def test_a_body_contact_is_a_capture_and_only_for_invaders_still_playing():
+    grd = np.array([[5.0, 25.0, 0.0]])
+    inv = np.array([[20.0, 16.9, 0.0], [10.0, 10.0, 0.0], [12.0, 8.0, 0.0], [5.0, 5.0, 0.0]])
+    status = np.array([RUNNING, RUNNING, CAPTURED, RUNNING])
+    finished = np.array([0, 0, 3, 0])
+    touch = np.array([True, True, True, False])  # far from the guard, yet touching it
+    assert update_outcomes(inv, 4, status, finished, grd, 1, 9, P, touch) == 1
+    # A touch beats reaching (capture first); a finished invader keeps its outcome and step.
+    assert list(status) == [CAPTURED, CAPTURED, CAPTURED, RUNNING]
+    assert list(finished) == [9, 9, 3, 0]
+    status[:] = RUNNING
+    no_touch = np.zeros(4, dtype=bool)
+    assert update_outcomes(inv, 4, status, finished, grd, 1, 9, P, no_touch) == 3
+    assert status[0] == REACHED
+
+
 def test_team_payoff_is_the_mean_distance():
     inv = np.array([[20.0, 18.0, 0.0], [24.0, 15.0, 0.0]])
     assert team_payoff(inv, 2, P) == 3.5
