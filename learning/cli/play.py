@@ -13,8 +13,8 @@ from sim.policies import FIXED_INVADERS, Pose
 NAME = "play"
 HELP = "play one game and write its record and plot"
 DESCRIPTION = (
-    "Play one game on the kinematic model; write game.csv, trajectory.png "
-    "and summary.json to --out."
+    "Play one game (or, with --teams NvM, one team game) on the kinematic model or the "
+    "physics robots; write game.csv, trajectory.png and summary.json to --out."
 )
 
 
@@ -38,7 +38,7 @@ def add(p: argparse.ArgumentParser) -> None:
         "--teams",
         default="1v1",
         metavar="NvM",
-        help="N invaders against M guards, 1 <= N, M <= 8, on the kinematic model "
+        help="N invaders against M guards, 1 <= N, M <= 8, on either backend "
         "(docs/rules.md §6; default: 1v1, the two-player game); --invader ne is the pairwise-NE "
         "benchmark team, --guard optimal the assignment guards, irrational the nearest chase",
     )
@@ -187,15 +187,16 @@ def _single_start(args: argparse.Namespace, role: str, default: tuple[float, flo
 
 
 def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[int, int]) -> int:
-    """``territory play --teams NvM``: one team game on the kinematic model (docs/rules.md §6)."""
+    """``territory play --teams NvM``: one team game on either backend (docs/rules.md §6)."""
+    import numpy as np
+
     from learning.experiments.outdir import PLAY, claim
+    from sim.backends import make_team_backend
     from sim.plotting import plot_team_game
     from sim.team import TeamConfig, check_team_starts
     from sim.team_game import play_team_game
 
     shape = args.teams
-    if args.backend != "kinematic":
-        raise common.UsageError(f"--backend: --teams {shape} runs on the kinematic model only")
     common.check_backend_args(args)
     from sim.team import TEAM_GUARDS, TEAM_INVADERS
 
@@ -226,7 +227,23 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
     )
     team = TeamConfig(shape, invaders, guards, config)
     claim(args.out, PLAY)
-    record = play_team_game(team, args.invader, args.guard)
+    if args.backend == "kinematic":
+        record = play_team_game(team, args.invader, args.guard)
+    else:
+        # The world's generator of the two-player play, from the same seed.
+        seed = np.random.SeedSequence(args.seed).spawn(2)[1]
+        backend = make_team_backend(
+            args.backend,
+            config,
+            teams,
+            rng=np.random.Generator(np.random.PCG64(seed)),
+            params=common.physics_params_from_args(args),
+            gui=args.gui,
+        )
+        try:
+            record = play_team_game(team, args.invader, args.guard, backend=backend)
+        finally:
+            backend.close()
     out: Path = args.out
     files = {
         "record": str(out / "game.csv"),
@@ -238,7 +255,7 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         "teams": shape,
         "invader": args.invader,
         "guard": args.guard,
-        "backend": "kinematic",
+        "backend": args.backend,
         "invader_starts": [list(p) for p in team.invader_starts],
         "guard_starts": [list(p) for p in team.guard_starts],
         "note": "ne invaders: the pairwise-NE benchmark, not a proven equilibrium of the team game",
@@ -246,7 +263,7 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
     }
     with atomic.staged_dir(out) as stage:
         record.to_csv(stage / "game.csv")
-        title = f"{shape}: {args.invader} invaders vs {args.guard} guards"
+        title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"
         plot_team_game(record, config, stage / "trajectory.png", title=title)
         atomic.write_json(stage / PLAY, {"kind": "play", **summary})
         atomic.write_json(stage / "summary.json", summary)

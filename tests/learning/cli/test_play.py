@@ -132,6 +132,39 @@ def test_play_teams_json_files_and_figure(tmp_path, capsys):
     assert (out / "trajectory.png").stat().st_size > 10_000
 
 
+def test_play_teams_on_the_physics_robots(tmp_path, capsys):
+    import numpy as np
+
+    from sim.backends import make_team_backend
+    from sim.config import GameConfig
+    from sim.physics import PhysicsParams
+    from sim.team import TeamConfig
+    from sim.team_game import play_team_game
+
+    # Short starts (about 400 steps): invader 0 is captured first, invader 1 plays on.
+    starts = ["--invader-start", "10,10", "--invader-start", "14,8"]
+    starts += ["--guard-start", "10,15", "--guard-start", "17,10"]
+    out = tmp_path / "robots"
+    args = ["play", "--teams", "2v2", "--backend", "physics", "--seed", "4", "--out", str(out)]
+    assert main([*args, *starts, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    team = TeamConfig("2v2", [(10, 10), (14, 8)], [(10, 15), (17, 10)])
+    world = np.random.Generator(np.random.PCG64(np.random.SeedSequence(4).spawn(2)[1]))
+    with make_team_backend("physics", GameConfig(), "2v2", rng=world, params=PhysicsParams()) as b:
+        rec = play_team_game(team, "ne", "optimal", backend=b)
+    assert summary["backend"] == "physics" and summary["payoff"] == rec.team_payoff
+    assert summary["invaders"] == [
+        {"outcome": o, "payoff": v, "steps": n}
+        for o, v, n in zip(rec.outcomes, rec.payoffs, rec.invader_steps, strict=True)
+    ]
+    assert rec.invader_steps[0] != rec.invader_steps[1]
+    kinematic = play_team_game(team, "ne", "optimal")
+    assert rec.trajectory.tobytes() != kinematic.trajectory.tobytes()  # the robots, not the model
+    rows = list(csv.DictReader(open(out / "game.csv")))
+    assert len(rows) == rec.steps + 1 and float(rows[-1]["guard1_y"]) == rec.trajectory[-1, 10]
+    assert (out / "trajectory.png").stat().st_size > 10_000
+
+
 def test_play_teams_text(tmp_path, capsys):
     assert main(["play", "--teams", "3v2", "--out", str(tmp_path / "t")]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -156,7 +189,20 @@ TEAM_BAD = [
     (["--teams", "0v2"], "--teams: must be NvM with 1 <= N, M <= 8, got '0v2'"),
     (["--teams", "9v1"], "--teams: must be NvM with 1 <= N, M <= 8, got '9v1'"),
     (["--teams", "2x2"], "--teams: must be NvM with 1 <= N, M <= 8, got '2x2'"),
-    (["--teams", "2v2", "--backend", "physics"], "--backend: --teams 2v2 runs on the kinematic"),
+    (["--teams", "2v2", "--robot-contact", "capture"], "--robot-contact: only with --backend"),
+    (
+        ["--teams", "2v2", "--backend", "physics", "--invader", "fql"],
+        "--invader: --teams 2v2 takes one of ne, straight",
+    ),
+    (
+        ["--teams", "2v2", "--backend", "physics", "--invader-start", "5,5"],
+        "--invader-start: needs 2 starts",
+    ),
+    (
+        ["--teams", "2v2", "--backend", "physics", "--guard-start", "5,5", "--guard-start", "9,9"],
+        "--invader-start[0]: starts 0 from --guard-start[0], within the capture distance",
+    ),
+    (["--teams", "2v2", "--backend", "physics", "--record", "x.gif"], "--record: only with 1v1"),
     (["--teams", "2v2", "--invader", "fql"], "--invader: --teams 2v2 takes one of ne, straight"),
     (["--teams", "2v2", "--invader-start", "5,5"], "--invader-start: needs 2 starts"),
     (["--teams", "1v2", "--guard-start", "5,25"], "--guard-start: needs 2 starts"),
