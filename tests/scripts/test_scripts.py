@@ -134,6 +134,15 @@ def test_finetune_quick_is_small():
     assert args.quick and args.out is None
 
 
+def test_bench_team_physics():
+    f = load("bench_team_physics").run(rounds=1, time_limit=0.5)
+    for label in ("1v1", "2v2", "3v3"):
+        r = f[label]
+        assert r["steps"] == 50 and r["rtf"] > 1.0 and r["bare_rtf"] > r["rtf"] * 0.5
+        assert r["ratio"] > 1.0  # the players, tracker and rules cost something beside physics
+    assert f["2v2"]["vs_1v1"] == pytest.approx(f["2v2"]["rtf"] / f["1v1"]["rtf"])
+
+
 def test_bench_team():
     f = load("bench_team").run(seconds=0.05, games=3, seed=1)
     s = f["speed"]
