@@ -87,10 +87,7 @@ def _run_play(args: argparse.Namespace) -> int:
     guard_start = _single_start(args, "guard", DEFAULT_GUARD_START)
     common.check_start(config, invader_start[:2], guard_start[:2])
     common.check_backend_args(args)
-    if args.record is not None and args.record.suffix.lower() != ".gif":
-        raise common.UsageError(f"--record: expected a .gif file name, got {str(args.record)!r}")
-    if args.record is not None:
-        common.check_writable("--record", args.record.parent)
+    _check_record(args)
     claim(args.out, PLAY)
     invader = _make_invader(args, config)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
@@ -137,6 +134,14 @@ def _run_play(args: argparse.Namespace) -> int:
         )
         print(f"wrote {files['record']}, {files['plot']}, {files['summary']}")
     return 0
+
+
+def _check_record(args: argparse.Namespace) -> None:
+    """``--record``: a ``.gif`` name in a writable directory, or absent."""
+    if args.record is not None and args.record.suffix.lower() != ".gif":
+        raise common.UsageError(f"--record: expected a .gif file name, got {str(args.record)!r}")
+    if args.record is not None:
+        common.check_writable("--record", args.record.parent)
 
 
 def _make_invader(args: argparse.Namespace, config: GameConfig):
@@ -211,7 +216,6 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         )
     for flag, value in (
         ("--qtable", args.qtable),
-        ("--record", args.record),
         ("--invader-heading", args.invader_heading),
         ("--guard-heading", args.guard_heading),
     ):
@@ -226,7 +230,9 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         names=("--invader-start", "--guard-start"),
     )
     team = TeamConfig(shape, invaders, guards, config)
+    _check_record(args)
     claim(args.out, PLAY)
+    params = common.physics_params_from_args(args) if args.backend == "physics" else None
     if args.backend == "kinematic":
         record = play_team_game(team, args.invader, args.guard)
     else:
@@ -237,7 +243,7 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
             config,
             teams,
             rng=np.random.Generator(np.random.PCG64(seed)),
-            params=common.physics_params_from_args(args),
+            params=params,
             gui=args.gui,
         )
         try:
@@ -250,6 +256,8 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         "plot": str(out / "trajectory.png"),
         "summary": str(out / "summary.json"),
     }
+    if args.record is not None:
+        files["animation"] = str(args.record)
     summary = {
         **record.summary(),
         "teams": shape,
@@ -265,6 +273,10 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         record.to_csv(stage / "game.csv")
         title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"
         plot_team_game(record, config, stage / "trajectory.png", title=title)
+        if args.record is not None:
+            from sim.physics.view import record_gif
+
+            record_gif(record, args.record, config, params)
         atomic.write_json(stage / PLAY, {"kind": "play", **summary})
         atomic.write_json(stage / "summary.json", summary)
     if args.json:

@@ -1,10 +1,11 @@
 """A played game as a top-down animated GIF, rendered headlessly (``territory play --record``).
 
-The game is replayed, not re-simulated: the arena and both robots are built in a fresh PyBullet
-world (DIRECT mode, no display needed) and posed from the record's true trajectory, frame by
-frame; PyBullet's software renderer (TinyRenderer) draws each frame, Pillow adds the trails
-and, in a white strip above the arena, a caption (the game time, then the outcome) and a colour
-key, and writes the GIF, atomically. Any backend's record can be rendered.
+The game is replayed, not re-simulated: the arena and the robots (both players, or every
+player of a team game) are built in a fresh PyBullet world (DIRECT mode, no display needed)
+and posed from the record's true trajectory, frame by frame; PyBullet's software renderer
+(TinyRenderer) draws each frame, Pillow adds the trails and, in a white strip above the arena,
+a caption (the game time, then the outcome) and a colour key, and writes the GIF, atomically.
+Any backend's record can be rendered.
 """
 
 from __future__ import annotations
@@ -18,14 +19,13 @@ from sim.atomic import atomic_path
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics import PhysicsParams
 from sim.physics.world import (
-    build_world,
+    build_team_world,
     import_pybullet,
     quiet_output,
     robot_description,
     yaw_quaternion,
 )
-from sim.policies import GameState, Pose
-from sim.record import GameRecord
+from sim.policies import GameState
 
 CAMERA_HEIGHT = 25.0
 """Height of the virtual camera above the floor's centre [m]; high and narrow, so the view
@@ -42,9 +42,10 @@ class TopDownView:
     """Top-down frames of the arena in a private PyBullet DIRECT client.
 
     ``physics`` (a :class:`sim.physics.PhysicsParams`) supplies the wet patches to draw;
-    ``size`` is the image side [px]; ``urdf`` replaces the packaged robot. The world is built
-    once; each frame only moves the robots. The GIFs and the environments' ``rgb_array``
-    frames are drawn by it.
+    ``size`` is the image side [px]; ``urdf`` replaces the packaged robot; ``teams`` is
+    ``(N, M)``, the invaders (red) and guards (blue) to draw. The world is built once; each
+    frame only moves the robots. The GIFs and the environments' ``rgb_array`` frames are
+    drawn by it.
     """
 
     def __init__(
@@ -53,26 +54,34 @@ class TopDownView:
         physics: PhysicsParams | None,
         size: int,
         urdf: str | os.PathLike[str] | None = None,
+        teams: tuple[int, int] = (1, 1),
     ) -> None:
         self.size = size
         self._pb = pb = import_pybullet()
         self._robot = robot_description(urdf)
+        n, m = teams
         with quiet_output():
             self._client = pb.connect(pb.DIRECT)
-            start = (1.0, 1.0, 0.0)
-            self._world = build_world(
-                pb, self._client, config, physics or PhysicsParams(), self._robot, start, start
-            )
+            start = ((1.0, 1.0, 0.0),)
+            world = build_team_world(
+                pb, self._client, config, physics or PhysicsParams(), self._robot,
+                start * n, start * m,
+            )  # fmt: skip
+        self._bodies = (*world.invaders, *world.guards)
         self.view_matrix, self.projection = top_down_camera(pb, config.arena * METRES_PER_UNIT)
 
     def frame(self, truth: GameState) -> np.ndarray:
         """The arena with both robots at their true poses [units, rad], as RGB uint8."""
+        return self.frame_poses((truth.invader, truth.guard))
+
+    def frame_poses(self, poses) -> np.ndarray:
+        """Every robot (invaders, then guards) at its pose ``(x, y, phi)`` [units, rad], RGB."""
         pb, cid, m = self._pb, self._client, METRES_PER_UNIT
-        for body, pose in ((self._world.invader, truth.invader), (self._world.guard, truth.guard)):
+        for body, pose in zip(self._bodies, poses, strict=True):
             pb.resetBasePositionAndOrientation(
                 body,
-                [pose.x * m, pose.y * m, self._robot.wheel_radius],
-                yaw_quaternion(pose.phi),
+                [pose[0] * m, pose[1] * m, self._robot.wheel_radius],
+                yaw_quaternion(pose[2]),
                 physicsClientId=cid,
             )
         _, _, rgba, _, _ = pb.getCameraImage(
@@ -95,7 +104,7 @@ class TopDownView:
 
 
 def record_gif(
-    record: GameRecord,
+    record,
     path: str | os.PathLike[str],
     config: GameConfig | None = None,
     params: PhysicsParams | None = None,
@@ -108,6 +117,8 @@ def record_gif(
 ) -> int:
     """Render ``record`` top-down to the GIF ``path``; return the number of frames.
 
+    ``record`` is a two-player :class:`sim.record.GameRecord` or a team game's
+    :class:`sim.team_game.TeamRecord` (every player drawn, invaders red, guards blue).
     ``fps`` frames per second of animation, each ``speedup`` x ``1/fps`` seconds of game time
     apart; ``size`` the image side [px]; ``params`` supplies the wet patches to draw.
     Requires Pillow (installed with matplotlib).
@@ -126,27 +137,35 @@ def record_gif(
     font_px = max(10, round(size * CAPTION_EM))
     strip = 2 * round(1.3 * font_px) + 6  # two caption lines and their margins [px]
     side = size - strip  # the arena view, centred under the strip, keeps the GIF square
-    view = TopDownView(config, params, side, urdf)
+    n, m = getattr(record, "n_invaders", 1), getattr(record, "n_guards", 1)
+    if hasattr(record, "team_payoff"):
+        final = f"team payoff {record.team_payoff:.2f}, {record.reached} / {n} reached"
+    else:
+        final = f"{record.outcome}, payoff {record.payoff:.2f}"
+    view = TopDownView(config, params, side, urdf, (n, m))
     try:
         font = _font(font_px)
-        m = METRES_PER_UNIT
+        u = METRES_PER_UNIT
         to_pixels = _projector(view.view_matrix, view.projection, side)
         offset = np.array([(size - side) // 2, strip])
-        path_i = to_pixels(traj[:, 0] * m, traj[:, 1] * m) + offset
-        path_g = to_pixels(traj[:, 3] * m, traj[:, 4] * m) + offset
+        paths = [
+            (to_pixels(traj[:, 3 * k] * u, traj[:, 3 * k + 1] * u) + offset,
+             TRAIL_RGB["invader" if k < n else "guard"])
+            for k in range(n + m)
+        ]  # fmt: skip
         frames = []
         for row in rows:
             pose = traj[row]
-            truth = GameState(Pose(*pose[:3]), Pose(*pose[3:6]))
             image = Image.new("RGB", (size, size), (255, 255, 255))
-            image.paste(Image.fromarray(view.frame(truth)), tuple(int(v) for v in offset))
+            poses = pose[: 3 * (n + m)].reshape(-1, 3)
+            image.paste(Image.fromarray(view.frame_poses(poses)), tuple(int(v) for v in offset))
             draw = ImageDraw.Draw(image)
             if trails and row > 0:
-                draw.line([tuple(p) for p in path_i[: row + 1]], fill=TRAIL_RGB["invader"], width=2)
-                draw.line([tuple(p) for p in path_g[: row + 1]], fill=TRAIL_RGB["guard"], width=2)
+                for trail, rgb in paths:
+                    draw.line([tuple(p) for p in trail[: row + 1]], fill=rgb, width=2)
             caption = f"t = {row * record.dt:5.1f} s"
             if row == len(traj) - 1:
-                caption += f"   {record.outcome}, payoff {record.payoff:.2f}"
+                caption += f"   {final}"
             draw.text((4, 3), caption, fill=(0, 0, 0), font=font)
             _colour_key(draw, (4, 3 + round(1.3 * font_px)), font_px, font)
             frames.append(image.convert("P", palette=Image.Palette.ADAPTIVE, colors=64))

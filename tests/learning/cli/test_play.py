@@ -165,6 +165,23 @@ def test_play_teams_on_the_physics_robots(tmp_path, capsys):
     assert (out / "trajectory.png").stat().st_size > 10_000
 
 
+def test_play_teams_records_a_gif_of_every_player(tmp_path, capsys):
+    from PIL import Image
+
+    gif = tmp_path / "team.gif"
+    # Each invader drives straight at a guard facing it: both captured after about 0.5 s.
+    starts = ["--invader-start", "14,15", "--invader-start", "26,15,3.1416"]
+    starts += ["--guard-start", "17.5,15,3.1416", "--guard-start", "22.5,15"]
+    starts += ["--guard-start", "3,3"]
+    args = ["play", "--teams", "2v3", "--out", str(tmp_path / "t"), "--record", str(gif)]
+    args += ["--invader", "straight", "--guard", "irrational"]
+    assert main([*args, *starts, "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["files"]["animation"] == str(gif)
+    with Image.open(gif) as image:
+        assert image.n_frames == summary["steps"] // 10 + 1 + (summary["steps"] % 10 > 0)
+
+
 def test_play_teams_text(tmp_path, capsys):
     assert main(["play", "--teams", "3v2", "--out", str(tmp_path / "t")]) == 0
     lines = capsys.readouterr().out.splitlines()
@@ -202,7 +219,7 @@ TEAM_BAD = [
         ["--teams", "2v2", "--backend", "physics", "--guard-start", "5,5", "--guard-start", "9,9"],
         "--invader-start[0]: starts 0 from --guard-start[0], within the capture distance",
     ),
-    (["--teams", "2v2", "--backend", "physics", "--record", "x.gif"], "--record: only with 1v1"),
+    (["--teams", "2v2", "--backend", "physics", "--record", "a.mp4"], "--record: expected a .gif"),
     (["--teams", "2v2", "--invader", "fql"], "--invader: --teams 2v2 takes one of ne, straight"),
     (["--teams", "2v2", "--invader-start", "5,5"], "--invader-start: needs 2 starts"),
     (["--teams", "1v2", "--guard-start", "5,25"], "--guard-start: needs 2 starts"),
@@ -213,7 +230,7 @@ TEAM_BAD = [
     (["--teams", "2v1", "--guard-start", "40,3"], "--guard-start[0]: (40, 3) is outside"),
     (["--teams", "1v2", "--invader-start", "20,16"], "--invader-start[0]: (20, 16) is inside"),
     (["--teams", "2v2", "--invader-heading", "1"], "--invader-heading: only with 1v1"),
-    (["--teams", "2v2", "--record", "x.gif"], "--record: only with 1v1"),
+    (["--teams", "2v2", "--record", "x.png"], "--record: expected a .gif file name, got 'x.png'"),
     (["--invader-start", "5,5", "--invader-start", "6,6"], "--invader-start: given 2 times"),
     (["--guard-start", "5,25,1", "--guard-heading", "2"], "--guard-heading: the start"),
     (["--teams", "2v2", "--invader-start", "5"], "--invader-start: expected X,Y or X,Y,PHI"),

@@ -80,3 +80,33 @@ def test_gif_caption_and_colour_key_sit_in_a_strip_above_the_arena(tmp_path):
     dark = (strip.sum(axis=2) < 200).sum()
     assert dark > 50  # the caption's text
     assert (strip == 255).all(axis=2).mean() > 0.6  # on white, not on the floor or the wall
+
+
+def test_gif_of_a_team_game_draws_every_player_in_its_team_colour(tmp_path):
+    from dataclasses import replace
+
+    from sim.physics.view import TopDownView
+    from sim.team import TeamConfig
+    from sim.team_game import play_team_game
+
+    def colours(rgb):
+        red = (rgb[..., 0] > 150) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)
+        blue = (rgb[..., 2] > 150) & (rgb[..., 0] < 80)
+        return red.sum(), blue.sum()
+
+    one, team = TopDownView(C, None, 128), TopDownView(C, None, 128, teams=(2, 3))
+    try:
+        red_1, blue_1 = colours(one.frame_poses([(5, 5, 0), (5, 25, 0)]))
+        poses = [(5, 5, 0), (15, 5, 0), (5, 25, 0), (15, 25, 0), (25, 25, 0)]
+        red_2, blue_3 = colours(team.frame_poses(poses))
+    finally:
+        one.close()
+        team.close()
+    assert red_1 > 5 and blue_1 > 5
+    assert 1.6 * red_1 < red_2 < 2.4 * red_1 and 2.4 * blue_1 < blue_3 < 3.6 * blue_1
+    full = play_team_game(TeamConfig("2v3"))
+    record = replace(full, trajectory=full.trajectory[:21], steps=20)
+    out = tmp_path / "team.gif"
+    assert record_gif(record, out, C, fps=10, size=96) == 3  # t = 0, 0.1 s, then 0.2 s
+    with Image.open(out) as gif:
+        assert gif.n_frames == 3 and gif.size == (96, 96)
