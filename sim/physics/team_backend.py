@@ -138,7 +138,7 @@ class PhysicsTeamBackend:
         self._step_simulation = self.pb.stepSimulation
         self._base_pose = self.pb.getBasePositionAndOrientation
         self._truth: list[float] = []  # every robot's true (x, y, phi) [m, rad], in turn
-        self._held: dict[int, tuple] = {}  # invader -> (position, orientation) it is held at
+        self._held: set[int] = set()  # the invaders held
         self._pins: list[tuple[int, tuple]] = []  # (body, its held pose) of the held invaders
         self._moving: list[tuple[int, int]] = []  # (index into the pose vector, body), the rest
         self._guard_drives: tuple[WheelDrive, ...] = ()
@@ -182,7 +182,7 @@ class PhysicsTeamBackend:
             self._place(body, *truth[3 * k : 3 * k + 3])
         for drive in self.drives:
             drive.restart()
-        self._held = {}
+        self._held = set()
         self._pins = []
         self._moving = [(3 * k, body) for k, body in enumerate(self._bodies)]
         self._truth = truth
@@ -308,7 +308,7 @@ class PhysicsTeamBackend:
         body = self._bodies[i]
         self.drives[i].command(0.0, 0.0)
         position, orientation = self._base_pose(body, self.client)
-        self._held[i] = (position, orientation)
+        self._held.add(i)
         self._pins.append((body, (position, orientation)))
         self._moving = [(j, b) for j, b in self._moving if b != body]
         if self._touch:

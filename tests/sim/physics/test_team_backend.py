@@ -62,8 +62,8 @@ def test_same_seed_same_game_to_the_bit():
 @pytest.mark.parametrize("rule", ["pass", "capture"])
 def test_a_restored_world_gives_the_bits_of_a_fresh_one_whatever_came_before(rule):
     params = PhysicsParams(robot_contact=rule)
-    with team_backend(params, seed=1) as restored, team_backend(params, seed=1) as fresh:
-        fresh.rebuild = True
+    restored, fresh = team_backend(params, seed=1), team_backend(params, seed=1, rebuild=True)
+    with restored, fresh:
         first = play(restored, OTHER)
         again = play(restored)  # after a game, on the restored snapshot
         play(fresh, OTHER)
