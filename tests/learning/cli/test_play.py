@@ -165,6 +165,7 @@ def test_play_teams_on_the_physics_robots(tmp_path, capsys):
     assert (out / "trajectory.png").stat().st_size > 10_000
 
 
+@pytest.mark.physics  # the GIF is drawn by PyBullet's renderer
 def test_play_teams_records_a_gif_of_every_player(tmp_path, capsys):
     from PIL import Image
 
