@@ -8,8 +8,9 @@ baseline in the same process, the two-player game (the NE invader against the op
 (5, 5) vs (5, 25)) through :func:`sim.game.play_game` on :class:`sim.physics.PhysicsBackend`.
 Every game is repeated from the same generator state (the same game, to the bit), in
 alternating rounds; each figure is the best round. The real-time factor is game time / wall
-time; the bare-stepping factor counts only ``stepSimulation`` (the physics alone: no
-controller, tracker or rules could beat it), and the pipeline / bare ratio is what the rest
+time; the bare-stepping factor counts only ``stepSimulation``, timed within the same games
+(the physics alone: no controller, tracker or rules could beat it), with its cost per robot
+and control step; the pipeline / bare ratio (the median over the rounds) is what the rest
 adds. Targets on one core: 2v2 >= 40, 3v3 >= 25. The machine may be shared: the load
 average is printed beside the figures.
 
@@ -63,7 +64,7 @@ class _Game:
         """Play the game once; return ``(control steps, wall time [s])``.
 
         ``bare`` also times ``stepSimulation`` alone into :attr:`bare` (the timer's own cost,
-        about 0.1 us a call, is then in the wall time).
+        under 1 us a control step, well under 1 % of it, is then in the wall time).
         """
         b = self.backend
         b.rng.bit_generator.state = np.random.default_rng(self.seed).bit_generator.state
@@ -112,13 +113,12 @@ def run(
         best: dict[str, dict] = {}
         for _ in range(rounds):
             for label, game in games.items():
-                steps, wall = game.play()
-                _, timed_wall = game.play(bare=True)
+                steps, wall = game.play(bare=True)
                 row = best.setdefault(label, {"wall_s": wall, "bare_s": game.bare})
                 row["steps"] = steps
                 row["wall_s"] = min(row["wall_s"], wall)
                 row["bare_s"] = min(row["bare_s"], game.bare)
-                row.setdefault("ratios", []).append(timed_wall / game.bare)
+                row.setdefault("ratios", []).append(wall / game.bare)
         profile_text = ""
         if profile:
             profiler = cProfile.Profile()
@@ -142,10 +142,16 @@ def run(
             "bare_rtf": game_time / row["bare_s"],
             "ratio": float(np.median(row["ratios"])),
             "us_per_step": row["wall_s"] / row["steps"] * 1e6,
+            "bare_us_per_robot_step": row["bare_s"] / row["steps"] / _robots(label) * 1e6,
         }
     for label in TARGETS:
         out[label]["vs_1v1"] = out[label]["rtf"] / out["1v1"]["rtf"]
     return out
+
+
+def _robots(label: str) -> int:
+    n, m = (int(k) for k in label.split("v"))
+    return n + m
 
 
 class _Text:
@@ -183,7 +189,7 @@ def main(argv: list[str] | None = None) -> None:
     )
     print(
         f"  {'game':<6}{'steps':>7}{'us/step':>10}{'real-time factor':>18}"
-        f"{'bare stepping':>15}{'pipeline / bare':>17}   target"
+        f"{'bare stepping':>15}{'bare us/robot':>15}{'pipeline / bare':>17}   target"
     )
     for label in ("1v1", *TARGETS):
         r = f[label]
@@ -195,7 +201,8 @@ def main(argv: list[str] | None = None) -> None:
             target = "(baseline: the two-player backend)"
         print(
             f"  {label:<6}{r['steps']:>7}{r['us_per_step']:>10.1f}{r['rtf']:>18.1f}"
-            f"{r['bare_rtf']:>15.1f}{r['ratio']:>17.3f}   {target}"
+            f"{r['bare_rtf']:>15.1f}{r['bare_us_per_robot_step']:>15.1f}{r['ratio']:>17.3f}"
+            f"   {target}"
         )
     if f["profile"]:
         print()

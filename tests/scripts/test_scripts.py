@@ -140,6 +140,7 @@ def test_bench_team_physics():
         r = f[label]
         assert r["steps"] == 50 and r["rtf"] > 1.0 and r["bare_rtf"] > r["rtf"] * 0.5
         assert r["ratio"] > 1.0  # the players, tracker and rules cost something beside physics
+        assert r["bare_us_per_robot_step"] > 0.0
     assert f["2v2"]["vs_1v1"] == pytest.approx(f["2v2"]["rtf"] / f["1v1"]["rtf"])
 
 
