@@ -22,6 +22,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from sim import atomic, jit
+from sim.assignment import AssignmentWorkspace
 from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.record import TRAJECTORY_COLUMNS, GameRecord
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
@@ -256,6 +257,9 @@ def _play_on(backend: TeamBackend, team: TeamConfig, invaders: str, guards: str)
     heads = np.zeros((4, MAX_PLAYERS))
     w_i, w_g = heads[2, :n], heads[3, :m]
     ws = new_team_workspace()
+    # The workspace as its six arrays: numba types a tuple argument field by field on every
+    # call (5 us a step), an array in a fraction of a microsecond.
+    scratch = (ws.pairs, ws.values, ws.column_invader, ws.target, *ws.assign)
     poses = 3 * (n + m)
     traj = np.full((p.max_steps + 1, 4 * (n + m)), math.nan)
     traj[0, : 3 * n] = inv.ravel()
@@ -264,7 +268,7 @@ def _play_on(backend: TeamBackend, team: TeamConfig, invaders: str, guards: str)
     steps = 0
     playing = n
     while playing > 0:
-        commands(inv_kind, guard_kind, seen_inv, status, seen_grd, values, ws, heads)
+        commands(inv_kind, guard_kind, seen_inv, status, seen_grd, values, *scratch, heads)
         traj[steps, poses : poses + n] = w_i
         traj[steps, poses + n :] = w_g
         inv, grd, seen_inv, seen_grd, contact = step(w_i, w_g, status == RUNNING)
@@ -283,7 +287,12 @@ def team_commands(
     status: np.ndarray,
     grd: np.ndarray,
     values: np.ndarray,
-    ws: TeamWorkspace,
+    pairs: np.ndarray,
+    assignment_values: np.ndarray,
+    column_invader: np.ndarray,
+    target: np.ndarray,
+    assign_floats: np.ndarray,
+    assign_ints: np.ndarray,
     heads: np.ndarray,
 ) -> None:
     """Every player's turn-rate command [rad/s] from the poses ``inv`` / ``grd`` it sees.
@@ -291,10 +300,15 @@ def team_commands(
     The invader team's and the guard team's desired headings, then the steering rule, as
     :func:`play_team_game`'s players choose them: the invaders' commands into
     ``heads[2, :N]`` (NaN once finished), the guards' into ``heads[3, :M]`` (``heads`` is a
-    ``float64[4, 8]`` scratch). ``values`` is ``np.array(KernelParams)``: numba checks every
-    field of a tuple argument on each call, which costs more than this.
+    ``float64[4, 8]`` scratch). ``values`` is ``np.array(KernelParams)`` and the six arrays
+    after it are a :class:`sim.team.TeamWorkspace`'s, in its order: numba checks every field
+    of a tuple argument on each call, which costs more than this.
     """
     p = kernel_params_from(values)
+    ws = TeamWorkspace(
+        pairs, assignment_values, column_invader, target,
+        AssignmentWorkspace(assign_floats, assign_ints),
+    )  # fmt: skip
     n, m = inv.shape[0], grd.shape[0]
     pair_tables(inv, n, status, grd, m, p, ws)
     invader_headings(invader_kind, inv, n, status, m, p, ws, heads[0])
