@@ -5,6 +5,7 @@ import math
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from learning.training import TrainingConfig, run_training
@@ -167,3 +168,13 @@ def test_team_learning():
         assert shape["ne_payoff"] > 0.0 and len(shape["rows"]) == 2
         for row in shape["rows"].values():
             assert row["payoff"]["n"] == 2 and row["payoff"]["half_width"] is not None
+
+
+def test_team_sim_to_real_plays_a_model_table_on_the_robots():
+    script = load("team_sim_to_real")
+    row = script.one_table("improved", 100, 1, 2)
+    assert len(row["games"]) == 2 and row["robots"] == pytest.approx(np.mean(row["games"]))
+    assert row["games"][0] != row["games"][1]  # each game its own start jitter and noise
+    assert script.one_table("improved", 100, 1, 2) == row  # the seed fixes every draw
+    ne = script.ne_team(1, 100)
+    assert ne["model"] == pytest.approx(3.865, abs=5e-4) and len(ne["robots"]) == 1
