@@ -504,6 +504,22 @@ def add_teams(p: argparse.ArgumentParser, what: str) -> None:
     )
 
 
+def check_team_kinematic(args: argparse.Namespace, does: str) -> None:
+    """Refuse a ``--teams`` run off the kinematic model or against a guard with no team form.
+
+    ``does`` is what the command does there (``"trains"``, ``"evaluates"``).
+    """
+    from sim.team import TEAM_GUARDS
+
+    if args.backend != "kinematic":
+        raise UsageError(f"--backend: --teams {args.teams} {does} on kinematic only")
+    if args.guard not in TEAM_GUARDS:
+        raise UsageError(
+            f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
+            f"got {args.guard!r}"
+        )
+
+
 def add_seed(
     p: argparse.ArgumentParser, help: str = "root seed (default: 0)", default: int = 0
 ) -> None:

@@ -115,15 +115,8 @@ def _run_team_evaluate(args: argparse.Namespace) -> int:
     from learning.experiments.evaluate import check_evaluation_out
     from learning.experiments.team_evaluate import evaluate_team_table, write_team_evaluation
     from learning.qtable import load_qtable
-    from sim.team import TEAM_GUARDS
 
-    if args.backend != "kinematic":
-        raise common.UsageError(f"--backend: --teams {args.teams} evaluates on kinematic only")
-    if args.guard not in TEAM_GUARDS:
-        raise common.UsageError(
-            f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
-            f"got {args.guard!r}"
-        )
+    common.check_team_kinematic(args, "evaluates")
     table = load_qtable(args.qtable)
     out = args.out or Path(f"runs/evaluate-kinematic-{args.guard}-{args.teams}")
     check_evaluation_out(out, args.force)

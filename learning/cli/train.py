@@ -99,17 +99,9 @@ def training_from_args(args: argparse.Namespace):
         **guards.region_override(args),
     }
     if args.teams != "1v1":
-        from sim.team import TEAM_GUARDS
-
-        if args.backend != "kinematic":
-            raise common.UsageError(f"--backend: --teams {args.teams} trains on kinematic only")
+        common.check_team_kinematic(args, "trains")
         if args.region != "paper":
             raise common.UsageError(f"--region: --teams {args.teams} starts in the paper's region")
-        if args.guard not in TEAM_GUARDS:
-            raise common.UsageError(
-                f"--guard: --teams {args.teams} takes one of {', '.join(TEAM_GUARDS)}, "
-                f"got {args.guard!r}"
-            )
     for name in ("runs", "epochs", "defuzz"):
         if getattr(args, name) is not None:
             overrides[name] = getattr(args, name)
