@@ -11,19 +11,23 @@ run in the compiled team loop (:mod:`learning.team_kernel`) on the kinematic mod
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from learning.fuzzy import default_rule_base
 from learning.qtable import ACTable, Table
+from learning.simulation import SimulationResult
 from learning.team_kernel import CompiledTeamLearning
-from learning.training import SimulationResult, TrainingConfig
 from sim.config import GameConfig
 from sim.game import game_streams
 from sim.rules import OUTCOME_NAMES
 from sim.team import TEAM_GUARDS, TeamConfig, parse_teams
 from sim.team_game import CompiledTeamGames, TeamRecord
 from sim.validate import check_choice
+
+if TYPE_CHECKING:  # a type only: learning.training runs team simulations through this module
+    from learning.training import TrainingConfig
 
 EVALUATION_GUARDS = ("optimal", "irrational")
 """The guard teams a trained team table is evaluated against."""

@@ -27,6 +27,7 @@ from learning.fuzzy import RuleBase, default_rule_base
 from learning.kernel import CompiledACGames, CompiledGames
 from learning.pool import run_tasks
 from learning.qtable import ACTable, QTable, Table
+from learning.simulation import SimulationResult
 from sim.backend import Backend, KinematicBackend
 from sim.backends import BACKENDS, make_backend
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
@@ -39,7 +40,6 @@ from sim.rules import OUTCOME_NAMES, check_starts
 from sim.starts import TrainingRegion
 from sim.stats import sample_sd
 from sim.team import TEAM_GUARDS, parse_teams
-from sim.team_game import TeamRecord
 from sim.validate import ConfigError, check_choice, check_int
 
 REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
@@ -166,27 +166,6 @@ class TrainingConfig:
                 "physics": physics,
             }
         )
-
-
-@dataclass
-class SimulationResult:
-    """One simulation: its learning curve, its final table and two recorded test games."""
-
-    index: int
-    test_payoffs: np.ndarray
-    """Test payoff after each epoch [units]."""
-    test_outcomes: np.ndarray
-    """Outcome code of each test game (a team game: how many invaders reached)."""
-    q: np.ndarray
-    """Final table: FQL's Q-table, or the actor-critic's actor (a heading per rule [rad])."""
-    first_test: GameRecord | TeamRecord
-    """The test game of the first epoch (paper Fig. 8/12; a team run's is a team record)."""
-    final_test: GameRecord | TeamRecord
-    """The test game of the last epoch (paper Fig. 9/13)."""
-    steps: int
-    """Control steps played, training and test [-]."""
-    critic: np.ndarray | None = None
-    """The actor-critic's final critic (None for FQL)."""
 
 
 @dataclass
