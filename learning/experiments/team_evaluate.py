@@ -52,6 +52,8 @@ def team_evaluation_summary(
         "payoffs": [float(v) for v in payoffs],
         "reached": [r.reached for r in records],
         "reached_mean": float(np.mean([r.reached for r in records])),
+        # Every game's invaders, as `territory play --teams` gives one game's.
+        "invaders": [r.summary()["invaders"] for r in records],
         "ne_payoff": ne.team_payoff,
         "ne_reached": ne.reached,
     }

@@ -63,3 +63,6 @@ def test_team_train_then_evaluate(run_cli, tmp_path):
     assert code == 0, err
     lines = (ev / "games.csv").read_text().splitlines()
     assert len(lines) == 3 and len(lines[1].split(",")[3].split()) == 3  # three invaders
+    games = json.loads((ev / "summary.json").read_text())["invaders"]
+    assert len(games) == 2 and len(games[0]) == 3
+    assert games[0][0].keys() == {"outcome", "payoff", "steps"}
