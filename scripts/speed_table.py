@@ -1,7 +1,8 @@
 """The README's speed table, measured now: every benchmark script run in this one process.
 
 Each row comes from a benchmark's own ``run()`` (``bench_kinematic.py``, ``bench_team.py``,
-``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``) and, for whole commands,
+``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``, ``bench_team_physics.py``)
+and, for whole commands,
 from ``profile_commands.py`` (median of ``--repeats`` processes). Every figure is printed
 beside its baseline and its target; measured times and rates are marked ``~`` (they drift with
 the machine: run it on a quiet one). ``--markdown`` prints the table as the README holds it
@@ -87,6 +88,14 @@ def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
         "stepping",
         f"{timed(p['rtf'], 0, 1)}; {timed(p['ratio'], 0, 3)} x",
         f">= 50: {_met(p['rtf'] >= 50)}; <= 1.25 x: {_met(p['ratio'] <= 1.25)}",
+    ))  # fmt: skip
+    tp = _script("bench_team_physics").run(rounds=3)
+    out.append((
+        "team games on the robots, one core (`bench_team_physics.py`): real-time factor of "
+        "2v2; 3v3 (1v1 two-player game beside them)",
+        f"{timed(tp['2v2']['rtf'], 0, 1)}; {timed(tp['3v3']['rtf'], 0, 1)} "
+        f"(1v1 {timed(tp['1v1']['rtf'], 0, 1)})",
+        f">= 40: {_met(tp['2v2']['rtf'] >= 40)}; >= 25: {_met(tp['3v3']['rtf'] >= 25)}",
     ))  # fmt: skip
     out += command_rows(repeats)
     return out
