@@ -104,11 +104,7 @@ def _run_play(args: argparse.Namespace) -> int:
     finally:
         backend.close()
     out: Path = args.out
-    files = {"record": str(out / "game.csv"), "summary": str(out / "summary.json")}
-    if not args.no_plot:
-        files["plot"] = str(out / "trajectory.png")
-    if args.record is not None:
-        files["animation"] = str(args.record)
+    files = _files(args)
     summary = {
         **record.summary(),
         "invader": args.invader,
@@ -140,7 +136,7 @@ def _run_play(args: argparse.Namespace) -> int:
             f"{record.outcome} after {record.duration_s:.2f} s ({record.steps} steps): "
             f"payoff {record.payoff:.4f} units"
         )
-        print(f"wrote {', '.join(files[k] for k in ('record', 'plot', 'summary') if k in files)}")
+        print(f"wrote {_written(files)}")
     return 0
 
 
@@ -150,6 +146,23 @@ def _check_record(args: argparse.Namespace) -> None:
         raise common.UsageError(f"--record: expected a .gif file name, got {str(args.record)!r}")
     if args.record is not None:
         common.check_writable("--record", args.record.parent)
+
+
+def _files(args: argparse.Namespace) -> dict[str, str]:
+    """The files a played game writes (no figure with ``--no-plot``), by role."""
+    out: Path = args.out
+    files = {"record": str(out / "game.csv")}
+    if not args.no_plot:
+        files["plot"] = str(out / "trajectory.png")
+    files["summary"] = str(out / "summary.json")
+    if args.record is not None:
+        files["animation"] = str(args.record)
+    return files
+
+
+def _written(files: dict[str, str]) -> str:
+    """The game's record, figure and summary, as ``play`` reports them."""
+    return ", ".join(files[k] for k in ("record", "plot", "summary") if k in files)
 
 
 def _make_invader(args: argparse.Namespace, config: GameConfig):
@@ -207,7 +220,6 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
 
     from learning.experiments.outdir import PLAY, claim
     from sim.backends import make_team_backend
-    from sim.plotting import plot_team_game
     from sim.team import TeamConfig, check_team_starts
     from sim.team_game import play_team_game
 
@@ -261,13 +273,7 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         finally:
             backend.close()
     out: Path = args.out
-    files = {
-        "record": str(out / "game.csv"),
-        "plot": str(out / "trajectory.png"),
-        "summary": str(out / "summary.json"),
-    }
-    if args.record is not None:
-        files["animation"] = str(args.record)
+    files = _files(args)
     summary = {
         **record.summary(),
         "teams": shape,
@@ -281,8 +287,11 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
     }
     with atomic.staged_dir(out) as stage:
         record.to_csv(stage / "game.csv")
-        title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"
-        plot_team_game(record, config, stage / "trajectory.png", title=title)
+        if not args.no_plot:
+            from sim.plotting import plot_team_game
+
+            title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"
+            plot_team_game(record, config, stage / "trajectory.png", title=title)
         if args.record is not None:
             from sim.physics.view import record_gif
 
@@ -300,5 +309,5 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
             zip(record.outcomes, record.payoffs, record.invader_steps, strict=True)
         ):
             print(f"  invader {k}: {o} after {n} steps, payoff {v:.4f} units")
-        print(f"wrote {files['record']}, {files['plot']}, {files['summary']}")
+        print(f"wrote {_written(files)}")
     return 0

@@ -262,3 +262,11 @@ def test_bad_team_input_is_one_line_exit_2_nothing_written(tmp_path, capsys, ext
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and phrase in err and "Traceback" not in err
     assert not out.exists()
+
+
+def test_a_team_game_without_a_plot_writes_no_figure(tmp_path, capsys):
+    out = tmp_path / "team"
+    assert main(["play", "--teams", "2v2", "--out", str(out), "--no-plot", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert "plot" not in summary["files"] and not (out / "trajectory.png").exists()
+    assert (out / "game.csv").is_file() and summary["reached"] == 0
