@@ -103,7 +103,6 @@ def _run_play(args: argparse.Namespace) -> int:
         record = play_game(backend, invader, guard, invader_start, guard_start)
     finally:
         backend.close()
-    out: Path = args.out
     files = _files(args)
     summary = {
         **record.summary(),
@@ -116,19 +115,8 @@ def _run_play(args: argparse.Namespace) -> int:
         "guard_start": list(guard_start),
         "files": files,
     }
-    with atomic.staged_dir(out) as stage:
-        record.to_csv(stage / "game.csv")
-        if not args.no_plot:
-            from sim.plotting import plot_game
-
-            title = f"{args.invader} invader vs {args.guard} guard"
-            plot_game(record, config, stage / "trajectory.png", title=title)
-        if args.record is not None:
-            from sim.physics.view import record_gif
-
-            record_gif(record, args.record, config, params)
-        atomic.write_json(stage / PLAY, {"kind": "play", **summary})
-        atomic.write_json(stage / "summary.json", summary)
+    title = f"{args.invader} invader vs {args.guard} guard"
+    _write_played(args, record, summary, config, params, "plot_game", title)
     if args.json:
         common.print_json(summary)
     else:
@@ -158,6 +146,28 @@ def _files(args: argparse.Namespace) -> dict[str, str]:
     if args.record is not None:
         files["animation"] = str(args.record)
     return files
+
+
+def _write_played(args, record, summary: dict, config, params, plot: str, title: str) -> None:
+    """Write a played game's files into ``args.out`` together.
+
+    Its record, the figure drawn by ``sim.plotting.<plot>`` (not with ``--no-plot``), the GIF
+    (``--record``), the marker and the summary.
+    """
+    from learning.experiments.outdir import PLAY
+
+    with atomic.staged_dir(args.out) as stage:
+        record.to_csv(stage / "game.csv")
+        if not args.no_plot:
+            from sim import plotting  # matplotlib: only when a figure is drawn
+
+            getattr(plotting, plot)(record, config, stage / "trajectory.png", title=title)
+        if args.record is not None:
+            from sim.physics.view import record_gif
+
+            record_gif(record, args.record, config, params)
+        atomic.write_json(stage / PLAY, {"kind": "play", **summary})
+        atomic.write_json(stage / "summary.json", summary)
 
 
 def _written(files: dict[str, str]) -> str:
@@ -272,7 +282,6 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
             record = play_team_game(team, args.invader, args.guard, backend=backend)
         finally:
             backend.close()
-    out: Path = args.out
     files = _files(args)
     summary = {
         **record.summary(),
@@ -285,19 +294,8 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         "note": "ne invaders: the pairwise-NE benchmark, not a proven equilibrium of the team game",
         "files": files,
     }
-    with atomic.staged_dir(out) as stage:
-        record.to_csv(stage / "game.csv")
-        if not args.no_plot:
-            from sim.plotting import plot_team_game
-
-            title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"
-            plot_team_game(record, config, stage / "trajectory.png", title=title)
-        if args.record is not None:
-            from sim.physics.view import record_gif
-
-            record_gif(record, args.record, config, params)
-        atomic.write_json(stage / PLAY, {"kind": "play", **summary})
-        atomic.write_json(stage / "summary.json", summary)
+    title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"
+    _write_played(args, record, summary, config, params, "plot_team_game", title)
     if args.json:
         common.print_json(summary)
     else:
