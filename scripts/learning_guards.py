@@ -9,11 +9,17 @@ Three parts, every run trained on the held-out evaluation seeds 100-109 (one run
    guard) of the actor-critic and the paper's FQL invader, each trained on the paper's region
    and on the whole arena (and the ``improved-arena`` preset, the actor-critic's schedule for
    the whole arena); the straight invader is the simple baseline;
-3. both sides learning (each learner): the co-learned payoff, each frozen side against its
-   analytic opponent, and each side's exploitability (3 best responses per run; a lower bound).
+3. both sides learning (each learner): the co-learned payoff and how many co-learned test
+   games ended in a capture, each frozen side against its analytic opponent, and each side's
+   exploitability (3 best responses per run; a lower bound);
+4. the learned guard on the robots: each actor-critic guard table of part 1 (vs the NE
+   invader) played greedily on the physics robots and on the model with the robots' start
+   jitter (the same draws, game for game), the gap robots - model per table, beside the
+   optimal guard on the same two setups (the guard's sim-to-real gap).
 
     python scripts/learning_guards.py            # the full figures (minutes)
     python scripts/learning_guards.py --quick    # a smoke run: 2 seeds, short runs
+    python scripts/learning_guards.py --parts 4  # only the guard on the robots
 """
 
 from __future__ import annotations
@@ -137,11 +143,60 @@ def both_learning(seeds, epochs, br_seeds, workers) -> list[dict[str, Any]]:
                 "invader_vs_opt": mean_interval(
                     [s["frozen_vs_analytic"]["invader_vs_optimal_guard"]["mean"] for s in sims]
                 ),
+                "captured": sum(o == "captured" for s in sims for o in s["final_outcomes"]),
+                "games": sum(len(s["final_outcomes"]) for s in sims),
                 "exploit_guard": mean_interval([v for s in sims for v in _gains(s, "guard")]),
                 "exploit_invader": mean_interval([v for s in sims for v in _gains(s, "invader")]),
             }
         )
     return rows
+
+
+def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
+    """Part 4: the actor-critic guard of each seed (vs NE) on the robots and on the model.
+
+    Each table's ``games`` games on the model (with the robots' start jitter) and on the
+    robots draw from the same seed (``SeedSequence((seed, 4))``), so game k starts from the
+    same jittered poses on both; the optimal guard plays the same games as the baseline.
+    """
+    from learning.experiments.evaluate import evaluate_table
+    from learning.experiments.sim_to_real import _jittered_model
+    from sim.physics import PhysicsParams
+
+    def both(guard: str, table, seed: int) -> tuple[float, float]:
+        root = np.random.SeedSequence((seed, 4))
+        kw = {"guard_table": table} if table is not None else {}
+        model = evaluate_table("ne", guard, "kinematic", games, root, world=_jittered_model, **kw)
+        robots = evaluate_table(
+            "ne", guard, "physics", games, root, PhysicsParams(), workers=workers, **kw
+        )
+        return model.summary()["mean"], robots.summary()["mean"]
+
+    model, robots = [], []
+    for seed in seeds:
+        over: dict[str, Any] = {"invader": "ne", "runs": 1, "seed": seed}
+        if epochs is not None:
+            over["epochs"] = epochs
+        config = guard_preset("improved", **over)
+        (sim,) = run_guard_simulations(config, workers)
+        m, r = both("table", config.guard_table(sim.guard, {"seed": seed}), seed)
+        model.append(m)
+        robots.append(r)
+    opt_model, opt_robots = zip(*(both("optimal", None, seed) for seed in seeds), strict=True)
+    gaps = np.array(robots) - np.array(model)
+    opt_gaps = np.array(opt_robots) - np.array(opt_model)
+    return {
+        "learner": config.label,
+        "games": games,
+        "model": mean_interval(model),
+        "robots": mean_interval(robots),
+        "gap": mean_interval(gaps),
+        "optimal_model": mean_interval(opt_model),
+        "optimal_robots": mean_interval(opt_robots),
+        "optimal_gap": mean_interval(opt_gaps),
+        "above_optimal_on_robots": int(np.sum(np.array(robots) > np.array(opt_robots))),
+        "tables": len(seeds),
+    }
 
 
 def _gains(summary: dict[str, Any], side: str) -> list[float]:
@@ -205,11 +260,30 @@ def report(args: argparse.Namespace) -> None:
         print(
             f"  {r['learner']:<12}: co-learned {format_interval(r['co'], 3)}; frozen guard vs "
             f"NE {format_interval(r['guard_vs_ne'], 3)}; frozen invader vs optimal "
-            f"{format_interval(r['invader_vs_opt'], 3)}"
+            f"{format_interval(r['invader_vs_opt'], 3)}; {r['captured']} / {r['games']} "
+            "co-learned test games captured"
         )
         print(
             f"  {'':<12}  exploitability: guard {format_interval(r['exploit_guard'], 3)}, "
             f"invader {format_interval(r['exploit_invader'], 3)} ({br} best responses per run)"
+        )
+    if 4 in parts:
+        robot_games = 2 if args.quick else args.robot_games
+        print(
+            f"\n4. the actor-critic guard (vs NE) on the robots, {robot_games} games a table "
+            "(model: the same start jitter)"
+        )
+        r = guards_on_robots(seeds, epochs, robot_games, args.workers)
+        print(
+            f"  {r['learner']:<12}: model {format_interval(r['model'], 3)}, robots "
+            f"{format_interval(r['robots'], 3)}, gap robots - model {format_interval(r['gap'], 3)}"
+            f" ({r['tables']} tables)"
+        )
+        print(
+            f"  optimal guard : model {format_interval(r['optimal_model'], 3)}, robots "
+            f"{format_interval(r['optimal_robots'], 3)}, gap {format_interval(r['optimal_gap'], 3)}"
+            f"; learned above the optimal guard on the robots: {r['above_optimal_on_robots']} / "
+            f"{r['tables']} seeds"
         )
     print(f"\nwall {time.perf_counter() - start:.0f} s (2 shared cores; other jobs running)")
 
@@ -219,7 +293,10 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 20 starts")
     p.add_argument("--games", type=int, default=200, help="arena starts of the regret")
     p.add_argument("--workers", type=int, default=2, help="threads")
-    p.add_argument("--parts", default="1,2,3", help="which parts to run, e.g. 2 or 1,3")
+    p.add_argument("--parts", default="1,2,3,4", help="which parts to run, e.g. 2 or 1,3")
+    p.add_argument(
+        "--robot-games", type=int, default=5, help="part 4: games per table on each setup"
+    )
     return p
 
 

@@ -14,7 +14,12 @@ Stages (each writes into its own sub-directory of ``out``):
    table with the paper's schedule vs both guards on the robots and on the model, under the
    touch rule (3 each), fine-tuned from the median run's table on the robots, and the
    actor-critic (the ``improved`` online preset) from a fresh table on the robots and the model.
-4. ``report.md`` (every table and figure, the learning curves of every preset, and which
+4. ``beyond/``: beyond the paper (:mod:`learning.experiments.beyond_paper`): learning
+   guards against the NE and straight invaders (every actor-critic guard table also on the
+   robots), both sides learning with each side's exploitability, the regret to the NE
+   invader from arena starts of invaders trained on the paper's region and on the arena, and
+   the radius-aware pair beside the paper's.
+5. ``report.md`` (every table and figure, the learning curves of every preset, and which
    paper figures the simulation reproduces) and ``report.json``.
 
 Stages 2 and 3 share one pool of worker processes (:mod:`learning.pool`), longest tasks
@@ -37,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from learning.experiments import sim_to_real as s2r
+from learning.experiments.beyond_paper import beyond_rows, run_beyond
 from learning.experiments.claims import check_claims
 from learning.experiments.executor import check_executor, executor_session, run_units
 from learning.experiments.replicates import (
@@ -94,6 +100,10 @@ class Budget:
     """Replicate sessions per online setup [-]."""
     touch_replicates: int = 3
     """Replicate sessions per online setup under the touch rule [-]."""
+    br_seeds: int = 3
+    """Best responses per co-learned run and side, for the exploitability [-]."""
+    regret_starts: int = 200
+    """Arena starts of each table's regret to the NE invader [-]."""
 
 
 FULL = Budget()
@@ -105,6 +115,8 @@ QUICK = Budget(
     online_irrational=12,
     replicates=2,
     touch_replicates=2,
+    br_seeds=1,
+    regret_starts=40,
 )
 
 WORLDS = {
@@ -236,6 +248,7 @@ def _reproduce(
         report["studies"] = studies
         report["learners"] = _train_learners(out, budget, seed, workers, say)
         report.update(_evaluate_and_learn(out, budget, seed, studies, workers, executor, say))
+        report["beyond"] = _beyond(out, budget, seed, report, workers, say)
         say("[4/4] writing report.md and report.json")
         report["headline"] = headline(report)
         report["checks"] = check_claims(report)
@@ -284,6 +297,34 @@ def _train_learners(
                 f"{summary['mean']:.3f} +- {summary['std']:.3f} sd, {_took(t)}"
             )
     return learners
+
+
+def _beyond(
+    out: Path,
+    budget: Budget,
+    seed: int,
+    report: dict[str, Any],
+    workers: int | None,
+    say: Callable[[str], None],
+) -> dict[str, Any]:
+    """Learning guards, both sides learning, starts anywhere (:mod:`.beyond_paper`)."""
+    say("      beyond the paper: learning guards, both sides learning, regret from anywhere")
+    paper_tables = {
+        "paper": report["studies"]["optimal"]["qtables"],
+        "improved": report["learners"]["improved-optimal"]["qtables"],
+    }
+    return run_beyond(
+        out / "beyond",
+        budget.runs,
+        budget.epochs,
+        budget.eval_games,
+        budget.br_seeds,
+        budget.regret_starts,
+        seed,
+        paper_tables,
+        workers or os.cpu_count() or 1,
+        say,
+    )
 
 
 def _took(start: float) -> str:
@@ -598,6 +639,8 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             "-",
         )
     )
+    if "beyond" in report:
+        rows.extend(beyond_rows(report["beyond"]))
     cols = ("result", "paper", "model", "robots", "robots, touch rule")
     return [dict(zip(cols, row, strict=True)) for row in rows]
 

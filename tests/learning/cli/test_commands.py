@@ -147,10 +147,10 @@ def test_online_cli_and_resume_refusals(run_cli, tmp_path, capsys, qtable):
 def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(QUICK, runs=2, epochs=4, eval_games=1, touch_replicates=1)
     # Sets of different lengths (their levels summarise tails of 3 and 2 games).
-    tiny = replace(tiny, online_optimal=3, online_irrational=2)
+    tiny = replace(tiny, online_optimal=3, online_irrational=2, br_seeds=1, regret_starts=4)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 18 and report["quick"]
+    assert len(report["headline"]) == 24 and report["quick"]
     assert report["headline"][13]["result"].startswith("actor-critic (improved)")
     assert report["seed"] == 100 and report["tuned_on_seed"] == []
     # Every paper claim is listed, whether it holds or not (its arithmetic: test_claims.py).
@@ -172,6 +172,15 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert (tmp_path / "r" / "online-learners.png").stat().st_size > 10_000
     assert report["headline"][15]["result"].startswith("actor-critic online (territory prior)")
     assert (tmp_path / "r" / "train-irrational-improved" / "summary.json").is_file()
+    # Beyond the paper: the radius-aware pair, learned guards (on the robots too), both sides.
+    beyond = [row["result"] for row in report["headline"][18:]]
+    assert beyond[0].startswith("radius-aware pair")
+    assert report["headline"][18]["model"].split("; ")[1:] == ["4.452", "3.960"]
+    assert beyond[1].startswith("actor-critic guard (improved) vs NE invader, 2 trained tables")
+    assert "gap" in report["headline"][19]["robots"]
+    assert "exploitability guard" in report["headline"][21]["model"]
+    assert beyond[4].startswith("regret to NE from 4 arena starts")
+    assert (tmp_path / "r" / "beyond" / "guard-both" / "invader-01.npz").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
     assert again["headline"] == report["headline"]

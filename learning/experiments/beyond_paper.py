@@ -1,0 +1,234 @@
+"""The reproduction's stage beyond the paper: learning guards, both sides, starts anywhere.
+
+:func:`run_beyond` trains and plays, on the same root seed as the rest of ``territory
+reproduce`` (held out from every search that chose a preset):
+
+- the radius-aware pair (docs/rules.md §2) beside the paper's NE pair, on the model and the
+  radius-aware pair on the robots;
+- learned guards (the actor-critic's ``improved`` schedule and FQL's ``paper`` schedule)
+  against the NE invader and the actor-critic guard against the straight invader, beside the
+  optimal guard's payoff against the same invader; every actor-critic guard table (vs NE) also
+  on the robots, beside the model with the robots' start jitter (the same draws: its
+  sim-to-real gap);
+- both sides learning (actor-critics): the co-learned payoff, how many co-learned test games
+  were captures, each side's exploitability (a lower bound: the best response is the same
+  learner with the same budget);
+- the regret to the NE invader from arena starts no training drew (vs the optimal guard), for
+  both invader learners trained on the paper's region (the tables of the earlier stages) and
+  on the whole arena.
+
+:func:`beyond_rows` turns the result into the report's headline rows.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from learning.experiments.guard_run import train_guards
+from learning.experiments.regret import regret_from_arena
+from learning.experiments.stats import mean_interval
+from learning.guard_training import fixed_payoff
+from learning.presets import guard_preset, preset
+from learning.qtable import load_qtable
+from learning.training import run_training
+from sim.starts import REGIONS
+
+_GUARD_STREAM = 4
+"""Spawn-key entry of the guard tables' robot games (apart from the other stages' draws)."""
+
+
+def run_beyond(
+    out: Path,
+    runs: int,
+    epochs: int,
+    eval_games: int,
+    br_seeds: int,
+    regret_starts: int,
+    seed: int,
+    paper_tables: dict[str, list[str]],
+    workers: int,
+    say: Callable[[str], None],
+) -> dict[str, Any]:
+    """Every figure of the stage (see the module's docstring), its runs written under ``out``.
+
+    ``paper_tables`` names the invader tables already trained on the paper's region against
+    the optimal guard (``{"paper": [...], "improved": [...]}``, file paths), whose regret is
+    measured beside the arena-trained ones'.
+    """
+    from learning.experiments.evaluate import evaluate_table
+    from sim.physics import PhysicsParams
+
+    t = time.perf_counter()
+    result: dict[str, Any] = {
+        "radius_aware": {
+            "ne_r_vs_optimal_r": fixed_payoff("ne-r", "optimal-r"),
+            "ne_vs_optimal_r": fixed_payoff("ne", "optimal-r"),
+            "ne_r_vs_optimal": fixed_payoff("ne-r", "optimal"),
+            "ne_vs_optimal": fixed_payoff("ne", "optimal"),
+        }
+    }
+    robots = evaluate_table("ne-r", "optimal-r", "physics", eval_games, seed, workers=workers)
+    result["radius_aware"]["robots"] = robots.summary()
+    guards: dict[str, Any] = {}
+    for name, invader in (("improved", "ne"), ("paper", "ne"), ("improved", "straight")):
+        config = guard_preset(name, invader=invader, runs=runs, epochs=epochs, seed=seed)
+        key = f"{name}-{invader}"
+        guards[key] = train_guards(config, out / f"guard-{key}", workers, force=True)
+        s = guards[key]
+        say(
+            f"      learned guard {key}: {s['mean']:.3f} +- {s['interval']['half_width'] or 0:.3f}"
+            f" (optimal guard {s['optimal_payoff']:.3f}), {time.perf_counter() - t:.1f} s"
+        )
+    result["guards"] = guards
+    result["guard_robots"] = _guard_on_robots(
+        guards["improved-ne"]["files"]["guard_tables"], eval_games, seed, workers, PhysicsParams()
+    )
+    both = guard_preset("improved", learn="both", runs=runs, epochs=epochs, seed=seed)
+    result["both"] = train_guards(both, out / "guard-both", workers, force=True, br_seeds=br_seeds)
+    say(f"      both sides learning: co-learned {result['both']['mean']:.3f}, {_took(t)}")
+    regrets: dict[str, Any] = {}
+    for name in ("paper", "improved"):
+        for region in ("paper", "arena"):
+            if region == "paper":
+                tables = [load_qtable(p) for p in paper_tables[name]]
+            else:
+                config = preset(
+                    name, guard="optimal", region=REGIONS["arena"], runs=runs, epochs=epochs,
+                    seed=seed,
+                )  # fmt: skip
+                trained = run_training(config, workers=workers)
+                tables = [config.table(s) for s in trained.simulations]
+            per = [
+                regret_from_arena(table, "optimal", regret_starts, seed)["regret"]
+                for table in tables
+            ]
+            regrets[f"{name}-{region}"] = {
+                q: mean_interval([r[q] for r in per]) for q in ("mean", "median", "p90", "max")
+            }
+    regrets["straight"] = regret_from_arena("straight", "optimal", regret_starts, seed)["regret"]
+    result["regret"] = {"starts": regret_starts, **regrets}
+    result["wall_s"] = time.perf_counter() - t
+    say(f"      regret from {regret_starts} arena starts, {_took(t)}")
+    return result
+
+
+def _guard_on_robots(
+    paths: list[str], games: int, seed: int, workers: int, params
+) -> dict[str, Any]:
+    # Each guard table's games on the jittered model and on the robots from one seed (the same
+    # start jitter game for game); the optimal guard plays the same games as the baseline.
+    from learning.experiments.evaluate import evaluate_table
+    from learning.experiments.sim_to_real import _jittered_model
+
+    def pair(guard: str, table, k: int) -> tuple[float, float]:
+        root = np.random.SeedSequence(seed, spawn_key=(_GUARD_STREAM, k))
+        kw = {"guard_table": table} if table is not None else {}
+        model = evaluate_table("ne", guard, "kinematic", games, root, world=_jittered_model, **kw)
+        robots = evaluate_table("ne", guard, "physics", games, root, params, workers=workers, **kw)
+        return model.summary()["mean"], robots.summary()["mean"]
+
+    learned = [pair("table", load_qtable(p, role="guard"), k) for k, p in enumerate(paths)]
+    optimal = [pair("optimal", None, k) for k in range(len(paths))]
+    lm, lr = (np.array(v) for v in zip(*learned, strict=True))
+    om, orr = (np.array(v) for v in zip(*optimal, strict=True))
+    return {
+        "games": games,
+        "tables": len(paths),
+        "model": mean_interval(lm),
+        "robots": mean_interval(lr),
+        "gap": mean_interval(lr - lm),
+        "optimal_model": mean_interval(om),
+        "optimal_robots": mean_interval(orr),
+        "optimal_gap": mean_interval(orr - om),
+        "above_optimal_on_robots": int(np.sum(lr > orr)),
+    }
+
+
+def _took(start: float) -> str:
+    return f"{time.perf_counter() - start:.1f} s"
+
+
+def _ci(s: dict[str, Any], digits: int = 2) -> str:
+    if s["half_width"] is None:
+        return f"{s['mean']:.{digits}f} (n={s['n']})"
+    return f"{s['mean']:.{digits}f} +- {s['half_width']:.{digits}f} (n={s['n']})"
+
+
+def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
+    """The headline rows of the stage: (result, paper, model, robots, robots touch rule)."""
+    ra = b["radius_aware"]
+    rob = ra["robots"]
+    g = b["guards"]
+    ac, fql, st = g["improved-ne"], g["paper-ne"], g["improved-straight"]
+    gr = b["guard_robots"]
+    both = b["both"]
+    ex = both.get("exploitability")
+    rg = b["regret"]
+
+    def above(s: dict[str, Any]) -> str:
+        return f"{s['runs_above_optimal']} / {s['runs']} above {s['optimal_payoff']:.3f}"
+
+    def regret(key: str) -> str:
+        r = rg[key]
+        return f"{r['mean']['mean']:.3f}; p90 {r['p90']['mean']:.2f}"
+
+    captured = sum(o == "captured" for o in both["final_outcomes"])
+    explo = "-"
+    if ex is not None:
+        explo = (
+            f"exploitability guard {ex['guard']['mean']:.2f} +- {ex['guard']['half_width']:.2f}, "
+            f"invader {ex['invader']['mean']:.2f} +- {ex['invader']['half_width']:.2f}"
+        )
+    return [
+        (
+            "radius-aware pair (M*): ne-r vs optimal-r; NE vs optimal-r; ne-r vs optimal",
+            "(not in the paper)",
+            f"{ra['ne_r_vs_optimal_r']:.3f}; {ra['ne_vs_optimal_r']:.3f}; "
+            f"{ra['ne_r_vs_optimal']:.3f}",
+            f"ne-r vs optimal-r: {rob['mean']:.3f} +- {rob['std']:.3f} sd",
+            "-",
+        ),
+        (
+            f"actor-critic guard (improved) vs NE invader, {ac['runs']} trained tables",
+            "(not in the paper)",
+            f"{_ci(ac['interval'])}; {above(ac)}",
+            f"{_ci(gr['robots'])}; gap {_ci(gr['gap'])} "
+            f"(optimal guard {gr['optimal_gap']['mean']:+.2f})",
+            "-",
+        ),
+        (
+            "FQL guard (paper) vs NE invader; actor-critic guard vs straight invader",
+            "-",
+            f"{_ci(fql['interval'])}; {_ci(st['interval'])} (optimal {st['optimal_payoff']:.3f})",
+            "-",
+            "-",
+        ),
+        (
+            "both sides learning (actor-critics): co-learned payoff; exploitability (lower bound)",
+            "-",
+            f"{_ci(both['interval'])}, {captured} / {len(both['final_outcomes'])} captured; "
+            f"{explo}",
+            "-",
+            "-",
+        ),
+        (
+            f"regret to NE from {rg['starts']} arena starts: FQL paper region; arena",
+            "-",
+            f"{regret('paper-paper')}; {regret('paper-arena')}",
+            "-",
+            "-",
+        ),
+        (
+            f"regret to NE from {rg['starts']} arena starts: actor-critic paper region; arena",
+            "-",
+            f"{regret('improved-paper')}; {regret('improved-arena')} "
+            f"(straight {rg['straight']['mean']:.3f})",
+            "-",
+            "-",
+        ),
+    ]
