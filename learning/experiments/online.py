@@ -22,9 +22,18 @@ Choices the paper leaves open (docs/rules.md §3, §4):
   ``start_heading_jitter`` [rad], Gaussian), drawn by :func:`sim.starts.start_jitter` on
   both backends (on the kinematic one, :class:`sim.backend.JitteredKinematicBackend`, the
   position figure converted to units); the kinematic players see the true poses (no tracker).
-- **Randomness.** Two generators spawned from ``SeedSequence(seed)``: child 0 for the invader
-  (exploration and tie-breaks), child 1 for the world (start jitter, tracker noise). No global
-  random state is used.
+- **Randomness.** Generators spawned from ``SeedSequence(seed)``: child 0 for the invader
+  (exploration and tie-breaks), child 1 for the world (start jitter, tracker noise), child 3 for
+  a learning guard. No global random state is used.
+
+**Learning guards** (``learn="guard"`` or ``"both"``, docs/rules.md §7): the per-step
+:class:`learning.guard.FQLGuard` / :class:`learning.guard.ACGuard` plays the guard's side and
+keeps its tables across games, against the fixed invader ``config.invader`` or against the
+learning invader (both updating from the same games). Its factors follow its own schedule
+with the game as the epoch (:meth:`SessionConfig.guard_factors`); its tables start fresh or
+from a guard table file. The checkpoint then holds the guard's tables and generator too, and
+the session writes ``guard.npz`` (a guard table file) beside (or, when only the guard learns,
+instead of) ``qtable.npz``. The payoff stays the invader's: the guard maximises it.
 
 Nothing lost: before the first game and after every game the session writes ONE checkpoint
 (:mod:`learning.experiments.checkpoint`: atomic, with a sha256 over its payload) holding the
@@ -60,16 +69,22 @@ from learning.experiments.online_outputs import (
     CHECKPOINT,
     CONFIG_FILE,
     FACTOR_COLUMNS,
-    OWN_FILES,
+    SESSION_FILES,
     remove_stale_temp_files,
     session_summary,
     write_figures,
     write_views,
 )
-from learning.experiments.session_config import SessionConfig, load_init_table
+from learning.experiments.session_config import (
+    SessionConfig,
+    load_guard_init_table,
+    load_init_table,
+)
 from learning.facl import ACFactors, ACInvader
 from learning.fql import FQLInvader, StepFactors
 from learning.fuzzy import default_rule_base
+from learning.guard import ACGuard, FQLGuard
+from learning.guard_training import fixed_payoff
 from learning.qtable import QTable, Table
 from learning.team_kernel import TeamACL, TeamFQL, play_team_learning_game
 from learning.team_training import greedy_team_games, team_benchmark, team_test_starts
@@ -79,7 +94,7 @@ from sim.backend import Backend
 from sim.backends import make_backend
 from sim.game import play_game
 from sim.limits import MAX_GAMES
-from sim.policies import Guard, Pose
+from sim.policies import FixedInvader, Guard, Pose
 from sim.record import GameRecord
 from sim.team import parse_teams
 from sim.team_backend import KinematicTeamBackend, TeamBackend
@@ -91,6 +106,7 @@ CHECKPOINT_KIND = "territory-online-checkpoint"
 CHECKPOINT_VERSION = 1
 """Version of the checkpoint's state layout; bumped when it changes incompatibly."""
 _INVADER_STREAM, _WORLD_STREAM, _EVALUATION_STREAM = 0, 1, 2  # SeedSequence children
+_GUARD_STREAM = 3  # a learning guard's child, beside the three an invader's session uses
 
 
 def session_backend(config: SessionConfig, rng: np.random.Generator) -> Backend | TeamBackend:
@@ -134,7 +150,8 @@ def physics_team_backend_class() -> type:
 class _State:
     """What the checkpoint holds: everything needed to play the next game."""
 
-    q: np.ndarray
+    q: np.ndarray | None
+    """The invader's Q-table or actor; None when only the guard learns."""
     invader_rng: np.random.Generator
     world_rng: np.random.Generator
     log: list[dict[str, Any]]
@@ -144,13 +161,19 @@ class _State:
     """The table a warm start began from (the fine-tuning fall-back puts it back)."""
     critic: np.ndarray | None = None
     """The actor-critic's critic (``q`` is then its actor); None for FQL."""
+    guard: tuple[np.ndarray, ...] | None = None
+    """A learning guard's ``(q,)`` or ``(actor, critic)``; None when the guard is fixed."""
+    guard_rng: np.random.Generator | None = None
+    """A learning guard's generator (exploration, tie-breaks)."""
 
     @property
     def done(self) -> int:
         return len(self.log)
 
     def tables(self) -> tuple[np.ndarray, ...]:
-        """``(q,)`` or ``(actor, critic)``: what the invader learns."""
+        """``(q,)`` or ``(actor, critic)``: what the invader learns (``()``: it does not)."""
+        if self.q is None:
+            return ()
         return (self.q,) if self.critic is None else (self.q, self.critic)
 
 
@@ -159,8 +182,9 @@ class SessionResult:
     """A session as it stands: the table, one log row per game, the summary and the files."""
 
     config: SessionConfig
-    q: np.ndarray
-    """The current Q-table ``(rules, actions)``, or the actor-critic's actor ``(rules,)``."""
+    q: np.ndarray | None
+    """The current Q-table ``(rules, actions)``, or the actor-critic's actor ``(rules,)``; None
+    when only the guard learns."""
     log: list[dict[str, Any]]
     """One row per game, the columns of ``games.csv``."""
     last_game: GameRecord | None
@@ -171,6 +195,8 @@ class SessionResult:
     """The session directory."""
     critic: np.ndarray | None = None
     """The actor-critic's current critic (None for FQL)."""
+    guard: tuple[np.ndarray, ...] | None = None
+    """A learning guard's current ``(q,)`` or ``(actor, critic)`` (None: a fixed guard)."""
 
     @property
     def payoffs(self) -> np.ndarray:
@@ -226,20 +252,34 @@ def run_session(
             _checkpoint(out, config, state)
         remove_stale_temp_files(out)
         atomic.write_json(out / CONFIG_FILE, config.to_dict())
-        if config.teams != "1v1":
-            ne = team_benchmark(config.teams, config.guard, config.game).team_payoff
-        else:
-            ne = ne_benchmark(
-                config.guard, config.invader_start[:2], config.guard_start[:2], config.game
-            )
-        views = {"ne_payoff": ne, "reference_level": reference_level}
-        summary = write_views(out, config, state.tables(), state.log, state.wall_s, **views)
+        views = {"ne_payoff": benchmark_payoff(config), "reference_level": reference_level}
+        summary = write_views(
+            out, config, state.tables(), state.log, state.wall_s, **views, guard=state.guard
+        )
         if progress is not None:
             progress(state.done, config.games, _running(state.log))
         if state.done < config.games:
             summary = _play(config, out, state, progress, views, world or session_backend)
         write_figures(out, config, state.log, state.last_game, **views)
-    return SessionResult(config, state.q, state.log, state.last_game, summary, out, state.critic)
+    return SessionResult(
+        config, state.q, state.log, state.last_game, summary, out, state.critic, state.guard
+    )
+
+
+def benchmark_payoff(config: SessionConfig) -> float:
+    """The payoff [units] of the session's benchmark line, from the nominal starts, headings 0.
+
+    The NE invader against the session's fixed guard (an invader learning; a team session:
+    the pairwise-NE team payoff); the optimal guard against the fixed invader (a guard
+    learning); the NE invader against the optimal guard (both learning: the saddle point).
+    """
+    if config.teams != "1v1":
+        return team_benchmark(config.teams, config.guard, config.game).team_payoff
+    starts = (config.invader_start[:2], config.guard_start[:2])
+    if config.learn == "guard":
+        return fixed_payoff(config.invader, "optimal", *starts, config.game)
+    guard = config.guard if config.learn == "invader" else "optimal"
+    return ne_benchmark(guard, *starts, config.game)
 
 
 def _play(
@@ -277,26 +317,59 @@ def _play(
                         state.q, state.critic, rb, factors, config.game, state.invader_rng
                     )
                 record = play_team_learning_game(backend, learners, team_guards, *team_starts)
+            elif not config.learns_invader:
+                invader = FixedInvader(config.game, config.invader)
             elif state.critic is None:
                 invader = FQLInvader(state.q, rb, factors, config.game, state.invader_rng)
             else:
                 invader = ACInvader(
                     state.q, state.critic, rb, factors, config.game, state.invader_rng
                 )
+            guard_factors = config.guard_factors(k) if config.learns_guard else None
             if not team:
-                record = play_game(backend, invader, Guard(config.game, config.guard), i0, g0)
+                guard = _guard(config, state, guard_factors, rb)
+                record = play_game(backend, invader, guard, i0, g0)
             now = time.perf_counter()
+            if not config.learns_invader:  # the guard's factors are the session's
+                factors, guard_factors = guard_factors, None
             row = _log_row(k, config.epoch(k), factors, config.learner, phase, record, now - start)
+            if guard_factors is not None:
+                row = _with_guard_factors(row, guard_factors, config.learner)
             state.log.append(row)
             state.last_game = record
             state.wall_s = earlier_runs + (now - run_start)
             _checkpoint(out, config, state)  # the commit point of game k
-            summary = write_views(out, config, state.tables(), state.log, state.wall_s, **views)
+            summary = write_views(
+                out, config, state.tables(), state.log, state.wall_s, **views, guard=state.guard
+            )
             if progress is not None:
                 progress(state.done, config.games, _running(state.log))
     finally:
         backend.close()
     return summary
+
+
+def _guard(config: SessionConfig, state: _State, factors, rb) -> Any:
+    # The fixed guard, or the learning guard on the session's tables (updated in place).
+    if state.guard is None:
+        return Guard(config.game, config.guard)
+    if config.learner == "fql":
+        return FQLGuard(state.guard[0], rb, factors, config.game, state.guard_rng, config.frame)
+    actor, critic = state.guard
+    return ACGuard(actor, critic, rb, factors, config.game, state.guard_rng, config.frame)
+
+
+def _with_guard_factors(
+    row: dict[str, Any], f: StepFactors | ACFactors, learner: str
+) -> dict[str, Any]:
+    # Both sides learning: the guard's factors follow the invader's, as games.csv orders them.
+    out: dict[str, Any] = {}
+    last = FACTOR_COLUMNS[learner][-1]
+    for name, value in row.items():
+        out[name] = value
+        if name == last:
+            out.update({f"guard_{n}": float(getattr(f, n)) for n in FACTOR_COLUMNS[learner]})
+    return out
 
 
 def _log_row(
@@ -375,7 +448,29 @@ def _fresh(config: SessionConfig) -> _State:
     invader_rng, world_rng = _generators(config.seed)
     # Only FQL's fine-tuning falls back to the table it began from.
     q_init = None if config.qtable_init is None or critic is not None else q.copy()
-    return _State(q, invader_rng, world_rng, [], None, 0.0, q_init, critic)
+    if not config.learns_invader:
+        q = critic = None
+    guard, guard_rng = None, None
+    if config.learns_guard:
+        guard, guard_rng = _fresh_guard_tables(config), _guard_generator(config.seed)
+    return _State(q, invader_rng, world_rng, [], None, 0.0, q_init, critic, guard, guard_rng)
+
+
+def _fresh_guard_tables(config: SessionConfig) -> tuple[np.ndarray, ...]:
+    # Zero (FQL), the zero actor (the irrational guard), or the warm-start guard table's.
+    rb = default_rule_base()
+    if config.guard_qtable_init is not None:
+        table = load_guard_init_table(config)
+        arrays = (table.q,) if isinstance(table, QTable) else (table.actor, table.critic)
+        return tuple(np.array(a, dtype=np.float64, order="C") for a in arrays)
+    if config.learner == "fql":
+        return (np.zeros((rb.n_rules, rb.n_actions)),)
+    return tuple(config.guard_facl.new_tables(rb))
+
+
+def _guard_generator(seed: int) -> np.random.Generator:
+    child = np.random.SeedSequence(seed).spawn(_GUARD_STREAM + 1)[_GUARD_STREAM]
+    return np.random.Generator(np.random.PCG64(child))
 
 
 def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
@@ -388,13 +483,18 @@ def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
         "rng": {
             "invader": state.invader_rng.bit_generator.state,
             "world": state.world_rng.bit_generator.state,
+            **({} if state.guard_rng is None else {"guard": state.guard_rng.bit_generator.state}),
         },
         "log": state.log,
         "last_game": _last_game_fields(last),
         "wall_s": state.wall_s,
     }
     trajectory = np.zeros((0, 8)) if last is None else last.trajectory
-    arrays = {"q": state.q, "last_trajectory": trajectory}
+    arrays = {"last_trajectory": trajectory}
+    if state.q is not None:
+        arrays["q"] = state.q
+    for name, table in zip(("guard_q", "guard_critic"), state.guard or (), strict=False):
+        arrays[name] = table
     if state.critic is not None:
         arrays["critic"] = state.critic
     if state.q_init is not None:  # a warm start resumes without its file (moved, deleted)
@@ -474,8 +574,9 @@ def _resume(config: SessionConfig, out: Path) -> _State:
     except ConfigError:
         stored = payload["config"]
     requested = config.to_dict()
-    if stored.get("qtable_init_sha256") == requested.get("qtable_init_sha256"):
-        requested["qtable_init"] = stored.get("qtable_init")  # a table is known by its sha256
+    for name in ("qtable_init", "guard_qtable_init"):  # a table is known by its sha256
+        if name in stored and stored.get(f"{name}_sha256") == requested.get(f"{name}_sha256"):
+            requested[name] = stored.get(name)
     differences = _differences(stored, requested)
     if differences:
         raise ConfigError(
@@ -484,17 +585,17 @@ def _resume(config: SessionConfig, out: Path) -> _State:
             + ". Resume with the original settings, or start a new session in another directory"
         )
     try:
-        q = arrays["q"]
-        rb = default_rule_base()
-        critic = arrays.get("critic")
-        if config.learner == "facl":
-            shapes = ((rb.n_rules,), (rb.n_rules, config.facl.heading_sets))
-        else:
-            shapes = ((rb.n_rules, rb.n_actions), None)
-        if q.dtype != np.float64 or q.shape != shapes[0]:
-            raise ValueError(f"q has {q.dtype} shape {q.shape}")
-        if (None if critic is None else critic.shape) != shapes[1]:
-            raise ValueError(f"critic has shape {None if critic is None else critic.shape}")
+        q, critic = arrays.get("q"), arrays.get("critic")
+        if config.learns_invader:
+            _check_tables(q, critic, config.learner, config.facl.heading_sets, "")
+        elif q is not None or critic is not None:
+            raise ValueError("an invader's table in a session where only the guard learns")
+        guard, guard_rng = None, None
+        if config.learns_guard:
+            gq, gc = arrays.get("guard_q"), arrays.get("guard_critic")
+            _check_tables(gq, gc, config.learner, config.guard_facl.heading_sets, "guard_")
+            guard = tuple(np.ascontiguousarray(a) for a in (gq, gc) if a is not None)
+            guard_rng = _restore_generator(payload["rng"]["guard"])
         invader_rng = _restore_generator(payload["rng"]["invader"])
         world_rng = _restore_generator(payload["rng"]["world"])
         # Sessions logged before the schedules had phases learned in every game.
@@ -510,9 +611,26 @@ def _resume(config: SessionConfig, out: Path) -> _State:
     q_init = arrays.get("q_init")
     if critic is not None:
         critic = np.ascontiguousarray(critic)
-    return _State(
-        np.ascontiguousarray(q), invader_rng, world_rng, log, record, wall, q_init, critic
-    )
+    if q is not None:
+        q = np.ascontiguousarray(q)
+    return _State(q, invader_rng, world_rng, log, record, wall, q_init, critic, guard, guard_rng)
+
+
+def _check_tables(
+    q: np.ndarray | None, critic: np.ndarray | None, learner: str, heading_sets: int, prefix: str
+) -> None:
+    # A checkpoint's tables of one side have the learner's shapes (ValueError if not).
+    rb = default_rule_base()
+    if learner == "facl":
+        shapes = ((rb.n_rules,), (rb.n_rules, heading_sets))
+    else:
+        shapes = ((rb.n_rules, rb.n_actions), None)
+    if q is None:
+        raise ValueError(f"{prefix}q missing")
+    if q.dtype != np.float64 or q.shape != shapes[0]:
+        raise ValueError(f"{prefix}q has {q.dtype} shape {q.shape}")
+    if (None if critic is None else critic.shape) != shapes[1]:
+        raise ValueError(f"{prefix}critic has shape {None if critic is None else critic.shape}")
 
 
 def _restore_generator(state: dict[str, Any]) -> np.random.Generator:
@@ -540,7 +658,7 @@ def _refuse_existing(out: Path) -> None:
         raise ConfigError(f"--out: {out} exists and is not a directory")
     if not out.exists():
         return
-    present = [name for name in OWN_FILES if (out / name).exists()]
+    present = [name for name in SESSION_FILES if (out / name).exists()]
     if not present:
         return
     if (out / CHECKPOINT).exists():

@@ -7,7 +7,9 @@ Layout of a session directory::
                          only this
     session.json         the SessionConfig
     games.csv            one row per game (GAME_COLUMNS), rewritten after every game
-    qtable.npz           the current Q-table (learning.qtable format, with provenance)
+    qtable.npz           the current Q-table (learning.qtable format, with provenance); not
+                         written when only the guard learns
+    guard.npz            a learning guard's current tables (a guard table file: role guard)
     summary.json         headline numbers (session_summary)
     payoff_per_game.png  payoff per game, NE and reference lines (paper Fig. 19/21)
     last_game.png        trajectories of the last game (paper Fig. 18/20)
@@ -45,7 +47,11 @@ SUMMARY = "summary.json"
 PAYOFF_FIGURE = "payoff_per_game.png"
 LAST_GAME_FIGURE = "last_game.png"
 OWN_FILES = (CHECKPOINT, CONFIG_FILE, GAMES_CSV, QTABLE, SUMMARY, PAYOFF_FIGURE, LAST_GAME_FIGURE)
-"""The files a session writes (and the only ones it ever replaces or cleans up after)."""
+"""The files an invader's session writes."""
+GUARD_TABLE = "guard.npz"
+"""A learning guard's tables (a guard table file, as ``territory train --learn guard`` writes)."""
+SESSION_FILES = (*OWN_FILES, GUARD_TABLE)
+"""Every file a session may write (and the only ones it ever replaces or cleans up after)."""
 
 GAME_COLUMNS = (
     "game",
@@ -80,16 +86,21 @@ FACTOR_COLUMNS = {
 ``ACFactors``)."""
 
 
-def game_columns(learner: str, team: bool = False) -> tuple[str, ...]:
+def game_columns(learner: str, team: bool = False, learn: str = "invader") -> tuple[str, ...]:
     """The columns of ``games.csv`` for ``learner``: :data:`GAME_COLUMNS` with its factors.
 
     A team session (``team``) has ``reached`` (how many invaders reached) after ``outcome``
     (every invader's, space-separated); its payoff is the team payoff and its start columns
-    are ``I_0``'s and ``G_0``'s.
+    are ``I_0``'s and ``G_0``'s. The factors are the learning side's: the guard's when only
+    it learns (``learn="guard"``); with both sides learning the invader's, then the guard's
+    as ``guard_alpha``, ... (``guard_actor_rate``, ...).
     """
     fql = FACTOR_COLUMNS["fql"]
     at = GAME_COLUMNS.index(fql[0])
-    columns = (*GAME_COLUMNS[:at], *FACTOR_COLUMNS[learner], *GAME_COLUMNS[at + len(fql) :])
+    factors = FACTOR_COLUMNS[learner]
+    if learn == "both":
+        factors = (*factors, *(f"guard_{name}" for name in factors))
+    columns = (*GAME_COLUMNS[:at], *factors, *GAME_COLUMNS[at + len(fql) :])
     if team:
         k = columns.index("outcome") + 1
         columns = (*columns[:k], "reached", *columns[k:])
@@ -117,12 +128,15 @@ def write_views(
     wall_s: float,
     ne_payoff: float,
     reference_level: float | None,
+    guard: tuple[np.ndarray, ...] | None = None,
 ) -> dict[str, Any]:
-    """Rewrite ``games.csv``, ``qtable.npz`` and ``summary.json``; return the summary.
+    """Rewrite ``games.csv``, ``qtable.npz``, ``guard.npz``, ``summary.json``; return the summary.
 
-    ``tables`` is what the invader learns: ``(q,)``, or ``(actor, critic)`` for the actor-critic.
+    ``tables`` is what the invader learns: ``(q,)``, or ``(actor, critic)`` for the actor-critic
+    (``()`` when it does not learn: no ``qtable.npz``); ``guard`` what a learning guard learns.
     """
-    atomic.write_text(out / GAMES_CSV, games_csv_text(log, config.learner, config.teams != "1v1"))
+    text = games_csv_text(log, config.learner, config.teams != "1v1", config.learn)
+    atomic.write_text(out / GAMES_CSV, text)
     meta = {
         "trained_by": "territory online",
         "session": config.to_dict(),
@@ -134,24 +148,37 @@ def write_views(
         "qtable_init_sha256": config.qtable_init_sha256,
         "last_payoff": log[-1]["payoff"] if log else None,
     }
-    if config.learner == "facl":
-        actor, critic = (a.copy() for a in tables)
-        table: Table = ACTable(actor, critic, config.facl, meta=meta)
+    files = [CHECKPOINT, CONFIG_FILE, GAMES_CSV, QTABLE, PAYOFF_FIGURE, LAST_GAME_FIGURE]
+    if config.learns_invader:
+        save_qtable(out / QTABLE, _table(tables, config.learner, config.fql, config.facl, meta))
     else:
-        table = QTable(tables[0].copy(), defuzz=config.fql.defuzz, meta=meta)
-    save_qtable(out / QTABLE, table)
+        files.remove(QTABLE)
+    if guard is not None:
+        gmeta = {**meta, "role": "guard", "frame": config.frame}
+        gmeta["qtable_init"] = config.guard_qtable_init
+        gmeta["qtable_init_sha256"] = config.guard_qtable_init_sha256
+        table = _table(guard, config.learner, config.guard_fql, config.guard_facl, gmeta)
+        save_qtable(out / GUARD_TABLE, table)
+        files.insert(files.index(PAYOFF_FIGURE), GUARD_TABLE)
     summary = session_summary(config, log, wall_s, ne_payoff, reference_level)
-    summary["files"] = {
-        name: str(out / name)
-        for name in (CHECKPOINT, CONFIG_FILE, GAMES_CSV, QTABLE, PAYOFF_FIGURE, LAST_GAME_FIGURE)
-    }
+    summary["files"] = {name: str(out / name) for name in files}
     atomic.write_json(out / SUMMARY, summary)
     return summary
 
 
-def games_csv_text(log: list[dict[str, Any]], learner: str = "fql", team: bool = False) -> str:
+def _table(tables: tuple[np.ndarray, ...], learner: str, fql, facl, meta: dict) -> Table:
+    # One side's tables, copied, as a table file's object.
+    if learner == "facl":
+        actor, critic = (a.copy() for a in tables)
+        return ACTable(actor, critic, facl, meta=meta)
+    return QTable(tables[0].copy(), defuzz=fql.defuzz, meta=meta)
+
+
+def games_csv_text(
+    log: list[dict[str, Any]], learner: str = "fql", team: bool = False, learn: str = "invader"
+) -> str:
     """The log as CSV: :func:`game_columns`, floats in shortest round-trip form (exact)."""
-    return rows_csv_text(log, game_columns(learner, team))
+    return rows_csv_text(log, game_columns(learner, team, learn))
 
 
 def rows_csv_text(rows: list[dict[str, Any]], columns: tuple[str, ...]) -> str:
@@ -183,6 +210,12 @@ def session_summary(
     with the last one. ``games_to_final_level`` is the first game from which the moving
     average over :data:`LEVEL_WINDOW` games stays within :data:`LEVEL_TOLERANCE` of
     ``last_mean`` (how fast a warm start settles compared with a zero start).
+
+    A session with a learning guard also says who learned (``learn``: ``guard`` or ``both``),
+    the fixed invader (``invader``, when only the guard learns), the guard's ``frame`` and its
+    warm start, and what the ``ne_payoff`` line is (``benchmark``): the optimal guard against
+    the fixed invader, or the NE invader against the optimal guard. The payoff is still the
+    invader's; the guard maximises it.
     """
     payoffs = np.array([row["payoff"] for row in log], dtype=np.float64)
     team = config.teams != "1v1"
@@ -195,6 +228,15 @@ def session_summary(
     if team:
         counts = [row["reached"] for row in log]
         extra = {"teams": config.teams, "reached_mean": float(np.mean(counts)) if counts else 0.0}
+    if config.learns_guard:
+        extra = {
+            "learn": config.learn,
+            **({"invader": config.invader} if config.learn == "guard" else {}),
+            "frame": config.frame,
+            "guard_qtable_init": config.guard_qtable_init,
+            "guard_qtable_init_sha256": config.guard_qtable_init_sha256,
+            "benchmark": benchmark_words(config),
+        }
     return {
         **extra,
         "guard": config.guard,
@@ -285,15 +327,34 @@ def write_figures(
         last_game,
         config.game,
         out / LAST_GAME_FIGURE,
-        title=f"Online game {len(log)} of {config.games} vs {config.guard} guard "
-        f"({config.backend})",
+        title=f"Online game {len(log)} of {config.games} {_opponents(config)} ({config.backend})",
     )
 
 
-def draw_benchmarks(ax, ne_payoff: float | None, reference_level: float | None) -> None:
-    """Horizontal lines: the NE invader's payoff, the frozen table's level, the rim [units]."""
+def benchmark_words(config: SessionConfig) -> str:
+    """What the session's benchmark line is, in words (``NE invader`` for an invader learning)."""
+    if config.learn == "guard":
+        return f"optimal guard vs the {config.invader} invader"
+    if config.learn == "both":
+        return "NE invader vs the optimal guard"
+    return "NE invader"
+
+
+def _opponents(config: SessionConfig) -> str:
+    # Who played, for the last game's title.
+    if config.learn == "guard":
+        return f"learning guard vs {config.invader} invader"
+    if config.learn == "both":
+        return "learning invader vs learning guard"
+    return f"vs {config.guard} guard"
+
+
+def draw_benchmarks(
+    ax, ne_payoff: float | None, reference_level: float | None, label: str = "NE invader"
+) -> None:
+    """Horizontal lines: the benchmark's payoff (``label``), the frozen table's level, the rim."""
     if ne_payoff is not None:
-        ax.axhline(ne_payoff, color="k", ls="--", lw=1.2, label=f"NE invader ({ne_payoff:.3f})")
+        ax.axhline(ne_payoff, color="k", ls="--", lw=1.2, label=f"{label} ({ne_payoff:.3f})")
     if reference_level is not None:
         ax.axhline(
             reference_level,
@@ -321,12 +382,13 @@ def plot_payoff_per_game(
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
     who = "FQL" if config.learner == "fql" else "actor-critic"
-    ax.plot(games, payoffs, color="tab:red", lw=1.0, alpha=0.6, label=f"{who} invader, learning")
+    side = {"invader": "invader", "guard": "guard", "both": "invader and guard"}[config.learn]
+    ax.plot(games, payoffs, color="tab:red", lw=1.0, alpha=0.6, label=f"{who} {side}, learning")
     for outcome, colour in _OUTCOME_COLOURS.items():
         sel = np.array([row["outcome"] == outcome for row in log])
         if sel.any():
             ax.plot(games[sel], payoffs[sel], "o", ms=4, color=colour, label=outcome)
-    draw_benchmarks(ax, ne_payoff, reference_level)
+    draw_benchmarks(ax, ne_payoff, reference_level, benchmark_words(config))
     tail = payoffs[-LAST_N:]
     title = (
         f"Online learning {session_words(config)}; "
@@ -340,6 +402,17 @@ def plot_payoff_per_game(
 def session_words(config: SessionConfig) -> str:
     """``vs GUARD guard (BACKEND, START, SCHEDULE schedule)``, for figure titles."""
     start = "zero table" if config.qtable_init is None else "from a table"
+    if config.learns_guard:
+        gstart = "fresh" if config.guard_qtable_init is None else "from a table"
+        if config.learn == "guard":
+            return (
+                f"of the guard vs the {config.invader} invader ({config.backend}, {gstart}, "
+                f"{config.frame} frame)"
+            )
+        return (
+            f"of invader and guard ({config.backend}, invader {start}, guard {gstart}, "
+            f"{config.frame} frame)"
+        )
     if config.teams != "1v1":
         return (
             f"{config.teams}, one shared table, vs {config.guard} guard team "

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import MISSING, asdict, dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -20,18 +20,32 @@ import numpy as np
 from learning.experiments.checkpoint import file_sha256
 from learning.facl import ACFactors, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
-from learning.presets import LEARNER_PRESETS
+from learning.guard import FRAMES
+from learning.presets import GUARD_PRESETS, LEARNER_PRESETS
 from learning.qtable import ACTable, QTableError, Table, load_qtable
 from learning.training import LEARNERS
 from sim.backends import BACKENDS
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.limits import MAX_GAMES, MAX_SEED
 from sim.physics import PhysicsParams
-from sim.policies import GUARDS
+from sim.policies import FIXED_INVADERS, GUARDS
 from sim.rules import check_starts
 from sim.team import TEAM_GUARDS, parse_teams
 from sim.validate import ConfigError, check_choice, check_int, check_keys
 
+LEARN_SIDES = ("invader", "guard", "both")
+"""Who learns in a session (:attr:`SessionConfig.learn`): the invader against a fixed guard (the
+paper's), the guard against a fixed invader, or both sides from the same games."""
+GUARD_FIELDS = (
+    "learn",
+    "invader",
+    "frame",
+    "guard_fql",
+    "guard_facl",
+    "guard_qtable_init",
+    "guard_qtable_init_sha256",
+)
+"""The fields of a learning guard; an invader's session leaves them out of its files."""
 ONLINE_SCHEDULES = ("paper", "finetune")
 """Named online schedules of the learning factors (:attr:`SessionConfig.schedule`)."""
 FINETUNE = LearningSchedule(
@@ -98,6 +112,25 @@ class SessionConfig:
     """``NvM``: ``N`` invaders sharing the one learning table against the ``M`` guards of a
     guard team (docs/rules.md §6), every game from the team's default starts (the two start
     fields are then unused)."""
+    learn: str = "invader"
+    """Who learns (:data:`LEARN_SIDES`): ``invader`` against the fixed :attr:`guard`;
+    ``guard`` (docs/rules.md §7) against the fixed :attr:`invader` (then :attr:`guard` is
+    unused); ``both`` from the same games, each side with its own generator. The guard's learner
+    is :attr:`learner`, with the settings :attr:`guard_fql` / :attr:`guard_facl`."""
+    invader: str = "ne"
+    """The fixed invader a learning guard plays against (``learn="guard"``)."""
+    frame: str = "relative"
+    """A learning guard's actions: headings ``relative`` to its bearing to the invader, or
+    ``global`` (docs/rules.md §7)."""
+    guard_fql: FQLConfig = field(default_factory=lambda: GUARD_PRESETS["paper"]().fql)
+    """The FQL guard's settings (the ``paper`` guard preset's); its schedule decays per game."""
+    guard_facl: FACLConfig = field(default_factory=lambda: GUARD_PRESETS["improved"]().facl)
+    """The actor-critic guard's settings (the ``improved`` guard preset's); decays per game."""
+    guard_qtable_init: str | None = None
+    """Guard table file to start the learning guard from (warm start); ``None``: fresh tables
+    (zero: the actor-critic's zero actor is the irrational guard). Stored as an absolute path."""
+    guard_qtable_init_sha256: str | None = None
+    """sha256 of ``guard_qtable_init``; computed from the file when not given."""
 
     def __post_init__(self) -> None:
         check_choice("guard", self.guard, GUARDS)
@@ -128,6 +161,7 @@ class SessionConfig:
         starts = check_starts(self.game, self.invader_start, self.guard_start)
         for name, pose in zip(("invader_start", "guard_start"), starts, strict=True):
             object.__setattr__(self, name, tuple(pose))
+        self._check_guard_fields()
         if self.qtable_init is None:
             if self.qtable_init_sha256 is not None:
                 raise ConfigError("qtable_init_sha256: given without qtable_init")
@@ -139,6 +173,61 @@ class SessionConfig:
             # A new session: check the file now, so bad input fails before anything runs.
             load_init_table(self, check_digest=False)
             object.__setattr__(self, "qtable_init_sha256", file_sha256(self.qtable_init))
+
+    def _check_guard_fields(self) -> None:
+        # The learning guard's fields: checked, and its warm-start table read, before anything runs.
+        check_choice("learn", self.learn, LEARN_SIDES)
+        check_choice("invader", self.invader, FIXED_INVADERS)
+        check_choice("frame", self.frame, FRAMES)
+        for name, kind in (("guard_fql", FQLConfig), ("guard_facl", FACLConfig)):
+            if not isinstance(getattr(self, name), kind):
+                raise ConfigError(f"{name}: must be a {kind.__name__}")
+        if self.learn == "invader":
+            default = SessionConfig.__dataclass_fields__
+            for name in GUARD_FIELDS[1:]:
+                value = default[name].default
+                if value is MISSING:
+                    value = default[name].default_factory()
+                if getattr(self, name) != value:
+                    raise ConfigError(f"{name}: only with learn guard or both")
+            return
+        if self.teams != "1v1":
+            raise ConfigError(f"learn: {self.learn} (a learning guard) only with teams 1v1")
+        if self.schedule != "paper":
+            raise ConfigError(f"schedule: {self.schedule} only with learn invader; paper")
+        if self.learn == "guard" and self.qtable_init is not None:
+            raise ConfigError("qtable_init: the invader does not learn with learn guard")
+        if self.learn == "both" and self.invader != "ne":
+            raise ConfigError("invader: only with learn guard (both sides learn here)")
+        if self.guard_qtable_init is None:
+            if self.guard_qtable_init_sha256 is not None:
+                raise ConfigError("guard_qtable_init_sha256: given without guard_qtable_init")
+            return
+        if not isinstance(self.guard_qtable_init, (str, Path)):
+            raise ConfigError(
+                f"guard_qtable_init: must be a file path, got {self.guard_qtable_init!r}"
+            )
+        object.__setattr__(self, "guard_qtable_init", str(Path(self.guard_qtable_init).resolve()))
+        if self.guard_qtable_init_sha256 is None:
+            load_guard_init_table(self, check_digest=False)
+            digest = file_sha256(self.guard_qtable_init)
+            object.__setattr__(self, "guard_qtable_init_sha256", digest)
+
+    @property
+    def learns_invader(self) -> bool:
+        """The invader learns in this session (``learn`` is ``invader`` or ``both``)."""
+        return self.learn != "guard"
+
+    @property
+    def learns_guard(self) -> bool:
+        """The guard learns in this session (``learn`` is ``guard`` or ``both``)."""
+        return self.learn != "invader"
+
+    def guard_factors(self, k: int) -> StepFactors | ACFactors:
+        """The learning guard's factors of game ``k = 0, 1, ...``: its schedule at :meth:`epoch`."""
+        if self.learner == "facl":
+            return self.guard_facl.factors(self.epoch(k))
+        return self.guard_fql.factors(self.epoch(k))
 
     def epoch(self, k: int) -> int:
         """Epoch ``j`` of eq. (13) for game ``k = 0, 1, ...`` of the session."""
@@ -169,11 +258,16 @@ class SessionConfig:
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (``session.json``, the checkpoint, the Q-table's metadata).
 
-        ``teams`` appears only when it is not ``1v1``: a 1v1 session's files stay as they were.
+        ``teams`` appears only when it is not ``1v1``, the learning guard's fields
+        (:data:`GUARD_FIELDS`) only when the guard learns: an invader's 1v1 session's files stay
+        as they were.
         """
         data = asdict(self)
         if self.teams == "1v1":
             del data["teams"]
+        if self.learn == "invader":
+            for name in GUARD_FIELDS:
+                del data[name]
         return _json_normal(data)
 
     @classmethod
@@ -182,18 +276,12 @@ class SessionConfig:
         try:
             d = dict(data)
             _no_unknown(cls, d, "")
-            fql = dict(d.get("fql", {}))
-            _no_unknown(FQLConfig, fql, "fql.")
-            if "schedule" in fql:
-                _no_unknown(LearningSchedule, fql["schedule"], "fql.schedule.")
-                fql["schedule"] = LearningSchedule(**fql["schedule"])
-            d["fql"] = FQLConfig(**fql)
-            facl = dict(d.get("facl", {}))
-            _no_unknown(FACLConfig, facl, "facl.")
-            if "schedule" in facl:
-                _no_unknown(ACSchedule, facl["schedule"], "facl.schedule.")
-                facl["schedule"] = ACSchedule(**facl["schedule"])
-            d["facl"] = FACLConfig(**facl)
+            for name in ("fql", "guard_fql"):
+                if name in d or name == "fql":
+                    d[name] = _fql_from_dict(d.get(name, {}), f"{name}.")
+            for name in ("facl", "guard_facl"):
+                if name in d or name == "facl":
+                    d[name] = _facl_from_dict(d.get(name, {}), f"{name}.")
             if "physics" in d:
                 d["physics"] = PhysicsParams.from_dict(d["physics"])
             if "game" in d:
@@ -205,6 +293,24 @@ class SessionConfig:
             return cls(**d)
         except (TypeError, AttributeError) as err:
             raise ConfigError(f"session config: malformed ({err})") from None
+
+
+def _fql_from_dict(data: dict[str, Any], prefix: str) -> FQLConfig:
+    fql = dict(data)
+    _no_unknown(FQLConfig, fql, prefix)
+    if "schedule" in fql:
+        _no_unknown(LearningSchedule, fql["schedule"], f"{prefix}schedule.")
+        fql["schedule"] = LearningSchedule(**fql["schedule"])
+    return FQLConfig(**fql)
+
+
+def _facl_from_dict(data: dict[str, Any], prefix: str) -> FACLConfig:
+    facl = dict(data)
+    _no_unknown(FACLConfig, facl, prefix)
+    if "schedule" in facl:
+        _no_unknown(ACSchedule, facl["schedule"], f"{prefix}schedule.")
+        facl["schedule"] = ACSchedule(**facl["schedule"])
+    return FACLConfig(**facl)
 
 
 def _no_unknown(cls: type, data: dict[str, Any], prefix: str) -> None:
@@ -293,4 +399,46 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> Table:
         )
     if check_digest and file_sha256(path) != config.qtable_init_sha256:
         raise ConfigError(f"qtable_init: {path} changed since its sha256 was recorded")
+    return table
+
+
+def load_guard_init_table(config: SessionConfig, check_digest: bool = True) -> Table:
+    """Load and check the learning guard's warm-start table of ``config`` (:class:`ConfigError`).
+
+    It must be a guard's table (its file records the role), from the session's learner, in the
+    session's frame, and fit the guard's settings (defuzzification; held decisions and heading
+    sets); with ``check_digest`` its sha256 must still be the one recorded in the config.
+    """
+    path = config.guard_qtable_init
+    if path is None:
+        raise ConfigError("guard_qtable_init: the guard starts from fresh tables")
+    try:
+        table = load_qtable(path, role="guard")
+    except QTableError as err:
+        raise ConfigError(f"guard_qtable_init: {err}") from None
+    if table.learner != config.learner:
+        raise ConfigError(
+            f"guard_qtable_init: {path} was made by the {table.learner} learner; the session's "
+            f"learner is {config.learner}"
+        )
+    frame = table.meta.get("frame", "relative")
+    if frame != config.frame:
+        raise ConfigError(
+            f"guard_qtable_init: {path} plays the {frame} frame; the session's is {config.frame}"
+        )
+    if isinstance(table, ACTable):
+        mine = (config.guard_facl.hold, config.guard_facl.heading_sets)
+        if (table.facl.hold, table.facl.heading_sets) != mine:
+            raise ConfigError(
+                f"guard_qtable_init: {path} holds decisions {table.facl.hold} steps over "
+                f"{table.facl.heading_sets} heading sets; the session's guard uses {mine[0]} "
+                f"and {mine[1]}"
+            )
+    elif table.defuzz != config.guard_fql.defuzz:
+        raise ConfigError(
+            f"guard_qtable_init: {path} was trained with defuzz={table.defuzz!r}, but the "
+            f"session uses guard_fql.defuzz={config.guard_fql.defuzz!r}"
+        )
+    if check_digest and file_sha256(path) != config.guard_qtable_init_sha256:
+        raise ConfigError(f"guard_qtable_init: {path} changed since its sha256 was recorded")
     return table
