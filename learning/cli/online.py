@@ -16,13 +16,47 @@ DESCRIPTION = (
     "every game from invader (5, 5) vs "
     "guard (5, 25) with lab-like start jitter. Logs games.csv as it goes, keeps the "
     "current table in qtable.npz and checkpoints after every game; --resume continues an "
-    "interrupted session exactly."
+    "interrupted session exactly. --learn guard lets the guard learn instead, against a "
+    "fixed --invader; --learn both lets both sides learn from the same games."
 )
+LEARN_CHOICES = ("invader", "guard", "both")
+"""``--learn``: which side learns (default: the invader, the paper's protocol)."""
 
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory online`` on ``p``."""
-    common.add_guard(p)
+    from sim.policies import FIXED_INVADERS, GUARDS
+
+    p.add_argument(
+        "--guard",
+        choices=sorted(GUARDS),
+        help="the fixed guard the invader learns against (required with --learn invader)",
+    )
+    p.add_argument(
+        "--learn",
+        choices=LEARN_CHOICES,
+        default="invader",
+        help="who learns: the invader (default), the guard against --invader, or both sides "
+        "from the same games (docs/rules.md §7; 1v1 only)",
+    )
+    p.add_argument(
+        "--invader",
+        choices=sorted(FIXED_INVADERS),
+        help="the fixed invader a learning guard plays against (--learn guard; default: ne)",
+    )
+    p.add_argument(
+        "--frame",
+        choices=["relative", "global"],
+        help="a learning guard's actions: headings relative to its bearing to the invader "
+        "(default; a zero actor is the irrational guard) or global headings",
+    )
+    p.add_argument(
+        "--guard-qtable-init",
+        type=Path,
+        metavar="F",
+        help="start a learning guard from this guard table (territory train --learn guard, or "
+        "an earlier session's guard.npz) instead of fresh tables",
+    )
     common.add_teams(
         p,
         "one table shared by all invaders, learning online from the team's default starts "
@@ -35,6 +69,12 @@ def add(p: argparse.ArgumentParser) -> None:
         help="the learner: paper, the paper's FQL and eq. (13) per game; improved, the "
         "actor-critic with its online schedule (default: paper, or the --qtable-init "
         "table's learner)",
+    )
+    p.add_argument(
+        "--learner",
+        choices=["fql", "facl"],
+        help="the learner with its default settings: fql is --preset paper, facl --preset "
+        "improved (a learning guard: the guard presets of the same names)",
     )
     p.add_argument(
         "--qtable-init",
@@ -81,21 +121,54 @@ def add(p: argparse.ArgumentParser) -> None:
 def session_from_args(args: argparse.Namespace):
     """The :class:`learning.experiments.online.SessionConfig` the online arguments describe."""
     from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+    from learning.presets import GUARD_PRESETS, LEARNER_PRESETS
 
     physics = common.physics_params_from_args(args)
-    init, digest = _warm_start(args)
-    preset = args.preset or ("improved" if init and _table_learner(init) == "facl" else "paper")
-    learner = ONLINE_PRESETS[preset]
+    _check_learn_args(args)
+    init, digest = _warm_start(args, "qtable_init")
+    guard_init, guard_digest = _warm_start(args, "guard_qtable_init")
+    if guard_init is not None:
+        _guard_table(guard_init)  # its role, before anything else is read from it
+    chosen = args.preset
+    if args.learner is not None:
+        if chosen is not None and ONLINE_PRESETS[chosen]["learner"] != args.learner:
+            raise common.UsageError(
+                f"--learner {args.learner}: the {chosen} preset is the "
+                f"{ONLINE_PRESETS[chosen]['learner']} learner (--preset "
+                f"{LEARNER_PRESETS[args.learner]} is {args.learner}'s)"
+            )
+        chosen = LEARNER_PRESETS[args.learner]
+    table = init or guard_init
+    role = "invader" if init else "guard"
+    preset = chosen or ("improved" if table and _table_learner(table, role) == "facl" else "paper")
+    learner = dict(ONLINE_PRESETS[preset])
     fql = learner["learner"] == "fql"
+    guard: dict = {}
+    if args.learn != "invader":
+        settings = GUARD_PRESETS[preset]()
+        frame = args.frame or (_table_frame(guard_init) if guard_init else "relative")
+        guard = {
+            "learn": args.learn,
+            "frame": frame,
+            "guard_fql": settings.fql,
+            "guard_facl": settings.facl,
+            "guard_qtable_init": guard_init,
+            "guard_qtable_init_sha256": guard_digest,
+            **({"invader": args.invader} if args.invader is not None else {}),
+        }
+        if args.learn == "guard":  # the invader's settings are not used
+            learner = {"learner": settings.learner}
     if not fql and args.schedule is not None:
         raise common.UsageError("--schedule: only for the paper (FQL) learner")
-    schedule = args.schedule or ("finetune" if init and fql else "paper")
+    schedule = args.schedule or (
+        "finetune" if init and fql and args.learn == "invader" else "paper"
+    )
     if schedule == "finetune" and init is None:
         raise common.UsageError(
             "--schedule: finetune refines a trained table; give --qtable-init FILE"
         )
     return SessionConfig(
-        guard=args.guard,
+        guard=args.guard or "optimal",
         backend=args.backend,
         games=args.games,
         seed=args.seed,
@@ -105,18 +178,69 @@ def session_from_args(args: argparse.Namespace):
         physics=physics,
         teams=args.teams,
         **learner,
+        **guard,
     )
 
 
-def _table_learner(path: str) -> str:
+def _check_learn_args(args: argparse.Namespace) -> None:
+    """Refuse, in one line, what ``--learn`` does not combine with."""
+    if args.learn == "invader":
+        for flag in ("invader", "frame", "guard_qtable_init"):
+            if getattr(args, flag) is not None:
+                name = "--" + flag.replace("_", "-")
+                raise common.UsageError(f"{name}: only with --learn guard or --learn both")
+        if args.guard is None:
+            raise common.UsageError("--guard: required with --learn invader (optimal, ...)")
+        return
+    learn = args.learn
+    if args.teams != "1v1":
+        raise common.UsageError(f"--learn: {learn} (a learning guard) only with --teams 1v1")
+    if args.guard is not None:
+        raise common.UsageError(f"--guard: not with --learn {learn} (the guard learns)")
+    if learn == "both" and args.invader is not None:
+        raise common.UsageError("--invader: only with --learn guard (both sides learn here)")
+    if learn == "guard" and args.qtable_init is not None:
+        raise common.UsageError(
+            "--qtable-init: the invader does not learn with --learn guard "
+            "(a guard's table: --guard-qtable-init)"
+        )
+    if args.reference_qtable is not None:
+        raise common.UsageError("--reference-qtable: only with --learn invader")
+    if args.schedule == "finetune":
+        raise common.UsageError("--schedule: finetune only with --learn invader")
+
+
+def _table_learner(path: str, role: str = "invader") -> str:
     from learning.qtable import load_qtable
 
+    if role == "guard":
+        return _guard_table(path).learner
     return load_qtable(path).learner
 
 
+def _guard_table(path: str):
+    """The ``--guard-qtable-init`` table; a one-line error if it is not a guard's table."""
+    from learning.qtable import QTableError, load_qtable
+
+    try:
+        return load_qtable(path, role="guard")
+    except QTableError as err:
+        raise common.UsageError(f"--guard-qtable-init: {err}") from None
+
+
+def _table_frame(path: str) -> str:
+    return _guard_table(path).meta.get("frame", "relative")
+
+
 def _out(args: argparse.Namespace) -> Path:
+    if args.out:
+        return args.out
+    if args.learn == "guard":
+        return Path(f"runs/online-{args.backend}-guard-vs-{args.invader or 'ne'}")
+    if args.learn == "both":
+        return Path(f"runs/online-{args.backend}-both")
     suffix = "" if args.teams == "1v1" else f"-{args.teams}"
-    return args.out or Path(f"runs/online-{args.backend}-{args.guard}{suffix}")
+    return Path(f"runs/online-{args.backend}-{args.guard}{suffix}")
 
 
 def _check_team_args(args: argparse.Namespace) -> None:
@@ -139,25 +263,27 @@ def _check_team_args(args: argparse.Namespace) -> None:
             raise common.UsageError(f"--{err}") from None
 
 
-def _warm_start(args: argparse.Namespace) -> tuple[str | None, str | None]:
-    """The warm-start table's path and sha256 (``None, None``: from zero, or to be read).
+def _warm_start(args: argparse.Namespace, name: str) -> tuple[str | None, str | None]:
+    """A warm-start table's path and sha256 (``None, None``: from zero, or to be read).
 
-    A resumed session knows its table by the sha256 in its checkpoint: ``--qtable-init`` may
-    be left out, or point at a copy elsewhere, once the original file has moved.
+    ``name`` is ``qtable_init`` (the invader's) or ``guard_qtable_init`` (a learning guard's).
+    A resumed session knows its table by the sha256 in its checkpoint: the option may be left
+    out, or point at a copy elsewhere, once the original file has moved.
     """
     from learning.experiments.checkpoint import file_sha256
     from learning.experiments.online import load_session_config
     from learning.experiments.online_outputs import CHECKPOINT
 
-    given = str(args.qtable_init) if args.qtable_init else None
+    given = str(getattr(args, name)) if getattr(args, name) else None
     out = _out(args)
     if not args.resume or args.replicates is not None or not (out / CHECKPOINT).is_file():
         return given, None
     stored = load_session_config(out)
-    if stored.qtable_init is None:
+    path, digest = getattr(stored, name), getattr(stored, f"{name}_sha256")
+    if path is None:
         return given, None
-    if given is None or file_sha256(given) == stored.qtable_init_sha256:
-        return stored.qtable_init, stored.qtable_init_sha256
+    if given is None or file_sha256(given) == digest:
+        return path, digest
     return given, None
 
 
@@ -166,10 +292,14 @@ def _run_online(args: argparse.Namespace) -> int:
     from learning.qtable import load_qtable
 
     common.check_backend_args(args)
+    _check_learn_args(args)
     if args.teams != "1v1":
         _check_team_args(args)
-    if args.qtable_init is not None and not args.qtable_init.is_file():
-        raise common.UsageError(f"--qtable-init: no such file {str(args.qtable_init)!r}")
+    for flag in ("qtable_init", "guard_qtable_init"):
+        path = getattr(args, flag)
+        if path is not None and not path.is_file():
+            name = "--" + flag.replace("_", "-")
+            raise common.UsageError(f"{name}: no such file {str(path)!r}")
     if args.replicates is None:
         for name, given in (
             ("workers", args.workers is not None),
@@ -183,7 +313,7 @@ def _run_online(args: argparse.Namespace) -> int:
     out = _out(args)
     reference = args.reference_qtable or args.qtable_init
     level = None
-    if reference is not None:
+    if reference is not None and config.learn == "invader":
         level = float(evaluate_qtable(load_qtable(reference), config).mean())
     if args.replicates is not None:
         return _run_replicates(args, config, out, level)
@@ -225,18 +355,35 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
         common.print_json(s)
     else:
         streaks = ", ".join(str(v) for v in s["reached_streaks_at_end"])
-        print(
-            f"{s['replicates']} online sessions vs the {config.guard} guard on the "
-            f"{config.backend} backend ({_learner_words(config)}), {config.games} games each: "
-            f"last {s['last_n']} payoffs {s['level_text']} (mean +- 95% interval over the "
-            f"sessions; NE {s['ne_payoff']:.3f}); reached {s['reached']} of {s['reached_of']} "
-            f"games, streaks at the end {streaks}"
-        )
+        if config.learns_guard:
+            print(
+                f"{s['replicates']} online sessions, {_sides_words(config)} on the "
+                f"{config.backend} backend ({_learner_words(config)}), {config.games} games "
+                f"each: last {s['last_n']} payoffs {s['level_text']} (mean +- 95% interval over "
+                f"the sessions; {_benchmark_words(config)} {s['ne_payoff']:.3f}); reached "
+                f"{s['reached']} of {s['reached_of']} games"
+            )
+        else:
+            print(
+                f"{s['replicates']} online sessions vs the {config.guard} guard on the "
+                f"{config.backend} backend ({_learner_words(config)}), {config.games} games "
+                f"each: last {s['last_n']} payoffs {s['level_text']} (mean +- 95% interval over "
+                f"the sessions; NE {s['ne_payoff']:.3f}); reached {s['reached']} of "
+                f"{s['reached_of']} games, streaks at the end {streaks}"
+            )
         print(f"wrote {out}/")
     return 0
 
 
 def _online_line(summary: dict, config) -> str:
+    if config.learns_guard:
+        return (
+            f"online session, {_sides_words(config)} on the {config.backend} backend, "
+            f"{summary['games_played']} games ({_learner_words(config)}): last "
+            f"{summary['last_n']} payoffs {summary['last_mean']:.3f} +- {summary['last_std']:.3f} "
+            f"({_benchmark_words(config)} {summary['ne_payoff']:.3f}); reached "
+            f"{summary['reached']}, {summary['reached_streak_at_end']} in a row at the end"
+        )
     if config.teams != "1v1":
         return (
             f"online {config.teams} team session (one shared table) vs the {config.guard} guard "
@@ -254,7 +401,24 @@ def _online_line(summary: dict, config) -> str:
     )
 
 
+def _sides_words(config) -> str:
+    if config.learn == "guard":
+        return f"the guard learning vs the {config.invader} invader (the guard maximises)"
+    return "invader and guard both learning"
+
+
+def _benchmark_words(config) -> str:
+    if config.learn == "guard":
+        return f"optimal guard vs {config.invader}"
+    return "NE vs optimal guard"
+
+
 def _learner_words(config) -> str:
+    if config.learns_guard:
+        who = "FQL" if config.learner == "fql" else "actor-critic"
+        start = "fresh" if config.guard_qtable_init is None else "from a table"
+        preset = "paper" if config.learner == "fql" else "improved"
+        return f"{who}, the {preset} guard preset, {config.frame} frame, guard {start}"
     if config.learner == "fql":
         return f"FQL, {config.schedule} schedule"
     return "actor-critic, its online schedule"

@@ -490,9 +490,9 @@ def _checkpoint(out: Path, config: SessionConfig, state: _State) -> None:
         "wall_s": state.wall_s,
     }
     trajectory = np.zeros((0, 8)) if last is None else last.trajectory
-    arrays = {"last_trajectory": trajectory}
-    if state.q is not None:
-        arrays["q"] = state.q
+    # An invader's session keeps its arrays in their order of old: the same file, bit for bit.
+    arrays = {} if state.q is None else {"q": state.q}
+    arrays["last_trajectory"] = trajectory
     for name, table in zip(("guard_q", "guard_critic"), state.guard or (), strict=False):
         arrays[name] = table
     if state.critic is not None:

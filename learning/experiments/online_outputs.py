@@ -239,7 +239,7 @@ def session_summary(
         }
     return {
         **extra,
-        "guard": config.guard,
+        "guard": "learning" if config.learns_guard else config.guard,
         "backend": config.backend,
         "learner": config.learner,
         "schedule": config.schedule,

@@ -39,7 +39,8 @@ from learning.experiments.online import run_session
 from learning.experiments.online_outputs import (
     CHECKPOINT,
     LAST_N,
-    OWN_FILES,
+    SESSION_FILES,
+    benchmark_words,
     draw_benchmarks,
     rows_csv_text,
     session_words,
@@ -322,7 +323,7 @@ def _check_out(out: Path, marker: dict[str, Any], resume: bool) -> None:
             "start them without --resume"
         )
     if out.is_dir():
-        present = [name for name in OWN_FILES if (out / name).exists()]
+        present = [name for name in SESSION_FILES if (out / name).exists()]
         if present:
             raise ConfigError(
                 f"--out: {out} holds a single online session ({', '.join(present)}); "
@@ -354,8 +355,14 @@ def aggregate(
     level = mean_interval(row["last_mean"] for row in rows)
     settled = [row["games_to_final_level"] for row in rows]
     games = sum(len(p) for p in payoffs)
+    sides = {}
+    if config.learns_guard:  # who learned, and what the benchmark line is
+        sides = {"learn": config.learn, "frame": config.frame, "benchmark": benchmark_words(config)}
+        if config.learn == "guard":
+            sides["invader"] = config.invader
     return {
-        "guard": config.guard,
+        **sides,
+        "guard": "learning" if config.learns_guard else config.guard,
         "backend": config.backend,
         "learner": config.learner,
         "schedule": config.schedule,
@@ -417,15 +424,20 @@ def plot_replicates(
     payoffs: list[np.ndarray],
     summary: dict[str, Any],
     reference_level: float | None,
-    label: str = "FQL invader, learning",
+    label: str | None = None,
 ) -> None:
     """Every session's payoff per game (faint), their mean and its 95 % band (Figs. 19/21)."""
     from sim.plotting import finish_axes, new_figure, save_figure
 
+    if label is None:
+        label = "FQL invader, learning"
+        if config.learns_guard:
+            who = "FQL" if config.learner == "fql" else "actor-critic"
+            label = f"{who} {'guard' if config.learn == 'guard' else 'invader and guard'}, learning"
     fig = new_figure(7.0, 4.5)
     ax = fig.add_subplot()
     draw_replicates(ax, payoffs, "tab:red", label)
-    draw_benchmarks(ax, summary.get("ne_payoff"), reference_level)
+    draw_benchmarks(ax, summary.get("ne_payoff"), reference_level, benchmark_words(config))
     title = (
         f"Online {session_words(config)}\n{len(payoffs)} sessions; last {summary['last_n']} "
         f"games: {summary['level_text']} (mean +- 95 % interval)"
