@@ -578,6 +578,9 @@ def _resume(config: SessionConfig, out: Path) -> _State:
         if name in stored and stored.get(f"{name}_sha256") == requested.get(f"{name}_sha256"):
             requested[name] = stored.get(name)
     differences = _differences(stored, requested)
+    learned = [d.get("learn", "invader") for d in (stored, requested)]
+    if learned[0] != learned[1]:  # the other side's fields follow; name the cause alone
+        differences = [f"learn: checkpoint has {learned[0]!r}, requested {learned[1]!r}"]
     if differences:
         raise ConfigError(
             f"--resume: the settings differ from the checkpoint's in {out}: "
