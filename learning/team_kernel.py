@@ -61,7 +61,7 @@ from sim.team import (
     MAX_PLAYERS,
     TeamWorkspace,
     constraining_guard,
-    guard_headings,
+    guard_team_headings,
     move_team,
     new_team_workspace,
     pair_tables,
@@ -410,7 +410,8 @@ def team_fql_kernel(
     playing = n
     while playing > 0:
         team_fql_act(q, rb, f, inv, n, status, grd, m, p, ws, tw, rng, head_i)
-        guard_headings(guard_kind, inv, n, status, grd, m, ws, head_g)
+        # The learners' tables hold P*; an optimal-r guard team fills its own (of M*).
+        guard_team_headings(guard_kind, False, inv, n, status, grd, m, p, ws, head_g)
         move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
         if record:
             _record_commands(trajectory, steps, n, m, w_i, w_g)
@@ -457,7 +458,8 @@ def team_facl_kernel(
     playing = n
     while playing > 0:
         team_facl_act(actor, critic, rb, f, inv, n, status, grd, m, p, ws, tw, rng, steps, head_i)
-        guard_headings(guard_kind, inv, n, status, grd, m, ws, head_g)
+        # The learners' tables hold P*; an optimal-r guard team fills its own (of M*).
+        guard_team_headings(guard_kind, False, inv, n, status, grd, m, p, ws, head_g)
         move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
         if record:
             _record_commands(trajectory, steps, n, m, w_i, w_g)

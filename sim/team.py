@@ -5,8 +5,11 @@ This module holds the team's configuration (:class:`TeamConfig`, its starts and 
 and its rules as ``register_jitable`` functions over pose arrays: pairwise values, per-invader
 termination, the team payoff, the guard teams' desired headings (``optimal``: an assignment of
 guards to invaders by pairwise outcomes; ``irrational``: nearest chase) and the benchmark
-invaders' (``ne``: pairwise NE against the most constraining guard; ``straight``). The plain
-runner and the compiled whole-game loop (:mod:`sim.team_game`) compose these same functions.
+invaders' (``ne``: pairwise NE against the most constraining guard; ``straight``). The
+radius-aware pair ``optimal-r`` / ``ne-r`` is the same assignment and the same pairwise NE with
+the pairwise values taken from ``M*`` (the safe point closest to T when the capture radius
+counts) instead of ``P*``. The plain runner and the compiled whole-game loop
+(:mod:`sim.team_game`) compose these same functions.
 
 Pose arrays are ``float64[k, 3]`` rows ``(x [units], y [units], phi [rad])``; ``status`` is
 ``int64[N]`` of :mod:`sim.rules` outcome codes (``RUNNING`` while an invader plays).
@@ -28,13 +31,15 @@ from sim.assignment import (
     solve_assignment,
 )
 from sim.config import GameConfig
-from sim.geometry import closest_interception_point, distance, heading_to
+from sim.geometry import closest_interception_point, distance, heading_to, radius_aware_point
 from sim.jit import register_jitable
 from sim.kinematics import euler_step, steer
 from sim.policies import (
     GUARD_IRRATIONAL,
     GUARD_OPTIMAL,
+    GUARD_OPTIMAL_R,
     INVADER_NE,
+    INVADER_NE_R,
     INVADER_STRAIGHT,
     Pose,
 )
@@ -49,11 +54,20 @@ TIE_WEIGHT = 1e-6
 """Weight of the guard-invader distance [units/units] in the assignment values: it hands
 ties (several guards against which an invader reaches first, V = 0) to the nearest guards."""
 
-TEAM_GUARDS: dict[str, int] = {"optimal": GUARD_OPTIMAL, "irrational": GUARD_IRRATIONAL}
-"""Guard team names: ``optimal`` (assignment by pairwise values), ``irrational`` (nearest).
-(The radius-aware ``optimal-r`` of the one-against-one game has no team form yet.)"""
-TEAM_INVADERS: dict[str, int] = {"ne": INVADER_NE, "straight": INVADER_STRAIGHT}
-"""Benchmark invader team names: ``ne`` (pairwise NE), ``straight`` (towards T)."""
+TEAM_GUARDS: dict[str, int] = {
+    "optimal": GUARD_OPTIMAL,
+    "irrational": GUARD_IRRATIONAL,
+    "optimal-r": GUARD_OPTIMAL_R,
+}
+"""Guard team names: ``optimal`` (assignment by pairwise values from ``P*``), ``irrational``
+(nearest), ``optimal-r`` (the same assignment, pairwise values from ``M*``)."""
+TEAM_INVADERS: dict[str, int] = {
+    "ne": INVADER_NE,
+    "straight": INVADER_STRAIGHT,
+    "ne-r": INVADER_NE_R,
+}
+"""Benchmark invader team names: ``ne`` (pairwise NE from ``P*``), ``straight`` (towards T),
+``ne-r`` (pairwise NE from ``M*``)."""
 
 DEFAULT_INVADER_STARTS: tuple[tuple[float, float], ...] = (
     (5.0, 5.0),
@@ -80,6 +94,21 @@ DEFAULT_GUARD_STARTS: tuple[tuple[float, float], ...] = (
 """Default starts of guards ``G_0 .. G_7`` [units], headings 0 (``G_0`` at the paper's (5, 25))."""
 
 _TEAMS = re.compile(r"([0-9]+)v([0-9]+)")
+
+
+def team_kind(field: str, name: object, table: dict[str, int]) -> int:
+    """The code of strategy ``name`` in ``table`` (:data:`TEAM_GUARDS`, :data:`TEAM_INVADERS`).
+
+    Otherwise a one-line :class:`ConfigError` naming ``field``: the paper's strategies, then the
+    radius-aware ones (their names end in ``-r``).
+    """
+    if isinstance(name, str) and name in table:
+        return table[name]
+    paper = ", ".join(k for k in table if not k.endswith("-r"))
+    radius = ", ".join(k for k in table if k.endswith("-r"))
+    raise ConfigError(
+        f"{field}: must be one of {paper}, got {name!r}; also allowed: {radius} (radius-aware)"
+    )
 
 
 def parse_teams(teams: object) -> tuple[int, int]:
@@ -241,15 +270,24 @@ def new_team_workspace() -> TeamWorkspace:
 
 @register_jitable
 def pair_tables(
-    inv: np.ndarray, n: int, status: np.ndarray, grd: np.ndarray, m: int, p, ws: TeamWorkspace
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    p,
+    ws: TeamWorkspace,
+    radius_aware: bool = False,
 ) -> None:
     """Fill ``ws.pairs`` for every invader still playing against every guard.
 
     ``V[g, i] = |P*(I_i, G_g) - T|`` [units], ``P*`` of docs/rules.md §2 for that pair alone
     (0 when the invader reaches T first), the distance ``|G_g - I_i|`` [units] and ``P*``.
-    ``p`` is a :class:`sim.config.KernelParams`.
+    ``radius_aware``: ``M*`` of §2 in place of ``P*`` (the capture radius counts), for the
+    radius-aware teams. ``p`` is a :class:`sim.config.KernelParams`.
     """
     k = p.guard_speed / p.invader_speed
+    r = p.capture_distance
     tx, ty = p.territory_x, p.territory_y
     for i in range(n):
         if status[i] != RUNNING:
@@ -257,7 +295,10 @@ def pair_tables(
         ix, iy = inv[i, 0], inv[i, 1]
         for g in range(m):
             gx, gy = grd[g, 0], grd[g, 1]
-            px, py = closest_interception_point(ix, iy, gx, gy, k, tx, ty)
+            if radius_aware:
+                px, py = radius_aware_point(ix, iy, gx, gy, k, r, tx, ty)
+            else:
+                px, py = closest_interception_point(ix, iy, gx, gy, k, tx, ty)
             ws.pairs[0, g, i] = distance(px, py, tx, ty)
             ws.pairs[1, g, i] = distance(ix, iy, gx, gy)
             ws.pairs[2, g, i] = px
@@ -289,7 +330,8 @@ def invader_headings(
     """Desired heading [rad] of every invader still playing into ``out[i]`` (needs the tables).
 
     ``ne``: towards its ``P*`` against its most constraining guard (:func:`constraining_guard`),
-    the pairwise Nash-equilibrium benchmark; ``straight``: towards the territory centre.
+    the pairwise Nash-equilibrium benchmark; ``ne-r`` the same on tables of ``M*``
+    (:func:`pair_tables` with ``radius_aware``); ``straight``: towards the territory centre.
     """
     for i in range(n):
         if status[i] != RUNNING:
@@ -377,7 +419,8 @@ def guard_headings(
     """Desired heading [rad] of every guard into ``out[g]``; its invader in ``ws.target[g]``.
 
     ``optimal``: towards ``P*`` of its pair with the invader :func:`assign_guards` gives it
-    (needs the tables); ``irrational``: towards the nearest invader still playing.
+    (needs the tables); ``optimal-r`` the same on tables of ``M*`` (:func:`pair_tables` with
+    ``radius_aware``); ``irrational``: towards the nearest invader still playing.
     """
     if kind == GUARD_IRRATIONAL:
         for g in range(m):
@@ -389,6 +432,58 @@ def guard_headings(
     for g in range(m):
         i = ws.target[g]
         out[g] = heading_to(grd[g, 0], grd[g, 1], ws.pairs[2, g, i], ws.pairs[3, g, i])
+
+
+@register_jitable
+def guard_team_headings(
+    kind: int,
+    radius_tables: bool,
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    p,
+    ws: TeamWorkspace,
+    out: np.ndarray,
+) -> None:
+    """:func:`guard_headings` when ``ws`` holds tables the invaders chose from.
+
+    ``radius_tables`` says whether they were filled with ``M*``: if this guard team uses the
+    other kind (``optimal-r`` uses ``M*``, ``optimal`` ``P*``), they are filled again for it.
+    """
+    radius_aware = kind == GUARD_OPTIMAL_R
+    if kind != GUARD_IRRATIONAL and radius_aware != radius_tables:
+        pair_tables(inv, n, status, grd, m, p, ws, radius_aware)
+    guard_headings(kind, inv, n, status, grd, m, ws, out)
+
+
+@register_jitable
+def team_headings(
+    invader_kind: int,
+    guard_kind: int,
+    inv: np.ndarray,
+    n: int,
+    status: np.ndarray,
+    grd: np.ndarray,
+    m: int,
+    p,
+    ws: TeamWorkspace,
+    head_i: np.ndarray,
+    head_g: np.ndarray,
+) -> None:
+    """Both benchmark teams' desired headings [rad] into ``head_i`` / ``head_g``, from one state.
+
+    The pair tables are filled once when both teams use the same kind (``P*``, or ``M*`` for
+    ``ne-r`` / ``optimal-r``), twice otherwise; ``straight`` invaders use none, so the tables are
+    then filled as the guards use them.
+    """
+    radius_tables = invader_kind == INVADER_NE_R
+    if invader_kind == INVADER_STRAIGHT:
+        radius_tables = guard_kind == GUARD_OPTIMAL_R
+    pair_tables(inv, n, status, grd, m, p, ws, radius_tables)
+    invader_headings(invader_kind, inv, n, status, m, p, ws, head_i)
+    guard_team_headings(guard_kind, radius_tables, inv, n, status, grd, m, p, ws, head_g)
 
 
 @register_jitable

@@ -24,6 +24,7 @@ from sim import atomic, jit
 from sim.assignment import AssignmentWorkspace
 from sim.config import GameConfig, KernelParams, kernel_params_from
 from sim.jit import register_jitable
+from sim.policies import GUARD_OPTIMAL_R, INVADER_NE_R
 from sim.record import TRAJECTORY_COLUMNS, GameRecord
 from sim.rules import OUTCOME_NAMES, RUNNING, payoff
 from sim.team import (
@@ -39,11 +40,12 @@ from sim.team import (
     pair_tables,
     reached_count,
     steer_team,
+    team_headings,
+    team_kind,
     team_payoff,
     update_outcomes,
 )
 from sim.team_backend import TeamBackend
-from sim.validate import check_choice
 
 
 def trajectory_columns(n: int, m: int) -> tuple[str, ...]:
@@ -148,14 +150,15 @@ def _mean(values: np.ndarray) -> float:
 
 
 class TeamInvaders:
-    """The benchmark invader team: ``ne`` (pairwise NE) or ``straight`` (docs/rules.md §6).
+    """The benchmark invader team: ``ne``, ``ne-r`` (pairwise NE) or ``straight`` (§6).
 
-    ``ne`` steers each invader towards its ``P*`` against its most constraining guard; it is a
-    benchmark, not a proven equilibrium of the team game.
+    ``ne`` steers each invader towards its ``P*`` against its most constraining guard, ``ne-r``
+    towards its ``M*`` (the radius-aware pairwise values); they are benchmarks, not proven
+    equilibria of the team game.
     """
 
     def __init__(self, config: GameConfig, strategy: str) -> None:
-        self.kind = TEAM_INVADERS[check_choice("invaders", strategy, TEAM_INVADERS)]
+        self.kind = team_kind("invaders", strategy, TEAM_INVADERS)
         self.name = strategy
         self._p = config.kernel()
         self._ws = new_team_workspace()
@@ -165,15 +168,19 @@ class TeamInvaders:
     ) -> None:
         """Desired headings [rad] of the invaders still playing, into ``out``."""
         n, m = len(inv), len(grd)
-        pair_tables(inv, n, status, grd, m, self._p, self._ws)
+        pair_tables(inv, n, status, grd, m, self._p, self._ws, self.kind == INVADER_NE_R)
         invader_headings(self.kind, inv, n, status, m, self._p, self._ws, out)
 
 
 class TeamGuards:
-    """The guard team: ``optimal`` (assignment by pairwise values) or ``irrational`` (nearest)."""
+    """The guard team: ``optimal``, ``optimal-r`` (assignments) or ``irrational`` (nearest).
+
+    ``optimal`` assigns guards to invaders by pairwise values from ``P*``, ``optimal-r`` by
+    pairwise values from ``M*`` (the capture radius counts).
+    """
 
     def __init__(self, config: GameConfig, strategy: str) -> None:
-        self.kind = TEAM_GUARDS[check_choice("guards", strategy, TEAM_GUARDS)]
+        self.kind = team_kind("guards", strategy, TEAM_GUARDS)
         self.name = strategy
         self._p = config.kernel()
         self._ws = new_team_workspace()
@@ -183,7 +190,7 @@ class TeamGuards:
     ) -> None:
         """Desired headings [rad] of every guard, into ``out``."""
         n, m = len(inv), len(grd)
-        pair_tables(inv, n, status, grd, m, self._p, self._ws)
+        pair_tables(inv, n, status, grd, m, self._p, self._ws, self.kind == GUARD_OPTIMAL_R)
         guard_headings(self.kind, inv, n, status, grd, m, self._ws, out)
 
 
@@ -248,8 +255,8 @@ def _play_on(backend: TeamBackend, team: TeamConfig, invaders: str, guards: str)
     # compiled call for the players' commands, one for the rules, rows written in place.
     p = team.game.kernel()
     values = np.array(p, dtype=np.float64)
-    inv_kind = TEAM_INVADERS[check_choice("invaders", invaders, TEAM_INVADERS)]
-    guard_kind = TEAM_GUARDS[check_choice("guards", guards, TEAM_GUARDS)]
+    inv_kind = team_kind("invaders", invaders, TEAM_INVADERS)
+    guard_kind = team_kind("guards", guards, TEAM_GUARDS)
     inv, grd, seen_inv, seen_grd, _ = backend.reset(*team.start_arrays())
     n, m = len(inv), len(grd)
     status = np.full(n, RUNNING, dtype=np.int64)
@@ -310,9 +317,7 @@ def team_commands(
         AssignmentWorkspace(assign_floats, assign_ints),
     )  # fmt: skip
     n, m = inv.shape[0], grd.shape[0]
-    pair_tables(inv, n, status, grd, m, p, ws)
-    invader_headings(invader_kind, inv, n, status, m, p, ws, heads[0])
-    guard_headings(guard_kind, inv, n, status, grd, m, ws, heads[1])
+    team_headings(invader_kind, guard_kind, inv, n, status, grd, m, p, ws, heads[0], heads[1])
     steer_team(inv, n, status, grd, m, heads[0], heads[1], p, heads[2], heads[3])
 
 
@@ -373,9 +378,7 @@ def team_game_kernel(
     steps = 0
     playing = n
     while playing > 0:
-        pair_tables(inv, n, status, grd, m, p, ws)
-        invader_headings(invader_kind, inv, n, status, m, p, ws, head_i)
-        guard_headings(guard_kind, inv, n, status, grd, m, ws, head_g)
+        team_headings(invader_kind, guard_kind, inv, n, status, grd, m, p, ws, head_i, head_g)
         move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
         if record:
             base = 3 * (n + m)
@@ -437,8 +440,8 @@ class CompiledTeamGames:
         """One game of ``team`` (its rules must be this player's ``config``)."""
         if team.game != self.config:
             raise ValueError("CompiledTeamGames.play: the team's game rules differ from mine")
-        inv_kind = TEAM_INVADERS[check_choice("invaders", invaders, TEAM_INVADERS)]
-        guard_kind = TEAM_GUARDS[check_choice("guards", guards, TEAM_GUARDS)]
+        inv_kind = team_kind("invaders", invaders, TEAM_INVADERS)
+        guard_kind = team_kind("guards", guards, TEAM_GUARDS)
         inv, grd = team.start_arrays()
         return self._run(inv_kind, guard_kind, inv, grd, record)
 
