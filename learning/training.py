@@ -86,7 +86,7 @@ class TrainingConfig:
     """The physics parameters for ``backend="physics"`` (None: the defaults)."""
     teams: str = "1v1"
     """``NvM``: ``N`` learning invaders sharing one table against ``M`` guards
-    (docs/rules.md §6; kinematic model, guard teams ``optimal`` and ``irrational``)."""
+    (docs/rules.md §6; kinematic model, guard teams ``optimal``, ``optimal-r``, ``irrational``)."""
 
     def __post_init__(self) -> None:
         check_choice("guard", self.guard, GUARDS)

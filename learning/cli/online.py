@@ -26,7 +26,7 @@ def add(p: argparse.ArgumentParser) -> None:
     common.add_teams(
         p,
         "one table shared by all invaders, learning online from the team's default starts "
-        "against the optimal or irrational guard team",
+        "against the optimal, optimal-r or irrational guard team",
     )
     p.add_argument("--games", type=common.positive_int, default=100, help="games (default: 100)")
     p.add_argument(

@@ -291,7 +291,8 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
         "backend": args.backend,
         "invader_starts": [list(p) for p in team.invader_starts],
         "guard_starts": [list(p) for p in team.guard_starts],
-        "note": "ne invaders: the pairwise-NE benchmark, not a proven equilibrium of the team game",
+        "note": "ne / ne-r invaders: pairwise-NE benchmarks (from P* / M*), not a proven "
+        "equilibrium of the team game",
         "files": files,
     }
     title = f"{shape}: {args.invader} invaders vs {args.guard} guards ({args.backend})"

@@ -33,7 +33,7 @@ def add(p: argparse.ArgumentParser) -> None:
     )
     guards.add_train_options(p)
     common.add_teams(
-        p, "one table shared by all invaders, against the optimal or irrational guard team"
+        p, "one table shared by all invaders, against the optimal, optimal-r or irrational team"
     )
     p.add_argument(
         "--preset",

@@ -41,9 +41,31 @@ def test_team_runs_on_the_robots_are_refused(run_cli, tmp_path, table, command):
     assert code == 2 and err.count("\n") == 1 and "--backend" in err and "kinematic" in err
 
 
-def test_team_guards_only(run_cli, tmp_path):
-    code, _, err = run_cli([*COMMANDS["train"], "--teams", "2v2", "--guard", "optimal-r"])
+def test_team_guards_only(run_cli, tmp_path, table):
+    # Every fixed guard has a team form (optimal-r too); a learned guard table has none.
+    args = [*COMMANDS["evaluate"], "--teams", "2v2", "--qtable", table, "--out", tmp_path / "o"]
+    code, _, err = run_cli([*args, "--guard", "table"])
     assert code == 2 and err.count("\n") == 1 and "--guard" in err and "irrational" in err
+    assert "optimal-r" in err and not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("command", sorted(COMMANDS))
+def test_the_radius_aware_guard_team_runs(run_cli, tmp_path, table, command):
+    out = tmp_path / "o"
+    args = [*COMMANDS[command], "--teams", "2v1", "--guard", "optimal-r", "--out", out]
+    if command == "train":
+        args[args.index("--epochs") + 1] = "2"
+    if command == "evaluate":
+        args += ["--qtable", table]
+    code, _, err = run_cli(args)
+    assert code == 0, err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["guard"] == "optimal-r"
+    # The NE line is the pairwise-NE team against the radius-aware guards, from the same starts.
+    from learning.team_training import team_benchmark
+
+    ne = team_benchmark("2v1", "optimal-r")
+    assert summary["ne_payoff"] == ne.team_payoff != team_benchmark("2v1", "optimal").team_payoff
 
 
 def test_team_train_then_evaluate(run_cli, tmp_path):

@@ -75,5 +75,7 @@ def test_a_team_session_game_is_the_compiled_team_game(tmp_path):
 
 def test_team_sessions_take_team_guards_only():
     with pytest.raises(ConfigError, match="guard"):
-        SessionConfig(guard="optimal-r", backend="kinematic", teams="2v2")
+        SessionConfig(guard="sleepy", backend="kinematic", teams="2v2")
+    # The radius-aware guard team is a team guard.
+    assert SessionConfig(guard="optimal-r", backend="kinematic", teams="2v2").guard == "optimal-r"
     assert "teams" not in SessionConfig().to_dict()

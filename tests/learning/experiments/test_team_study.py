@@ -40,13 +40,20 @@ def test_teams_is_a_key_and_an_axis():
     [
         ({"backend": "kinematic", "teams": "2x2"}, "teams"),
         ({"backend": "kinematic", "teams": "9v1"}, "teams"),
-        ({"backend": "kinematic", "teams": "2v2", "guard": "optimal-r"}, "guard"),
+        ({"backend": "kinematic", "teams": "2v2", "guard": "sleepy"}, "guard"),
         ({"backend": "physics", "teams": "2v2"}, "kinematic"),
     ],
 )
 def test_bad_team_cells_are_refused(base, phrase):
     with pytest.raises(ConfigError, match=phrase):
         parse_study({"base": base, "measure": {"online": {"games": 1}}})
+
+
+def test_the_radius_aware_guard_team_is_a_team_cell():
+    base = {"backend": "kinematic", "teams": "2v2"}
+    spec = parse_study({"base": base, "measure": {"online": {"games": 1}},
+                        "axes": {"guard": ["optimal", "optimal-r"]}})  # fmt: skip
+    assert [c.params["guard"] for c in spec.cells] == ["optimal", "optimal-r"]
 
 
 def test_a_team_study_runs(tmp_path):
