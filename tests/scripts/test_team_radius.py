@@ -1,0 +1,38 @@
+"""``scripts/team_radius.py``: the radius-aware team table, and the docs hold it as it prints."""
+
+import importlib.util
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def _load(name, path):
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules.setdefault(name, module)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
+    from sim.team import TeamConfig
+    from sim.team_game import CompiledTeamGames
+
+    script = _load("team_radius", ROOT / "scripts" / "team_radius.py")
+    rows = script.run()
+    assert list(rows) == ["2v1", "1v2", "2v2", "3v2", "2v3", "3v3"]
+    games = CompiledTeamGames()
+    for shape, row in rows.items():
+        assert len(set(row.values())) == 4  # every pairing plays a game of its own
+        rec = games.play(TeamConfig(shape), "ne-r", "optimal-r")
+        assert row["ne-r", "optimal-r"] == (rec.team_payoff, rec.reached, rec.n_invaders)
+    table = script.markdown(rows)
+    check_docs = _load("check_docs", ROOT / "scripts" / "check_docs.py")
+    _, generated = check_docs.collect()
+    blocks = [b for b in generated if b.command == "python scripts/team_radius.py --markdown"]
+    assert {b.path.name for b in blocks} == {"README.md", "results.md"}
+    assert all(b.text == table for b in blocks)
+    script.main([])
+    out = capsys.readouterr().out
+    assert "not proven equilibria" in out and "x baseline" in out
