@@ -245,7 +245,8 @@ class TeamWorkspace(NamedTuple):
 
     pairs: np.ndarray
     """``float64[4, 8, 8]``, indexed ``[., g, i]``: the pairwise value ``V`` [units], the
-    guard-invader distance [units], and ``P*`` x and y [units] of each pair."""
+    guard-invader distance [units], and ``P*`` x and y [units] of each pair (``M*`` and its
+    value for the radius-aware teams)."""
     values: np.ndarray
     """``float64[8, 16]``: the assignment values ``W`` of guards (rows) against columns."""
     column_invader: np.ndarray

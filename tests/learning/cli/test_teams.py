@@ -88,3 +88,20 @@ def test_team_train_then_evaluate(run_cli, tmp_path):
     games = json.loads((ev / "summary.json").read_text())["invaders"]
     assert len(games) == 2 and len(games[0]) == 3
     assert games[0][0].keys() == {"outcome", "payoff", "steps"}
+
+
+def test_play_the_radius_aware_team_pair(run_cli, tmp_path):
+    from sim.team import TeamConfig
+    from sim.team_game import CompiledTeamGames
+
+    out = tmp_path / "p"
+    args = ["play", "--teams", "3v2", "--invader", "ne-r", "--guard", "optimal-r"]
+    code, text, err = run_cli([*args, "--no-plot", "--json", "--out", out])
+    assert code == 0, err
+    summary = json.loads(text)
+    rec = CompiledTeamGames().play(TeamConfig("3v2"), "ne-r", "optimal-r")
+    assert (summary["payoff"], summary["reached"]) == (rec.team_payoff, rec.reached)
+    assert summary["invader"] == "ne-r" and summary["guard"] == "optimal-r"
+    assert "not a proven equilibrium" in summary["note"]
+    code, _, err = run_cli([*args[:-1], "table", "--out", tmp_path / "q"])
+    assert code == 2 and err.count("\n") == 1 and "--guard" in err and "optimal-r" in err
