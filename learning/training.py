@@ -311,14 +311,14 @@ def run_simulation(
     n_epochs = config.epochs if epochs is None else epochs
     world = None
     if engine == "physics":
-        from sim.physics import PhysicsBackend
+        from sim.physics.engines import robots_backend
 
         # The child ``_WORLD_STREAM`` of ``seed``, built directly: ``seed.spawn`` would change
         # the caller's sequence, and a second run from it would get another world.
         world_seed = np.random.SeedSequence(
             seed.entropy, spawn_key=(*seed.spawn_key, _WORLD_STREAM)
         )
-        world = PhysicsBackend(game, config.physics, rng=np.random.default_rng(world_seed))
+        world = robots_backend(game, config.physics, rng=np.random.default_rng(world_seed))
     play = _Player(engine, game, rb, config, world)
     test_i = Pose(*config.test_invader, 0.0)
     test_g = Pose(*config.test_guard, 0.0)

@@ -71,6 +71,16 @@ class RobotDescription:
     """Wheel speed limit [rad/s]."""
     wheel_shape: str
     """Tyre collision shape, ``sphere`` or ``cylinder``."""
+    tyre_friction: float = 1.0
+    """The tyres' friction coefficient [-] (the URDF's ``<contact><lateral_friction>``; the
+    engines multiply it by the floor's)."""
+    tyre_stiffness: float = 0.0
+    """The tyres' contact stiffness [N/m] (``<contact><stiffness>``; 0: the engine's rigid
+    default)."""
+    tyre_damping: float = 0.0
+    """The tyres' contact damping [N s/m] (``<contact><damping>``)."""
+    chassis_friction: float = 0.5
+    """The chassis' friction coefficient [-] (the base link's ``<contact><lateral_friction>``)."""
 
     @property
     def top_speed(self) -> float:
@@ -215,6 +225,8 @@ def _describe(robot, file: str, where: str) -> RobotDescription:
         )
 
     mass = sum(link.inertial.mass for link in robot.links if link.inertial is not None)
+    contact = _contact(file, joints[LEFT_WHEEL_JOINTS[0]].child, "tyre")
+    contact.update(_contact(file, BASE_LINK, "chassis"))
     values = {
         "wheel radius": radius,
         "track": track,
@@ -239,7 +251,25 @@ def _describe(robot, file: str, where: str) -> RobotDescription:
         wheel_effort=effort,
         wheel_velocity=velocity,
         wheel_shape=shapes.pop(),
+        **contact,
     )
+
+
+def _contact(file: str, link: str, part: str) -> dict[str, float]:
+    # PyBullet's <contact> extension of a link (yourdfpy does not read it): the values a second
+    # engine needs to give the tyres (or the chassis) the same friction and compliance.
+    found: dict[str, float] = {}
+    names = {"lateral_friction": f"{part}_friction"}
+    if part == "tyre":
+        names.update(stiffness="tyre_stiffness", damping="tyre_damping")
+    for element in ET.parse(file).getroot().iter("link"):
+        if element.get("name") != link:
+            continue
+        for tag, field in names.items():
+            value = element.find(f"contact/{tag}")
+            if value is not None and value.get("value") is not None:
+                found[field] = float(value.get("value"))
+    return found
 
 
 def _collision(link, name: str, where: str):

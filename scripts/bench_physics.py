@@ -8,10 +8,16 @@ replayed with only ``stepSimulation`` timed (the same substeps, the same contact
 is bit-identical). Prints the real-time factor (game time / wall time) and the ratio of the
 game's cost to the bare stepping. Targets on one core: RTF >= 50, ratio <= 1.25.
 
+``--engine mujoco`` compares the engines instead: the same game (the same table, seed, start
+jitter and tracker noise draws) on the PyBullet robots and on the MuJoCo robots, each with its
+calibrated drive, in alternating pairs; prints each engine's real-time factor and the ratio
+MuJoCo / PyBullet (the median over the pairs). Target: >= 2.
+
 ``--learning`` lets the invader learn during the game (the learning factors of an online
 session's first game, eq. 13) instead of playing greedily: the cost of an online game.
 
     python scripts/bench_physics.py [--games 3] [--seed 0] [--profile] [--substeps N] [--learning]
+    python scripts/bench_physics.py --engine mujoco [--games 3]
 """
 
 from __future__ import annotations
@@ -239,6 +245,51 @@ def run(
     }
 
 
+def engine_comparison(games: int = 3, seed: int = 0) -> dict[str, object]:
+    """The same greedy FQL game on both engines, ``games`` alternating pairs; the figures."""
+    from sim.physics.engines import robots_backend
+
+    config = GameConfig()
+    q = train_q_table(100, np.random.default_rng(seed), config)
+    backends = {
+        e: robots_backend(config, PhysicsParams.for_engine(e), rng=np.random.default_rng())
+        for e in ("pybullet", "mujoco")
+    }
+
+    def play(engine: str):
+        streams = np.random.SeedSequence(seed).spawn(2)
+        backend = backends[engine]
+        fresh = np.random.default_rng(streams[0])
+        backend.rng.bit_generator.state = fresh.bit_generator.state
+        backend.use_rng(backend.rng)
+        invader = FQLInvader(
+            q.copy(), default_rule_base(), FQLConfig().greedy(), config,
+            np.random.default_rng(streams[1]),
+        )  # fmt: skip
+        start = time.perf_counter()
+        record = play_game(backend, invader, Guard(config, "optimal"), I0, G0)
+        return record, time.perf_counter() - start
+
+    for engine in backends:  # warm-up: the compiled step, the URDF parse, the imports
+        play(engine)
+    rtf: dict[str, list[float]] = {e: [] for e in backends}
+    records = {}
+    for _ in range(games):
+        for engine in backends:
+            record, wall = play(engine)
+            rtf[engine].append(record.steps * config.dt / wall)
+            records[engine] = record
+    for backend in backends.values():
+        backend.close()
+    ratios = [m / p for m, p in zip(rtf["mujoco"], rtf["pybullet"], strict=True)]
+    return {
+        "rtf": {e: max(v) for e, v in rtf.items()},
+        "ratio": float(np.median(ratios)),
+        "records": records,
+        "load": os.getloadavg()[0],
+    }
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = script_parser(__doc__)
     parser.add_argument(
@@ -257,6 +308,12 @@ def build_parser() -> argparse.ArgumentParser:
         "--learning", action="store_true", help="the invader learns as it plays (online game)"
     )
     parser.add_argument(
+        "--engine",
+        choices=["pybullet", "mujoco"],
+        default="pybullet",
+        help="mujoco: the same game on both engines, MuJoCo's speed against PyBullet's",
+    )
+    parser.add_argument(
         "--tracker-filter",
         choices=["none", "kalman"],
         default="none",
@@ -267,6 +324,22 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
+    if args.engine == "mujoco":
+        c = engine_comparison(args.games, args.seed)
+        print(
+            "physics game, FQL invader (100-game Q-table, greedy) vs optimal guard, (5,5) vs "
+            f"(5,25), each engine's calibrated drive, one core; best of {args.games} alternating "
+            f"pairs; 1-min load average {c['load']:.2f}"
+        )
+        for engine, value in c["rtf"].items():
+            r = c["records"][engine]
+            print(
+                f"  {engine:<9} real-time factor {value:6.1f}  ({r.steps} steps, {r.outcome}, "
+                f"payoff {r.payoff:.3f})"
+            )
+        met = "met" if c["ratio"] >= 2.0 else "NOT met"
+        print(f"  mujoco / pybullet: {c['ratio']:.2f} x (median of the pairs; >= 2: {met})")
+        return
     f = run(args.games, args.seed, args.profile, args.substeps, args.learning, args.tracker_filter)
     mode = "learning (epoch-0 factors)" if f["learning"] else "greedy"
     print(

@@ -3,10 +3,11 @@
 Commands 0.5 rad/s at the invader's and the guard's forward speed (0.35 and 0.42 m/s) on the
 default floor, for a range of multipliers ``s``, and prints the yaw rate reached and its error.
 Then searches a fine grid for the ``s`` with the smallest worst-case error at both speeds and
-compares it with the shipped default (``sim.physics.DEFAULT_WHEEL_SEPARATION``); the default
-must bring both within 5 %.
+compares it with the engine's shipped default (``sim.physics.params.CALIBRATED_SEPARATION``);
+the default must bring both within 5 %.
 
     python scripts/calibrate_drive.py [--floor-friction 0.8] [--substeps N] [--fine-step 0.01]
+    python scripts/calibrate_drive.py --engine mujoco    # the MuJoCo robots' multiplier
 """
 
 from __future__ import annotations
@@ -20,13 +21,9 @@ import numpy as np
 
 from learning.cli.common import add_markdown, number_in, positive_int, print_fenced, script_parser
 from sim.config import GameConfig
-from sim.physics import (
-    DEFAULT_WHEEL_SEPARATION,
-    UNCALIBRATED_WHEEL_SEPARATION,
-    PhysicsParams,
-)
+from sim.physics import UNCALIBRATED_WHEEL_SEPARATION, PhysicsParams
 from sim.physics.calibration import measure_turn
-from sim.physics.params import FRICTION_RANGE
+from sim.physics.params import CALIBRATED_SEPARATION, FRICTION_RANGE
 
 OMEGA = 0.5
 """Commanded turn rate [rad/s] (the game's only non-zero magnitude)."""
@@ -96,6 +93,12 @@ def build_parser() -> argparse.ArgumentParser:
         default=0.01,
         help="grid step of the search for the wheel-separation multiplier",
     )
+    parser.add_argument(
+        "--engine",
+        choices=["pybullet", "mujoco"],
+        default="pybullet",
+        help="the physics engine calibrated (its shipped default is compared)",
+    )
     add_markdown(parser)
     return parser
 
@@ -107,22 +110,25 @@ def main(argv: list[str] | None = None) -> None:
 
 def _measure(args: argparse.Namespace) -> None:
     config = GameConfig()
-    params = PhysicsParams.ideal(floor_friction=args.floor_friction, substeps=args.substeps)
+    params = PhysicsParams.ideal(
+        floor_friction=args.floor_friction, substeps=args.substeps, engine=args.engine
+    )
     print(
-        f"yaw rate reached for a {OMEGA} rad/s command; floor friction {params.floor_friction}, "
-        f"{params.substeps} substeps"
+        f"yaw rate reached for a {OMEGA} rad/s command on {args.engine}; floor friction "
+        f"{params.floor_friction}, {params.substeps} substeps"
     )
     _print(table(params, COARSE, config), speeds(config))
     best, worst = best_separation(params, config, args.fine_step)
     print(f"best multiplier on a {args.fine_step} grid: s = {best:.3f}", end=" ")
     print(f"(worst error {worst * 100:.2f}%)")
-    rows = table(params, (UNCALIBRATED_WHEEL_SEPARATION, DEFAULT_WHEEL_SEPARATION), config)
+    shipped = CALIBRATED_SEPARATION[args.engine]
+    rows = table(params, (UNCALIBRATED_WHEEL_SEPARATION, shipped), config)
     print("uncalibrated and shipped default:")
     _print(rows, speeds(config))
     default_worst = max(abs(rows[1][2]), abs(rows[1][4]))
     verdict = "within" if default_worst <= TOLERANCE else "OUTSIDE"
     print(
-        f"shipped default s = {DEFAULT_WHEEL_SEPARATION}: worst error {default_worst * 100:.2f}% "
+        f"shipped default s = {shipped} ({args.engine}): worst error {default_worst * 100:.2f}% "
         f"({verdict} {TOLERANCE * 100:.0f}%)"
     )
 

@@ -2,7 +2,8 @@
 
 ``kinematic`` is the ideal model (:class:`sim.backend.KinematicBackend`); ``physics`` the two
 robots in PyBullet (:class:`sim.physics.PhysicsBackend`; PyBullet itself is imported only
-when one is built). :func:`make_team_backend` builds the team game's backends the same way
+when one is built) or, with ``PhysicsParams(engine="mujoco")``, in MuJoCo
+(:mod:`sim.physics.engines`). :func:`make_team_backend` builds the team game's backends the same way
 (:class:`sim.team_backend.KinematicTeamBackend`,
 :class:`sim.physics.team_backend.PhysicsTeamBackend`).
 """
@@ -13,7 +14,7 @@ import numpy as np
 
 from sim.backend import Backend, JitteredKinematicBackend, KinematicBackend
 from sim.config import METRES_PER_UNIT, GameConfig
-from sim.physics.backend import PhysicsBackend
+from sim.physics.engines import robots_backend
 from sim.physics.params import PhysicsParams
 from sim.physics.team_backend import PhysicsTeamBackend
 from sim.team import parse_teams
@@ -54,7 +55,7 @@ def make_backend(
             params.start_heading_jitter,
             rng,
         )
-    return PhysicsBackend(config, params, rng=rng, gui=gui)
+    return robots_backend(config, params, rng=rng, gui=gui)
 
 
 def make_team_backend(

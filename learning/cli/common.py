@@ -212,16 +212,24 @@ def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
     """``--backend`` and the physics options (``--drive``, ``--friction``, the tracker's, ...)."""
     from sim.backends import BACKENDS
     from sim.physics import ROBOT_CONTACT, PhysicsParams
+    from sim.physics.params import ENGINES
 
     d = PhysicsParams()
     g = p.add_argument_group("backend (the physics options apply to --backend physics)")
     choices = (
         ("--backend", BACKENDS, "kinematic", "ideal unicycles or PyBullet Husky-like robots"),
         (
+            "--engine",
+            ENGINES,
+            None,
+            "the physics engine: pybullet (the default) or mujoco (the same URDF; pip install "
+            "'.[mujoco]')",
+        ),
+        (
             "--drive",
             ("calibrated", "uncalibrated"),
             "calibrated",
-            "wheel-separation multiplier: the calibrated one or 1.0",
+            "wheel-separation multiplier: the engine's calibrated one or 1.0",
         ),
         (
             "--robot-contact",
@@ -326,7 +334,7 @@ def physics_params_from_args(args: argparse.Namespace):
 
     from sim.physics import UNCALIBRATED_WHEEL_SEPARATION, PhysicsParams
 
-    params = PhysicsParams()
+    params = PhysicsParams.for_engine(getattr(args, "engine", None) or "pybullet")
     changes: dict = {}
     if args.wheel_separation is not None:
         changes["wheel_separation"] = args.wheel_separation
@@ -357,6 +365,7 @@ def physics_params_from_args(args: argparse.Namespace):
 
 
 PHYSICS_FLAGS = (
+    "engine",
     "wheel_separation",
     "robot_contact",
     "friction",
@@ -392,6 +401,8 @@ def check_gui(args: argparse.Namespace) -> None:
     if getattr(args, "gui", False):
         if args.backend != "physics":
             raise UsageError("--gui: only with --backend physics")
+        if getattr(args, "engine", None) == "mujoco":
+            raise UsageError("--gui: only with --engine pybullet (MuJoCo runs headless here)")
         if not has_display():
             raise UsageError(
                 "--gui: needs a display, and DISPLAY and WAYLAND_DISPLAY are unset (run headless)"

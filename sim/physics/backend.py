@@ -44,6 +44,7 @@ from sim.physics.world import (
 )
 from sim.policies import GameState, Pose
 from sim.starts import start_jitter
+from sim.validate import ConfigError
 
 CONTACT_MARGIN = 0.05
 """Slack added to the robots' bounding-circle distance before contact is queried [m]."""
@@ -78,6 +79,11 @@ class PhysicsBackend:
         if not isinstance(rng, np.random.Generator):
             raise TypeError("rng: must be a numpy.random.Generator")
         check_patches(self.params, self.config)
+        if self.params.engine != "pybullet":
+            raise ConfigError(
+                f"engine: PhysicsBackend runs PyBullet, not {self.params.engine} "
+                "(sim.physics.engines.robots_backend picks the engine)"
+            )
         self.robot = robot_description(urdf)
         self.rng = rng
         self.gui = gui

@@ -71,6 +71,8 @@ def measure_turn(
     config = config or GameConfig()
     params = replace(params or PhysicsParams(), wheel_separation=separation)
     robot = robot or robot_description(urdf)
+    if params.engine == "mujoco":
+        return _measure_turn_mujoco(speed, omega, params, config, robot)
     pb = import_pybullet()
     with quiet_output():
         client = pb.connect(pb.DIRECT)
@@ -106,3 +108,45 @@ def measure_turn(
         )
     finally:
         pb.disconnect(physicsClientId=client)
+
+
+def _measure_turn_mujoco(
+    speed: float, omega: float, params: PhysicsParams, config: GameConfig, robot: RobotDescription
+) -> TurnMeasurement:
+    # measure_turn on the MuJoCo robots: the same start, parking spot, command and window.
+    from sim.physics.drive import wheel_speeds
+    from sim.physics.mujoco_world import base_pose, build_mujoco_world, import_mujoco
+
+    mj = import_mujoco()
+    side = config.arena * METRES_PER_UNIT
+    start, parked = (side / 2, side / 2, 0.0), (side - 1, side - 1, 0.0)
+    world = build_mujoco_world(config, params, robot, (start, parked))
+    data = mj.MjData(world.model)
+    left, right = wheel_speeds(
+        speed, omega, robot.wheel_radius, robot.track, params.wheel_separation,
+        robot.wheel_velocity,
+    )  # fmt: skip
+    n_left = len(robot.left_wheel_joints)
+    for j, a in enumerate(world.actuators[0]):
+        data.ctrl[a] = left if j < n_left else right
+    settle = round(SETTLE_S / config.dt)
+    window = round(WINDOW_S / config.dt)
+    heading, path, phi0 = 0.0, 0.0, 0.0
+    previous = None
+    for k in range(settle + window):
+        mj.mj_step(world.model, data, params.substeps)
+        x, y, _, q = base_pose(data.qpos, world.qpos[0])
+        heading = heading_from_quaternion(q, heading)
+        if previous is not None and k >= settle:
+            path += math.hypot(x - previous[0], y - previous[1])
+        if k == settle - 1:
+            phi0 = heading
+        previous = (x, y)
+    elapsed = window * config.dt
+    return TurnMeasurement(
+        speed=speed,
+        omega=omega,
+        separation=params.wheel_separation,
+        yaw_rate=(heading - phi0) / elapsed,
+        forward_speed=path / elapsed,
+    )

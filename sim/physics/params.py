@@ -24,6 +24,10 @@ ROBOT_CONTACT = ("pass", "capture")
 """How the two robots' chassis meet: ``pass`` (they pass through each other; capture is the
 centre-distance rule alone, the default) or ``capture`` (they collide, and a touch is capture)."""
 
+ENGINES = ("pybullet", "mujoco")
+"""The physics engines the robots can be simulated in: PyBullet (the default, every calibrated
+figure of docs/physics.md) or MuJoCo (the same URDF, for sim-to-sim checks)."""
+
 FRICTION_RANGE = (0.0, 10.0)
 """Allowed friction coefficients [-]: Bullet clamps a combined coefficient to 10."""
 WHEEL_SEPARATION_RANGE = (0.0, 10.0)
@@ -32,6 +36,11 @@ DEFAULT_SUBSTEPS = 2
 """Physics steps per 10 ms control period (200 Hz); see docs/physics.md for the measurement."""
 DEFAULT_WHEEL_SEPARATION = 1.99
 """Calibrated wheel-separation multiplier ``s`` [-]; see ``scripts/calibrate_drive.py``."""
+MUJOCO_WHEEL_SEPARATION = 2.08
+"""The multiplier ``s`` calibrated on the MuJoCo robots [-] (``scripts/calibrate_drive.py
+--engine mujoco``); see docs/physics.md."""
+CALIBRATED_SEPARATION = {"pybullet": DEFAULT_WHEEL_SEPARATION, "mujoco": MUJOCO_WHEEL_SEPARATION}
+"""Each engine's calibrated wheel-separation multiplier [-] (``PhysicsParams.for_engine``)."""
 UNCALIBRATED_WHEEL_SEPARATION = 1.0
 """``s = 1``: plain differential-drive kinematics, no allowance for skid."""
 
@@ -88,6 +97,10 @@ class PhysicsParams:
     true centres within the capture distance (the lab's rule; two Husky envelopes touch while
     their centres are still 2.4-3.6 units apart, so colliding bodies would end every game
     early). ``capture``: the chassis collide and a touch also counts as capture."""
+    engine: str = "pybullet"
+    """The physics engine: ``pybullet`` (default) or ``mujoco`` (``pip install .[mujoco]``).
+    ``wheel_separation`` is not changed with it: :meth:`for_engine` gives an engine's
+    calibrated multiplier."""
 
     def __post_init__(self) -> None:
         _check_friction("floor_friction", self.floor_friction)
@@ -98,6 +111,7 @@ class PhysicsParams:
         check_int("substeps", self.substeps, 1, 100)
         check_int("solver_iterations", self.solver_iterations, 1, 1000)
         check_choice("robot_contact", self.robot_contact, ROBOT_CONTACT)
+        check_choice("engine", self.engine, ENGINES)
         check_number(
             "wheel_separation", self.wheel_separation, *WHEEL_SEPARATION_RANGE, low_open=True
         )
@@ -119,6 +133,13 @@ class PhysicsParams:
                 _known(WetPatch, patch, f"{where}.patches")
             d["patches"] = tuple(WetPatch(**patch) for patch in d["patches"])
         return cls(**d)
+
+    @classmethod
+    def for_engine(cls, engine: str, **changes) -> PhysicsParams:
+        """The default parameters on ``engine``, with its calibrated wheel separation."""
+        check_choice("engine", engine, ENGINES)
+        base = {"engine": engine, "wheel_separation": CALIBRATED_SEPARATION[engine]}
+        return cls(**{**base, **changes})
 
     @classmethod
     def ideal(cls, **changes) -> PhysicsParams:

@@ -108,6 +108,10 @@ class PhysicsTeamBackend:
         if not (1 <= n <= MAX_PLAYERS and 1 <= m <= MAX_PLAYERS):
             raise ConfigError(f"teams: must be (N, M) with 1 <= N, M <= {MAX_PLAYERS}, got {teams}")
         check_patches(self.params, self.config)
+        if self.params.engine != "pybullet":
+            raise ConfigError(
+                f"engine: the team game's robots run on pybullet only, not {self.params.engine}"
+            )
         self.teams = (n, m)
         self.robot = robot_description(urdf)
         self.rng = rng

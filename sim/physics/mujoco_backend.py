@@ -1,0 +1,207 @@
+"""The physics backend on MuJoCo: the same two robots, rules, drive and tracker (docs/physics.md).
+
+:class:`MujocoBackend` implements :class:`sim.backend.Backend` as
+:class:`sim.physics.PhysicsBackend` does, with ``PhysicsParams(engine="mujoco")``: the world
+(:mod:`sim.physics.mujoco_world`, built from the same URDF) is compiled once; each game resets
+it to its reference state and places the robots at their start poses (plus the start jitter),
+so a game depends only on its start, its commands and the generator: same seed, same bits.
+Each control period the wheel commands come from the same differential-drive inverse
+kinematics (:func:`sim.physics.drive.wheel_speeds`), MuJoCo takes ``params.substeps`` steps,
+and the tracker samples both poses: the players see the tracker, the rules the truth. The
+chassis pass through each other by default; under the touch rule they collide and a touch is
+capture.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+
+import numpy as np
+
+from sim.backend import Observation
+from sim.config import METRES_PER_UNIT, GameConfig
+from sim.physics.backend import _observation, _state
+from sim.physics.drive import wheel_speeds
+from sim.physics.estimator import PoseFilter
+from sim.physics.mujoco_world import base_pose, build_mujoco_world, import_mujoco
+from sim.physics.params import PhysicsParams, check_patches
+from sim.physics.tracker import Tracker
+from sim.physics.world import ground_height, heading_from_quaternion, robot_description
+from sim.policies import GameState, Pose
+from sim.starts import start_jitter
+from sim.validate import ConfigError
+
+_PARK = ((1.0, 1.0, 0.0), (3.0, 1.0, 0.0))
+"""Where the robots stand in the model's reference state [m, m, rad] (as PyBullet's world)."""
+
+
+class MujocoBackend:
+    """Two robots in MuJoCo behind the :class:`sim.backend.Backend` interface.
+
+    ``rng`` supplies every random number (start jitter, tracker noise); ``urdf`` replaces the
+    packaged robot. MuJoCo has no window here: ``gui`` is refused.
+    """
+
+    name = "physics"
+
+    def __init__(
+        self,
+        config: GameConfig | None = None,
+        params: PhysicsParams | None = None,
+        *,
+        rng: np.random.Generator,
+        gui: bool = False,
+        urdf: str | os.PathLike[str] | None = None,
+    ) -> None:
+        self.config = config or GameConfig()
+        self.params = params or PhysicsParams(engine="mujoco")
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng: must be a numpy.random.Generator")
+        if gui:
+            raise ConfigError("gui: only with the pybullet engine (MuJoCo runs headless here)")
+        check_patches(self.params, self.config)
+        self.robot = robot_description(urdf)
+        self.rng = rng
+        self.gui = False
+        self.mj = import_mujoco()
+        self.world = build_mujoco_world(self.config, self.params, self.robot, _PARK)
+        self.data = self.mj.MjData(self.world.model)
+        self.tracker = Tracker(self.params.tracker, rng)
+        self.estimator = (
+            PoseFilter(self.params.tracker, self.config.dt)
+            if self.params.tracker.filter == "kalman"
+            else None
+        )
+        """The state estimator the fixes pass through, if any (it holds one game's state)."""
+        m = METRES_PER_UNIT
+        self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
+        """Forward speeds of the invader and the guard [m/s]."""
+        self._targets: dict[tuple[float, float], tuple[float, float]] = {}
+        self._phi = (0.0, 0.0)
+        self._started = False
+        self._touch = self.params.robot_contact == "capture"
+        self._step = self.mj.mj_step
+        self._left = len(self.robot.left_wheel_joints)
+
+    # -- Backend interface -------------------------------------------------------------------
+
+    def reset(self, invader: Pose, guard: Pose) -> Observation:
+        """Start a game: the robots at the given poses [units, rad] (plus jitter), at rest."""
+        m, p = METRES_PER_UNIT, self.params
+        start = np.array(
+            [invader[0] * m, invader[1] * m, invader[2], guard[0] * m, guard[1] * m, guard[2]]
+        )
+        noise = start_jitter(self.rng, p.start_position_jitter, p.start_heading_jitter)
+        if noise is not None:
+            start = start + noise
+        ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
+        model, data = self.world.model, self.data
+        self.mj.mj_resetData(model, data)
+        self._place(0, ix, iy, iphi)
+        self._place(1, gx, gy, gphi)
+        self.mj.mj_forward(model, data)
+        self._phi = (iphi, gphi)
+        self._started = True
+        truth = (ix, iy, iphi, gx, gy, gphi)
+        seen = self.tracker.reset(truth)
+        if self.estimator is not None:
+            seen = self.estimator.reset(seen)
+        return Observation(_state(truth), _state(seen), False)
+
+    def step(self, invader_omega: float, guard_omega: float) -> Observation:
+        """Advance one control period with the turn-rate commands [rad/s]."""
+        if not self._started:
+            raise RuntimeError("MujocoBackend.step called before reset")
+        v_i, v_g = self.speeds
+        ctrl = self.data.ctrl
+        act_i, act_g = self.world.actuators
+        self._command(ctrl, act_i, v_i, invader_omega)
+        self._command(ctrl, act_g, v_g, guard_omega)
+        self._step(self.world.model, self.data, self.params.substeps)
+        qpos = self.data.qpos
+        a_i, a_g = self.world.qpos
+        ix, iy, _, q_i = base_pose(qpos, a_i)
+        gx, gy, _, q_g = base_pose(qpos, a_g)
+        iphi = heading_from_quaternion(q_i, self._phi[0])
+        gphi = heading_from_quaternion(q_g, self._phi[1])
+        self._phi = (iphi, gphi)
+        contact = self._touch and self._touching()
+        truth = (ix, iy, iphi, gx, gy, gphi)
+        seen = self.tracker.sample(truth)
+        if self.estimator is not None:
+            seen = self.estimator.update(seen)
+        return _observation(truth, seen, contact)
+
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Draw the start jitter and tracker noise from ``rng`` from the next game on.
+
+        As :meth:`sim.physics.PhysicsBackend.use_rng`.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng: must be a numpy.random.Generator")
+        if rng is self.rng:
+            return
+        self.rng = rng
+        self.tracker = Tracker(self.params.tracker, rng)
+
+    def truth(self) -> GameState:
+        """The robots' true poses now [units, rad], without stepping or sampling the tracker."""
+        if not self._started:
+            raise RuntimeError("MujocoBackend.truth called before reset")
+        out = []
+        for k, address in enumerate(self.world.qpos):
+            x, y, _, q = base_pose(self.data.qpos, address)
+            out += [x, y, heading_from_quaternion(q, self._phi[k])]
+        return _state(tuple(out))
+
+    def chassis(self) -> tuple[tuple[float, float], tuple[float, float]]:
+        """Each chassis' ``(angle from upright [rad], centre height [m])``, invader then guard."""
+        if not self._started:
+            raise RuntimeError("MujocoBackend.chassis called before reset")
+        out = []
+        for address in self.world.qpos:
+            _, _, z, (qx, qy, _, _) = base_pose(self.data.qpos, address)
+            up = 1.0 - 2.0 * (qx * qx + qy * qy)
+            out.append((math.acos(max(-1.0, min(1.0, up))), z))
+        return out[0], out[1]
+
+    def close(self) -> None:
+        """Release the simulation (idempotent; MuJoCo's memory goes with the objects)."""
+        self._started = False
+
+    def __enter__(self) -> MujocoBackend:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    # -- helpers -------------------------------------------------------------------------------
+
+    def _command(self, ctrl: np.ndarray, actuators: tuple[int, ...], v: float, omega: float):
+        # The same inverse kinematics and wheel limit as PyBullet's drive (sim.physics.drive).
+        key = (v, omega)
+        sides = self._targets.get(key)
+        if sides is None:
+            r = self.robot
+            sides = self._targets[key] = wheel_speeds(
+                v, omega, r.wheel_radius, r.track, self.params.wheel_separation, r.wheel_velocity
+            )
+        left, right = sides
+        for j, a in enumerate(actuators):
+            ctrl[a] = left if j < self._left else right
+
+    def _place(self, k: int, x: float, y: float, phi: float) -> None:
+        # Standing on its wheels (base at axle height) at (x [m], y [m]), heading phi [rad].
+        a = self.world.qpos[k]
+        z = ground_height(self.params, (x, y)) + self.robot.wheel_radius
+        self.data.qpos[a : a + 7] = (x, y, z, math.cos(phi / 2), 0.0, 0.0, math.sin(phi / 2))
+
+    def _touching(self) -> bool:
+        a, b = self.world.chassis
+        data = self.data
+        for k in range(data.ncon):
+            c = data.contact[k]
+            if {int(c.geom1), int(c.geom2)} == {a, b} and c.dist <= 0.0:
+                return True
+        return False
