@@ -92,7 +92,12 @@ from sim.limits import (
     MAX_SEED,
 )
 from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
-from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
+from sim.physics.params import (
+    CALIBRATED_SEPARATION,
+    ENGINES,
+    FRICTION_RANGE,
+    WHEEL_SEPARATION_RANGE,
+)
 from sim.physics.tracker import FILTERS, MAX_FILTER_ACCELERATION, MAX_LATENCY
 from sim.policies import GUARDS
 from sim.team import TEAM_GUARDS, parse_teams
@@ -242,6 +247,12 @@ CONFIG_KEYS: dict[str, Key] = {
     "time_limit": Key(_GAME.time_limit, _number(0, 3600, True), "game time limit [s]", False),
     "drop_game": Key(0, _integer(0, 100_000), "first game on drop_friction (0: no drop) [-]"),
     "drop_friction": Key(None, _number(*FRICTION_RANGE), "floor friction from drop_game on [-]"),
+    "engine": Key(
+        _PHYSICS.engine,
+        _choice(ENGINES),
+        "physics engine (pybullet, mujoco; wheel_separation defaults to the engine's calibrated "
+        "multiplier)",
+    ),
 }
 """Every key a cell has, in the order of the result table's columns."""
 PATCH_KEYS = ("patch_friction", "patch_x_min", "patch_y_min", "patch_x_max", "patch_y_max")
@@ -605,6 +616,10 @@ def _sweeps(data: dict[str, Any]) -> list[dict[str, Any]]:
 def _cell_params(given: dict[str, Any], where: str) -> dict[str, Any]:
     """All keys of one cell, checked together (patch, drop, backend)."""
     params = {key: given.get(key, spec.default) for key, spec in CONFIG_KEYS.items()}
+    if "wheel_separation" not in given:  # each engine's own calibrated drive
+        params["wheel_separation"] = CALIBRATED_SEPARATION[params["engine"]]
+    if params["teams"] != "1v1" and params["engine"] != "pybullet":
+        raise ConfigError(f"{where}: the team game's robots run on pybullet only (engine)")
     try:  # the rules of its games, checked now, on either backend
         game_config(params)
     except ConfigError as err:
@@ -734,6 +749,7 @@ def physics_params(params: dict[str, Any], floor_friction: float | None = None) 
             ),
         )
     physics = PhysicsParams(
+        engine=params["engine"],
         robot_contact=params["robot_contact"],
         floor_friction=params["floor_friction"] if floor_friction is None else floor_friction,
         patches=patches,

@@ -1,0 +1,162 @@
+"""Sim-to-sim: the same robots, tables and games on PyBullet and on MuJoCo.
+
+Each engine runs with its own calibrated drive (``PhysicsParams.for_engine``); a table's games
+on the two engines draw from the same seed (the same start jitter and tracker noise draws), so
+a per-table difference is the engine alone. Parts:
+
+1. the NE invader against the optimal and the irrational guard, ``--games`` games each;
+2. every table of the paper's FQL training against the optimal guard (10 runs x 400 epochs
+   on seed 100: the reproduction's tables) and of the actor-critic's (``improved``), each
+   played ``--games`` games on each engine; the per-table gap MuJoCo - PyBullet with its 95 %
+   interval, and each engine's gap to the model with the same start jitter;
+3. online sessions on MuJoCo (``--sessions`` replicates of 100 games vs the optimal guard, seed
+   100): the paper's FQL from a zero table and the actor-critic, beside the same sessions on
+   PyBullet (the same seeds: the reproduction's robots rows);
+4. traction: the paper FQL's median table frozen on floors of falling friction, both engines.
+
+    python scripts/sim_to_sim.py [--games 10] [--sessions 5] [--parts 1,2,3,4] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import time
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+from learning.cli.common import positive_int, script_parser
+from learning.experiments.evaluate import evaluate_table
+from learning.experiments.stats import format_interval, mean_interval
+from learning.presets import EVALUATION_SEED, preset
+from learning.training import run_training
+from sim.physics import PhysicsParams
+
+ENGINES = ("pybullet", "mujoco")
+FRICTIONS = (1.0, 0.6, 0.3, 0.2)
+"""Floor friction coefficients of the traction part [-]."""
+
+
+def _level(table, guard: str, engine: str, games: int, seed, workers: int, **changes) -> float:
+    params = PhysicsParams.for_engine(engine, **changes)
+    e = evaluate_table(table, guard, "physics", games, seed, params, workers=workers)
+    return e.summary()["mean"]
+
+
+def ne_part(games: int, workers: int) -> None:
+    print(f"1. the NE invader, {games} games per engine (the same draws on both)")
+    for guard in ("optimal", "irrational"):
+        cells = []
+        for engine in ENGINES:
+            params = PhysicsParams.for_engine(engine)
+            e = evaluate_table("ne", guard, "physics", games, EVALUATION_SEED, params,
+                               workers=workers).summary()  # fmt: skip
+            cells.append(f"{engine} {e['mean']:.3f} +- {e['std']:.3f} sd ({e['reached']} reached)")
+        print(f"  vs the {guard:<10} guard: " + "; ".join(cells))
+
+
+def _tables(name: str, workers: int):
+    config = preset(name, guard="optimal", runs=10, epochs=400, seed=EVALUATION_SEED)
+    result = run_training(config, workers=workers)
+    return [config.table(s) for s in result.simulations], result
+
+
+def tables_part(games: int, workers: int) -> dict[str, Any]:
+    from learning.experiments.sim_to_real import _jittered_model
+
+    print(f"\n2. every trained table vs the optimal guard, {games} games a table and engine")
+    medians = {}
+    for name in ("paper", "improved"):
+        tables, result = _tables(name, workers)
+        medians[name] = result.median_table()
+        level: dict[str, list[float]] = {e: [] for e in (*ENGINES, "model")}
+        for k, table in enumerate(tables):
+            seed = np.random.SeedSequence(EVALUATION_SEED, spawn_key=(7, k))
+            for engine in ENGINES:
+                level[engine].append(_level(table, "optimal", engine, games, seed, workers))
+            model = evaluate_table(table, "optimal", "kinematic", games, seed,
+                                   world=_jittered_model)  # fmt: skip
+            level["model"].append(model.summary()["mean"])
+        lv = {e: np.array(v) for e, v in level.items()}
+        print(f"  {name:<9}: model (start jitter) {format_interval(mean_interval(lv['model']), 3)}")
+        for engine in ENGINES:
+            gap = mean_interval(lv[engine] - lv["model"])
+            print(
+                f"  {'':<9}  {engine:<9} {format_interval(mean_interval(lv[engine]), 3)}; "
+                f"gap to the model {format_interval(gap, 3)}"
+            )
+        between = lv["mujoco"] - lv["pybullet"]
+        close = int(np.sum(np.abs(between) <= 0.3))
+        print(
+            f"  {'':<9}  per table mujoco - pybullet {format_interval(mean_interval(between), 3)}"
+            f"; {close} / {len(between)} tables within 0.3"
+        )
+    return medians
+
+
+def online_part(sessions: int, out: Path, workers: int) -> None:
+    from learning.experiments.replicates import run_replicates
+    from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+
+    print(f"\n3. online vs the optimal guard, {sessions} sessions of 100 games (last 20)")
+    for label, learner in (("paper FQL, zero table", {}), ("actor-critic", "improved")):
+        cells = []
+        for engine in ENGINES:
+            extra = ONLINE_PRESETS["improved"] if learner == "improved" else {}
+            config = SessionConfig(
+                guard="optimal", backend="physics", games=100, seed=EVALUATION_SEED,
+                physics=PhysicsParams.for_engine(engine), **extra,
+            )  # fmt: skip
+            where = out / f"online-{engine}-{'ac' if extra else 'fql'}"
+            resume = (where / "replicates.json").is_file()
+            result = run_replicates(config, sessions, where, resume=resume, workers=workers)
+            s = result.summary["level"]
+            cells.append(f"{engine} {format_interval(s, 3)}")
+        print(f"  {label:<22}: " + "; ".join(cells))
+
+
+def traction_part(median, games: int, workers: int) -> None:
+    print(f"\n4. traction: the paper FQL's median table frozen, {games} games per floor")
+    for mu in FRICTIONS:
+        levels = [
+            _level(median, "optimal", e, games, EVALUATION_SEED, workers, floor_friction=mu)
+            for e in ENGINES
+        ]
+        cells = [f"{e} {v:.3f}" for e, v in zip(ENGINES, levels, strict=True)]
+        print(f"  floor friction {mu:.1f}: " + "; ".join(cells))
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = script_parser(__doc__)
+    p.add_argument("--games", type=positive_int, default=10, help="games per table and engine")
+    p.add_argument("--sessions", type=positive_int, default=5, help="online replicates")
+    p.add_argument("--parts", default="1,2,3,4", help="which parts to run, e.g. 1,2")
+    p.add_argument("--out", type=Path, default=Path("runs/sim-to-sim"), help="session output")
+    p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="processes")
+    return p
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
+    parts = {int(p) for p in args.parts.split(",")}
+    start = time.perf_counter()
+    print(
+        "each engine with its calibrated drive: s = "
+        + ", ".join(f"{e} {PhysicsParams.for_engine(e).wheel_separation}" for e in ENGINES)
+    )
+    if 1 in parts:
+        ne_part(args.games, args.workers)
+    medians = tables_part(args.games, args.workers) if parts & {2, 4} else {}
+    if 3 in parts:
+        online_part(args.sessions, args.out, args.workers)
+    if 4 in parts:
+        traction_part(medians["paper"], args.games, args.workers)
+    print(f"\nwall {time.perf_counter() - start:.0f} s")
+
+
+if __name__ == "__main__":
+    main()
