@@ -65,8 +65,10 @@ from learning.presets import EVALUATION_SEED, check_held_out, preset
 from learning.training import run_training
 from sim import atomic
 from sim.physics import PhysicsParams, TrackerParams
+from sim.physics.mujoco_world import import_mujoco
 from sim.plotting import finish_axes, new_figure, save_figure
 from sim.stats import sample_sd
+from sim.validate import ConfigError
 
 PAPER = {
     "ne_optimal": "3.96",
@@ -345,7 +347,7 @@ def _evaluate_and_learn(
     s2r_dir = out / "sim-to-real"
     tables = {g: s["qtables"] for g, s in studies.items()}
     median = {g: s["median_run"] for g, s in studies.items()}
-    units = s2r.units(tables, median, budget.eval_games, seed, s2r_dir)
+    units = s2r.units(tables, median, budget.eval_games, seed, s2r_dir, _setups(say))
     done = {u.key: r for u in units if (r := s2r.cached(s2r_dir, u)) is not None}
     sets = session_sets(out, budget, seed, {g: tables[g][median[g]] for g in tables})
     sessions: list[SessionTask] = []
@@ -402,6 +404,16 @@ def _evaluate_and_learn(
         result = replace(batch, reference_level=reference).finish(finished[name])
         online[name] = {**result.summary, "dir": str(batch.out)}
     return {"sim_to_real": summary, "online": online}
+
+
+def _setups(say: Callable[[str], None]) -> tuple[str, ...]:
+    # Every setup; the MuJoCo robots only where MuJoCo is installed (the test extra has it).
+    try:
+        import_mujoco()
+    except ConfigError as err:
+        say(f"      {err}: the sim-to-sim setup is left out")
+        return tuple(k for k in s2r.SETUPS if k != "physics-mujoco")
+    return tuple(s2r.SETUPS)
 
 
 def _run_task(task: s2r.Unit | SessionTask) -> dict[str, Any]:
@@ -639,10 +651,36 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             "-",
         )
     )
+    rows.extend(_sim_to_sim_rows(st))
     if "beyond" in report:
         rows.extend(beyond_rows(report["beyond"]))
     cols = ("result", "paper", "model", "robots", "robots, touch rule")
     return [dict(zip(cols, row, strict=True)) for row in rows]
+
+
+def _sim_to_sim_rows(st: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
+    """The MuJoCo robots beside the PyBullet ones (the same draws, game for game)."""
+    setup = "physics-mujoco"
+    on = st["guards"]["optimal"]
+    if setup not in on:
+        return []  # MuJoCo was not installed: the reproduction left the engine out
+    ne = st["ne"]["optimal"]
+    mj = {t["run"]: t["mean"] for t in on[setup]["tables"]}
+    pb = {t["run"]: t["mean"] for t in on["physics"]["tables"]}
+    between = [mj[run] - pb[run] for run in sorted(mj)]
+    close = sum(abs(d) <= s2r.WITHIN for d in between)
+    return [
+        (
+            "sim-to-sim, vs optimal guard: NE invader; every FQL table; per table MuJoCo "
+            "minus PyBullet",
+            "(one engine)",
+            "-",
+            f"MuJoCo: NE {_pm(ne[setup]['mean'], ne[setup]['std'])}; tables "
+            f"{_ci(on[setup]['level'])}; per table {_ci(mean_interval(between))}, {close} / "
+            f"{len(between)} within {s2r.WITHIN}",
+            "-",
+        )
+    ]
 
 
 def _frozen(s: dict[str, Any]) -> str:

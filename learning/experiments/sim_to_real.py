@@ -29,6 +29,7 @@ from learning.experiments.evaluate import evaluate_table, write_evaluation
 from learning.experiments.stats import mean_interval
 from learning.qtable import load_qtable
 from sim import atomic
+from sim.physics.params import MUJOCO_WHEEL_SEPARATION
 
 SETUPS: dict[str, dict[str, Any]] = {
     "kinematic": {},
@@ -36,12 +37,18 @@ SETUPS: dict[str, dict[str, Any]] = {
     "physics": {"robot_contact": "pass"},
     "physics-uncalibrated": {"robot_contact": "pass", "wheel_separation": 1.0},
     "physics-touch": {"robot_contact": "capture"},
+    "physics-mujoco": {
+        "robot_contact": "pass",
+        "engine": "mujoco",
+        "wheel_separation": MUJOCO_WHEEL_SEPARATION,
+    },
 }
 """Where a table is tested: the ideal model it was trained on, from the exact starts; the model
 with the robots' start placement error (the same draws as the robots' games: like for like);
 the robots under the referee's centre-distance rule (the default), calibrated drive; the same
 with the uncalibrated drive (``s = 1``); the robots under the touch rule (a chassis contact is
-capture)."""
+capture); the same robots in MuJoCo, its own calibrated drive (sim-to-sim: the same draws as
+the PyBullet robots' games, game for game)."""
 MODEL_SETUPS = ("kinematic", "kinematic-jitter")
 PHYSICS_SETUPS = tuple(name for name in SETUPS if name not in MODEL_SETUPS)
 REFERENCE = "kinematic-jitter"

@@ -150,7 +150,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(tiny, online_optimal=3, online_irrational=2, br_seeds=1, regret_starts=4)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 24 and report["quick"]
+    assert len(report["headline"]) == 25 and report["quick"]
     assert report["headline"][13]["result"].startswith("actor-critic (improved)")
     assert report["seed"] == 100 and report["tuned_on_seed"] == []
     # Every paper claim is listed, whether it holds or not (its arithmetic: test_claims.py).
@@ -173,12 +173,14 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert report["headline"][15]["result"].startswith("actor-critic online (territory prior)")
     assert (tmp_path / "r" / "train-irrational-improved" / "summary.json").is_file()
     # Beyond the paper: the radius-aware pair, learned guards (on the robots too), both sides.
-    beyond = [row["result"] for row in report["headline"][18:]]
+    assert report["headline"][18]["result"].startswith("sim-to-sim")
+    assert "MuJoCo: NE" in report["headline"][18]["robots"]
+    beyond = [row["result"] for row in report["headline"][19:]]
     assert beyond[0].startswith("radius-aware pair")
-    assert report["headline"][18]["model"].split("; ")[1:] == ["4.452", "3.960"]
+    assert report["headline"][19]["model"].split("; ")[1:] == ["4.452", "3.960"]
     assert beyond[1].startswith("actor-critic guard (improved) vs NE invader, 2 trained tables")
-    assert "gap" in report["headline"][19]["robots"]
-    assert "exploitability guard" in report["headline"][21]["model"]
+    assert "gap" in report["headline"][20]["robots"]
+    assert "exploitability guard" in report["headline"][22]["model"]
     assert beyond[4].startswith("regret to NE from 4 arena starts")
     assert (tmp_path / "r" / "beyond" / "guard-both" / "invader-01.npz").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
@@ -186,9 +188,9 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert again["headline"] == report["headline"]
     assert json.loads((tmp_path / "r" / "report.json").read_text())["budget"]["runs"] == 2
     assert any(line.startswith("[4/4]") for line in lines)
-    # The rerun played no evaluation: 2 guards x 5 setups x (2 tables + the NE invader).
-    assert [line for line in lines if "evaluations of" in line][-1].count("30 evaluations") == 1
-    assert "(30 stored)" in [line for line in lines if "evaluations of" in line][-1]
+    # The rerun played no evaluation: 2 guards x 6 setups x (2 tables + the NE invader).
+    assert [line for line in lines if "evaluations of" in line][-1].count("36 evaluations") == 1
+    assert "(36 stored)" in [line for line in lines if "evaluations of" in line][-1]
 
 
 @pytest.mark.slow
