@@ -15,9 +15,18 @@ into a turn-rate command, exactly as every policy of the project does.
   [units, rad] with headings wrapped into ``(-pi, pi]``. float64, not float32, so a learner
   sees the very numbers the native training loop computes (``scripts/train_fql_gym.py``).
   On the physics backend the observation is what the tracker reports, as on the robots.
+  ``dtype="float32"`` gives the same observation as float32 (the type deep RL libraries
+  expect; the float64 value rounded to the nearest float32).
 - **Action**: ``"discrete"`` (default), ``Discrete(8)`` indexing the paper's headings
   :data:`sim.inputs.HEADINGS`; or ``"continuous"``, a heading [rad] as a float64
   ``Box(-pi, pi, (1,))`` (any finite value is accepted: the steering rule wraps it).
+  ``action_scale="unit"`` (continuous only) makes it a float32 ``Box(-1, 1, (1,))`` mapped
+  linearly onto the headings: ``a`` stands for ``pi a`` [rad] (``-1`` and ``1`` both point
+  along ``-x``; values outside are accepted and wrap the same way).
+- **Held decisions**: ``hold=K`` (default 1) holds each action ``K`` control periods, the
+  semi-Markov step: one :meth:`~GuardingTerritoryEnv.step` then advances up to ``K`` periods
+  (fewer when the game ends first), the fixed guard still choosing its heading every period,
+  and its reward is the sum of the periods' rewards. ``info["steps"]`` counts control periods.
 - **Reward**: paper eq. (12), ``K (d_IT(t) - d_IT(t+1)) - J (d_IG(t) - d_IG(t+1))`` [units],
   from the poses the invader sees (as :class:`learning.fql.FQLInvader` learns online).
 - ``terminated`` on capture or reaching, ``truncated`` at ``config.time_limit`` (the rules are
@@ -68,7 +77,7 @@ from sim.rules import (
     payoff,
 )
 from sim.starts import TrainingRegion
-from sim.validate import ConfigError, check_choice, check_number, optional_module
+from sim.validate import ConfigError, check_choice, check_int, check_number, optional_module
 
 gym = optional_module("gymnasium", "sim.envs", "gym")
 spaces = optional_module("gymnasium.spaces", "sim.envs", "gym")
@@ -79,6 +88,11 @@ OBSERVATIONS = ("fuzzy", "state")
 """Observation kinds: the paper's inputs (theta, d1, d2) or both poses."""
 ACTION_KINDS = ("discrete", "continuous")
 """Action kinds: an index into the 8 headings of :data:`HEADINGS` or a heading [rad]."""
+ACTION_SCALES = ("heading", "unit")
+"""Continuous action scales: a heading [rad] in ``[-pi, pi]``, or ``a`` in ``[-1, 1]`` for
+the heading ``pi a``."""
+DTYPES = ("float64", "float32")
+"""Observation dtypes: the numbers the native loop computes, or those rounded to float32."""
 STARTS = ("fixed", "random")
 """Start kinds: the given (default: the paper's test) poses or the paper's training region."""
 ROLES = ("invader", "guard")
@@ -90,8 +104,8 @@ RENDER_MODES = ("rgb_array", "human")
 # -- observations and actions ----------------------------------------------------------------
 
 
-def observation_space(kind: str, config: GameConfig) -> spaces.Box:
-    """The Box of an observation kind (the same for both roles)."""
+def observation_space(kind: str, config: GameConfig, dtype: str = "float64") -> spaces.Box:
+    """The Box of an observation kind (the same for both roles), of ``dtype``."""
     if check_choice("observation", kind, OBSERVATIONS) == "fuzzy":
         low = np.array([0.0, -D_LIMIT, -D_LIMIT])
         high = np.array([2.0 * math.pi, D_LIMIT, D_LIMIT])
@@ -99,7 +113,8 @@ def observation_space(kind: str, config: GameConfig) -> spaces.Box:
         a, pi = config.arena, math.pi
         low = np.array([0.0, 0.0, -pi, 0.0, 0.0, -pi])
         high = np.array([a, a, pi, a, a, pi])
-    return spaces.Box(low, high, dtype=np.float64)
+    kind_of = np.dtype(check_choice("dtype", dtype, DTYPES)).type
+    return spaces.Box(low.astype(kind_of), high.astype(kind_of), dtype=kind_of)
 
 
 def observe(kind: str, seen: GameState, config: GameConfig, role: str = "invader") -> np.ndarray:
@@ -134,15 +149,35 @@ def observe(kind: str, seen: GameState, config: GameConfig, role: str = "invader
     )
 
 
-def action_space(kind: str) -> spaces.Space:
-    """``Discrete(8)`` (the paper's headings) or a float64 heading ``Box(-pi, pi, (1,))`` [rad]."""
-    if check_choice("action", kind, ACTION_KINDS) == "discrete":
+def action_space(kind: str, scale: str = "heading") -> spaces.Space:
+    """The action space of an action kind and scale.
+
+    ``Discrete(8)`` (the paper's headings), a float64 heading ``Box(-pi, pi, (1,))`` [rad], or
+    (``scale="unit"``) a float32 ``Box(-1, 1, (1,))`` standing for the heading ``pi a`` [rad].
+    """
+    if check_action_scale(kind, scale) == "unit":
+        return spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+    if kind == "discrete":
         return spaces.Discrete(len(HEADINGS))
     return spaces.Box(-math.pi, math.pi, shape=(1,), dtype=np.float64)
 
 
-def heading_of(kind: str, action: Any) -> float:
-    """The desired global heading [rad] an action stands for."""
+def check_action_scale(kind: str, scale: str) -> str:
+    """``scale`` if it suits the action kind: ``unit`` is a continuous action's only."""
+    check_choice("action", kind, ACTION_KINDS)
+    check_choice("action_scale", scale, ACTION_SCALES)
+    if scale == "unit" and kind != "continuous":
+        raise ConfigError("action_scale: 'unit' needs action='continuous', got action='discrete'")
+    return scale
+
+
+def check_hold(hold: Any, config: GameConfig) -> int:
+    """``hold`` if it is a whole number of control periods in ``[1, periods of a game]``."""
+    return check_int("hold", hold, 1, max(1, round(config.time_limit / config.dt)))
+
+
+def heading_of(kind: str, action: Any, scale: str = "heading") -> float:
+    """The desired global heading [rad] an action stands for (``unit``: ``pi a``)."""
     if kind == "discrete":
         # An index, exactly: 3.7, "3" and True are mistakes, not headings.
         whole = isinstance(action, (int, np.integer)) and not isinstance(action, (bool, np.bool_))
@@ -154,8 +189,14 @@ def heading_of(kind: str, action: Any) -> float:
         return HEADINGS[index]
     values = np.asarray(action, dtype=np.float64).reshape(-1)
     if values.size != 1 or not math.isfinite(values[0]):
-        raise ValueError(f"action: must be one finite heading [rad], got {action!r}")
-    return float(values[0])
+        what = "value in [-1, 1]" if scale == "unit" else "heading [rad]"
+        raise ValueError(f"action: must be one finite {what}, got {action!r}")
+    return math.pi * float(values[0]) if scale == "unit" else float(values[0])
+
+
+def unit_action(heading: float) -> np.ndarray:
+    """The ``unit`` action standing for a heading [rad]: ``wrap(heading) / pi`` as float32."""
+    return np.array([wrap_angle(heading) / math.pi], dtype=np.float32)
 
 
 # -- the game, without any RL library ---------------------------------------------------------
@@ -384,6 +425,9 @@ class GuardingTerritoryEnv(gym.Env):
         guard: str = "optimal",
         observation: str = "fuzzy",
         action: str = "discrete",
+        action_scale: str = "heading",
+        dtype: str = "float64",
+        hold: int = 1,
         start: str = "fixed",
         invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
         guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
@@ -401,6 +445,9 @@ class GuardingTerritoryEnv(gym.Env):
         self.guard = check_choice("guard", guard, tuple(GUARDS))
         self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
         self.action_kind = check_choice("action", action, ACTION_KINDS)
+        self.action_scale = check_action_scale(action, action_scale)
+        self.dtype = check_choice("dtype", dtype, DTYPES)
+        self.hold = check_hold(hold, config)
         self.render_mode = render_mode
         self.match = Match(
             backend,
@@ -415,8 +462,8 @@ class GuardingTerritoryEnv(gym.Env):
             weights=(reward_k, reward_j),
         )
         self.config = self.match.config
-        self.observation_space = observation_space(observation, self.config)
-        self.action_space = action_space(action)
+        self.observation_space = observation_space(observation, self.config, dtype)
+        self.action_space = action_space(action, action_scale)
         # One frame per control period: the game's own clock.
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
         self._viewer = viewer(self.match, render_mode, render_size)
@@ -429,20 +476,33 @@ class GuardingTerritoryEnv(gym.Env):
         obs = self.match.reset(self.np_random, options)
         if self.render_mode == "human":
             self.render()
-        return observe(self.observation_kind, obs.seen, self.config), self.match.info()
+        return self._observe(obs.seen), self.match.info()
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        heading = heading_of(self.action_kind, action)
-        obs, r = self.match.step(heading, self.match.guard_heading(self._guard_code))
-        if self.render_mode == "human":
-            self.render()
+        heading = heading_of(self.action_kind, action, self.action_scale)
+        obs, r = self._period(heading)
+        # The held periods after the first (none by default: then the step is the period's).
+        for _ in range(self.hold - 1):
+            if self.match.done:
+                break
+            obs, r_period = self._period(heading)
+            r += r_period
         return (
-            observe(self.observation_kind, obs.seen, self.config),
+            self._observe(obs.seen),
             r,
             self.match.terminated,
             self.match.truncated,
             self.match.info(),
         )
+
+    def _period(self, heading: float) -> tuple[Observation, float]:
+        obs, r = self.match.step(heading, self.match.guard_heading(self._guard_code))
+        if self.render_mode == "human":
+            self.render()
+        return obs, r
+
+    def _observe(self, seen: GameState) -> np.ndarray:
+        return as_dtype(observe(self.observation_kind, seen, self.config), self.dtype)
 
     def render(self) -> np.ndarray | None:
         """A ``(render_size, render_size, 3)`` uint8 top-down image, or None (``human``)."""
@@ -451,6 +511,11 @@ class GuardingTerritoryEnv(gym.Env):
     def close(self) -> None:
         self._viewer.close()
         self.match.close()
+
+
+def as_dtype(obs: np.ndarray, dtype: str) -> np.ndarray:
+    """``obs`` (float64) as an observation of ``dtype``: itself, or rounded to float32."""
+    return obs if dtype == "float64" else obs.astype(np.float32)
 
 
 def with_time_limit(config: GameConfig | None, time_limit: float | None) -> GameConfig:

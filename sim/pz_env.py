@@ -15,7 +15,10 @@ for the guard:
 
 Both agents terminate together on capture or reaching and are truncated together at the time
 limit; ``infos`` carry ``outcome`` and ``payoff`` for each. :meth:`state` gives the true poses
-(for centralised critics).
+(for centralised critics). ``action_scale="unit"``, ``dtype="float32"`` and ``hold=K`` are the
+options of :mod:`sim.envs`: both agents' actions become float32 ``Box(-1, 1)`` standing for
+``pi a`` [rad], the observations (and :meth:`state`) float32, and one step holds both actions
+``K`` control periods, each agent's reward the sum of the periods' rewards.
 
 ``teams="NvM"`` (not ``1v1``) plays the team game of docs/rules.md §6 on the kinematic model
 (:class:`sim.team_match.TeamMatch`: its observations and rewards): agents ``invader_0 ..
@@ -23,7 +26,9 @@ invader_{N-1}`` and ``guard_0 .. guard_{M-1}``. An invader that is captured or r
 terminated and leaves :attr:`agents` that step (PettingZoo's convention); the guards
 terminate when no invader plays; at the time limit everyone still playing is truncated.
 ``infos`` carry each invader's ``outcome`` and ``payoff`` and, for the guards, the team
-payoff and the reached count. ``teams="1v1"`` is the two-agent env above, unchanged.
+payoff and the reached count (``action_scale`` and ``dtype`` apply; ``hold`` is 1: the
+invaders leave the game at different periods). ``teams="1v1"`` is the two-agent env above,
+unchanged.
 """
 
 from __future__ import annotations
@@ -36,11 +41,15 @@ import numpy as np
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.envs import (
     ACTION_KINDS,
+    DTYPES,
     OBSERVATIONS,
     RENDER_MODES,
     ROLES,
     Match,
     action_space,
+    as_dtype,
+    check_action_scale,
+    check_hold,
     gui_wanted,
     heading_of,
     observation_space,
@@ -83,6 +92,9 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         backend: str = "kinematic",
         observation: str = "fuzzy",
         action: str = "discrete",
+        action_scale: str = "heading",
+        dtype: str = "float64",
+        hold: int = 1,
         start: str = "fixed",
         invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
         guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
@@ -99,7 +111,12 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
     ) -> None:
         parse_teams(teams)
         self._team: TeamMatch | None = None
+        self.action_scale = check_action_scale(action, action_scale)
+        self.dtype = check_choice("dtype", dtype, DTYPES)
+        self.hold = check_hold(hold, with_time_limit(config, time_limit))
         if teams != "1v1":
+            if hold != 1:
+                raise ConfigError(f"hold: teams={teams!r} plays hold=1 only, got {hold!r}")
             self._init_team(teams, backend, observation, action, start, region,
                             (reward_k, reward_j), with_time_limit(config, time_limit),
                             render_mode)  # fmt: skip
@@ -121,9 +138,11 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         )
         self.config = self.match.config
         self.agents: list[str] = []
-        self.observation_spaces = {a: observation_space(observation, self.config) for a in ROLES}
-        self.action_spaces = {a: action_space(action) for a in ROLES}
-        self.state_space = observation_space("state", self.config)
+        self.observation_spaces = {
+            a: observation_space(observation, self.config, dtype) for a in ROLES
+        }
+        self.action_spaces = {a: action_space(action, action_scale) for a in ROLES}
+        self.state_space = observation_space("state", self.config, dtype)
         self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
         self._viewer = viewer(self.match, render_mode, render_size)
         self._rng: np.random.Generator | None = None
@@ -143,15 +162,21 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         self.possible_agents = [f"invader_{i}" for i in range(n)] + [f"guard_{g}" for g in range(m)]
         self.agents = []
         a, pi = config.arena, np.pi
+        kind_of = np.dtype(self.dtype).type
         state = spaces.Box(
-            np.tile([0.0, 0.0, -pi], n + m), np.tile([a, a, pi], n + m), dtype=np.float64
+            np.tile([0.0, 0.0, -pi], n + m).astype(kind_of),
+            np.tile([a, a, pi], n + m).astype(kind_of),
+            dtype=kind_of,
         )
-        obs = state if self.observation_kind == "state" else observation_space("fuzzy", config)
+        fuzzy = observation_space("fuzzy", config, self.dtype)
+        obs = state if self.observation_kind == "state" else fuzzy
         self.observation_spaces = {
             agent: (state if self.observation_kind == "state" else obs)
             for agent in self.possible_agents
         }
-        self.action_spaces = {agent: action_space(action) for agent in self.possible_agents}
+        self.action_spaces = {
+            agent: action_space(action, self.action_scale) for agent in self.possible_agents
+        }
         self.state_space = state
         self.metadata = {**self.metadata, "render_fps": round(1.0 / config.dt)}
         self._viewer = None
@@ -189,10 +214,17 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
             raise KeyError(f"actions: no action for {', '.join(missing)}")
         if self._team is not None:
             return self._team_step(actions)
-        obs, r = self.match.step(
-            heading_of(self.action_kind, actions["invader"]),
-            heading_of(self.action_kind, actions["guard"]),
-        )
+        heading_i = heading_of(self.action_kind, actions["invader"], self.action_scale)
+        heading_g = heading_of(self.action_kind, actions["guard"], self.action_scale)
+        obs, r = self.match.step(heading_i, heading_g)
+        # The held periods after the first (none by default: then the step is the period's).
+        for _ in range(self.hold - 1):
+            if self.match.done:
+                break
+            if self.render_mode == "human":
+                self.render()
+            obs, r_period = self.match.step(heading_i, heading_g)
+            r += r_period
         terminated, truncated = self.match.terminated, self.match.truncated
         result = (
             self._observations(obs.seen),
@@ -214,8 +246,13 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         for i in range(n):
             agent = f"invader_{i}"
             if agent in self.agents:
-                head_i[i] = heading_of(self.action_kind, actions[agent])
-        head_g = np.array([heading_of(self.action_kind, actions[f"guard_{g}"]) for g in range(m)])
+                head_i[i] = heading_of(self.action_kind, actions[agent], self.action_scale)
+        head_g = np.array(
+            [
+                heading_of(self.action_kind, actions[f"guard_{g}"], self.action_scale)
+                for g in range(m)
+            ]
+        )
         live = list(self.agents)
         r = team.step(head_i, head_g)
         played = [i for i in range(n) if f"invader_{i}" in live]
@@ -240,7 +277,9 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         out = {}
         for agent in agents if agents is not None else self.agents:
             role, k = agent.rsplit("_", 1)
-            out[agent] = self._team.observe(self.observation_kind, role, int(k))
+            out[agent] = as_dtype(
+                self._team.observe(self.observation_kind, role, int(k)), self.dtype
+            )
         return out
 
     def _team_infos(self, agents: list[str] | None = None) -> dict[str, dict[str, Any]]:
@@ -257,8 +296,8 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         A team game: every pose, invaders then guards.
         """
         if self._team is not None:
-            return self._team.state()
-        return observe("state", self.match._truth(), self.config)
+            return as_dtype(self._team.state(), self.dtype)
+        return as_dtype(observe("state", self.match._truth(), self.config), self.dtype)
 
     def render(self) -> np.ndarray | None:
         """A ``(render_size, render_size, 3)`` uint8 top-down image, or None (``human``)."""
@@ -273,7 +312,10 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         self.match.close()
 
     def _observations(self, seen) -> dict[str, np.ndarray]:
-        return {a: observe(self.observation_kind, seen, self.config, a) for a in ROLES}
+        return {
+            a: as_dtype(observe(self.observation_kind, seen, self.config, a), self.dtype)
+            for a in ROLES
+        }
 
     def _infos(self) -> dict[str, dict[str, Any]]:
         return {a: self.match.info() for a in ROLES}
