@@ -11,7 +11,8 @@ optimal guard. ``--steps`` is the budget in decisions (SB3's ``total_timesteps``
 algorithm's settings are SB3's defaults (no tuning), on the CPU with one torch thread per
 process, ``--jobs`` seeds at a time. Each trained policy is saved (``OUT/ALGO-seedS.zip``, with
 ``OUT/ALGO-seedS.json``: its training figures and evaluation); ``--evaluate-only`` evaluates
-the saved policies again without training.
+the saved policies again without training; ``--resume DIR`` trains DIR's policies ``--steps``
+decisions more (a second leg), into ``--out``.
 
     pip install .[deep]
     python scripts/train_sb3.py --seeds 100 101 102 --steps 300000 --hold 25 --jobs 2
@@ -90,9 +91,20 @@ def policy_path(out: Path, algo: str, seed: int) -> Path:
 
 
 def train_one(
-    algo: str, seed: int, steps: int, hold: int, out: str, position: int = 0
+    algo: str,
+    seed: int,
+    steps: int,
+    hold: int,
+    out: str,
+    position: int = 0,
+    resume: str | None = None,
 ) -> dict[str, Any]:
-    """Train one policy with SB3's defaults; save it atomically; its training figures."""
+    """Train one policy with SB3's defaults; save it atomically; its training figures.
+
+    ``resume``: the directory of an earlier run whose policy of this seed trains ``steps``
+    decisions more (a further leg: the environment starts a new game, the generators are
+    seeded again with ``seed + 10000 * leg``); its figures add up over the legs.
+    """
     import torch
     from tqdm import tqdm
 
@@ -117,9 +129,17 @@ def train_one(
     counter = ControlSteps()
     env = make_env(hold, counter)
     cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
-    model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
+    before = {"decisions": 0, "control_steps": 0, "wall_s": 0.0, "legs": 0}
+    if resume is None:
+        model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
+    else:
+        earlier = json.loads((Path(resume) / f"{algo}-seed{seed}.json").read_text())
+        before = {k: earlier.get(k, v) for k, v in before.items()}
+        before["legs"] = earlier.get("legs", 1)
+        model = cls.load(policy_path(Path(resume), algo, seed), env=env, device="cpu")
+        model.set_random_seed(seed + 10_000 * before["legs"])
     t0 = time.perf_counter()
-    model.learn(total_timesteps=steps, callback=Bar())
+    model.learn(total_timesteps=steps, callback=Bar(), reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0
     path = policy_path(Path(out), algo, seed)
     with atomic.atomic_path(path) as tmp:
@@ -128,10 +148,13 @@ def train_one(
     return {
         "algo": algo,
         "seed": seed,
-        "decisions": steps,
+        "budget": steps,
+        "decisions": int(model.num_timesteps),
         "hold": hold,
-        "control_steps": counter.total,
-        "wall_s": wall,
+        "control_steps": before["control_steps"] + counter.total,
+        "wall_s": before["wall_s"] + wall,
+        "legs": before["legs"] + 1,
+        "resumed_from": resume,
         "policy": str(path),
     }
 
@@ -166,7 +189,9 @@ def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
     if args["evaluate_only"]:
         record = json.loads(record_path.read_text())
     else:
-        record = train_one(args["algo"], seed, args["steps"], args["hold"], args["out"], position)
+        record = train_one(
+            args["algo"], seed, args["steps"], args["hold"], args["out"], position, args["resume"]
+        )
     record["evaluation"] = evaluate_saved(
         args["algo"],
         record["policy"],
@@ -229,6 +254,12 @@ def build_parser() -> argparse.ArgumentParser:
         help="directory of the policies and their figures",
     )
     parser.add_argument(
+        "--resume",
+        type=Path,
+        default=None,
+        help="directory of an earlier run: its policies train --steps decisions more",
+    )
+    parser.add_argument(
         "--evaluate-only",
         action="store_true",
         help="evaluate the policies saved in --out, without training",
@@ -240,7 +271,7 @@ def report(records: list[dict[str, Any]], ne: dict[str, Any]) -> list[str]:
     """The per-seed and mean lines the script prints."""
     lines = [
         "seed  test payoff (outcome)   region mean (reached)   robots mean (gap)   "
-        "control steps   wall [s]"
+        "decisions   control steps   wall [s]"
     ]
     for r in records:
         e = r["evaluation"]
@@ -249,7 +280,8 @@ def report(records: list[dict[str, Any]], ne: dict[str, Any]) -> list[str]:
         lines.append(
             f"{r['seed']:<5} {e['test']['payoff']:.3f} ({e['test']['outcome']:<8})"
             f"      {e['region']['mean']:.3f} ({e['region']['reached']:>2})"
-            f"              {robots:<19} {r['control_steps']:>13,}   {r['wall_s']:8.0f}"
+            f"              {robots:<19} {r['decisions']:>9,}   {r['control_steps']:>13,}"
+            f"   {r['wall_s']:8.0f}"
         )
     n = len(records)
     summ = policy_eval.summarise
@@ -270,8 +302,8 @@ def report(records: list[dict[str, Any]], ne: dict[str, Any]) -> list[str]:
             " the same games)"
         )
         lines.append(f"  robots minus model     : {gap}   (NE invader {ne['robots']['gap']:+.3f})")
-    lines.append(f"  control steps          : {summ([r['control_steps'] for r in records])}")
-    lines.append(f"  wall [s] per policy    : {summ([r['wall_s'] for r in records])}")
+    lines.append(f"  control steps          : {summ([r['control_steps'] for r in records], 0)}")
+    lines.append(f"  wall [s] per policy    : {summ([r['wall_s'] for r in records], 0)}")
     return lines
 
 
@@ -283,7 +315,7 @@ def main(argv: list[str] | None = None) -> None:
     except UsageError as err:
         parser.error(str(err))
     args.out.mkdir(parents=True, exist_ok=True)
-    job = {**vars(args), "out": str(args.out)}
+    job = {**vars(args), "out": str(args.out), "resume": args.resume and str(args.resume)}
     if args.jobs == 1 or len(args.seeds) == 1:
         records = [run_seed(job, s, 0) for s in args.seeds]
     else:
@@ -301,10 +333,11 @@ def main(argv: list[str] | None = None) -> None:
     )
     lines = report(records, ne)
     atomic.write_json(args.out / f"{args.algo}-summary.json", {"runs": records, "ne": ne})
+    more = f" more from {args.resume}" if args.resume else ""
     print(
         f"{args.algo.upper()} (SB3 defaults), hold {args.hold}, {args.steps:,} decisions a "
-        f"policy; evaluation: test start, {args.starts} region starts (seed {args.start_seed}),"
-        f" {args.robot_games} robot games"
+        f"policy{more}; evaluation: test start, {args.starts} region starts "
+        f"(seed {args.start_seed}), {args.robot_games} robot games"
     )
     print("\n".join(lines))
 

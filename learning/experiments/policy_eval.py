@@ -186,9 +186,9 @@ def evaluate_ne(**kwargs: Any) -> dict[str, Any]:
     return evaluate(ne_predict, {"action": "continuous"}, **kwargs)
 
 
-def summarise(values: list[float]) -> str:
+def summarise(values: list[float], decimals: int = 3) -> str:
     """``mean +- half width (n=N)`` of a 95 % t interval, or the one value."""
     s = mean_interval(values)
     if s["half_width"] is None:
-        return f"{s['mean']:.3f} (n={s['n']})"
-    return f"{s['mean']:.3f} +- {s['half_width']:.3f} (n={s['n']})"
+        return f"{s['mean']:,.{decimals}f} (n={s['n']})"
+    return f"{s['mean']:,.{decimals}f} +- {s['half_width']:,.{decimals}f} (n={s['n']})"

@@ -125,7 +125,8 @@ def test_the_report_prints_per_seed_and_mean_lines():
         "robots": {"mean": 4.1, "gap": 0.1},
     }
     records = [
-        {"seed": s, "evaluation": ev, "control_steps": 1000 + s, "wall_s": 10.0} for s in (100, 101)
+        {"seed": s, "evaluation": ev, "decisions": 40, "control_steps": 1000 + s, "wall_s": 10.0}
+        for s in (100, 101)
     ]
     ne = {"test": {"payoff": 3.976}, "region": {"mean": 2.4}, "robots": {"mean": 4.0, "gap": 0.02}}
     text = "\n".join(script.report(records, ne))
