@@ -413,7 +413,10 @@ class GuardingTerritoryEnv(gym.Env):
     :class:`sim.physics.PhysicsParams` for the physics backend; ``robot_contact`` replaces
     its rule for the two chassis (``"pass"``, the default: capture is the centre-distance
     rule alone; ``"capture"``: a touch is capture); ``reward_k``/``reward_j`` the
-    K and J of eq. (12); ``render_size`` the side of ``rgb_array`` frames [px].
+    K and J of eq. (12); ``render_size`` the side of ``rgb_array`` frames [px];
+    ``action_scale``, ``dtype`` and ``hold`` the options for deep RL libraries (module
+    docstring: with ``action="continuous", action_scale="unit", dtype="float32"``
+    Stable-Baselines3's ``check_env`` passes with no warnings).
     """
 
     metadata: ClassVar[dict[str, Any]] = {"render_modes": list(RENDER_MODES), "render_fps": 100}
