@@ -162,7 +162,11 @@ def train_one(
 def evaluate_saved(
     algo: str, path: str, hold: int, starts: int, start_seed: int, robot_games: int
 ) -> dict[str, Any]:
-    """A saved policy's figures (:func:`learning.experiments.policy_eval.evaluate`), greedy."""
+    """A saved policy's figures (:func:`learning.experiments.policy_eval.evaluate`), greedy.
+
+    ``decisions`` among them: the decisions it was trained on (whole rollouts, so a little
+    over the budget).
+    """
     import torch
 
     sb3 = require_sb3()
@@ -172,7 +176,7 @@ def evaluate_saved(
     def make_predict(_env):
         return lambda obs: model.predict(obs, deterministic=True)[0]
 
-    return policy_eval.evaluate(
+    return {"decisions": int(model.num_timesteps)} | policy_eval.evaluate(
         make_predict,
         {**policy_eval.DEEP_ENV, "hold": hold},
         starts=starts,
@@ -192,7 +196,7 @@ def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
         record = train_one(
             args["algo"], seed, args["steps"], args["hold"], args["out"], position, args["resume"]
         )
-    record["evaluation"] = evaluate_saved(
+    evaluation = evaluate_saved(
         args["algo"],
         record["policy"],
         record["hold"],
@@ -200,6 +204,8 @@ def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
         args["start_seed"],
         args["robot_games"],
     )
+    record["decisions"] = evaluation.pop("decisions")
+    record["evaluation"] = evaluation
     atomic.write_json(record_path, record)
     return record
 
@@ -333,11 +339,14 @@ def main(argv: list[str] | None = None) -> None:
     )
     lines = report(records, ne)
     atomic.write_json(args.out / f"{args.algo}-summary.json", {"runs": records, "ne": ne})
-    more = f" more from {args.resume}" if args.resume else ""
+    if args.evaluate_only:
+        trained = f"the policies saved in {args.out}"
+    else:
+        more = f" more from {args.resume}" if args.resume else ""
+        trained = f"hold {args.hold}, a budget of {args.steps:,} decisions a policy{more}"
     print(
-        f"{args.algo.upper()} (SB3 defaults), hold {args.hold}, {args.steps:,} decisions a "
-        f"policy{more}; evaluation: test start, {args.starts} region starts "
-        f"(seed {args.start_seed}), {args.robot_games} robot games"
+        f"{args.algo.upper()} (SB3 defaults), {trained}; evaluation: test start, "
+        f"{args.starts} region starts (seed {args.start_seed}), {args.robot_games} robot games"
     )
     print("\n".join(lines))
 

@@ -171,8 +171,9 @@ def robot_game(
 ) -> dict[str, Any]:
     """One game on the robots from the test start, in a fresh physics world.
 
-    A fresh world per game: a PyBullet world that has played a game before does not replay
-    a seeded game to the bit, so a game's figures would depend on the games before it.
+    A fresh world per game: a PyBullet world reset in the middle of a game was seen to
+    replay a seeded game only to about 1e-3 units, so a game could depend on the games
+    before it; in a fresh world it depends on its seed alone.
     """
     robots = GuardingTerritoryEnv(guard=guard, backend="physics", **env_options)
     try:
