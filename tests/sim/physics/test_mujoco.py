@@ -7,7 +7,6 @@ import sys
 import numpy as np
 import pytest
 
-
 from sim.backend import KinematicBackend
 from sim.backends import make_backend, make_team_backend
 from sim.config import METRES_PER_UNIT, GameConfig
