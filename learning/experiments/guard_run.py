@@ -185,8 +185,10 @@ def train_guards(
         for j in range(config.epochs):
             buf.write(f"{j}," + ",".join(f"{s.test_payoffs[j]:.17g}" for s in sims) + "\n")
         atomic.write_text(stage / "test_payoffs.csv", buf.getvalue())
+        plot_guard_curves(stage / "learning_curves.png", config, sims, summary)
         files = {
             "curves": str(out / "test_payoffs.csv"),
+            "figure": str(out / "learning_curves.png"),
             "guard_tables": [str(out / f"guard-{s.index:02d}.npz") for s in sims],
             "summary": str(out / "summary.json"),
         }
@@ -194,3 +196,42 @@ def train_guards(
         atomic.write_json(stage / MARKER, {"kind": "guard-training", "config": config.to_dict()})
         atomic.write_json(stage / "summary.json", summary)
     return summary
+
+
+def plot_guard_curves(
+    path: Path, config: GuardTrainingConfig, sims: list[GuardSimulation], summary: dict[str, Any]
+) -> None:
+    """The test payoff after every epoch: each run thin, the mean bold, the benchmarks as lines.
+
+    With both sides learning the test game is played by both learners, so the one curve is
+    both sides' learning curve: the guard pushes it up, the invader down; the frozen sides
+    against their analytic opponents are marked at the last epoch.
+    """
+    from sim.plotting import finish_axes, new_figure, save_figure
+
+    curves = np.array([s.test_payoffs for s in sims])
+    epochs = np.arange(1, config.epochs + 1)
+    fig = new_figure(7.0, 4.2)
+    ax = fig.add_subplot()
+    for row in curves:
+        ax.plot(epochs, row, color="0.75", lw=0.6)
+    ax.plot(epochs, curves.mean(axis=0), color="C3", lw=1.8, label=f"mean of {len(sims)} runs")
+    fixed = summary["fixed_guards"]
+    ax.axhline(
+        fixed["optimal"], color="C0", ls="--", lw=1, label=f"optimal guard {fixed['optimal']:.3f}"
+    )
+    ax.axhline(
+        fixed["optimal-r"], color="C2", ls=":", lw=1, label=f"optimal-r {fixed['optimal-r']:.3f}"
+    )
+    if config.learn == "both":
+        frozen = summary["frozen_vs_analytic"]
+        g, i = frozen["guard_vs_ne_invader"]["mean"], frozen["invader_vs_optimal_guard"]["mean"]
+        ax.plot([epochs[-1]], [g], "^", color="C0", label=f"frozen guard vs NE invader {g:.3f}")
+        ax.plot(
+            [epochs[-1]], [i], "v", color="C3", label=f"frozen invader vs optimal guard {i:.3f}"
+        )
+        who = "both sides learning: the guard raises the payoff, the invader lowers it"
+    else:
+        who = f"{config.label} guard learning against the {config.invader} invader (it maximises)"
+    finish_axes(ax, "epoch", "test payoff [units]", who)
+    save_figure(fig, path)

@@ -94,6 +94,8 @@ def test_train_both_reports_exploitability(run_cli, tmp_path):
     ex = json.loads(text)["exploitability"]
     assert set(ex) >= {"guard", "invader"} and ex["lower_bound"] is True
     assert {"mean", "half_width"} <= set(ex["guard"]) and ex["guard"]["n"] == 2
+    # Both sides' learning curve (one test game, both learners) in one figure.
+    assert (tmp_path / "b" / "learning_curves.png").stat().st_size > 10_000
 
 
 def test_evaluate_from_arena_starts(run_cli, tmp_path):
