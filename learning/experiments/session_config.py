@@ -259,12 +259,14 @@ class SessionConfig:
         """JSON-ready form (``session.json``, the checkpoint, the Q-table's metadata).
 
         ``teams`` appears only when it is not ``1v1``, the learning guard's fields
-        (:data:`GUARD_FIELDS`) only when the guard learns: an invader's 1v1 session's files stay
-        as they were.
+        (:data:`GUARD_FIELDS`) only when the guard learns, the physics ``engine`` only when it
+        is not PyBullet: an invader's 1v1 session's files on PyBullet stay as they were.
         """
         data = asdict(self)
         if self.teams == "1v1":
             del data["teams"]
+        if self.physics.engine == "pybullet":
+            del data["physics"]["engine"]
         if self.learn == "invader":
             for name in GUARD_FIELDS:
                 del data[name]
