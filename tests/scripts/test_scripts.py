@@ -54,13 +54,14 @@ def test_sim_to_real(tmp_path, name):
     setups = summary["guards"]["optimal"]
     assert list(setups) == [
         "kinematic", "kinematic-jitter", "physics", "physics-uncalibrated", "physics-touch",
+        "physics-mujoco",
     ]  # fmt: skip
     assert len(setups["physics"]["gaps"]) == 2 and (tmp_path / "gaps.png").is_file()
     assert (
         setups["physics"]["gap_to"] == "kinematic-jitter" and "gap_exact_start" in setups["physics"]
     )
     # A header, then per guard and setup two tables and the NE invader.
-    assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 5 * 3
+    assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 6 * 3
 
 
 @pytest.mark.slow
