@@ -77,12 +77,17 @@ class MujocoBackend:
         m = METRES_PER_UNIT
         self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
         """Forward speeds of the invader and the guard [m/s]."""
-        self._targets: dict[tuple[float, float], tuple[float, float]] = {}
+        self._targets: dict[tuple[float, float], np.ndarray] = {}
         self._phi = (0.0, 0.0)
+        self._last: tuple[float | None, float | None] = (None, None)
         self._started = False
         self._touch = self.params.robot_contact == "capture"
         self._step = self.mj.mj_step
-        self._left = len(self.robot.left_wheel_joints)
+        self._model = self.world.model
+        self._qpos = self.data.qpos
+        self._addresses = self.world.qpos
+        self._actuators = tuple(np.array(a) for a in self.world.actuators)
+        self._substeps = self.params.substeps
 
     # -- Backend interface -------------------------------------------------------------------
 
@@ -98,6 +103,7 @@ class MujocoBackend:
         ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
         model, data = self.world.model, self.data
         self.mj.mj_resetData(model, data)
+        self._last = (None, None)  # the reset zeroed the actuators' targets
         self._place(0, ix, iy, iphi)
         self._place(1, gx, gy, gphi)
         self.mj.mj_forward(model, data)
@@ -113,18 +119,20 @@ class MujocoBackend:
         """Advance one control period with the turn-rate commands [rad/s]."""
         if not self._started:
             raise RuntimeError("MujocoBackend.step called before reset")
-        v_i, v_g = self.speeds
-        ctrl = self.data.ctrl
-        act_i, act_g = self.world.actuators
-        self._command(ctrl, act_i, v_i, invader_omega)
-        self._command(ctrl, act_g, v_g, guard_omega)
-        self._step(self.world.model, self.data, self.params.substeps)
-        qpos = self.data.qpos
-        a_i, a_g = self.world.qpos
-        ix, iy, _, q_i = base_pose(qpos, a_i)
-        gx, gy, _, q_g = base_pose(qpos, a_g)
-        iphi = heading_from_quaternion(q_i, self._phi[0])
-        gphi = heading_from_quaternion(q_g, self._phi[1])
+        # The hot path (scripts/bench_physics.py --engine mujoco): a command is written to the
+        # actuators only when it changes (the game holds a handful of them), locals throughout.
+        if invader_omega != self._last[0]:
+            self._command(0, self.speeds[0], invader_omega)
+        if guard_omega != self._last[1]:
+            self._command(1, self.speeds[1], guard_omega)
+        self._step(self._model, self.data, self._substeps)
+        qpos = self._qpos
+        a_i, a_g = self._addresses
+        ix, iy, _, qw, qx, qy, qz = qpos[a_i : a_i + 7].tolist()
+        gx, gy, _, rw, rx, ry, rz = qpos[a_g : a_g + 7].tolist()
+        iphi0, gphi0 = self._phi
+        iphi = heading_from_quaternion((qx, qy, qz, qw), iphi0)
+        gphi = heading_from_quaternion((rx, ry, rz, rw), gphi0)
         self._phi = (iphi, gphi)
         contact = self._touch and self._touching()
         truth = (ix, iy, iphi, gx, gy, gphi)
@@ -178,18 +186,24 @@ class MujocoBackend:
 
     # -- helpers -------------------------------------------------------------------------------
 
-    def _command(self, ctrl: np.ndarray, actuators: tuple[int, ...], v: float, omega: float):
-        # The same inverse kinematics and wheel limit as PyBullet's drive (sim.physics.drive).
+    def _command(self, k: int, v: float, omega: float) -> None:
+        # Robot k's wheel targets for (v [m/s], omega [rad/s]): the same inverse kinematics and
+        # wheel limit as PyBullet's drive (sim.physics.drive), each distinct command once.
         key = (v, omega)
-        sides = self._targets.get(key)
-        if sides is None:
+        targets = self._targets.get(key)
+        if targets is None:
             r = self.robot
-            sides = self._targets[key] = wheel_speeds(
+            left, right = wheel_speeds(
                 v, omega, r.wheel_radius, r.track, self.params.wheel_separation, r.wheel_velocity
             )
-        left, right = sides
-        for j, a in enumerate(actuators):
-            ctrl[a] = left if j < self._left else right
+            n = len(r.left_wheel_joints)
+            targets = self._targets[key] = np.array(
+                [left] * n + [right] * (len(r.wheel_joints) - n)
+            )
+        self.data.ctrl[self._actuators[k]] = targets
+        last = list(self._last)
+        last[k] = omega
+        self._last = (last[0], last[1])
 
     def _place(self, k: int, x: float, y: float, phi: float) -> None:
         # Standing on its wheels (base at axle height) at (x [m], y [m]), heading phi [rad].
