@@ -270,6 +270,18 @@ def test_physics_params_are_passed_through():
     env.close()
 
 
+def test_the_environment_plays_on_the_mujoco_robots():
+    from sim.physics.mujoco_backend import MujocoBackend
+
+    env = GuardingTerritoryEnv(
+        backend="physics", physics=PhysicsParams.ideal(engine="mujoco"), time_limit=0.5
+    )
+    obs, _ = env.reset(seed=0)
+    assert isinstance(env.backend, MujocoBackend)
+    np.testing.assert_allclose(obs, GuardingTerritoryEnv().reset(seed=0)[0], atol=1e-9)
+    env.close()
+
+
 def test_robot_contact_is_a_parameter_of_both_environments():
     def ne_payoff(**kw):
         env = GuardingTerritoryEnv(

@@ -361,11 +361,13 @@ def test_config_round_trip():
 # -- the physics backend -----------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("estimator", ["none", "kalman"])
-def test_physics_session_resumes_identically(tmp_path, estimator):
-    pytest.importorskip("pybullet")
+@pytest.mark.parametrize(
+    ("estimator", "engine"), [("none", "pybullet"), ("kalman", "pybullet"), ("none", "mujoco")]
+)
+def test_physics_session_resumes_identically(tmp_path, estimator, engine):
     tracker = TrackerParams(position_noise=0.02, filter=estimator)
-    cfg = SessionConfig(backend="physics", games=2, seed=3, physics=PhysicsParams(tracker=tracker))
+    physics = PhysicsParams.for_engine(engine, tracker=tracker)
+    cfg = SessionConfig(backend="physics", games=2, seed=3, physics=physics)
     whole = run_session(cfg, tmp_path / "whole")
     with pytest.raises(Interrupt):
         run_session(cfg, tmp_path / "parts", progress=interrupt_after(1))
