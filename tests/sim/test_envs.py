@@ -277,7 +277,7 @@ def test_the_environment_plays_on_the_mujoco_robots():
         backend="physics", physics=PhysicsParams.ideal(engine="mujoco"), time_limit=0.5
     )
     obs, _ = env.reset(seed=0)
-    assert isinstance(env.backend, MujocoBackend)
+    assert isinstance(env.match.backend, MujocoBackend)
     np.testing.assert_allclose(obs, GuardingTerritoryEnv().reset(seed=0)[0], atol=1e-9)
     env.close()
 
