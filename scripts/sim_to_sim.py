@@ -9,9 +9,9 @@ a per-table difference is the engine alone. Parts:
    on seed 100: the reproduction's tables) and of the actor-critic's (``improved``), each
    played ``--games`` games on each engine; the per-table gap MuJoCo - PyBullet with its 95 %
    interval, and each engine's gap to the model with the same start jitter;
-3. online sessions on MuJoCo (``--sessions`` replicates of 100 games vs the optimal guard, seed
-   100): the paper's FQL from a zero table and the actor-critic, beside the same sessions on
-   PyBullet (the same seeds: the reproduction's robots rows);
+3. online sessions on both engines (``--sessions`` replicates, seed 100: 100 games vs the
+   optimal guard, 50 vs the irrational guard): the paper's FQL from a zero table and the
+   actor-critic, the same session seeds on both (on PyBullet: the reproduction's robots rows);
 4. traction: the paper FQL's median table frozen on floors of falling friction, both engines.
 
     python scripts/sim_to_sim.py [--games 10] [--sessions 5] [--parts 1,2,3,4] [--out DIR]
@@ -102,21 +102,31 @@ def online_part(sessions: int, out: Path, workers: int) -> None:
     from learning.experiments.replicates import run_replicates
     from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
 
-    print(f"\n3. online vs the optimal guard, {sessions} sessions of 100 games (last 20)")
-    for label, learner in (("paper FQL, zero table", {}), ("actor-critic", "improved")):
-        cells = []
-        for engine in ENGINES:
-            extra = ONLINE_PRESETS["improved"] if learner == "improved" else {}
-            config = SessionConfig(
-                guard="optimal", backend="physics", games=100, seed=EVALUATION_SEED,
-                physics=PhysicsParams.for_engine(engine), **extra,
-            )  # fmt: skip
-            where = out / f"online-{engine}-{'ac' if extra else 'fql'}"
-            resume = (where / "replicates.json").is_file()
-            result = run_replicates(config, sessions, where, resume=resume, workers=workers)
-            s = result.summary["level"]
-            cells.append(f"{engine} {format_interval(s, 3)}")
-        print(f"  {label:<22}: " + "; ".join(cells))
+    print(f"\n3. online, {sessions} sessions each (seed 100; last 20 games)")
+    for guard, games in (("optimal", 100), ("irrational", 50)):
+        for label, learner in (("paper FQL, zero table", "paper"), ("actor-critic", "improved")):
+            cells = []
+            for engine in ENGINES:
+                extra = ONLINE_PRESETS["improved"] if learner == "improved" else {}
+                config = SessionConfig(
+                    guard=guard, backend="physics", games=games, seed=EVALUATION_SEED,
+                    physics=PhysicsParams.for_engine(engine), **extra,
+                )  # fmt: skip
+                tag = "ac" if extra else "fql"
+                where = (
+                    out / f"online-{engine}-{tag}"
+                    if guard == "optimal"
+                    else (out / f"online-{engine}-{tag}-{guard}")
+                )
+                resume = (where / "replicates.json").is_file()
+                result = run_replicates(config, sessions, where, resume=resume, workers=workers)
+                s = result.summary
+                reached = sum(s.get("reached_per_session", []) or [])
+                cells.append(
+                    f"{engine} {format_interval(s['level'], 3)}"
+                    + (f", {reached} reached" if guard == "irrational" else "")
+                )
+            print(f"  vs {guard:<10} {games:>3} games, {label:<22}: " + "; ".join(cells))
 
 
 def traction_part(median, games: int, workers: int) -> None:

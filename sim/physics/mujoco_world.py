@@ -37,7 +37,12 @@ import numpy as np
 from robots.description import BASE_LINK, RobotDescription
 from sim.config import METRES_PER_UNIT, GameConfig
 from sim.physics.params import PhysicsParams, check_patches
-from sim.physics.world import (
+from sim.physics.world import (  # the collision groups are the PyBullet world's
+    _CHASSIS,
+    _GROUND,
+    _MASKS,
+    _WALL,
+    _WHEEL,
     GRAVITY,
     PATCH_THICKNESS,
     WALL_HEIGHT,
@@ -53,15 +58,9 @@ WALL_FRICTION = 0.5
 """The walls' own friction coefficient [-] (PyBullet's default for a body, which the PyBullet
 walls keep); the chassis' is the URDF's."""
 
-_GROUND, _WALL, _CHASSIS, _WHEEL = 1, 2, 4, 8
-# MuJoCo collides two geoms when either's type bit is in the other's affinity; the table is
-# symmetric, so these are the PyBullet world's pairs (its groups and masks).
-_AFFINITY = {
-    _GROUND: _CHASSIS | _WHEEL,
-    _WALL: _CHASSIS,
-    _CHASSIS: _GROUND | _WALL,
-    _WHEEL: _GROUND,
-}
+# MuJoCo collides two geoms when either's type bit is in the other's affinity; PyBullet's
+# group-and-mask table is symmetric, so the same table gives the same pairs.
+_AFFINITY = _MASKS
 _FREE = "territory_free_base"
 """Name of the floating joint the loader gives the URDF's base link."""
 _WHEEL_LINKS = ("front_left_wheel", "rear_left_wheel", "front_right_wheel", "rear_right_wheel")
