@@ -12,9 +12,13 @@ a per-table difference is the engine alone. Parts:
 3. online sessions on both engines (``--sessions`` replicates, seed 100: 100 games vs the
    optimal guard, 50 vs the irrational guard): the paper's FQL from a zero table and the
    actor-critic, the same session seeds on both (on PyBullet: the reproduction's robots rows);
-4. traction: the paper FQL's median table frozen on floors of falling friction, both engines.
+4. traction: the paper FQL's median table frozen on floors of falling friction, both engines;
+5. every online set of a finished reproduction (``--reproduction DIR``) that ran on the PyBullet
+   robots, played again on the MuJoCo robots: the same configurations, seeds and tables but
+   the engine (and its calibrated drive), beside the reproduction's own PyBullet figures.
 
     python scripts/sim_to_sim.py [--games 10] [--sessions 5] [--parts 1,2,3,4] [--out DIR]
+    python scripts/sim_to_sim.py --parts 5 --reproduction runs/reproduce
 """
 
 from __future__ import annotations
@@ -140,12 +144,50 @@ def traction_part(median, games: int, workers: int) -> None:
         print(f"  floor friction {mu:.1f}: " + "; ".join(cells))
 
 
+def reproduction_sets_part(reproduction: Path, out: Path, workers: int) -> None:
+    import json
+    from dataclasses import replace
+
+    from learning.experiments.replicates import run_replicates
+    from learning.experiments.reproduce import FULL, session_sets
+    from sim.physics.params import CALIBRATED_SEPARATION
+
+    report = json.loads((reproduction / "report.json").read_text())
+    tables = {g: s["qtables"][s["median_run"]] for g, s in report["studies"].items()}
+    sets = session_sets(out, FULL, report["seed"], tables)
+    print(f"\n5. the reproduction's online sets on the robots ({reproduction}), on both engines")
+    for name, batch in sets.items():
+        c = batch.config
+        if c.backend != "physics":
+            continue
+        physics = replace(
+            c.physics, engine="mujoco", wheel_separation=CALIBRATED_SEPARATION["mujoco"]
+        )
+        where = out / f"online-{name}"
+        resume = (where / "replicates.json").is_file()
+        mj = run_replicates(
+            replace(c, physics=physics), batch.replicates, where, resume=resume, workers=workers
+        ).summary
+        pb = report["online"][name]
+        cells = []
+        for engine, s in (("pybullet", pb), ("mujoco", mj)):
+            streaks = s["sessions_ending_on_a_streak_over_10"]
+            cells.append(
+                f"{engine} {format_interval(s['level'], 3)}, {s['reached']} / {s['reached_of']}"
+                f" reached, {streaks} end > 10 in a row"
+            )
+        print(f"  {name:<32}: " + "; ".join(cells))
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = script_parser(__doc__)
     p.add_argument("--games", type=positive_int, default=10, help="games per table and engine")
     p.add_argument("--sessions", type=positive_int, default=5, help="online replicates")
     p.add_argument("--parts", default="1,2,3,4", help="which parts to run, e.g. 1,2")
     p.add_argument("--out", type=Path, default=Path("runs/sim-to-sim"), help="session output")
+    p.add_argument(
+        "--reproduction", type=Path, default=Path("runs/reproduce"), help="part 5: its directory"
+    )
     p.add_argument("--workers", type=positive_int, default=os.cpu_count() or 1, help="processes")
     return p
 
@@ -165,6 +207,8 @@ def main(argv: list[str] | None = None) -> None:
         online_part(args.sessions, args.out, args.workers)
     if 4 in parts:
         traction_part(medians["paper"], args.games, args.workers)
+    if 5 in parts:
+        reproduction_sets_part(args.reproduction, args.out, args.workers)
     print(f"\nwall {time.perf_counter() - start:.0f} s")
 
 
