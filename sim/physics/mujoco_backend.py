@@ -79,7 +79,7 @@ class MujocoBackend:
         """Forward speeds of the invader and the guard [m/s]."""
         self._targets: dict[tuple[float, float], np.ndarray] = {}
         self._phi = (0.0, 0.0)
-        self._last: tuple[float | None, float | None] = (None, None)
+        self._last: list[float | None] = [None, None]  # each robot's turn rate in ctrl
         self._started = False
         self._touch = self.params.robot_contact == "capture"
         self._step = self.mj.mj_step
@@ -103,7 +103,7 @@ class MujocoBackend:
         ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
         model, data = self.world.model, self.data
         self.mj.mj_resetData(model, data)
-        self._last = (None, None)  # the reset zeroed the actuators' targets
+        self._last = [None, None]  # the reset zeroed the actuators' targets
         self._place(0, ix, iy, iphi)
         self._place(1, gx, gy, gphi)
         self.mj.mj_forward(model, data)
@@ -201,9 +201,7 @@ class MujocoBackend:
                 [left] * n + [right] * (len(r.wheel_joints) - n)
             )
         self.data.ctrl[self._actuators[k]] = targets
-        last = list(self._last)
-        last[k] = omega
-        self._last = (last[0], last[1])
+        self._last[k] = omega
 
     def _place(self, k: int, x: float, y: float, phi: float) -> None:
         # Standing on its wheels (base at axle height) at (x [m], y [m]), heading phi [rad].
