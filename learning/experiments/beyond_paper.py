@@ -31,6 +31,7 @@ import numpy as np
 
 from learning.experiments.guard_run import train_guards
 from learning.experiments.regret import regret_from_arena
+from learning.experiments.stats import compact_interval as _ci
 from learning.experiments.stats import mean_interval
 from learning.guard_training import fixed_payoff
 from learning.presets import guard_preset, preset
@@ -151,12 +152,6 @@ def _guard_on_robots(
 
 def _took(start: float) -> str:
     return f"{time.perf_counter() - start:.1f} s"
-
-
-def _ci(s: dict[str, Any], digits: int = 2) -> str:
-    if s["half_width"] is None:
-        return f"{s['mean']:.{digits}f} (n={s['n']})"
-    return f"{s['mean']:.{digits}f} +- {s['half_width']:.{digits}f} (n={s['n']})"
 
 
 def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:

@@ -58,6 +58,7 @@ from learning.experiments.session_config import (
     ONLINE_PRESETS,
     SessionConfig,
 )
+from learning.experiments.stats import compact_interval as _ci
 from learning.experiments.stats import mean_interval
 from learning.experiments.training_outputs import prepare_training_dir, write_training
 from learning.facl import FACLConfig
@@ -447,12 +448,6 @@ def _reference(summary: dict[str, Any], config: SessionConfig) -> float | None:
 
 def _pm(mean: float, std: float) -> str:
     return f"{mean:.2f} +- {std:.2f} sd"
-
-
-def _ci(s: dict[str, Any], digits: int = 2) -> str:
-    if s["half_width"] is None:
-        return f"{s['mean']:.{digits}f} (n={s['n']})"
-    return f"{s['mean']:.{digits}f} +- {s['half_width']:.{digits}f} (n={s['n']})"
 
 
 LEGEND = (

@@ -47,3 +47,13 @@ def format_interval(summary: dict[str, Any], digits: int = 2) -> str:
     if half is None:
         return f"{mean:.{digits}f} (n = {n})"
     return f"{mean:.{digits}f} +- {half:.{digits}f} (n = {n})"
+
+
+def compact_interval(summary: dict[str, Any], digits: int = 2) -> str:
+    """``mean +- half_width (n=N)`` of a :func:`mean_interval` summary, as report tables print it.
+
+    One draw has no interval: ``mean (n=1)``.
+    """
+    if summary["half_width"] is None:
+        return f"{summary['mean']:.{digits}f} (n={summary['n']})"
+    return f"{summary['mean']:.{digits}f} +- {summary['half_width']:.{digits}f} (n={summary['n']})"
