@@ -28,9 +28,14 @@ from learning.fuzzy import default_rule_base
 from learning.training import TrainingConfig, run_training
 from sim.config import GameConfig
 from sim.inputs import position_reward
+from sim.jit import activate
 from sim.kinematics import euler_step, steer
 from sim.policies import GUARDS, guard_heading
 from sim.rules import RUNNING, outcome_after_step, payoff
+
+# The project's helpers called below are registered with numba only once compiled code is in
+# use; this loop is compiled by numba directly, so it brings them in first.
+activate()
 
 
 @njit(nogil=True)

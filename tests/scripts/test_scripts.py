@@ -103,6 +103,17 @@ def test_the_simple_baseline_loop_plays_the_same_game(guard):
     assert math.isfinite(mean) and steps > 0
 
 
+def test_the_simple_baseline_loop_runs_as_its_own_process():
+    # A fresh process, as a user runs it: the project's helpers that the loop calls must be
+    # registered with numba before the loop compiles (in this test session they already are).
+    import subprocess
+
+    argv = [sys.executable, str(SCRIPTS / "bench_simple_loop.py"), "--runs", "1", "--epochs", "2"]
+    done = subprocess.run(argv, capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
+    assert "ratio territory / simple" in done.stdout
+
+
 ALL_SCRIPTS = sorted(p.stem for p in SCRIPTS.glob("*.py"))
 
 
