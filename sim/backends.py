@@ -14,9 +14,7 @@ import numpy as np
 
 from sim.backend import Backend, JitteredKinematicBackend, KinematicBackend
 from sim.config import METRES_PER_UNIT, GameConfig
-from sim.physics.engines import robots_backend
 from sim.physics.params import PhysicsParams
-from sim.physics.team_backend import PhysicsTeamBackend
 from sim.team import parse_teams
 from sim.team_backend import KinematicTeamBackend, TeamBackend
 from sim.validate import ConfigError, check_choice
@@ -55,6 +53,8 @@ def make_backend(
             params.start_heading_jitter,
             rng,
         )
+    from sim.physics.engines import robots_backend  # the robots' modules: only when built
+
     return robots_backend(config, params, rng=rng, gui=gui)
 
 
@@ -80,4 +80,6 @@ def make_team_backend(
         return KinematicTeamBackend(config)
     if rng is None:
         raise ConfigError(f"rng: the {name} team backend needs a numpy.random.Generator")
+    from sim.physics.team_backend import PhysicsTeamBackend
+
     return PhysicsTeamBackend(config, params or PhysicsParams(), teams=(n, m), rng=rng, gui=gui)

@@ -43,18 +43,45 @@ def register_jitable(fn: F) -> F:
     return fn
 
 
+_BLAS_PROBE = "scipy.linalg.cython_blas"
+"""What numba imports, as it loads, to learn whether ``np.dot`` can be compiled."""
+
+
 def activate() -> None:
     """Import numba and register every function marked so far (idempotent)."""
     global _ACTIVE
     with _LOCK:
         if _ACTIVE:
             return
+        _import_numba_without_blas()
         from numba.extending import register_jitable as register
 
         for fn in _PENDING:
             register(fn)
         _PENDING.clear()
         _ACTIVE = True
+
+
+def _import_numba_without_blas() -> None:
+    """Import numba without its probe for BLAS, unless SciPy's linear algebra is loaded already.
+
+    Numba's array module probes for BLAS (for ``np.dot`` and ``np.linalg`` in compiled code)
+    by importing ``scipy.linalg``: a third of a second, longer than most of this project's
+    commands spend computing, paid by every process that runs compiled code. The project's
+    compiled code is scalar loops over preallocated arrays and calls no BLAS routine, so the
+    probe is made to fail at once (a ``None`` entry in ``sys.modules`` refuses that one import
+    before SciPy is touched) while numba loads; the entry is removed again straight after,
+    so SciPy imports normally later in the process. A build that did call ``np.dot`` would
+    fail to compile with numba's own "scipy is required" error, not run differently.
+    """
+    if "numba" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    sys.modules[_BLAS_PROBE] = None  # type: ignore[assignment]
+    try:
+        import numba.np.arraymath  # noqa: F401  (where the probe runs, once per process)
+    finally:
+        if sys.modules.get(_BLAS_PROBE, 0) is None:
+            del sys.modules[_BLAS_PROBE]
 
 
 class Compiled(Generic[F]):

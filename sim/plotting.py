@@ -35,22 +35,30 @@ LEGEND_DROP = 0.5
 labels and the x label at their default sizes."""
 
 
-def new_figure(width: float = 6.0, height: float = 6.0) -> Figure:
-    """A figure of ``width`` x ``height`` [in] on a headless Agg canvas, constrained layout.
+def new_figure(width: float = 6.0, height: float = 6.0, constrained: bool = True) -> Figure:
+    """A figure of ``width`` x ``height`` [in] on a headless Agg canvas.
 
-    The constrained layout moves and shrinks the axes so that every title, axis label, tick
-    label and legend (also one placed outside the axes) lies inside the frame; the price is a
-    second layout pass when the figure is drawn, a few ms.
+    ``constrained``: the constrained layout moves and shrinks the axes so that every title,
+    axis label, tick label and legend (also one placed outside the axes) lies inside the frame
+    and no two panels overlap; the price is a layout pass over every artist when the figure is
+    drawn (0.1-0.15 s for an arena figure, as long as the rest of its drawing). A figure of
+    one panel needs none of that: without it, :func:`save_figure` crops the image to what is
+    drawn instead, so nothing is cut off either (the image is then a little smaller).
     """
-    fig = Figure(figsize=(width, height), layout="constrained")
+    fig = Figure(figsize=(width, height), layout="constrained" if constrained else None)
     FigureCanvasAgg(fig)
     return fig
 
 
 def save_figure(fig: Figure, path: str | os.PathLike[str], dpi: int = 120) -> None:
-    """Save ``fig`` as PNG atomically, at ``dpi`` pixels per inch."""
+    """Save ``fig`` as PNG atomically, at ``dpi`` pixels per inch.
+
+    A figure without a layout engine (``new_figure(constrained=False)``) is cropped to its
+    drawn content plus a margin of 0.1 in.
+    """
+    crop = {"bbox_inches": "tight", "pad_inches": 0.1} if fig.get_layout_engine() is None else {}
     with atomic.atomic_path(path, suffix=".png") as tmp:
-        fig.savefig(tmp, dpi=dpi, format="png")
+        fig.savefig(tmp, dpi=dpi, format="png", **crop)
 
 
 def payoff_limit(config: GameConfig | None = None) -> float:
@@ -188,8 +196,8 @@ def draw_game(
 
 
 def arena_figure(config: GameConfig) -> tuple[Figure, Axes]:
-    """A new square figure with the arena and the territory drawn."""
-    fig = new_figure()
+    """A new square figure with the arena and the territory drawn (one panel: cropped)."""
+    fig = new_figure(constrained=False)
     ax = fig.add_subplot()
     draw_arena(ax, config)
     return fig, ax

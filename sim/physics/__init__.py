@@ -14,7 +14,8 @@ PyBullet itself is imported only when a world is built.
 
 from __future__ import annotations
 
-from sim.physics.backend import PhysicsBackend
+from typing import TYPE_CHECKING, Any
+
 from sim.physics.params import (
     DEFAULT_SUBSTEPS,
     DEFAULT_WHEEL_SEPARATION,
@@ -24,8 +25,24 @@ from sim.physics.params import (
     WetPatch,
     check_patches,
 )
-from sim.physics.team_backend import PhysicsTeamBackend
 from sim.physics.tracker import TrackerParams
+
+if TYPE_CHECKING:
+    from sim.physics.backend import PhysicsBackend
+    from sim.physics.team_backend import PhysicsTeamBackend
+
+_BACKENDS = {"PhysicsBackend": "backend", "PhysicsTeamBackend": "team_backend"}
+"""The backends, imported on first use: a command that only reads physics parameters (every
+kinematic one) does not load the drive, the world builder and their dependencies."""
+
+
+def __getattr__(name: str) -> Any:
+    if name in _BACKENDS:
+        import importlib
+
+        return getattr(importlib.import_module(f"sim.physics.{_BACKENDS[name]}"), name)
+    raise AttributeError(f"module 'sim.physics' has no attribute {name!r}")
+
 
 __all__ = [
     "DEFAULT_SUBSTEPS",

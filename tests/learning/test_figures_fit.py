@@ -24,11 +24,14 @@ TOLERANCE = 1.0
 """Slack for the rounding of text extents [px]."""
 
 
-def problems(fig: Figure) -> list[str]:
-    """What sticks out of ``fig``'s frame, or lies on an axes' data area, one line each."""
+def problems(fig: Figure, cropped: bool = False) -> list[str]:
+    """What sticks out of ``fig``'s frame, or lies on an axes' data area, one line each.
+
+    ``cropped``: saved with ``bbox_inches="tight"``, so the frame is what is drawn.
+    """
     fig.canvas.draw()
     renderer = fig.canvas.get_renderer()
-    frame = fig.bbox
+    frame = fig.get_tightbbox(renderer).transformed(fig.dpi_scale_trans) if cropped else fig.bbox
     found = []
 
     def outside(bbox) -> bool:
@@ -65,7 +68,7 @@ def saved(monkeypatch):
     def savefig(self, fname, *args, **kwargs):
         name = Path(str(fname)).name  # save_figure writes ".NAME.png.RANDOM.png", then renames
         checked[name[1:].split(".png")[0] + ".png" if name.startswith(".") else name] = problems(
-            self
+            self, kwargs.get("bbox_inches") == "tight"
         )
         return original(self, fname, *args, **kwargs)
 
