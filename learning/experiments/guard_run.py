@@ -211,7 +211,7 @@ def plot_guard_curves(
 
     curves = np.array([s.test_payoffs for s in sims])
     epochs = np.arange(1, config.epochs + 1)
-    fig = new_figure(7.0, 4.2)
+    fig = new_figure(7.0, 4.2, constrained=False)
     ax = fig.add_subplot()
     for row in curves:
         ax.plot(epochs, row, color="0.75", lw=0.6)

@@ -379,7 +379,7 @@ def plot_payoff_per_game(
     """Payoff of every game, coloured by outcome, with the benchmark lines (paper Fig. 19/21)."""
     games = np.array([row["game"] for row in log])
     payoffs = np.array([row["payoff"] for row in log])
-    fig = new_figure(7.0, 4.5)
+    fig = new_figure(7.0, 4.5, constrained=False)
     ax = fig.add_subplot()
     who = "FQL" if config.learner == "fql" else "actor-critic"
     side = {"invader": "invader", "guard": "guard", "both": "invader and guard"}[config.learn]

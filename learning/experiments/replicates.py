@@ -434,7 +434,7 @@ def plot_replicates(
         if config.learns_guard:
             who = "FQL" if config.learner == "fql" else "actor-critic"
             label = f"{who} {'guard' if config.learn == 'guard' else 'invader and guard'}, learning"
-    fig = new_figure(7.0, 4.5)
+    fig = new_figure(7.0, 4.5, constrained=False)
     ax = fig.add_subplot()
     draw_replicates(ax, payoffs, "tab:red", label)
     draw_benchmarks(ax, summary.get("ne_payoff"), reference_level, benchmark_words(config))

@@ -402,7 +402,7 @@ def _plot_axis(spec, sweep, axis: str, cells: list[Cell], done, path: Path, refe
         key = (cell.measure, tuple(cell.params[o] for o in others))
         lines[key][repr(cell.params[axis])].extend(r["payoff"] for r in rows[-n:])
         last[cell.measure] = f"last {n} games" if cell.options["summary_last"] else f"all {n} games"
-    fig = new_figure(7.0, 4.5)
+    fig = new_figure(7.0, 4.5, constrained=False)
     ax = fig.add_subplot()
     markers = "osD^v<>"
     for i, ((measure, other), by_value) in enumerate(sorted(lines.items(), key=str)):
@@ -458,7 +458,7 @@ def _plot_recovery(spec, sweep, cells: list[Cell], done, path: Path) -> None:
     groups: dict[tuple, list[Cell]] = defaultdict(list)
     for cell in cells:
         groups[(cell.measure, tuple(cell.params[k] for k in cell.swept))].append(cell)
-    fig = new_figure(8.0, 4.8)
+    fig = new_figure(8.0, 4.8, constrained=False)
     ax = fig.add_subplot()
     drops = set()
     for (measure, values), members in sorted(groups.items(), key=str):

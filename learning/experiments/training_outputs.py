@@ -180,7 +180,7 @@ def plot_payoff_curve(result: TrainingResult, path: Path) -> None:
     cfg = result.config
     epochs = np.arange(1, curves.shape[1] + 1)
     mean, std = curves.mean(axis=0), sample_sd(curves, axis=0)
-    fig = new_figure(7.0, 4.5)
+    fig = new_figure(7.0, 4.5, constrained=False)
     ax = fig.add_subplot()
     # The band is cut to the payoffs a game can end on, [0, the farthest corner].
     low, high = np.maximum(mean - std, 0.0), np.minimum(mean + std, payoff_limit())

@@ -677,7 +677,7 @@ def plot_history(study: optuna.Study, summary: dict[str, Any], path: Path) -> No
     )
     numbers = np.array([t.number for t in complete])
     values = np.array([t.value for t in complete])
-    fig = new_figure(7.0, 4.5)
+    fig = new_figure(7.0, 4.5, constrained=False)
     ax = fig.add_subplot()
     ax.plot(numbers, values, "o", ms=4, color="tab:blue", label="trial")
     ax.step(numbers, np.minimum.accumulate(values), where="post", color="tab:red", label="best")
