@@ -20,7 +20,9 @@ DESCRIPTION = (
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory reproduce`` on ``p``."""
     p.add_argument(
-        "--quick", action="store_true", help="a reduced version for a first look (about a minute)"
+        "--quick",
+        action="store_true",
+        help="a reduced version: every stage at a tiny size, a check of the pipeline (about 30 s)",
     )
     from learning.presets import EVALUATION_SEED
 

@@ -221,6 +221,7 @@ def run_session(
     progress: Progress | None = None,
     reference_level: float | None = None,
     world: Callable[[SessionConfig, np.random.Generator], Backend] | None = None,
+    figures: bool = True,
 ) -> SessionResult:
     """Play (or, with ``resume``, continue) an online session into directory ``out``.
 
@@ -235,7 +236,8 @@ def run_session(
     kept in the summary; the NE line is the NE invader from the nominal start positions,
     headings 0. Checkpoints before the first game and after every game; ``progress`` is
     called once on entry and after every game. Writes the figures once the session is
-    complete (also when resuming a complete session, which plays nothing).
+    complete (also when resuming a complete session, which plays nothing); ``figures=False``
+    writes everything else (a batch of sessions that draws them all in one figure of its own).
     """
     out = Path(out)
     if resume:
@@ -260,7 +262,8 @@ def run_session(
             progress(state.done, config.games, _running(state.log))
         if state.done < config.games:
             summary = _play(config, out, state, progress, views, world or session_backend)
-        write_figures(out, config, state.log, state.last_game, **views)
+        if figures:
+            write_figures(out, config, state.log, state.last_game, **views)
     return SessionResult(
         config, state.q, state.log, state.last_game, summary, out, state.critic, state.guard
     )

@@ -184,6 +184,8 @@ class SessionTask:
     reference_level: float | None
     slot: int = 0
     """Its entry in the shared game counters (:func:`game_counters`)."""
+    figures: bool = True
+    """Whether the session draws its own figures (its set's figure draws every session)."""
 
 
 @dataclass(frozen=True)
@@ -225,8 +227,11 @@ class ReplicateSet:
         if not (self.out / MARKER).exists():
             atomic.write_json(self.out / MARKER, self.marker())
 
-    def tasks(self, first_slot: int = 0) -> list[SessionTask]:
-        """One task per replicate (a finished one only reloads its session)."""
+    def tasks(self, first_slot: int = 0, figures: bool = True) -> list[SessionTask]:
+        """One task per replicate (a finished one only reloads its session).
+
+        ``figures=False``: the sessions write no figures of their own (see :func:`run_session`).
+        """
         return [
             SessionTask(
                 replace(self.config, seed=s),
@@ -234,6 +239,7 @@ class ReplicateSet:
                 r,
                 self.reference_level,
                 first_slot + r,
+                figures,
             )
             for r, s in enumerate(self.seeds)
         ]
@@ -284,6 +290,7 @@ def play_session(task: SessionTask) -> dict[str, Any]:
         resume=(out / CHECKPOINT).is_file(),
         progress=count,
         reference_level=task.reference_level,
+        figures=task.figures,
     )
     return {"summary": result.summary, "payoffs": [float(p) for p in result.payoffs]}
 

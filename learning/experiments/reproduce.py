@@ -14,6 +14,8 @@ Stages (each writes into its own sub-directory of ``out``):
    table with the paper's schedule vs both guards on the robots and on the model, under the
    touch rule (3 each), fine-tuned from the median run's table on the robots, and the
    actor-critic (the ``improved`` online preset) from a fresh table on the robots and the model.
+   Each set draws its sessions in one figure; the sessions write their games, tables and
+   summaries but no figures of their own.
 4. ``beyond/``: beyond the paper (:mod:`learning.experiments.beyond_paper`): learning
    guards against the NE and straight invaders (every actor-critic guard table also on the
    robots), both sides learning with each side's exploitability, the regret to the NE
@@ -111,16 +113,18 @@ class Budget:
 
 FULL = Budget()
 QUICK = Budget(
-    runs=4,
-    epochs=120,
-    eval_games=3,
-    online_optimal=20,
-    online_irrational=12,
+    runs=2,
+    epochs=40,
+    eval_games=2,
+    online_optimal=5,
+    online_irrational=4,
     replicates=2,
     touch_replicates=2,
     br_seeds=1,
-    regret_starts=40,
+    regret_starts=10,
 )
+"""``--quick``: every stage and every headline row, at a size that checks the pipeline in
+about half a minute (its numbers are far too few draws to compare with the paper's)."""
 
 WORLDS = {
     "robots": ("physics", PhysicsParams()),
@@ -358,7 +362,9 @@ def _evaluate_and_learn(
         batch.check(resume)
         batch.out.mkdir(parents=True, exist_ok=True)
         batch.start()
-        tasks_of_set = batch.tasks(first_slot=len(sessions))
+        # Each set's figure draws all its sessions (and the report all sets): the sessions'
+        # own figures, a third of a short session's time, are not drawn.
+        tasks_of_set = batch.tasks(first_slot=len(sessions), figures=False)
         owner.update((task.out, name) for task in tasks_of_set)
         sessions += tasks_of_set
     todo = [u for u in units if u.key not in done]
