@@ -115,8 +115,20 @@ def evaluate_table(
     config = config or GameConfig()
     root = seed if isinstance(seed, np.random.SeedSequence) else np.random.SeedSequence(seed)
     check_starts(config, invader_start, guard_start)
+    # A game or two on the model play faster in plain Python than numba loads (the same
+    # numbers): the policies are compiled only when the games amortise that load.
+    compiled = backend != "kinematic" or games > PLAIN_GAMES
     plan = _Plan(
-        table, guard, backend, params, config, invader_start, guard_start, root, guard_table
+        table,
+        guard,
+        backend,
+        params,
+        config,
+        invader_start,
+        guard_start,
+        root,
+        guard_table,
+        compiled,
     )
     n = default_workers(games, workers)
     if n == 1:
@@ -137,6 +149,11 @@ def evaluate_table(
     return Evaluation(name, guard, [by_game[k] for k in range(games)], root.entropy)
 
 
+PLAIN_GAMES = 2
+"""Evaluations on the kinematic model of at most this many games play in plain Python: a
+game there takes about 0.2 s, loading the compiled policies about 0.5 s (measured here)."""
+
+
 @dataclass(frozen=True)
 class _Plan:
     """The games of one evaluation, playable in any process (everything in it pickles)."""
@@ -150,6 +167,8 @@ class _Plan:
     guard_start: tuple[float, ...]
     root: np.random.SeedSequence
     guard_table: Table | None = None
+    compiled: bool = True
+    """Whether the fixed policies and a table's invader run compiled (else plain Python)."""
 
     def play(
         self,
@@ -170,13 +189,13 @@ class _Plan:
                 else:
                     env.use_rng(world_rng)
                 if isinstance(self.table, str):
-                    invader = FixedInvader(config, self.table)
+                    invader = FixedInvader(config, self.table, compiled=self.compiled)
                 else:
-                    invader = self.table.greedy_invader(config, invader_rng)
+                    invader = self.table.greedy_invader(config, invader_rng, self.compiled)
                 if self.guard_table is not None:
                     guard = self.guard_table.greedy_guard(config, invader_rng)
                 else:
-                    guard = Guard(config, self.guard)
+                    guard = Guard(config, self.guard, compiled=self.compiled)
                 records.append(play_game(env, invader, guard, i0, g0))
                 if progress is not None:
                     progress(len(records), len(games))

@@ -243,6 +243,21 @@ def test_evaluation_games_are_the_same_on_any_number_of_processes(qtable):
     assert len(set(one)) == 3  # start jitter and tracker noise differ from game to game
 
 
+@pytest.mark.parametrize("invader", ["table", "ne"])
+def test_a_short_model_evaluation_in_plain_python_plays_the_compiled_games(qtable, invader):
+    from learning.experiments.evaluate import PLAIN_GAMES, evaluate_table
+    from learning.qtable import load_qtable
+
+    table = load_qtable(qtable) if invader == "table" else invader
+
+    def trajectories(games):
+        ev = evaluate_table(table, "irrational", "kinematic", games, 7)
+        return [r.trajectory.tobytes() for r in ev.records]
+
+    plain = trajectories(PLAIN_GAMES)  # few games: plain Python
+    assert trajectories(PLAIN_GAMES + 1)[:PLAIN_GAMES] == plain  # more: compiled
+
+
 def test_tracker_filter_options_reach_the_physics_parameters(run_cli, tmp_path):
     from learning.cli import build_parser
     from learning.cli.common import physics_params_from_args
