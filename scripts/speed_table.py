@@ -3,12 +3,14 @@
 Each row comes from a benchmark's own ``run()`` (``bench_kinematic.py``, ``bench_team.py``,
 ``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``, ``bench_team_physics.py``)
 and, for whole commands,
-from ``profile_commands.py`` (median of ``--repeats`` processes). Every figure is printed
+from ``profile_commands.py`` (median of ``--repeats`` processes); then how busy the training
+keeps both cores, and ``territory reproduce --quick`` as one process (``--full``: the whole
+reproduction too, what ``make run`` runs after its install). Every figure is printed
 beside its baseline and its target; measured times and rates are marked ``~`` (they drift with
 the machine: run it on a quiet one). ``--markdown`` prints the table as the README holds it
 (``scripts/check_docs.py --tables --write`` pastes it there).
 
-    python scripts/speed_table.py [--seconds 2] [--repeats 3] [--markdown]
+    python scripts/speed_table.py [--seconds 2] [--repeats 3] [--markdown] [--full]
 """
 
 from __future__ import annotations
@@ -97,8 +99,47 @@ def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
         f"(1v1 {timed(tp['1v1']['rtf'], 0, 1)})",
         f">= 40: {_met(tp['2v2']['rtf'] >= 40)}; >= 25: {_met(tp['3v3']['rtf'] >= 25)}",
     ))  # fmt: skip
+    out.append(training_cores_row())
     out += command_rows(repeats)
     return out
+
+
+def training_cores_row() -> tuple[str, str, str]:
+    """How busy the kinematic training keeps two cores: CPU time over wall time."""
+    import time
+
+    from learning.training import TrainingConfig, run_simulations
+
+    config = TrainingConfig(guard="optimal")
+    run_simulations(config, range(1), 1)  # load the compiled loop outside the timing
+    wall, cpu = time.perf_counter(), time.process_time()
+    run_simulations(config, range(config.runs), 2)
+    wall, cpu = time.perf_counter() - wall, time.process_time() - cpu
+    return (
+        "the paper study's simulations vs the optimal guard (10 x 400) on 2 worker threads: "
+        "CPU time / wall time",
+        f"{timed(cpu / wall, 0, 2)} ({timed(cpu, 0, 2)} s of CPU in {timed(wall, 0, 2)} s)",
+        f">= 1.8: {_met(cpu / wall >= 1.8)}",
+    )
+
+
+def reproduce_row(full: bool) -> tuple[str, str, str]:
+    """``territory reproduce --quick`` (or, with ``full``, the whole reproduction), one process."""
+    pc = _script("profile_commands")
+    with tempfile.TemporaryDirectory(prefix="territory-speed-") as tmp:
+        argv = [pc.PYTHON, "-m", "learning.cli", "reproduce", "--out", str(Path(tmp) / "r")]
+        wall, _ = pc.run_once(argv if full else [*argv, "--quick"])
+    if full:
+        return (
+            "`territory reproduce` (what `make run` runs after the install), whole process",
+            f"{timed(wall, 0, 0)} s",
+            f"<= 180 s: {_met(wall <= 180)}",
+        )
+    return (
+        "`territory reproduce --quick`, whole process",
+        f"{timed(wall, 0, 1)} s",
+        f"<= 30 s: {_met(wall <= 30)}",
+    )
 
 
 def command_rows(repeats: int) -> list[tuple[str, str, str]]:
@@ -160,12 +201,20 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--markdown", action="store_true", help="print the Markdown table the README holds"
     )
+    parser.add_argument(
+        "--full",
+        action="store_true",
+        help="also time the whole reproduction (about 13 minutes here)",
+    )
     return parser
 
 
 def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     table = rows(args.seconds, args.repeats)
+    table.append(reproduce_row(full=False))
+    if args.full:
+        table.append(reproduce_row(full=True))
     if args.markdown:
         print("| what | measured | target |\n| --- | --- | --- |")
         for what, measured, target in table:
