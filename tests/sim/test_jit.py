@@ -16,6 +16,30 @@ def test_nothing_imports_numba_until_a_build_runs():
     assert done.stdout.strip() == "False"
 
 
+def test_numba_loads_without_scipy_and_scipy_still_imports_after():
+    # Numba's BLAS probe would import scipy.linalg (a third of a second); it is refused while
+    # numba loads, and only then: SciPy's linear algebra works afterwards as usual.
+    code = (
+        "import sys, numpy as np\n"
+        "from sim.backend import KinematicBackend\n"
+        "from sim.config import GameConfig\n"
+        "from sim.game import play_game\n"
+        "from sim.policies import FixedInvader, Guard\n"
+        "c = GameConfig()\n"
+        "def game(compiled):\n"
+        "    i, g = FixedInvader(c, 'ne', compiled), Guard(c, 'optimal', compiled)\n"
+        "    return play_game(KinematicBackend(c), i, g, (5, 5, 0), (5, 25, 0)).payoff\n"
+        "assert game(True) == game(False)\n"
+        "assert 'numba' in sys.modules and 'scipy.linalg' not in sys.modules\n"
+        "assert 'scipy.linalg.cython_blas' not in sys.modules\n"
+        "from scipy.linalg import solve_discrete_are\n"
+        "import scipy.linalg.cython_blas\n"
+        "x = solve_discrete_are(np.eye(1), np.eye(1), np.eye(1), np.eye(1))\n"
+        "assert abs(x[0, 0] - (1 + 5 ** 0.5) / 2) < 1e-12\n"
+    )
+    subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+
+
 def test_a_build_calls_helpers_marked_before_and_after_numba_came_in():
     @jit.register_jitable
     def twice(x):
