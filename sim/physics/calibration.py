@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import os
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from robots.description import RobotDescription
@@ -83,29 +84,14 @@ def measure_turn(
         drive = WheelDrive(pb, client, world.invader, robot, separation)
         WheelDrive(pb, client, world.guard, robot, separation).command(0.0, 0.0)
         drive.command(speed, omega)
-        settle = round(SETTLE_S / config.dt)
-        window = round(WINDOW_S / config.dt)
-        heading, path = 0.0, 0.0
-        phi0 = 0.0
-        previous = None
-        for k in range(settle + window):
+
+        def advance() -> tuple[float, float, tuple[float, ...]]:
             for _ in range(params.substeps):
                 pb.stepSimulation(physicsClientId=client)
             (x, y, _), q = pb.getBasePositionAndOrientation(world.invader, physicsClientId=client)
-            heading = heading_from_quaternion(q, heading)
-            if previous is not None and k >= settle:
-                path += math.hypot(x - previous[0], y - previous[1])
-            if k == settle - 1:
-                phi0 = heading
-            previous = (x, y)
-        elapsed = window * config.dt
-        return TurnMeasurement(
-            speed=speed,
-            omega=omega,
-            separation=separation,
-            yaw_rate=(heading - phi0) / elapsed,
-            forward_speed=path / elapsed,
-        )
+            return x, y, q
+
+        return _averaged_turn(speed, omega, separation, config, advance)
     finally:
         pb.disconnect(physicsClientId=client)
 
@@ -129,13 +115,31 @@ def _measure_turn_mujoco(
     n_left = len(robot.left_wheel_joints)
     for j, a in enumerate(world.actuators[0]):
         data.ctrl[a] = left if j < n_left else right
+
+    def advance() -> tuple[float, float, tuple[float, ...]]:
+        mj.mj_step(world.model, data, params.substeps)
+        x, y, _, q = base_pose(data.qpos, world.qpos[0])
+        return x, y, q
+
+    return _averaged_turn(speed, omega, params.wheel_separation, config, advance)
+
+
+def _averaged_turn(
+    speed: float,
+    omega: float,
+    separation: float,
+    config: GameConfig,
+    advance: Callable[[], tuple[float, float, tuple[float, ...]]],
+) -> TurnMeasurement:
+    # The measurement on either engine: ``advance()`` steps one control period and returns the
+    # robot's (x [m], y [m], orientation quaternion); after SETTLE_S, the heading change and
+    # path length are averaged over WINDOW_S.
     settle = round(SETTLE_S / config.dt)
     window = round(WINDOW_S / config.dt)
     heading, path, phi0 = 0.0, 0.0, 0.0
     previous = None
     for k in range(settle + window):
-        mj.mj_step(world.model, data, params.substeps)
-        x, y, _, q = base_pose(data.qpos, world.qpos[0])
+        x, y, q = advance()
         heading = heading_from_quaternion(q, heading)
         if previous is not None and k >= settle:
             path += math.hypot(x - previous[0], y - previous[1])
@@ -146,7 +150,7 @@ def _measure_turn_mujoco(
     return TurnMeasurement(
         speed=speed,
         omega=omega,
-        separation=params.wheel_separation,
+        separation=separation,
         yaw_rate=(heading - phi0) / elapsed,
         forward_speed=path / elapsed,
     )
