@@ -53,7 +53,74 @@ _PARK = ((1.0, 1.0, 0.0), (3.0, 1.0, 0.0))
 """Where the robots stand when the world is built, before a game places them [m, m, rad]."""
 
 
-class PhysicsBackend:
+class TwoRobots:
+    """What the two-robot backends of both engines share.
+
+    PyBullet's (:class:`PhysicsBackend`) and MuJoCo's
+    (:class:`sim.physics.mujoco_backend.MujocoBackend`): their checks, the robot, the tracker
+    and its estimator, the forward speeds, the jittered start, the first observation and
+    :meth:`use_rng`. Each calls :meth:`_setup` first and keeps its own world and stepping.
+    """
+
+    def _setup(
+        self,
+        config: GameConfig | None,
+        params: PhysicsParams,
+        rng: np.random.Generator,
+        urdf: str | os.PathLike[str] | None,
+    ) -> None:
+        self.config = config or GameConfig()
+        self.params = params
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng: must be a numpy.random.Generator")
+        check_patches(self.params, self.config)
+        self.robot = robot_description(urdf)
+        self.rng = rng
+        self.tracker = Tracker(self.params.tracker, rng)
+        self.estimator = (
+            PoseFilter(self.params.tracker, self.config.dt)
+            if self.params.tracker.filter == "kalman"
+            else None
+        )
+        """The state estimator the fixes pass through, if any (it holds one game's state)."""
+        m = METRES_PER_UNIT
+        self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
+        """Forward speeds of the invader and the guard [m/s]."""
+
+    def _jittered_start(self, invader: Pose, guard: Pose) -> tuple[float, ...]:
+        # Both start poses [units, rad] in metres, plus the start jitter drawn from rng:
+        # (ix, iy, iphi, gx, gy, gphi) [m, m, rad, m, m, rad].
+        m, p = METRES_PER_UNIT, self.params
+        start = np.array(
+            [invader[0] * m, invader[1] * m, invader[2], guard[0] * m, guard[1] * m, guard[2]]
+        )
+        noise = start_jitter(self.rng, p.start_position_jitter, p.start_heading_jitter)
+        if noise is not None:
+            start = start + noise
+        return tuple(float(v) for v in start)
+
+    def _first_observation(self, truth: tuple[float, ...]) -> Observation:
+        # The game's first look: the tracker (and its estimator) start on the true poses [m].
+        seen = self.tracker.reset(truth)
+        if self.estimator is not None:
+            seen = self.estimator.reset(seen)
+        return Observation(_state(truth), _state(seen), False)
+
+    def use_rng(self, rng: np.random.Generator) -> None:
+        """Draw the start jitter and tracker noise from ``rng`` from the next game on.
+
+        The tracker is made anew on it (it holds no state across games). The generator the
+        backend already draws from changes nothing: its tracker keeps its noise block.
+        """
+        if not isinstance(rng, np.random.Generator):
+            raise TypeError("rng: must be a numpy.random.Generator")
+        if rng is self.rng:
+            return
+        self.rng = rng
+        self.tracker = Tracker(self.params.tracker, rng)
+
+
+class PhysicsBackend(TwoRobots):
     """Two robots in PyBullet behind the :class:`sim.backend.Backend` interface.
 
     ``rng`` supplies every random number (start jitter, tracker noise). ``gui=True`` opens
@@ -74,18 +141,12 @@ class PhysicsBackend:
         urdf: str | os.PathLike[str] | None = None,
         rebuild: bool = False,
     ) -> None:
-        self.config = config or GameConfig()
-        self.params = params or PhysicsParams()
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError("rng: must be a numpy.random.Generator")
-        check_patches(self.params, self.config)
+        self._setup(config, params or PhysicsParams(), rng, urdf)
         if self.params.engine != "pybullet":
             raise ConfigError(
                 f"engine: PhysicsBackend runs PyBullet, not {self.params.engine} "
                 "(sim.physics.engines.robots_backend picks the engine)"
             )
-        self.robot = robot_description(urdf)
-        self.rng = rng
         self.gui = gui
         self.pb = import_pybullet()
         with quiet_output():
@@ -95,16 +156,6 @@ class PhysicsBackend:
         self.world: World | None = None
         self.rebuild = rebuild
         self._snapshot = -1  # PyBullet state id of the freshly built world, -1: none yet
-        self.tracker = Tracker(self.params.tracker, rng)
-        self.estimator = (
-            PoseFilter(self.params.tracker, self.config.dt)
-            if self.params.tracker.filter == "kalman"
-            else None
-        )
-        """The state estimator the fixes pass through, if any (it holds one game's state)."""
-        m = METRES_PER_UNIT
-        self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
-        """Forward speeds of the invader and the guard [m/s]."""
         self.drives: tuple[WheelDrive, WheelDrive] | None = None
         """Wheel controllers of the invader and the guard (set by :meth:`reset`)."""
         self._substeps = range(self.params.substeps)
@@ -123,14 +174,7 @@ class PhysicsBackend:
 
     def reset(self, invader: Pose, guard: Pose) -> Observation:
         """Start a game: the robots at the given poses [units, rad] (plus jitter), at rest."""
-        m, p = METRES_PER_UNIT, self.params
-        start = np.array(
-            [invader[0] * m, invader[1] * m, invader[2], guard[0] * m, guard[1] * m, guard[2]]
-        )
-        noise = start_jitter(self.rng, p.start_position_jitter, p.start_heading_jitter)
-        if noise is not None:
-            start = start + noise
-        ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
+        ix, iy, iphi, gx, gy, gphi = self._jittered_start(invader, guard)
         if self.world is None or self.rebuild:
             self._build()
         else:
@@ -141,12 +185,8 @@ class PhysicsBackend:
             drive.restart()
         self._phi = (iphi, gphi)
         self._bodies = (self.world.invader, self.world.guard)
-        truth = (ix, iy, iphi, gx, gy, gphi)
         self._wall_clock = time.perf_counter()
-        seen = self.tracker.reset(truth)
-        if self.estimator is not None:
-            seen = self.estimator.reset(seen)
-        return Observation(_state(truth), _state(seen), False)
+        return self._first_observation((ix, iy, iphi, gx, gy, gphi))
 
     def step(self, invader_omega: float, guard_omega: float) -> Observation:
         """Advance one control period with the turn-rate commands [rad/s]."""
@@ -180,19 +220,6 @@ class PhysicsBackend:
         if self.gui:
             self._pace()
         return _observation(truth, seen, contact)
-
-    def use_rng(self, rng: np.random.Generator) -> None:
-        """Draw the start jitter and tracker noise from ``rng`` from the next game on.
-
-        The tracker is made anew on it (it holds no state across games). The generator the
-        backend already draws from changes nothing: its tracker keeps its noise block.
-        """
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError("rng: must be a numpy.random.Generator")
-        if rng is self.rng:
-            return
-        self.rng = rng
-        self.tracker = Tracker(self.params.tracker, rng)
 
     def truth(self) -> GameState:
         """The robots' true poses now [units, rad], without stepping or sampling the tracker."""

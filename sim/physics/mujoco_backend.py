@@ -20,23 +20,20 @@ import os
 import numpy as np
 
 from sim.backend import Observation
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.physics.backend import _observation, _state
+from sim.config import GameConfig
+from sim.physics.backend import TwoRobots, _observation, _state
 from sim.physics.drive import wheel_speeds
-from sim.physics.estimator import PoseFilter
 from sim.physics.mujoco_world import base_pose, build_mujoco_world, import_mujoco
-from sim.physics.params import PhysicsParams, check_patches
-from sim.physics.tracker import Tracker
-from sim.physics.world import ground_height, heading_from_quaternion, robot_description
+from sim.physics.params import PhysicsParams
+from sim.physics.world import ground_height, heading_from_quaternion
 from sim.policies import GameState, Pose
-from sim.starts import start_jitter
 from sim.validate import ConfigError
 
 _PARK = ((1.0, 1.0, 0.0), (3.0, 1.0, 0.0))
 """Where the robots stand in the model's reference state [m, m, rad] (as PyBullet's world)."""
 
 
-class MujocoBackend:
+class MujocoBackend(TwoRobots):
     """Two robots in MuJoCo behind the :class:`sim.backend.Backend` interface.
 
     ``rng`` supplies every random number (start jitter, tracker noise); ``urdf`` replaces the
@@ -54,29 +51,13 @@ class MujocoBackend:
         gui: bool = False,
         urdf: str | os.PathLike[str] | None = None,
     ) -> None:
-        self.config = config or GameConfig()
-        self.params = params or PhysicsParams(engine="mujoco")
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError("rng: must be a numpy.random.Generator")
         if gui:
             raise ConfigError("gui: only with the pybullet engine (MuJoCo runs headless here)")
-        check_patches(self.params, self.config)
-        self.robot = robot_description(urdf)
-        self.rng = rng
+        self._setup(config, params or PhysicsParams(engine="mujoco"), rng, urdf)
         self.gui = False
         self.mj = import_mujoco()
         self.world = build_mujoco_world(self.config, self.params, self.robot, _PARK)
         self.data = self.mj.MjData(self.world.model)
-        self.tracker = Tracker(self.params.tracker, rng)
-        self.estimator = (
-            PoseFilter(self.params.tracker, self.config.dt)
-            if self.params.tracker.filter == "kalman"
-            else None
-        )
-        """The state estimator the fixes pass through, if any (it holds one game's state)."""
-        m = METRES_PER_UNIT
-        self.speeds = (self.config.invader_speed * m, self.config.guard_speed * m)
-        """Forward speeds of the invader and the guard [m/s]."""
         self._targets: dict[tuple[float, float], np.ndarray] = {}
         self._phi = (0.0, 0.0)
         self._last: list[float | None] = [None, None]  # each robot's turn rate in ctrl
@@ -93,14 +74,7 @@ class MujocoBackend:
 
     def reset(self, invader: Pose, guard: Pose) -> Observation:
         """Start a game: the robots at the given poses [units, rad] (plus jitter), at rest."""
-        m, p = METRES_PER_UNIT, self.params
-        start = np.array(
-            [invader[0] * m, invader[1] * m, invader[2], guard[0] * m, guard[1] * m, guard[2]]
-        )
-        noise = start_jitter(self.rng, p.start_position_jitter, p.start_heading_jitter)
-        if noise is not None:
-            start = start + noise
-        ix, iy, iphi, gx, gy, gphi = (float(v) for v in start)
+        ix, iy, iphi, gx, gy, gphi = self._jittered_start(invader, guard)
         model, data = self.world.model, self.data
         self.mj.mj_resetData(model, data)
         self._last = [None, None]  # the reset zeroed the actuators' targets
@@ -109,11 +83,7 @@ class MujocoBackend:
         self.mj.mj_forward(model, data)
         self._phi = (iphi, gphi)
         self._started = True
-        truth = (ix, iy, iphi, gx, gy, gphi)
-        seen = self.tracker.reset(truth)
-        if self.estimator is not None:
-            seen = self.estimator.reset(seen)
-        return Observation(_state(truth), _state(seen), False)
+        return self._first_observation((ix, iy, iphi, gx, gy, gphi))
 
     def step(self, invader_omega: float, guard_omega: float) -> Observation:
         """Advance one control period with the turn-rate commands [rad/s]."""
@@ -140,18 +110,6 @@ class MujocoBackend:
         if self.estimator is not None:
             seen = self.estimator.update(seen)
         return _observation(truth, seen, contact)
-
-    def use_rng(self, rng: np.random.Generator) -> None:
-        """Draw the start jitter and tracker noise from ``rng`` from the next game on.
-
-        As :meth:`sim.physics.PhysicsBackend.use_rng`.
-        """
-        if not isinstance(rng, np.random.Generator):
-            raise TypeError("rng: must be a numpy.random.Generator")
-        if rng is self.rng:
-            return
-        self.rng = rng
-        self.tracker = Tracker(self.params.tracker, rng)
 
     def truth(self) -> GameState:
         """The robots' true poses now [units, rad], without stepping or sampling the tracker."""
