@@ -387,20 +387,10 @@ def load_init_table(config: SessionConfig, check_digest: bool = True) -> Table:
             f"learner is {config.learner} (territory online --preset "
             f"{LEARNER_PRESETS[table.learner]})"
         )
-    if isinstance(table, ACTable):
-        mine = (config.facl.hold, config.facl.heading_sets)
-        if (table.facl.hold, table.facl.heading_sets) != mine:
-            raise ConfigError(
-                f"qtable_init: {path} holds decisions {table.facl.hold} steps over "
-                f"{table.facl.heading_sets} heading sets; the session uses {mine[0]} and {mine[1]}"
-            )
-    elif table.defuzz != config.fql.defuzz:
-        raise ConfigError(
-            f"qtable_init: {path} was trained with defuzz={table.defuzz!r}, but the session "
-            f"uses fql.defuzz={config.fql.defuzz!r}"
-        )
-    if check_digest and file_sha256(path) != config.qtable_init_sha256:
-        raise ConfigError(f"qtable_init: {path} changed since its sha256 was recorded")
+    _check_init_fit(
+        table, path, config.facl, config.fql, check_digest, config.qtable_init_sha256,
+        field="qtable_init", user="the session uses", fql_name="fql",
+    )  # fmt: skip
     return table
 
 
@@ -428,19 +418,40 @@ def load_guard_init_table(config: SessionConfig, check_digest: bool = True) -> T
         raise ConfigError(
             f"guard_qtable_init: {path} plays the {frame} frame; the session's is {config.frame}"
         )
+    _check_init_fit(
+        table, path, config.guard_facl, config.guard_fql, check_digest,
+        config.guard_qtable_init_sha256, field="guard_qtable_init",
+        user="the session's guard uses", fql_name="guard_fql",
+    )  # fmt: skip
+    return table
+
+
+def _check_init_fit(
+    table: Table,
+    path: str,
+    facl: FACLConfig,
+    fql: FQLConfig,
+    check_digest: bool,
+    sha256: str | None,
+    *,
+    field: str,
+    user: str,
+    fql_name: str,
+) -> None:
+    # A warm-start table of the side's learner fits the side's settings: its held decisions
+    # and heading sets (actor-critic) or its defuzzification (FQL); and it is the file whose
+    # digest was recorded. ``field`` names the config field in the error, ``user`` the side.
     if isinstance(table, ACTable):
-        mine = (config.guard_facl.hold, config.guard_facl.heading_sets)
+        mine = (facl.hold, facl.heading_sets)
         if (table.facl.hold, table.facl.heading_sets) != mine:
             raise ConfigError(
-                f"guard_qtable_init: {path} holds decisions {table.facl.hold} steps over "
-                f"{table.facl.heading_sets} heading sets; the session's guard uses {mine[0]} "
-                f"and {mine[1]}"
+                f"{field}: {path} holds decisions {table.facl.hold} steps over "
+                f"{table.facl.heading_sets} heading sets; {user} {mine[0]} and {mine[1]}"
             )
-    elif table.defuzz != config.guard_fql.defuzz:
+    elif table.defuzz != fql.defuzz:
         raise ConfigError(
-            f"guard_qtable_init: {path} was trained with defuzz={table.defuzz!r}, but the "
-            f"session uses guard_fql.defuzz={config.guard_fql.defuzz!r}"
+            f"{field}: {path} was trained with defuzz={table.defuzz!r}, but the session "
+            f"uses {fql_name}.defuzz={fql.defuzz!r}"
         )
-    if check_digest and file_sha256(path) != config.guard_qtable_init_sha256:
-        raise ConfigError(f"guard_qtable_init: {path} changed since its sha256 was recorded")
-    return table
+    if check_digest and file_sha256(path) != sha256:
+        raise ConfigError(f"{field}: {path} changed since its sha256 was recorded")
