@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.image import imread
+from session_files import Interrupt, interrupt_after, without_wall
 
 from learning.experiments.checkpoint import file_sha256, load_checkpoint
 from learning.experiments.online import evaluate_qtable, load_session_config, run_session
@@ -34,14 +35,6 @@ KILL_GAMES = 70  # about 4 s of kinematic games: long enough to be killed mid-se
 
 def kinematic(**changes):
     return SessionConfig(**{"backend": "kinematic", "games": 4, "seed": 11, **changes})
-
-
-def without_wall(path):
-    """Rows of games.csv with the wall-clock columns dropped."""
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    keep = [i for i, name in enumerate(rows[0]) if not name.startswith("wall")]
-    return [[row[i] for i in keep] for row in rows]
 
 
 def assert_all_files_load(out):
@@ -172,18 +165,6 @@ def test_sigkill_mid_session_then_resume_gives_the_uninterrupted_result(tmp_path
     assert resumed.q.tobytes() == long_reference.q.tobytes()
     assert without_wall(out / "games.csv") == without_wall(long_reference.out / "games.csv")
     assert_all_files_load(out)
-
-
-class Interrupt(Exception):
-    pass
-
-
-def interrupt_after(n):
-    def progress(done, total, running):
-        if done == n:
-            raise Interrupt
-
-    return progress
 
 
 def test_interrupted_twice_in_process_then_resumed(tmp_path, small):

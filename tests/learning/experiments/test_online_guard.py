@@ -2,12 +2,12 @@
 across games as by hand, an interrupted session resumes to the same bits, the guard's table
 file, and the refusals (one line, exit 2). Kinematic backend except one short physics check."""
 
-import csv
 import json
 import re
 
 import numpy as np
 import pytest
+from session_files import Interrupt, interrupt_after, without_wall
 
 from learning.experiments.checkpoint import load_checkpoint
 from learning.experiments.online import run_session
@@ -25,31 +25,12 @@ from sim.validate import ConfigError
 ONLINE = ["online", "--backend", "kinematic", "--games", "2"]
 
 
-class Interrupt(Exception):
-    pass
-
-
-def interrupt_after(n):
-    def progress(done, total, running):
-        if done == n:
-            raise Interrupt
-
-    return progress
-
-
 def session(learn, learner="fql", **changes):
     invader = ONLINE_PRESETS["improved"] if learner == "facl" else {"learner": "fql"}
     settings = invader if learn == "both" else {"learner": learner}
     return SessionConfig(
         **{"backend": "kinematic", "games": 4, "seed": 3, "learn": learn, **settings, **changes}
     )
-
-
-def without_wall(path):
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    keep = [i for i, name in enumerate(rows[0]) if not name.startswith("wall")]
-    return [[row[i] for i in keep] for row in rows]
 
 
 def tables_bytes(result):

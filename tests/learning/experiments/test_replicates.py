@@ -14,6 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 from matplotlib.image import imread
+from session_files import without_wall
 
 from learning.cli import main
 from learning.experiments.online import run_session
@@ -32,13 +33,6 @@ from sim.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 CONFIG = SessionConfig(backend="kinematic", games=5, seed=3)
-
-
-def without_wall(path):
-    with open(path, newline="") as fh:
-        rows = list(csv.reader(fh))
-    keep = [i for i, name in enumerate(rows[0]) if not name.startswith("wall")]
-    return [[row[i] for i in keep] for row in rows]
 
 
 @pytest.fixture(scope="module")

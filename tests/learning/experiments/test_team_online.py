@@ -4,6 +4,7 @@ import json
 
 import numpy as np
 import pytest
+from session_files import Interrupt, interrupt_after, without_wall
 
 from learning.experiments.online import run_session
 from learning.experiments.session_config import SessionConfig
@@ -13,25 +14,6 @@ from learning.team_training import team_test_starts
 from sim.config import GameConfig
 from sim.policies import GUARD_OPTIMAL
 from sim.validate import ConfigError
-
-
-class Interrupt(Exception):
-    pass
-
-
-def interrupt_after(n):
-    def progress(done, total, running):
-        if done == n:
-            raise Interrupt
-
-    return progress
-
-
-def without_wall(path):
-    lines = path.read_text().splitlines()
-    head = lines[0].split(",")
-    keep = [k for k, name in enumerate(head) if not name.startswith("wall")]
-    return [[row.split(",")[k] for k in keep] for row in lines]
 
 
 @pytest.mark.parametrize("learner", ["fql", "facl"])
