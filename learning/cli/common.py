@@ -503,6 +503,18 @@ def teams(text: str) -> str:
     return text
 
 
+def add_frame(p: argparse.ArgumentParser) -> None:
+    """``--frame``: the action frame of a learning guard (``territory train`` and ``online``)."""
+    from learning.guard import FRAMES
+
+    p.add_argument(
+        "--frame",
+        choices=list(FRAMES),
+        help="a learning guard's actions: headings relative to its bearing to the invader "
+        "(default; a zero actor is the irrational guard) or global headings",
+    )
+
+
 def add_teams(p: argparse.ArgumentParser, what: str) -> None:
     """``--teams NvM`` (default ``1v1``): ``what`` says what the N invaders do."""
     p.add_argument(

@@ -14,6 +14,7 @@ from typing import Any
 from learning.cli import common
 
 LEARN_CHOICES = ("invader", "guard", "both")
+"""``--learn``: which side learns (default: the invader, the paper's protocol)."""
 """``--learn``: which side learns (default: the invader, the paper's study)."""
 
 
@@ -41,12 +42,7 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         help="training starts: the paper's boxes (default) or anywhere in the arena under the "
         "start rules (docs/rules.md §1)",
     )
-    p.add_argument(
-        "--frame",
-        choices=["relative", "global"],
-        help="a learning guard's actions: headings relative to its bearing to the invader "
-        "(default; a zero actor is the irrational guard) or global headings",
-    )
+    common.add_frame(p)
     p.add_argument(
         "--br-seeds",
         type=common.non_negative_int,

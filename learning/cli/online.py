@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 
 from learning.cli import common
+from learning.cli.guards import LEARN_CHOICES
 
 NAME = "online"
 HELP = "learn online across successive games on the robots (paper 7.2)"
@@ -19,8 +20,6 @@ DESCRIPTION = (
     "interrupted session exactly. --learn guard lets the guard learn instead, against a "
     "fixed --invader; --learn both lets both sides learn from the same games."
 )
-LEARN_CHOICES = ("invader", "guard", "both")
-"""``--learn``: which side learns (default: the invader, the paper's protocol)."""
 
 
 def add(p: argparse.ArgumentParser) -> None:
@@ -44,12 +43,7 @@ def add(p: argparse.ArgumentParser) -> None:
         choices=sorted(FIXED_INVADERS),
         help="the fixed invader a learning guard plays against (--learn guard; default: ne)",
     )
-    p.add_argument(
-        "--frame",
-        choices=["relative", "global"],
-        help="a learning guard's actions: headings relative to its bearing to the invader "
-        "(default; a zero actor is the irrational guard) or global headings",
-    )
+    common.add_frame(p)
     p.add_argument(
         "--guard-qtable-init",
         type=Path,
