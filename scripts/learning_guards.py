@@ -159,44 +159,19 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
     robots draw from the same seed (``SeedSequence((seed, 4))``), so game k starts from the
     same jittered poses on both; the optimal guard plays the same games as the baseline.
     """
-    from learning.experiments.evaluate import evaluate_table
-    from learning.experiments.sim_to_real import _jittered_model
+    from learning.experiments.beyond_paper import guards_on_robots as on_robots
     from sim.physics import PhysicsParams
 
-    def both(guard: str, table, seed: int) -> tuple[float, float]:
-        root = np.random.SeedSequence((seed, 4))
-        kw = {"guard_table": table} if table is not None else {}
-        model = evaluate_table("ne", guard, "kinematic", games, root, world=_jittered_model, **kw)
-        robots = evaluate_table(
-            "ne", guard, "physics", games, root, PhysicsParams(), workers=workers, **kw
-        )
-        return model.summary()["mean"], robots.summary()["mean"]
-
-    model, robots = [], []
+    tables = []
     for seed in seeds:
         over: dict[str, Any] = {"invader": "ne", "runs": 1, "seed": seed}
         if epochs is not None:
             over["epochs"] = epochs
         config = guard_preset("improved", **over)
         (sim,) = run_guard_simulations(config, workers)
-        m, r = both("table", config.guard_table(sim.guard, {"seed": seed}), seed)
-        model.append(m)
-        robots.append(r)
-    opt_model, opt_robots = zip(*(both("optimal", None, seed) for seed in seeds), strict=True)
-    gaps = np.array(robots) - np.array(model)
-    opt_gaps = np.array(opt_robots) - np.array(opt_model)
-    return {
-        "learner": config.label,
-        "games": games,
-        "model": mean_interval(model),
-        "robots": mean_interval(robots),
-        "gap": mean_interval(gaps),
-        "optimal_model": mean_interval(opt_model),
-        "optimal_robots": mean_interval(opt_robots),
-        "optimal_gap": mean_interval(opt_gaps),
-        "above_optimal_on_robots": int(np.sum(np.array(robots) > np.array(opt_robots))),
-        "tables": len(seeds),
-    }
+        tables.append(config.guard_table(sim.guard, {"seed": seed}))
+    roots = [np.random.SeedSequence((seed, 4)) for seed in seeds]
+    return {"learner": config.label, **on_robots(tables, roots, games, workers, PhysicsParams())}
 
 
 def _gains(summary: dict[str, Any], side: str) -> list[float]:

@@ -121,25 +121,39 @@ def run_beyond(
 def _guard_on_robots(
     paths: list[str], games: int, seed: int, workers: int, params
 ) -> dict[str, Any]:
-    # Each guard table's games on the jittered model and on the robots from one seed (the same
-    # start jitter game for game); the optimal guard plays the same games as the baseline.
+    # Game k of table k's evaluations from its own stream of the reproduction's seed.
+    tables = [load_qtable(p, role="guard") for p in paths]
+    roots = [np.random.SeedSequence(seed, spawn_key=(_GUARD_STREAM, k)) for k in range(len(paths))]
+    return guards_on_robots(tables, roots, games, workers, params)
+
+
+def guards_on_robots(
+    tables: list, roots: list[np.random.SeedSequence], games: int, workers: int, params
+) -> dict[str, Any]:
+    """Learned guard tables against the NE invader on the jittered model and on the robots.
+
+    Table k plays ``games`` games on each from ``roots[k]`` (the same start jitter game for
+    game), on the robots of ``params``; the optimal guard plays the same games from the same
+    roots as the baseline. Returns the means over the tables with their intervals: model,
+    robots, the gap robots minus model, the optimal guard's three, and how many tables beat
+    the optimal guard on the robots.
+    """
     from learning.experiments.evaluate import evaluate_table
     from learning.experiments.sim_to_real import _jittered_model
 
-    def pair(guard: str, table, k: int) -> tuple[float, float]:
-        root = np.random.SeedSequence(seed, spawn_key=(_GUARD_STREAM, k))
+    def pair(guard: str, table, root: np.random.SeedSequence) -> tuple[float, float]:
         kw = {"guard_table": table} if table is not None else {}
         model = evaluate_table("ne", guard, "kinematic", games, root, world=_jittered_model, **kw)
         robots = evaluate_table("ne", guard, "physics", games, root, params, workers=workers, **kw)
         return model.summary()["mean"], robots.summary()["mean"]
 
-    learned = [pair("table", load_qtable(p, role="guard"), k) for k, p in enumerate(paths)]
-    optimal = [pair("optimal", None, k) for k in range(len(paths))]
+    learned = [pair("table", table, root) for table, root in zip(tables, roots, strict=True)]
+    optimal = [pair("optimal", None, root) for root in roots]
     lm, lr = (np.array(v) for v in zip(*learned, strict=True))
     om, orr = (np.array(v) for v in zip(*optimal, strict=True))
     return {
         "games": games,
-        "tables": len(paths),
+        "tables": len(tables),
         "model": mean_interval(lm),
         "robots": mean_interval(lr),
         "gap": mean_interval(lr - lm),
