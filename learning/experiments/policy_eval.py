@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.stats import mean_interval
+from learning.experiments.stats import compact_interval, mean_interval
 from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START
 from sim.envs import GuardingTerritoryEnv, unit_action
 from sim.policies import FIXED_INVADERS, fixed_invader_heading
@@ -188,8 +188,5 @@ def evaluate_ne(**kwargs: Any) -> dict[str, Any]:
 
 
 def summarise(values: list[float], decimals: int = 3) -> str:
-    """``mean +- half width (n=N)`` of a 95 % t interval, or the one value."""
-    s = mean_interval(values)
-    if s["half_width"] is None:
-        return f"{s['mean']:,.{decimals}f} (n={s['n']})"
-    return f"{s['mean']:,.{decimals}f} +- {s['half_width']:,.{decimals}f} (n={s['n']})"
+    """``mean +- half width (n=N)`` of a 95 % t interval, or the one value (thousands split)."""
+    return compact_interval(mean_interval(values), decimals, grouping=",")

@@ -49,11 +49,12 @@ def format_interval(summary: dict[str, Any], digits: int = 2) -> str:
     return f"{mean:.{digits}f} +- {half:.{digits}f} (n = {n})"
 
 
-def compact_interval(summary: dict[str, Any], digits: int = 2) -> str:
+def compact_interval(summary: dict[str, Any], digits: int = 2, grouping: str = "") -> str:
     """``mean +- half_width (n=N)`` of a :func:`mean_interval` summary, as report tables print it.
 
-    One draw has no interval: ``mean (n=1)``.
+    One draw has no interval: ``mean (n=1)``. ``grouping=","`` separates thousands.
     """
+    spec = f"{grouping}.{digits}f"
     if summary["half_width"] is None:
-        return f"{summary['mean']:.{digits}f} (n={summary['n']})"
-    return f"{summary['mean']:.{digits}f} +- {summary['half_width']:.{digits}f} (n={summary['n']})"
+        return f"{summary['mean']:{spec}} (n={summary['n']})"
+    return f"{summary['mean']:{spec}} +- {summary['half_width']:{spec}} (n={summary['n']})"
