@@ -94,14 +94,20 @@ def closest_interception_point(
 _RADIUS_AWARE_GRID = 360
 """Directions from the invader sampled before the closest one is refined [-]."""
 _GOLDEN = 0.6180339887498949
+_GRID_STEP = 2.0 * math.pi / _RADIUS_AWARE_GRID
+"""Angle between two sampled directions [rad]."""
+# Each sampled direction's cosine and sine, computed once: the very values math.cos and
+# math.sin give at i * _GRID_STEP, so the search below returns the same bits as computing them
+# at every call, in about a third of the time (the grid is most of M*'s cost).
+_GRID_COS = np.array([math.cos(i * _GRID_STEP) for i in range(_RADIUS_AWARE_GRID)])
+_GRID_SIN = np.array([math.sin(i * _GRID_STEP) for i in range(_RADIUS_AWARE_GRID)])
 
 
 @register_jitable
-def _safe_reach(dx: float, dy: float, k: float, r: float, theta: float) -> float:
-    # How far the invader can go along direction theta and still arrive safely: the root s of
-    # |D - s u| = k s + r (D the guard's offset from the invader), which is unique because the
-    # left side grows at most at rate 1 and the right at rate k > 1.
-    ux, uy = math.cos(theta), math.sin(theta)
+def _safe_reach(dx: float, dy: float, k: float, r: float, ux: float, uy: float) -> float:
+    # How far the invader can go along the unit direction u and still arrive safely: the root
+    # s of |D - s u| = k s + r (D the guard's offset from the invader), which is unique because
+    # the left side grows at most at rate 1 and the right at rate k > 1.
     b = k * r + dx * ux + dy * uy
     a = k * k - 1.0
     c = r * r - dx * dx - dy * dy  # < 0 while the players are more than r apart
@@ -110,11 +116,20 @@ def _safe_reach(dx: float, dy: float, k: float, r: float, theta: float) -> float
 
 
 @register_jitable
+def _gap_along(
+    ax: float, ay: float, dx: float, dy: float, k: float, r: float, tx: float, ty: float,
+    ux: float, uy: float,
+) -> float:  # fmt: skip
+    # Distance [units] to T from the farthest safe point along the unit direction u.
+    s = max(_safe_reach(dx, dy, k, r, ux, uy), 0.0)
+    return distance(ax + s * ux, ay + s * uy, tx, ty)
+
+
+@register_jitable
 def _gap_to_territory(
     ax: float, ay: float, dx: float, dy: float, k: float, r: float, tx: float, ty: float, th: float
 ) -> float:
-    s = max(_safe_reach(dx, dy, k, r, th), 0.0)
-    return distance(ax + s * math.cos(th), ay + s * math.sin(th), tx, ty)
+    return _gap_along(ax, ay, dx, dy, k, r, tx, ty, math.cos(th), math.sin(th))
 
 
 @register_jitable
@@ -133,11 +148,10 @@ def radius_aware_point(
     if distance(bx, by, tx, ty) - k * distance(ax, ay, tx, ty) >= r:
         return tx, ty
     dx, dy = bx - ax, by - ay
-    n = _RADIUS_AWARE_GRID
-    step = 2.0 * math.pi / n
+    step = _GRID_STEP
     best, best_gap = 0.0, math.inf
-    for i in range(n):
-        gap = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, i * step)
+    for i in range(_RADIUS_AWARE_GRID):
+        gap = _gap_along(ax, ay, dx, dy, k, r, tx, ty, _GRID_COS[i], _GRID_SIN[i])
         if gap < best_gap:
             best, best_gap = i * step, gap
     lo, hi = best - step, best + step
@@ -155,5 +169,6 @@ def radius_aware_point(
             x2 = lo + _GOLDEN * (hi - lo)
             f2 = _gap_to_territory(ax, ay, dx, dy, k, r, tx, ty, x2)
     th = 0.5 * (lo + hi)
-    s = max(_safe_reach(dx, dy, k, r, th), 0.0)
-    return ax + s * math.cos(th), ay + s * math.sin(th)
+    ux, uy = math.cos(th), math.sin(th)
+    s = max(_safe_reach(dx, dy, k, r, ux, uy), 0.0)
+    return ax + s * ux, ay + s * uy
