@@ -12,11 +12,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from learning.cli import evaluate, online, play, reproduce, study, train, tune
+from learning.cli import evaluate, league, online, play, reproduce, study, train, tune
 from learning.cli.common import Parser, UsageError
 from sim.validate import ConfigError
 
-SUBCOMMANDS = (play, train, evaluate, online, reproduce, study, tune)
+SUBCOMMANDS = (play, train, evaluate, league, online, reproduce, study, tune)
 """The subcommands' modules, in the order ``territory --help`` lists them."""
 
 

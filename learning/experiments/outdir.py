@@ -29,6 +29,7 @@ MARKERS = {
     "replicates.json": "replicate sessions",
     "report.json": "a reproduction",
     "study.json": "a study",
+    "league.json": "a league",
     PLAY: "a played game",
     EVALUATION: "an evaluation",
     GUARD_TRAINING: "a guard training run",

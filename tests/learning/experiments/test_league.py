@@ -1,0 +1,172 @@
+"""The league: start sets, cross-play, its files, its refusals, and the arena stream kept apart."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import numpy as np
+import pytest
+
+from learning.experiments import league as lg
+from learning.guard_training import GuardTrainingConfig, run_guard_simulations, train_response
+from learning.presets import preset
+from learning.qtable import save_qtable
+from learning.training import run_training
+from sim.starts import TrainingRegion
+
+
+def _strict(text: str):
+    def refuse(name):
+        raise ValueError(f"not JSON: {name}")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def test_the_test_start_league_gives_the_analytic_values(run_cli, tmp_path):
+    code, text, err = run_cli(["league", "--starts", "test", "--out", tmp_path / "l", "--json"])
+    assert code == 0, err
+    record = _strict(text)
+    assert record["n_starts"] == 1
+    mean = {(c["invader"], c["guard"]): c["mean"] for c in record["cells"]}
+    assert len(mean) == 9  # every analytic strategy is in, listed or not
+    assert round(mean[("ne", "optimal")], 3) == 3.976
+    assert round(mean[("ne", "optimal-r")], 3) == 4.452
+    assert 4.29 <= mean[("ne-r", "optimal-r")] <= 4.30
+    for name in ("league.csv", "matrix.csv", "matrix.png"):
+        assert (tmp_path / "l" / name).stat().st_size > 0
+    assert (tmp_path / "l" / "matrix.png").stat().st_size > 10_000
+
+
+def test_the_arena_and_contested_sets_are_fixed():
+    arena = lg.start_set("arena")
+    assert len(arena) == lg.ARENA_SIZE
+    assert arena == lg.arena_starts()  # the same 200 starts every time
+    assert len({s.pair for s in arena}) == lg.ARENA_SIZE
+    contested = lg.start_set("contested")
+    assert 0 < len(contested) < len(arena) and set(contested) <= set(arena)
+    games = lg._Games(lg.GameConfig())
+    ne, opt = lg.Entrant("ne", "invader", "ne"), lg.Entrant("optimal", "guard", "optimal")
+    assert all(games.play(ne, opt, s, 0)[1] != "reached" for s in contested)
+    teams = lg.start_set("arena", "2v1")
+    assert len(teams) == lg.ARENA_SIZE and len(teams[0].invaders) == 2
+
+
+@pytest.fixture(scope="module")
+def tables(tmp_path_factory):
+    """An FQL invader table and an actor-critic guard table, a few epochs each."""
+    root = tmp_path_factory.mktemp("tables")
+    config = preset("paper", runs=1, epochs=20, seed=5)
+    sim = run_training(config).simulations[0]
+    invader = root / "invader.npz"
+    save_qtable(invader, config.table(sim))
+    gconfig = GuardTrainingConfig(learn="guard", learner="facl", epochs=20, runs=1, seed=5)
+    gsim = run_guard_simulations(gconfig)[0]
+    guard = root / "guard.npz"
+    save_qtable(guard, gconfig.guard_table(gsim.guard, {"config": gconfig.to_dict()}))
+    return invader, guard
+
+
+def test_every_league_row_replays_through_play(run_cli, tmp_path, tables):
+    invader, guard = tables
+    code, text, err = run_cli(
+        ["league", "--invaders", f"ne,{invader}", "--guards", f"optimal,{guard}", "--starts",
+         "test", "--seed", 3, "--out", tmp_path / "l", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    rows = list(csv.DictReader(io.StringIO((tmp_path / "l" / "league.csv").read_text())))
+    assert len(rows) == 4 * 4  # three analytic and one table per side, one start
+    picks = [r for r in rows if r["invader"] in ("ne", str(invader))]
+    picks = [r for r in picks if r["guard"] in ("optimal-r", str(guard))]
+    assert len(picks) == 4
+    for n, row in enumerate(picks):
+        args = ["play", "--seed", row["seed"], "--no-plot", "--out", tmp_path / f"p{n}", "--json"]
+        args += ["--invader-start", f"{row['invader_x']},{row['invader_y']},{row['invader_phi']}"]
+        args += ["--guard-start", f"{row['guard_x']},{row['guard_y']},{row['guard_phi']}"]
+        if row["invader"] == "ne":
+            args += ["--invader", "ne"]
+        else:
+            args += ["--invader", "fql", "--qtable", row["invader"]]
+        if row["guard"] == "optimal-r":
+            args += ["--guard", "optimal-r"]
+        else:
+            args += ["--guard", "table", "--guard-qtable", row["guard"]]
+        code, text, err = run_cli(args)
+        assert code == 0, err
+        played = _strict(text)
+        assert played["payoff"] == pytest.approx(float(row["payoff"]), abs=1e-9), row
+        assert played["outcome"] == row["outcome"]
+
+
+def test_a_learned_invaders_regret_is_to_the_best_analytic_one(tables):
+    invader, _ = tables
+    entrants = lg.parse_entrants(str(invader), "invader")
+    league = lg.play_league(entrants, lg.analytic("guard"), lg.start_set("arena")[:40], "arena")
+    r = lg.regret(league, "invader", str(invader), "optimal")
+    best, _ = lg.best_analytic(league, "invader")
+    g = league.index("guard", "optimal")
+    mine = league.payoffs[league.index("invader", str(invader)), g]
+    assert r["to_best_analytic"]["mean"] == pytest.approx(float(np.mean(mine - best[g])))
+    # The best analytic invader is at least as good as NE from every start.
+    assert r["to_best_analytic"]["mean"] >= r["to_benchmark"]["mean"]
+    analytic_regret = lg.regret(league, "invader", "ne-r", "optimal")["to_best_analytic"]
+    assert analytic_regret["mean"] >= 0.0 and analytic_regret["beats_every_analytic"] == 0.0
+
+
+@pytest.mark.parametrize(
+    "flag, value, says",
+    [
+        ("--invaders", "ne,zorro", "unknown policy 'zorro'"),
+        ("--invaders", "ne,optimal", "'optimal' is a guard"),
+        ("--invaders", "", "an empty entry"),
+        ("--invaders", "ne,,straight", "an empty entry"),
+        ("--invaders", "ne,ne", "listed twice"),
+        ("--guards", "optimal,ne", "'ne' is an invader"),
+        ("--starts", "everywhere", "invalid choice"),
+    ],
+)
+def test_bad_entrants_get_one_line_and_exit_2(run_cli, tmp_path, flag, value, says):
+    code, _, err = run_cli(["league", flag, value, "--out", tmp_path / "l"])
+    assert code == 2 and says in err and flag in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "l").exists()
+
+
+def test_tables_of_the_wrong_side_or_shape_are_refused(run_cli, tmp_path, tables):
+    invader, guard = tables
+    for args, says in (
+        (["--invaders", f"ne,{guard}"], "--invaders"),
+        (["--guards", f"optimal,{invader}"], "--guards"),
+        (["--invaders", str(invader), "--teams", "2v1"], "trained for --teams 1v1"),
+    ):
+        code, _, err = run_cli(["league", *args, "--starts", "test", "--out", tmp_path / "l"])
+        assert code == 2 and says in err, err
+        assert len(err.strip().splitlines()) == 1 and "Traceback" not in err
+    assert not (tmp_path / "l").exists()
+
+
+def test_no_training_or_best_response_draws_from_the_arena_stream(monkeypatch):
+    """Training, guard training and best responses, given the arena's own seed, draw elsewhere."""
+    seen: list[tuple] = []
+    draw = TrainingRegion.draw
+
+    def recording(self, rng):
+        seq = rng.bit_generator.seed_seq
+        seen.append((seq.entropy, tuple(seq.spawn_key)))
+        return draw(self, rng)
+
+    monkeypatch.setattr(TrainingRegion, "draw", recording)
+    from sim.starts import ARENA_REGION
+
+    run_training(preset("paper", region=ARENA_REGION, runs=2, epochs=3, seed=lg.ARENA_SEED))
+    both = GuardTrainingConfig(learn="both", epochs=3, runs=2, seed=lg.ARENA_SEED)
+    sims = run_guard_simulations(both)
+    seq = np.random.SeedSequence(lg.ARENA_SEED, spawn_key=(0, 1 << 22))
+    train_response(both, sims[0].guard, "guard", seq, region=ARENA_REGION)
+    n_training = len(seen)
+    assert n_training >= 2 * 3 + 2 * 3 + 3
+    lg.arena_starts(n=3)  # the arena stream itself is seen by the same recorder
+    arena = [s for s in seen if s[0] == lg.ARENA_SEED and s[1][:1] == (lg.ARENA_STREAM,)]
+    assert len(arena) == 3 and len(seen) == n_training + 3
+    assert not any(s[1][:1] == (lg.ARENA_STREAM,) for s in seen[:n_training])
