@@ -296,24 +296,26 @@ def guard_payoffs(
     )
 
 
-def best_response(
+def train_response(
     config: GuardTrainingConfig,
     frozen: tuple[np.ndarray, ...],
     side: str,
     seed: np.random.SeedSequence,
     game: GameConfig | None = None,
-) -> float:
-    """Test payoff [units] of a fresh learner of the other side trained against ``frozen``.
+    region: TrainingRegion | None = None,
+) -> tuple[np.ndarray, ...]:
+    """The tables of a fresh learner of the other side trained against ``frozen``.
 
     ``side`` is the frozen side (``guard`` or ``invader``); the learner trains for
-    ``config.epochs`` epochs from ``config.region`` (the co-learners' budget) and is played
-    greedily from the test starts at the end. The frozen tables are copied, never changed.
+    ``config.epochs`` epochs (the co-learners' budget) from ``region`` (default:
+    ``config.region``). The frozen tables are copied, never changed.
     """
     check_choice("side", side, ("guard", "invader"))
     rng_g, rng_i = simulation_streams(seed)
     rb = default_rule_base()
     games = config.games(game)
     relative = FRAMES[config.frame]
+    region = region or config.region
     frozen = tuple(t.copy() for t in frozen)
     if side == "guard":
         guard, invader = frozen, config.new_invader_tables(rb)
@@ -321,13 +323,10 @@ def best_response(
         guard, invader = config.new_guard_tables(rb), frozen
     greedy_g, greedy_i = config.guard_greedy(), config.invader_greedy()
     for j in range(config.epochs):
-        start_i, start_g = config.region.draw(rng_g)
+        start_i, start_g = region.draw(rng_g)
         f_g = greedy_g if side == "guard" else config.guard_factors(j)
         f_i = config.invader_factors(j) if side == "guard" else greedy_i
         games.play(
             LEARNING_INVADER, start_i, start_g, guard, f_g, rng_g, invader, f_i, rng_i, relative
         )
-    test_i, test_g = Pose(*config.test_invader, 0.0), Pose(*config.test_guard, 0.0)
-    return games.play(
-        LEARNING_INVADER, test_i, test_g, guard, greedy_g, rng_g, invader, greedy_i, rng_i, relative
-    )[2]
+    return invader if side == "guard" else guard

@@ -11,7 +11,8 @@ Three parts, every run trained on the held-out evaluation seeds 100-109 (one run
    the whole arena); the straight invader is the simple baseline;
 3. both sides learning (each learner): the co-learned payoff and how many co-learned test
    games ended in a capture, each frozen side against its analytic opponent, and each side's
-   exploitability (3 best responses per run; a lower bound);
+   exploitability from the test start (every analytic strategy and 3 trained best
+   responses per run);
 4. the learned guard on the robots: each actor-critic guard table of part 1 (vs the NE
    invader) played greedily on the physics robots and on the model with the robots' start
    jitter (the same draws, game for game), the gap robots - model per table, beside the
@@ -130,7 +131,9 @@ def both_learning(seeds, epochs, br_seeds, workers) -> list[dict[str, Any]]:
                 over["epochs"] = epochs
             config = guard_preset(name, **over)
             sims.append(
-                summarise(config, run_guard_simulations(config, workers), br_seeds, workers)
+                summarise(
+                    config, run_guard_simulations(config, workers), br_seeds, workers, ("test",)
+                )
             )
         assert config is not None
         rows.append(
@@ -145,8 +148,8 @@ def both_learning(seeds, epochs, br_seeds, workers) -> list[dict[str, Any]]:
                 ),
                 "captured": sum(o == "captured" for s in sims for o in s["final_outcomes"]),
                 "games": sum(len(s["final_outcomes"]) for s in sims),
-                "exploit_guard": mean_interval([v for s in sims for v in _gains(s, "guard")]),
-                "exploit_invader": mean_interval([v for s in sims for v in _gains(s, "invader")]),
+                "exploit_guard": mean_interval([_gain(s, "guard") for s in sims]),
+                "exploit_invader": mean_interval([_gain(s, "invader") for s in sims]),
             }
         )
     return rows
@@ -174,10 +177,10 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
     return {"learner": config.label, **on_robots(tables, roots, games, workers, PhysicsParams())}
 
 
-def _gains(summary: dict[str, Any], side: str) -> list[float]:
-    co = summary["final_payoffs"][0]
-    br = summary["exploitability"][side]["best_response_payoffs"]
-    return [co - v if side == "guard" else v - co for v in br]
+def _gain(summary: dict[str, Any], side: str) -> float:
+    # One run a seed: its exploitability from the test start (every analytic response and
+    # the trained ones, never below 0).
+    return summary["exploitability"]["test"][side]["per_run"][0]
 
 
 def _met(ok: bool) -> str:
@@ -230,7 +233,10 @@ def report(args: argparse.Namespace) -> None:
         if r["preset"].startswith("improved") and r["region"] == "arena":
             ok = r["mean"]["mean"] <= TARGETS["regret_mean"] and r["p90"]["mean"] <= 0.15
             print(f"  target (mean <= 0.05, p90 <= 0.15): {_met(ok)}")
-    print("\n3. both sides learning (co-learned test payoff; exploitability is a lower bound)")
+    print(
+        "\n3. both sides learning (co-learned test payoff; exploitability from the test start "
+        "over the analytic and trained responses)"
+    )
     for r in both_learning(seeds, epochs, br, args.workers) if 3 in parts else []:
         print(
             f"  {r['learner']:<12}: co-learned {format_interval(r['co'], 3)}; frozen guard vs "

@@ -47,8 +47,14 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         "--br-seeds",
         type=common.non_negative_int,
         metavar="N",
-        help="--learn both: best responses trained per run and side for the exploitability "
-        "(default: 3; 0 skips them)",
+        help="--learn both: best responses trained per run, side and start set for the "
+        "exploitability (default: 3; 0 skips the exploitability)",
+    )
+    p.add_argument(
+        "--judge-starts",
+        metavar="LIST",
+        help="--learn both: the start sets the exploitability is judged on, comma-separated "
+        "from test, arena, contested (default: test,arena)",
     )
 
 
@@ -61,7 +67,7 @@ def region_override(args: argparse.Namespace) -> dict[str, Any]:
 
 def check_invader_only(args: argparse.Namespace) -> None:
     """Refuse the guard's options on an invader's training run."""
-    for flag in ("invader", "frame", "br_seeds"):
+    for flag in ("invader", "frame", "br_seeds", "judge_starts"):
         if getattr(args, flag) is not None:
             name = "--" + flag.replace("_", "-")
             raise common.UsageError(f"{name}: only with --learn guard or --learn both")
@@ -108,14 +114,39 @@ def run_guard_train(args: argparse.Namespace) -> int:
     who = config.invader if config.learn == "guard" else "both"
     out = args.out or Path(f"runs/train-guard-{who}-{config.preset}")
     br = 3 if args.br_seeds is None else args.br_seeds
+    judge = judge_sets(args)
     summary = train_guards(
-        config, out, workers=args.workers or os.cpu_count() or 1, force=args.force, br_seeds=br
+        config,
+        out,
+        workers=args.workers or os.cpu_count() or 1,
+        force=args.force,
+        br_seeds=br,
+        judge=judge,
     )
     if args.json:
         common.print_json(summary)
     else:
         print_guard_summary(summary)
     return 0
+
+
+def judge_sets(args: argparse.Namespace) -> tuple[str, ...]:
+    """The start sets of ``--judge-starts`` (default ``test,arena``), checked."""
+    from learning.experiments.league import START_SETS
+
+    if args.judge_starts is None:
+        return ("test", "arena")
+    if args.learn != "both":
+        raise common.UsageError("--judge-starts: only with --learn both")
+    names = tuple(n.strip() for n in args.judge_starts.split(","))
+    for n in names:
+        if n not in START_SETS:
+            raise common.UsageError(
+                f"--judge-starts: {n!r} is not a start set; allowed: {', '.join(START_SETS)}"
+            )
+    if len(set(names)) != len(names):
+        raise common.UsageError("--judge-starts: a start set is listed twice")
+    return names
 
 
 def print_guard_summary(s: dict[str, Any]) -> None:
@@ -144,13 +175,24 @@ def print_guard_summary(s: dict[str, Any]) -> None:
         )
     if "exploitability" in s:
         ex = s["exploitability"]
-        for side_name in ("guard", "invader"):
-            e = ex[side_name]
-            hw = "" if e["half_width"] is None else f" +- {e['half_width']:.3f}"
+        k = ex["best_responses_per_run"]
+        for name in ("test", "arena", "contested"):
+            if name not in ex:
+                continue
+            rec = ex[name]
             print(
-                f"  exploitability of the {side_name:<7}: {e['mean']:.3f}{hw} "
-                f"({ex['seeds_per_run']} best responses per run; a lower bound)"
+                f"  exploitability on {name} ({rec['n_starts']} starts; responses: the "
+                f"co-learned opponent, every analytic strategy, {k} trained per run):"
             )
+            for side_name in ("guard", "invader", "nash_conv"):
+                e = rec[side_name]
+                hw = "" if e["half_width"] is None else f" +- {e['half_width']:.3f}"
+                by = ""
+                if "by" in e:
+                    top = ", ".join(f"{w} {100 * v:.0f} %" for w, v in list(e["by"].items())[:3])
+                    by = f"; by {top}"
+                what = "NashConv" if side_name == "nash_conv" else f"of the {side_name}"
+                print(f"    {what:<15}: {e['mean']:.3f}{hw} (over {len(e['per_run'])} runs{by})")
     print(f"  wrote {Path(s['files']['summary']).parent}/")
 
 

@@ -11,8 +11,8 @@ reproduce`` (held out from every search that chose a preset):
   on the robots, beside the model with the robots' start jitter (the same draws: its
   sim-to-real gap);
 - both sides learning (actor-critics): the co-learned payoff, how many co-learned test games
-  were captures, each side's exploitability (a lower bound: the best response is the same
-  learner with the same budget);
+  were captures, each side's exploitability and NashConv on the test and arena starts (the
+  responses: the co-learned opponent, every analytic strategy, trained best responses);
 - the regret to the NE invader from arena starts no training drew (vs the optimal guard), for
   both invader learners trained on the paper's region (the tables of the earlier stages) and
   on the whole arena.
@@ -189,9 +189,11 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
     captured = sum(o == "captured" for o in both["final_outcomes"])
     explo = "-"
     if ex is not None:
-        explo = (
-            f"exploitability guard {ex['guard']['mean']:.2f} +- {ex['guard']['half_width']:.2f}, "
-            f"invader {ex['invader']['mean']:.2f} +- {ex['invader']['half_width']:.2f}"
+        explo = "; ".join(
+            f"exploitability on {name}: guard {_ci(ex[name]['guard'])}, "
+            f"invader {_ci(ex[name]['invader'])}, NashConv {_ci(ex[name]['nash_conv'])}"
+            for name in ("test", "arena")
+            if name in ex
         )
     return [
         (
@@ -218,7 +220,7 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             "-",
         ),
         (
-            "both sides learning (actor-critics): co-learned payoff; exploitability (lower bound)",
+            "both sides learning (actor-critics): co-learned payoff; exploitability per side",
             "-",
             f"{_ci(both['interval'])}, {captured} / {len(both['final_outcomes'])} captured; "
             f"{explo}",

@@ -8,24 +8,27 @@ the learning curves (``test_payoffs.csv``) and ``summary.json``, and returns the
   against the same invader (the optimal guard is the benchmark; the guard maximises);
 - with both sides learning, each frozen side against the analytic opponent (the guard against
   the NE invader, the invader against the optimal guard) and the **exploitability** of each
-  side (:func:`exploitability`).
+  side and NashConv on the judging start sets, over response sets that hold the co-learned
+  opponent, every analytic strategy and trained best responses
+  (:mod:`learning.experiments.exploitability`).
 """
 
 from __future__ import annotations
 
 import io
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from learning.experiments import outdir
+from learning.experiments.exploitability import JUDGE_SETS, exploitability
 from learning.experiments.outdir import claim
 from learning.experiments.stats import mean_interval
 from learning.guard_training import (
     GuardSimulation,
     GuardTrainingConfig,
-    best_response,
     fixed_payoff,
     guard_payoffs,
     run_guard_simulations,
@@ -55,59 +58,12 @@ def prior(learner: str, frame: str) -> str:
     return "zero table = random global headings (ties broken at random)"
 
 
-_BR_STREAM = 1 << 22
-"""Spawn index of the best responses' seeds (far from the simulations' own)."""
-
-
-def exploitability(
-    config: GuardTrainingConfig, sims: list[GuardSimulation], seeds: int, workers: int = 1
-) -> dict[str, Any]:
-    """How much a fresh best response gains over the co-learned opponent, for each side.
-
-    Each run's final table of one side is frozen and a fresh learner of the other side trains
-    against it with the same budget (``config.epochs`` from ``config.region``), ``seeds``
-    times; the gain is ``payoff_co - payoff_BR`` when the guard is frozen (the invader lowers
-    the payoff) and ``payoff_BR - payoff_co`` when the invader is. Mean and 95 % half width
-    over runs x seeds. A lower bound: a stronger learner might exploit more.
-    """
-    from concurrent.futures import ThreadPoolExecutor
-
-    root = np.random.SeedSequence(config.seed)
-    jobs = []
-    for sim in sims:
-        for s in range(seeds):
-            for side in ("guard", "invader"):
-                seq = np.random.SeedSequence(
-                    root.entropy, spawn_key=(sim.index, _BR_STREAM + 2 * s + (side == "invader"))
-                )
-                frozen = sim.guard if side == "guard" else sim.invader
-                jobs.append((sim, side, frozen, seq))
-    with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
-        payoffs = list(pool.map(lambda j: best_response(config, j[2], j[1], j[3]), jobs))
-    gains: dict[str, list[float]] = {"guard": [], "invader": []}
-    br: dict[str, list[float]] = {"guard": [], "invader": []}
-    for (sim, side, _, _), value in zip(jobs, payoffs, strict=True):
-        co = float(sim.test_payoffs[-1])
-        gains[side].append(co - value if side == "guard" else value - co)
-        br[side].append(float(value))
-    out: dict[str, Any] = {"seeds_per_run": seeds, "lower_bound": True}
-    for side in ("guard", "invader"):
-        stat = mean_interval(gains[side])
-        out[side] = {
-            "mean": stat["mean"],
-            "half_width": stat["half_width"],
-            "n": stat["n"],
-            "best_response_payoffs": br[side],
-            "best_response": "invader" if side == "guard" else "guard",
-        }
-    return out
-
-
 def summarise(
     config: GuardTrainingConfig,
     sims: list[GuardSimulation],
     br_seeds: int = 0,
     workers: int = 1,
+    judge: Sequence[str] = JUDGE_SETS,
 ) -> dict[str, Any]:
     """The headline numbers of a guard training run (``summary.json`` without file names)."""
     final = np.array([s.test_payoffs[-1] for s in sims])
@@ -150,8 +106,8 @@ def summarise(
             "invader_vs_optimal_guard": mean_interval(vs_opt),
             "ne_vs_optimal": fixed_payoff("ne", "optimal", ti, tg),
         }
-        if br_seeds > 0:
-            summary["exploitability"] = exploitability(config, sims, br_seeds, workers)
+        if br_seeds > 0 and judge:
+            summary["exploitability"] = exploitability(config, sims, br_seeds, judge, workers)
     return summary
 
 
@@ -161,6 +117,7 @@ def train_guards(
     workers: int = 1,
     force: bool = False,
     br_seeds: int = 0,
+    judge: Sequence[str] = JUDGE_SETS,
 ) -> dict[str, Any]:
     """Run ``config``, write its tables, curves and summary to ``out``; return the summary."""
     out = Path(out)
@@ -170,7 +127,7 @@ def train_guards(
             f"--out: {out} already holds a training run; choose another directory or pass --force"
         )
     sims = run_guard_simulations(config, workers)
-    summary = summarise(config, sims, br_seeds, workers)
+    summary = summarise(config, sims, br_seeds, workers, judge)
     meta = {"config": config.to_dict(), "kind": "guard-training"}
     files: dict[str, str] = {}
     with atomic.staged_dir(out) as stage:
@@ -192,6 +149,15 @@ def train_guards(
             "guard_tables": [str(out / f"guard-{s.index:02d}.npz") for s in sims],
             "summary": str(out / "summary.json"),
         }
+        if "exploitability" in summary:
+            # The frozen pairs as files: anyone can replay the exploitability with the league.
+            summary["exploitability"]["runs"] = [
+                {
+                    "invader_table": str(out / f"invader-{s.index:02d}.npz"),
+                    "guard_table": str(out / f"guard-{s.index:02d}.npz"),
+                }
+                for s in sims
+            ]
         summary["files"] = files
         atomic.write_json(stage / MARKER, {"kind": "guard-training", "config": config.to_dict()})
         atomic.write_json(stage / "summary.json", summary)

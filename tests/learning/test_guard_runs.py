@@ -4,10 +4,13 @@ import json
 import math
 
 import numpy as np
+import pytest
 
+from learning.experiments import league as lg
+from learning.experiments.exploitability import pair_tables, run_exploitability
 from learning.experiments.regret import arena_starts, regret_from_arena
 from learning.guard_kernel import LEARNING_INVADER
-from learning.guard_training import GuardTrainingConfig, best_response
+from learning.guard_training import GuardSimulation, GuardTrainingConfig, train_response
 from learning.qtable import load_qtable
 from sim.config import GameConfig
 from sim.policies import Pose
@@ -50,8 +53,15 @@ def test_a_best_response_beats_the_frozen_untrained_opponent():
         )[2]
 
     base = np.mean([untrained(s) for s in range(3)])
-    invader_br = best_response(config, (rb_zero,), "guard", seq)
-    guard_br = best_response(config, (rb_zero,), "invader", seq)
+    invader_tables = train_response(config, (rb_zero,), "guard", seq)
+    guard_tables = train_response(config, (rb_zero,), "invader", seq)
+    rng = np.random.default_rng(0)
+    invader_br = games.play(
+        LEARNING_INVADER, *test, (rb_zero.copy(),), greedy, rng, invader_tables, greedy, rng
+    )[2]
+    guard_br = games.play(
+        LEARNING_INVADER, *test, guard_tables, greedy, rng, (rb_zero.copy(),), greedy, rng
+    )[2]
     assert invader_br < base  # the trained invader gets closer to the territory
     assert guard_br > base  # the trained guard keeps the random invader further off
     assert np.count_nonzero(rb_zero) == 0  # the frozen table is copied, never changed
@@ -91,11 +101,57 @@ def test_train_both_reports_exploitability(run_cli, tmp_path):
          "--out", tmp_path / "b", "--json"]
     )  # fmt: skip
     assert code == 0, err
-    ex = json.loads(text)["exploitability"]
-    assert set(ex) >= {"guard", "invader"} and ex["lower_bound"] is True
-    assert {"mean", "half_width"} <= set(ex["guard"]) and ex["guard"]["n"] == 2
+    summary = json.loads(text, parse_constant=lambda c: pytest.fail(f"not JSON: {c}"))
+    ex = summary["exploitability"]
+    assert ex["best_responses_per_run"] == 1 and set(ex) >= {"test", "arena", "runs"}
+    for name, n_starts in (("test", 1), ("arena", 200)):
+        rec = ex[name]
+        assert rec["n_starts"] == n_starts
+        for side in ("guard", "invader", "nash_conv"):
+            assert len(rec[side]["per_run"]) == 2 and min(rec[side]["per_run"]) >= 0.0
+        for side in ("guard", "invader"):
+            assert sum(rec[side]["by"].values()) == pytest.approx(1.0)
+        # NashConv is the sum of the two, run by run (each the mean over starts).
+        runs = (rec[k]["per_run"] for k in ("guard", "invader", "nash_conv"))
+        for g, i, nc in zip(*runs, strict=True):
+            assert nc == pytest.approx(g + i)
+    # The frozen pairs are files: the league replays the analytic responses' gains.
+    run0 = ex["runs"][0]
+    code, text, err = run_cli(
+        ["league", "--invaders", run0["invader_table"], "--guards", run0["guard_table"],
+         "--starts", "test", "--out", tmp_path / "l", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    cell = {(c["invader"], c["guard"]): c["mean"] for c in json.loads(text)["cells"]}
+    inv, grd = run0["invader_table"], run0["guard_table"]
+    co = cell[(inv, grd)]
+    analytic_gain_g = co - min(cell[(a, grd)] for a in ("ne", "ne-r", "straight"))
+    analytic_gain_i = max(cell[(inv, g)] for g in ("optimal", "optimal-r", "irrational")) - co
+    assert ex["test"]["guard"]["per_run"][0] >= max(analytic_gain_g, 0.0) - 1e-9
+    assert ex["test"]["invader"]["per_run"][0] >= max(analytic_gain_i, 0.0) - 1e-9
     # Both sides' learning curve (one test game, both learners) in one figure.
     assert (tmp_path / "b" / "learning_curves.png").stat().st_size > 10_000
+
+
+def test_exploitability_of_a_constructed_pair_is_the_analytic_gain():
+    """Zero tables on both sides: the NE invader and the optimal guard beat them; no trained
+    response (one epoch) does better, so the exploitability is exactly the analytic gain."""
+    config = GuardTrainingConfig(learn="both", learner="fql", epochs=1, runs=1, seed=7)
+    zero = (np.zeros((225, 8)),)
+    sim = GuardSimulation(0, np.zeros(1), np.zeros(1), zero, zero, None, 0)  # type: ignore[arg-type]
+    ex = run_exploitability(config, sim, "test", br_seeds=1)
+    inv_star, grd_star = pair_tables(config, sim)
+    start = lg.start_set("test")
+    invaders = [lg.Entrant("co", "invader", None, inv_star), *lg.analytic("invader")]
+    guards = [lg.Entrant("co", "guard", None, grd_star), *lg.analytic("guard")]
+    league = lg.play_league(invaders, guards, start, "test")
+    p = league.payoffs[:, :, 0]
+    gain_g, gain_i = p[0, 0] - p[1:, 0].min(), p[0, 1:].max() - p[0, 0]
+    assert gain_g > 0.0 and gain_i > 0.0
+    assert ex["guard"] == pytest.approx(gain_g) and ex["invader"] == pytest.approx(gain_i)
+    assert ex["nash_conv"] == pytest.approx(gain_g + gain_i)
+    assert set(ex["by_guard"]) <= {"ne", "ne-r", "straight"}
+    assert set(ex["by_invader"]) <= {"optimal", "optimal-r", "irrational"}
 
 
 def test_evaluate_from_arena_starts(run_cli, tmp_path):

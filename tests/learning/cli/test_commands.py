@@ -180,7 +180,8 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert report["headline"][19]["model"].split("; ")[1:] == ["4.452", "3.960"]
     assert beyond[1].startswith("actor-critic guard (improved) vs NE invader, 2 trained tables")
     assert "gap" in report["headline"][20]["robots"]
-    assert "exploitability guard" in report["headline"][22]["model"]
+    assert "exploitability on test: guard" in report["headline"][22]["model"]
+    assert "exploitability on arena: guard" in report["headline"][22]["model"]
     assert beyond[4].startswith("regret to NE from 4 arena starts")
     assert (tmp_path / "r" / "beyond" / "guard-both" / "invader-01.npz").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
