@@ -33,12 +33,19 @@ def add(p: argparse.ArgumentParser) -> None:
     common.add_teams(p, "every invader plays the table, against the guard team")
     p.add_argument(
         "--starts",
-        choices=["test", "arena"],
+        choices=["test", "arena", "contested"],
         default="test",
-        help="test: every game from the test starts (default); arena: --games starts anywhere "
-        "in the arena (never a training start), judged by the regret to the NE invader",
+        help="test: every game from the test starts (default); arena: the league's 200 starts "
+        "anywhere in the arena (a fixed stream no training draws from); contested: those the NE "
+        "invader does not reach against the optimal guard. arena and contested are judged by "
+        "the regret to the best analytic invader per start, against optimal and optimal-r",
     )
-    p.add_argument("--games", type=common.positive_int, default=10, help="games (default: 10)")
+    p.add_argument(
+        "--games",
+        type=common.positive_int,
+        help="games (default: 10 from the test starts; the whole set from arena or contested, "
+        "else its first N starts)",
+    )
     common.add_seed(p)
     common.add_out(p, "runs/evaluate-BACKEND-GUARD")
     common.add_workers(
@@ -67,6 +74,7 @@ def _run_evaluate(args: argparse.Namespace) -> int:
         for flag, given in (("--invader", args.invader), ("--guard-qtable", args.guard_qtable)):
             if given is not None:
                 raise common.UsageError(f"{flag}: not with --teams {args.teams}")
+        args.games = 10 if args.games is None else args.games
         if args.starts != "test" or args.qtable is None:
             flag = "--starts" if args.starts != "test" else "--qtable"
             raise common.UsageError(
@@ -77,8 +85,9 @@ def _run_evaluate(args: argparse.Namespace) -> int:
         raise common.UsageError("--qtable: give the invader's Q-table or --invader NAME (one)")
     table = load_qtable(args.qtable) if args.qtable is not None else args.invader
     guard_table = guards.guard_table_from_args(args)
-    if args.starts == "arena":
+    if args.starts != "test":
         return guards.run_regret(args, table, guard_table)
+    args.games = 10 if args.games is None else args.games
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     out = args.out or Path(f"runs/evaluate-{args.backend}-{args.guard}")
     check_evaluation_out(out, args.force)

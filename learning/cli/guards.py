@@ -224,38 +224,62 @@ def guard_policy(args: argparse.Namespace, config, rng, compiled: bool = True):
 
 
 def run_regret(args: argparse.Namespace, table, guard_table) -> int:
-    """``territory evaluate --starts arena``: the regret to the NE invader, and its map."""
+    """``territory evaluate --starts arena|contested``: the regret to the best analytic invader.
+
+    Against the chosen ``--guard`` and both the NE-based and the radius-aware guard, per
+    start: ``regret.csv`` (every analytic invader's payoff beside the learner's),
+    ``regret_map.png`` (over the invader's start, vs ``--guard``), ``summary.json``.
+    """
     from learning.experiments.evaluate import MARKER, check_evaluation_out
-    from learning.experiments.regret import plot_regret_map, regret_from_arena
+    from learning.experiments.league import ARENA_SEED
+    from learning.experiments.regret import (
+        REGRET_COLUMNS,
+        REGRET_GUARDS,
+        judged_regret,
+        plot_regret_map,
+    )
     from sim import atomic
 
+    flag = f"--starts {args.starts}"
     if args.backend != "kinematic":
-        raise common.UsageError("--starts arena: on the kinematic model only (--backend)")
+        raise common.UsageError(f"{flag}: on the kinematic model only (--backend)")
     if guard_table is not None:
-        raise common.UsageError("--starts arena: against a fixed --guard (the regret is to NE)")
-    out = args.out or Path(f"runs/evaluate-arena-{args.guard}")
+        raise common.UsageError(
+            f"{flag}: against a fixed --guard (a learned guard's regret: territory league)"
+        )
+    out = args.out or Path(f"runs/evaluate-{args.starts}-{args.guard}")
     check_evaluation_out(out, args.force)
-    result = regret_from_arena(table, args.guard, args.games, args.seed)
+    opponents = tuple(dict.fromkeys((args.guard, *REGRET_GUARDS)))
+    workers = args.workers or os.cpu_count() or 1
+    result = judged_regret(table, args.starts, opponents, args.games, workers=workers)
+    rows = result.pop("rows")
+    result["arena_seed"] = ARENA_SEED
     result["qtable"] = str(args.qtable) if args.qtable is not None else None
     result["invader"] = args.invader or "table"
     with atomic.staged_dir(out) as stage:
+        lines = [",".join(REGRET_COLUMNS)]
+        lines += [",".join(v if isinstance(v, str) else f"{v:.17g}" for v in r) for r in rows]
+        atomic.write_text(stage / "regret.csv", "\n".join(lines) + "\n")
         plot_regret_map(table, args.guard, stage / "regret_map.png")
         result["files"] = {
-            "regret_map": str(out / "regret_map.png"),
-            "summary": str(out / "summary.json"),
+            name: str(out / name) for name in ("regret.csv", "regret_map.png", "summary.json")
         }
         atomic.write_json(stage / MARKER, {"kind": "evaluation", "backend": "kinematic"})
         atomic.write_json(stage / "summary.json", result)
     if args.json:
-        common.print_json({k: v for k, v in result.items() if k != "per_start"})
-    else:
-        r = result["regret"]
-        ci = r["intervals"]
+        common.print_json(result)
+        return 0
+    print(
+        f"{result['n_starts']} {args.starts} starts: regret to the best analytic invader per "
+        "start (ne, ne-r, straight; to NE alone beside it)"
+    )
+    for g, r in result["guards"].items():
+        b, n = r["to_best_analytic"], r["to_benchmark"]
+        hw = "" if b["half_width"] is None else f" +- {b['half_width']:.3f}"
         print(
-            f"{args.games} arena starts vs the {args.guard} guard: regret to the NE invader "
-            f"mean {r['mean']:.3f} [{ci['mean'][0]:.3f}, {ci['mean'][1]:.3f}], "
-            f"median {r['median']:.3f}, p90 {r['p90']:.3f} [{ci['p90'][0]:.3f}, "
-            f"{ci['p90'][1]:.3f}], max {r['max']:.3f}"
+            f"  vs {g:<10}: payoff {r['mean_payoff']:.3f}; regret {b['mean']:.3f}{hw}, p90 "
+            f"{b['p90']:.3f}, max {b['max']:.3f}; beats every analytic on "
+            f"{100 * b['beats_every_analytic']:.1f} % of starts; to NE {n['mean']:.3f}"
         )
-        print(f"wrote {out}/")
+    print(f"wrote {out}/")
     return 0

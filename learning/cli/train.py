@@ -8,6 +8,7 @@ import threading
 from pathlib import Path
 
 from learning.cli import common, guards
+from learning.experiments import stats
 
 NAME = "train"
 HELP = "train learning invaders: train-test runs of paper Algorithm 2"
@@ -194,4 +195,15 @@ def _print_train_summary(s: dict) -> None:
     print(f"  runs reaching     : {s['runs_reaching']} / {s['runs']}")
     r = s["reach_test"]
     print(f"  reach test (7,7)  : {r['reached']} / {r['of']} reached vs the optimal guard")
+    for name, rec in s.get("regret", {}).items():
+        for guard, by in rec.items():
+            if guard == "n_starts":
+                continue
+            b, n = by["to_best_analytic"], by["to_benchmark"]
+            beats = b["beats_every_analytic"]["mean"]
+            print(
+                f"  regret on {name} ({rec['n_starts']} starts) vs {guard}: to the best analytic "
+                f"{stats.compact_interval(b['mean'], 3)}, p90 {b['p90']['mean']:.3f}, beats "
+                f"every analytic on {100 * beats:.1f} % of starts; to NE {n['mean']['mean']:.3f}"
+            )
     print(f"  wrote {Path(s['files']['curves']).parent}/")

@@ -121,9 +121,25 @@ def start_set(name: str, teams: str = "1v1", game: GameConfig | None = None) -> 
     starts = arena_starts(teams)
     if name == "arena":
         return starts
-    games = _Games(game or GameConfig())
+    return [starts[k] for k in contested_indices(teams, game)]
+
+
+def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> list[int]:
+    """Which arena starts are ``contested``: the NE invader does not reach vs the optimal guard.
+
+    Teams: the starts from which not every NE invader reaches against the optimal guards.
+    """
+    game = game or GameConfig()
+    games = _Games(game)
     ne, opt = Entrant("ne", "invader", "ne"), Entrant("optimal", "guard", "optimal")
-    kept = [s for s in starts if games.play(ne, opt, s, 0)[1] != "reached"]
+    kept = []
+    for k, s in enumerate(arena_starts(teams)):
+        if teams == "1v1":
+            outcomes = [games.play(ne, opt, s, 0)[1]]
+        else:
+            outcomes = _team_game(ne, opt, s, 0, game)[1].split(";")
+        if any(o != "reached" for o in outcomes):
+            kept.append(k)
     return kept
 
 
@@ -404,6 +420,15 @@ class League:
         names = [e.label for e in (self.invaders if side == "invader" else self.guards)]
         return names.index(label)
 
+    def subset(self, keep: Sequence[int], name: str) -> League:
+        """The same league on starts ``keep`` only (e.g. the contested starts of ``arena``)."""
+        k = list(keep)
+        return League(
+            self.invaders, self.guards, [self.starts[i] for i in k], name,
+            self.payoffs[:, :, k], self.outcomes[:, :, k], self.seeds[k], self.backend,
+            self.teams,
+        )  # fmt: skip
+
     def reached(self) -> np.ndarray:
         """Share of games in which every invader reached, ``[i, g]`` [-]."""
         done = np.vectorize(lambda o: all(x == "reached" for x in o.split(";")))(self.outcomes)
@@ -425,12 +450,13 @@ def play_league(
 ) -> League:
     """Play every invader against every guard from every start, greedily.
 
-    On the kinematic model the games run in this process (compiled; a 6 x 6 league on the
-    arena set takes seconds); on the robots every game is a task of :mod:`learning.pool` over
-    ``workers`` processes, start ``k`` with the world seed ``seed + k`` (the same start jitter
-    and tracker noise for every pair). Teams play on the kinematic model. With ``units``, each
-    physics game is kept there as it ends (``KEY.json``) and not played again by a rerun with
-    the same entrants, start, seed and physics: an interrupted league resumes.
+    On the kinematic model the games run in this process, pair by pair over ``workers``
+    threads (compiled; a 6 x 6 league on the arena set takes seconds); on the robots every
+    game is a task of :mod:`learning.pool` over ``workers`` processes, start ``k`` with the
+    world seed ``seed + k`` (the same start jitter and tracker noise for every pair). Teams
+    play on the kinematic model. With ``units``, each physics game is kept there as it ends
+    (``KEY.json``) and not played again by a rerun with the same entrants, start, seed and
+    physics: an interrupted league resumes.
     """
     from sim.team import parse_teams
 
@@ -478,23 +504,65 @@ def play_league(
             if progress is not None:
                 progress(done, total)
     else:
-        games = _Games(game)
-        done = 0
-        for a, inv in enumerate(invaders):
-            for b, grd in enumerate(guards):
-                for k, start in enumerate(starts):
-                    if teams == "1v1":
-                        value, outcome = games.play(inv, grd, start, seed)
-                    else:
-                        value, outcome = _team_game(inv, grd, start, seed, game)
-                    payoffs[a, b, k], outcomes[a, b, k] = value, outcome
-                done += len(starts)
-                if progress is not None:
-                    progress(done, total)
+        _play_kinematic(
+            invaders, guards, starts, seed, game, teams, payoffs, outcomes, workers, progress
+        )
     return League(
         list(invaders), list(guards), list(starts), start_set_name, payoffs, outcomes, seeds,
         backend, teams,
     )  # fmt: skip
+
+
+def _play_kinematic(
+    invaders: Sequence[Entrant],
+    guards: Sequence[Entrant],
+    starts: Sequence[Start],
+    seed: int,
+    game: GameConfig,
+    teams: str,
+    payoffs: np.ndarray,
+    outcomes: np.ndarray,
+    workers: int,
+    progress: Callable[[int, int], None] | None,
+) -> None:
+    """Fill ``payoffs`` and ``outcomes`` pair by pair, over ``workers`` threads.
+
+    The compiled loops release the GIL, so threads run them side by side; each thread keeps
+    its own compiled games (they are not thread-safe). A game depends on its pair, start and
+    seed only, so the numbers are the same on any number of threads.
+    """
+    import threading
+    from concurrent.futures import ThreadPoolExecutor
+
+    local = threading.local()
+    lock = threading.Lock()
+    done = [0]
+    total = payoffs.size
+
+    def pair(ab: tuple[int, int]) -> None:
+        a, b = ab
+        games = getattr(local, "games", None)
+        if games is None:
+            games = local.games = _Games(game)
+        inv, grd = invaders[a], guards[b]
+        for k, start in enumerate(starts):
+            if teams == "1v1":
+                value, outcome = games.play(inv, grd, start, seed)
+            else:
+                value, outcome = _team_game(inv, grd, start, seed, game)
+            payoffs[a, b, k], outcomes[a, b, k] = value, outcome
+        with lock:
+            done[0] += len(starts)
+            if progress is not None:
+                progress(done[0], total)
+
+    every = [(a, b) for a in range(len(invaders)) for b in range(len(guards))]
+    if workers <= 1:
+        for ab in every:
+            pair(ab)
+        return
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(pair, every))
 
 
 # -- judgements ---------------------------------------------------------------------------------

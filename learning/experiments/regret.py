@@ -1,12 +1,19 @@
-"""Regret to the NE invader from starts anywhere in the arena (docs/rules.md §7).
+"""Regret of a learning invader: to the best analytic invader per start (docs/rules.md §8).
 
 A learned invader is judged from many starts at once by its **regret**: per start, its
-payoff minus the NE invader's payoff against the same guard from the same start
-(``payoff - payoff_NE``; the invader minimises, so a positive regret is what it lost to the
-benchmark). :func:`arena_starts` draws the starts from a stream of their own, never the one a
-training run draws its starts from; :func:`regret_summary` gives the mean, median, 90th
-percentile and maximum with bootstrap 95 % intervals; :func:`plot_regret_map` draws the
-regret over the invader's start for a few guard starts.
+payoff minus the best analytic invader's payoff against the same guard from the same start
+(the lowest of ``ne``, ``ne-r`` and ``straight`` there; the invader minimises, so a positive
+regret is what it lost to the best strategy we know, a negative one a start where it beat
+them all). Beside it, the regret to the NE invader alone, as earlier versions reported it.
+
+- :func:`judged_regret` and :func:`runs_regret`: on the league's fixed start sets ``arena``
+  and ``contested`` (:mod:`learning.experiments.league`), against the NE-based and the
+  radius-aware guard (``territory evaluate --starts arena|contested``, ``territory train
+  --region arena``);
+- :func:`regret_from_arena`: the regret to NE from ``n`` starts of a stream of each seed's
+  own, for searches that choose a setting (their seeds never draw the league's starts);
+- :func:`plot_regret_map`: the regret to the best analytic invader over the invader's start,
+  for a few guard starts.
 """
 
 from __future__ import annotations
@@ -17,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.experiments.league import League
 from learning.experiments.stats import mean_interval
 from learning.fql import FQLConfig
 from learning.kernel import CompiledGames
@@ -28,6 +36,10 @@ from sim.policies import FIXED_INVADERS, GUARDS, Pose
 from sim.starts import ARENA_REGION, legal_start
 from sim.validate import ConfigError
 
+REGRET_GUARDS = ("optimal", "optimal-r")
+"""The guards a learning invader's regret is reported against: NE-based and radius-aware."""
+REGRET_SETS = ("arena", "contested")
+"""The start sets the regret of a training run is reported on."""
 _START_STREAM = 1 << 23
 """Spawn key of the evaluation starts' stream (no training run draws from it)."""
 BOOTSTRAP = 2000
@@ -96,7 +108,11 @@ def regret_summary(regrets: np.ndarray, seed: int = 0) -> dict[str, Any]:
 def regret_from_arena(
     invader: Table | str, guard: str, games: int, seed: int, game: GameConfig | None = None
 ) -> dict[str, Any]:
-    """The regret of ``invader`` vs ``guard`` from ``games`` arena starts of ``seed``."""
+    """The regret to NE of ``invader`` vs ``guard`` from ``games`` starts of ``seed``'s stream.
+
+    For searches (their own seeds); a reported figure is on the league's sets
+    (:func:`judged_regret`).
+    """
     starts = arena_starts(seed, games)
     rng = np.random.default_rng(seed)
     payoffs = invader_payoffs(invader, guard, starts, rng, game)
@@ -124,7 +140,7 @@ def regret_grid(
     cells: int = 20,
     game: GameConfig | None = None,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Regret [units] over a ``cells`` x ``cells`` grid of invader starts; NaN where illegal.
+    """Regret [units] to the best analytic invader over a grid of invader starts (NaN: illegal).
 
     Returns ``(centres [units], regret[y, x])``.
     """
@@ -138,9 +154,8 @@ def regret_grid(
                 starts.append((Pose(x, y, 0.0), Pose(gx, gy, 0.0)))
                 where.append((a, b))
     rng = np.random.default_rng(0)
-    regrets = invader_payoffs(invader, guard, starts, rng, game) - invader_payoffs(
-        "ne", guard, starts, rng, game
-    )
+    best = np.min([invader_payoffs(a, guard, starts, rng, game) for a in FIXED_INVADERS], axis=0)
+    regrets = invader_payoffs(invader, guard, starts, rng, game) - best
     grid = np.full((cells, cells), np.nan)
     for (a, b), v in zip(where, regrets, strict=True):
         grid[a, b] = v
@@ -183,8 +198,134 @@ def plot_regret_map(
         ax.set_title(f"guard at ({g[0]:g}, {g[1]:g})", fontsize=9)
         ax.set_xticks([0, 15, 30])
         ax.set_yticks([0, 15, 30])
-    fig.colorbar(image, ax=list(axes), label="regret to NE [units]")
+    fig.colorbar(image, ax=list(axes), label="regret to the best analytic invader [units]")
     fig.suptitle(title or f"regret over the invader's start vs the {guard} guard", fontsize=10)
     with atomic.atomic_path(path, suffix=".png") as tmp:
         fig.savefig(tmp, dpi=110, format="png")
     return grids
+
+
+def regret_league(
+    invaders: Sequence[Table | str],
+    starts_name: str,
+    guards: Sequence[str] = REGRET_GUARDS,
+    games: int | None = None,
+    game: GameConfig | None = None,
+    workers: int = 1,
+) -> tuple[League, list[str]]:
+    """Every analytic invader and ``invaders`` against analytic ``guards`` on a start set.
+
+    ``games`` keeps the set's first ``games`` starts (default: all). Returns the league and
+    the labels of ``invaders`` in it (``table-K`` for the K-th table, else the name).
+    """
+    from learning.experiments.league import Entrant, analytic, play_league, start_set
+
+    starts = start_set(starts_name, game=game)
+    if games is not None:
+        if not 1 <= games <= len(starts):
+            raise ConfigError(
+                f"--games: the {starts_name} set holds {len(starts)} starts; give 1..{len(starts)}"
+            )
+        starts = starts[:games]
+    for g in guards:
+        if g not in GUARDS:
+            raise ConfigError(
+                f"guard: regret is measured against a fixed guard ({', '.join(GUARDS)})"
+            )
+    entrants = analytic("invader")
+    labels = []
+    for k, inv in enumerate(invaders):
+        if isinstance(inv, str):
+            if inv not in FIXED_INVADERS:
+                raise ConfigError(f"invader: one of {', '.join(FIXED_INVADERS)}, got {inv!r}")
+            labels.append(inv)
+        else:
+            labels.append(f"table-{k}")
+            entrants.append(Entrant(labels[-1], "invader", None, inv))
+    opponents = [Entrant(g, "guard", g) for g in guards]
+    league = play_league(entrants, opponents, starts, starts_name, game=game, workers=workers)
+    return league, labels
+
+
+def judged_regret(
+    invader: Table | str,
+    starts_name: str,
+    guards: Sequence[str] = REGRET_GUARDS,
+    games: int | None = None,
+    game: GameConfig | None = None,
+    workers: int = 1,
+) -> dict[str, Any]:
+    """One invader's regret on a start set against each of ``guards`` (docs/rules.md §8).
+
+    ``{"start_set", "n_starts", "guards": {g: {"to_best_analytic": {mean, half_width, p90,
+    max, beats_every_analytic, n}, "to_benchmark": {...}, "mean_payoff"}}, "rows": [...]}``;
+    ``rows`` are the per-start payoffs (:func:`regret_rows`).
+    """
+    from learning.experiments.league import regret
+
+    league, (label,) = regret_league([invader], starts_name, guards, games, game, workers)
+    return {
+        "start_set": starts_name,
+        "n_starts": len(league.starts),
+        "guards": {g: regret(league, "invader", label, g) for g in guards},
+        "rows": regret_rows(league, label),
+    }
+
+
+REGRET_COLUMNS = (
+    "guard", "start", "invader_x", "invader_y", "guard_x", "guard_y", "payoff", "ne", "ne_r",
+    "straight", "best_analytic", "regret", "regret_to_ne",
+)  # fmt: skip
+"""Header of ``regret.csv``: a row per guard and start [units]."""
+
+
+def regret_rows(league: League, label: str) -> list[list[Any]]:
+    """Per guard and start: the poses, the invader's payoff, each analytic's, the regrets."""
+    from learning.experiments.league import best_analytic
+
+    best, _ = best_analytic(league, "invader")
+    a = league.index("invader", label)
+    rows = []
+    for g, grd in enumerate(league.guards):
+        for k, s in enumerate(league.starts):
+            i0, g0 = s.pair
+            mine = float(league.payoffs[a, g, k])
+            by = [float(league.payoffs[league.index("invader", n), g, k]) for n in FIXED_INVADERS]
+            rows.append(
+                [grd.label, k, i0.x, i0.y, g0.x, g0.y, mine, *by, float(best[g, k]),
+                 mine - float(best[g, k]), mine - by[0]]
+            )  # fmt: skip
+    return rows
+
+
+def runs_regret(
+    tables: Sequence[Table],
+    guards: Sequence[str] = REGRET_GUARDS,
+    game: GameConfig | None = None,
+    workers: int = 1,
+) -> dict[str, Any]:
+    """The regret of a training run's tables on ``arena`` and ``contested``, over the runs.
+
+    ``{SET: {"n_starts", GUARD: {"to_best_analytic": {"mean", "p90", "max",
+    "beats_every_analytic"}, "to_benchmark": {...}}}}``: each statistic is one value per table
+    (over that set's starts), then its mean and 95 % interval over the tables
+    (:func:`~learning.experiments.stats.mean_interval`).
+    """
+    from learning.experiments.league import contested_indices, regret
+
+    arena, labels = regret_league(list(tables), "arena", guards, game=game, workers=workers)
+    sets = {"arena": arena, "contested": arena.subset(contested_indices(game=game), "contested")}
+    out: dict[str, Any] = {}
+    for name, league in sets.items():
+        record: dict[str, Any] = {"n_starts": len(league.starts)}
+        for g in guards:
+            per = [regret(league, "invader", label, g) for label in labels]
+            record[g] = {
+                to: {
+                    q: mean_interval([r[to][q] for r in per])
+                    for q in ("mean", "p90", "max", "beats_every_analytic")
+                }
+                for to in ("to_best_analytic", "to_benchmark")
+            }
+        out[name] = record
+    return out

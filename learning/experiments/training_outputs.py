@@ -5,7 +5,8 @@ Layout of a training directory::
     training.json         the TrainingConfig (identifies the training run; checked before reuse)
     run-NN/qtable.npz     final Q-table of simulation NN (the only .npz files of a training run)
     test_payoffs.csv      run, epoch, payoff, outcome of every test game
-    summary.json          headline numbers (TrainingResult.summary)
+    summary.json          headline numbers (TrainingResult.summary; trained anywhere in the
+                          arena: the regret on the arena and contested starts)
     first_test_epoch.png  run 00's first test game (paper Fig. 8/12)
     final_test_epoch.png  run 00's last test game (paper Fig. 9/13)
     payoff_curve.png      mean test payoff +- 1 std with the NE benchmark (paper Fig. 10/14)
@@ -148,6 +149,7 @@ def write_training(
     plot_payoff_curve(result, out / "payoff_curve.png")
     summary = {
         **result.summary(),
+        **_arena_regret(result, game),
         "qtables": qtables,
         "files": {
             "curves": str(out / "test_payoffs.csv"),
@@ -158,6 +160,24 @@ def write_training(
     }
     atomic.write_json(out / "summary.json", summary)
     return summary
+
+
+def _arena_regret(result: TrainingResult, game: GameConfig) -> dict[str, Any]:
+    """A run trained anywhere in the arena is judged there: its regret on arena and contested.
+
+    Per docs/rules.md §8, against the NE-based and the radius-aware guard, to the best analytic
+    invader per start (each table played greedily on the model; mean and 95 % interval over the
+    runs). Empty for the paper's region and for teams (judged by ``territory league``).
+    """
+    import os
+
+    from learning.experiments.regret import runs_regret
+
+    cfg = result.config
+    if not cfg.region.anywhere or cfg.teams != "1v1":
+        return {}
+    tables = [cfg.table(sim) for sim in result.simulations]
+    return {"regret": runs_regret(tables, game=game, workers=os.cpu_count() or 1)}
 
 
 def _write_curves(result: TrainingResult, path: Path) -> None:

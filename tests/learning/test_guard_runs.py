@@ -1,5 +1,6 @@
 """Guard training runs, arena starts and regret, best responses, and their commands."""
 
+import csv
 import json
 import math
 
@@ -160,10 +161,47 @@ def test_evaluate_from_arena_starts(run_cli, tmp_path):
          "--out", tmp_path / "r", "--json"]
     )  # fmt: skip
     assert code == 0, err
-    regret = json.loads(text)["regret"]
-    assert {"mean", "median", "p90", "max", "intervals"} <= set(regret)
-    assert regret["max"] == 0.0
+    result = json.loads(text)
+    assert result["n_starts"] == 20 and list(result["guards"]) == ["optimal", "optimal-r"]
+    for r in result["guards"].values():
+        # NE is its own benchmark; the best analytic invader per start is at least as good.
+        assert r["to_benchmark"]["max"] == 0.0
+        assert r["to_best_analytic"]["mean"] >= 0.0
+        assert r["to_best_analytic"]["beats_every_analytic"] == 0.0
+    assert result["guards"]["optimal"]["to_best_analytic"]["max"] > 0.0  # ne-r does better
+    with (tmp_path / "r" / "regret.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert len(rows) == 40
+    for row in rows:
+        best = min(float(row[k]) for k in ("ne", "ne_r", "straight"))
+        assert float(row["best_analytic"]) == best
+        assert float(row["regret"]) == pytest.approx(float(row["payoff"]) - best, abs=1e-12)
     assert (tmp_path / "r" / "regret_map.png").stat().st_size > 10_000
+
+
+def test_regret_on_contested_is_the_arena_leagues_contested_starts(run_cli, tmp_path):
+    # A table's regret over runs on contested (a subset of the arena league) is the same as
+    # evaluating it on the contested set itself; the contested set is the first N when limited.
+    from learning.experiments.league import start_set
+    from learning.experiments.regret import judged_regret, runs_regret
+    from learning.presets import preset
+    from learning.training import run_training
+
+    config = preset("paper", guard="optimal", runs=1, epochs=5, seed=4)
+    table = config.table(run_training(config).simulations[0])
+    over_runs = runs_regret([table], ("optimal",))
+    alone = judged_regret(table, "contested", ("optimal",))
+    assert over_runs["contested"]["n_starts"] == alone["n_starts"] == len(start_set("contested"))
+    mean = over_runs["contested"]["optimal"]["to_best_analytic"]["mean"]["mean"]
+    assert mean == pytest.approx(alone["guards"]["optimal"]["to_best_analytic"]["mean"])
+    first = judged_regret(table, "contested", ("optimal",), games=7)
+    assert [r[:6] for r in first["rows"]] == [r[:6] for r in alone["rows"][:7]]
+    code, _, err = run_cli(
+        ["evaluate", "--invader", "ne", "--guard", "optimal", "--starts", "contested", "--games",
+         999, "--out", tmp_path / "bad"]
+    )  # fmt: skip
+    assert code == 2 and err.strip().endswith("give 1..124")
+    assert len(err.strip().splitlines()) == 1 and not (tmp_path / "bad").exists()
 
 
 def test_guard_options_refused_where_they_do_not_belong(run_cli, tmp_path):
@@ -176,3 +214,24 @@ def test_guard_options_refused_where_they_do_not_belong(run_cli, tmp_path):
     ):
         code, _, err = run_cli([*args, "--out", tmp_path / "x"])
         assert code == 2 and err.count("\n") == 1 and flag in err, (args, err)
+
+
+def test_a_run_trained_on_the_arena_reports_its_regret_there(run_cli, tmp_path):
+    code, text, err = run_cli(
+        ["train", "--guard", "optimal", "--preset", "paper", "--region", "arena", "--runs", 2,
+         "--epochs", 3, "--out", tmp_path / "t", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    regret = json.loads(text)["regret"]
+    assert regret["arena"]["n_starts"] == 200 and regret["contested"]["n_starts"] == 124
+    for name in ("arena", "contested"):
+        for guard in ("optimal", "optimal-r"):
+            b = regret[name][guard]["to_best_analytic"]
+            assert b["mean"]["n"] == 2 and 0.0 <= b["beats_every_analytic"]["mean"] <= 1.0
+            # The best analytic invader per start is at least as good as NE there.
+            assert b["mean"]["mean"] >= regret[name][guard]["to_benchmark"]["mean"]["mean"]
+    code, text, _ = run_cli(
+        ["train", "--guard", "optimal", "--preset", "paper", "--runs", 1, "--epochs", 2,
+         "--out", tmp_path / "p", "--json"]
+    )  # fmt: skip
+    assert code == 0 and "regret" not in json.loads(text)  # the paper's region: judged elsewhere
