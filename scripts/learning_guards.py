@@ -1,99 +1,109 @@
-"""Learning guards, starts anywhere, both sides learning: the figures and their targets.
+"""Learning guards, starts anywhere, both sides learning: judged from anywhere, in the league.
 
-Three parts, every run trained on the held-out evaluation seeds 100-109 (one run per seed):
+Every run is trained on the held-out evaluation seeds 100-109 (one run per seed), its tables
+written under ``--out``; every figure is then judged as docs/rules.md §8 says: from the test
+start and from the 200 arena starts (or the contested ones), against every analytic strategy.
 
-1. learned guards (FQL with the paper's schedule, the actor-critic with its own ``improved``
-   schedule) against the NE and the straight invader, beside the optimal guard's payoff
-   against the same invader (the baseline, played here; the guard maximises);
-2. the regret to the NE invader from 200 arena starts no training drew (vs the optimal
-   guard) of the actor-critic and the paper's FQL invader, each trained on the paper's region
-   and on the whole arena (and the ``improved-arena`` preset, the actor-critic's schedule for
-   the whole arena); the straight invader is the simple baseline;
-3. both sides learning (each learner): the co-learned payoff and how many co-learned test
-   games ended in a capture, each frozen side against its analytic opponent, and each side's
-   exploitability from the test start (every analytic strategy and 3 trained best
-   responses per run);
+1. learned guards (FQL with the paper's schedule, the actor-critic with its ``improved``
+   schedule, trained against the NE or the straight invader from the paper's region): each
+   table against ``ne``, ``ne-r`` and ``straight`` on ``test`` and ``arena``, beside the
+   analytic guards from the same starts, and how many tables beat the best analytic guard;
+2. the regret to the best analytic invader per start on ``contested`` and ``arena`` (vs
+   ``optimal`` and ``optimal-r``; to NE alone beside it) of the actor-critic and the paper's
+   FQL invader, each trained on the paper's region and on the whole arena (and the
+   ``improved-arena`` preset); the straight invader is the simple baseline;
+3. both sides learning (each learner): the co-learned payoff, how many co-learned test games
+   ended in a capture, and per run the exploitability of each side and NashConv on ``test``
+   and ``arena`` (responses: the co-learned opponent, every analytic strategy, 3 trained best
+   responses per run, side and set; which response achieved it);
 4. the learned guard on the robots: each actor-critic guard table of part 1 (vs the NE
    invader) played greedily on the physics robots and on the model with the robots' start
-   jitter (the same draws, game for game), the gap robots - model per table, beside the
-   optimal guard on the same two setups (the guard's sim-to-real gap).
+   jitter (the same draws, game for game), beside the optimal guard on the same two setups.
 
-    python scripts/learning_guards.py            # the full figures (minutes)
-    python scripts/learning_guards.py --quick    # a smoke run: 2 seeds, short runs
-    python scripts/learning_guards.py --parts 4  # only the guard on the robots
+``--markdown`` prints the tables README.md and docs/results.md hold (``scripts/check_docs.py
+--tables`` pastes them); the figures are the same on every run (no timing in them).
+
+    python scripts/learning_guards.py              # the full figures (about 15 minutes)
+    python scripts/learning_guards.py --quick      # a smoke run: 2 seeds, short runs
+    python scripts/learning_guards.py --parts 1,3  # a subset
 """
 
 from __future__ import annotations
 
 import argparse
 import time
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from learning.cli.common import script_parser
 from learning.experiments.guard_run import prior, summarise
-from learning.experiments.regret import regret_from_arena
-from learning.experiments.stats import format_interval, mean_interval
-from learning.guard_training import fixed_payoff, run_guard_simulations
+from learning.experiments.judge import judge_guards
+from learning.experiments.regret import REGRET_GUARDS, runs_regret
+from learning.experiments.stats import compact_interval, mean_interval
+from learning.guard_training import run_guard_simulations
 from learning.presets import EVALUATION_SEEDS, guard_preset, preset
+from learning.qtable import save_qtable
 from learning.training import run_training
+from sim import atomic
 from sim.starts import REGIONS
 
-TARGETS = {
-    "guard_mean": 4.10,
-    "guard_runs_above": 8,
-    "regret_mean": 0.05,
-    "regret_p90": 0.15,
-}
-"""The targets the figures are reported against (met or not)."""
+GUARD_ROWS = (
+    ("paper", "ne", "relative"),
+    ("improved", "ne", "relative"),
+    ("improved", "straight", "relative"),
+    ("improved", "ne", "global"),
+)
+"""Part 1: (guard preset, invader trained against, heading frame)."""
+REGRET_ROWS = (
+    ("paper", "paper"),
+    ("paper", "arena"),
+    ("improved", "paper"),
+    ("improved", "arena"),
+    ("improved-arena", "arena"),
+)
+"""Part 2: (invader preset, training region)."""
 
 
-def _guard_runs(
-    name: str, invader: str, seeds, epochs: int | None, workers: int, frame: str = "relative"
-):
-    finals = []
-    for seed in seeds:
-        over: dict[str, Any] = {"invader": invader, "runs": 1, "seed": seed, "frame": frame}
-        if epochs is not None:
-            over["epochs"] = epochs
-        config = guard_preset(name, **over)
-        finals += [s.test_payoffs[-1] for s in run_guard_simulations(config, workers)]
-    return config, np.array(finals)
+def _ci(stat: dict[str, Any]) -> str:
+    return compact_interval(stat, 3)
 
 
-def learned_guards(seeds, epochs, workers) -> list[dict[str, Any]]:
-    """Part 1: one row per (learner, invader)."""
+def learned_guards(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any]]:
+    """Part 1: one row per (preset, invader, frame), every table judged on test and arena."""
     rows = []
-    cells = [(n, i, "relative") for n in ("paper", "improved") for i in ("ne", "straight")]
-    for name, invader, frame in [*cells, ("improved", "ne", "global")]:
-        config, finals = _guard_runs(name, invader, seeds, epochs, workers, frame)
-        baseline = fixed_payoff(invader, "optimal")
-        stat = mean_interval(finals)
+    for name, invader, frame in GUARD_ROWS:
+        tables, finals = [], []
+        for seed in seeds:
+            over: dict[str, Any] = {"invader": invader, "runs": 1, "seed": seed, "frame": frame}
+            if epochs is not None:
+                over["epochs"] = epochs
+            config = guard_preset(name, **over)
+            (sim,) = run_guard_simulations(config, workers)
+            table = config.guard_table(sim.guard, {"config": config.to_dict(), "seed": seed})
+            save_qtable(out / "guards" / f"{name}-{invader}-{frame}-seed{seed}.npz", table)
+            tables.append(table)
+            finals.append(float(sim.test_payoffs[-1]))
         rows.append(
             {
                 "learner": config.label,
                 "preset": name,
                 "invader": invader,
-                "finals": finals,
-                "stat": stat,
-                "optimal": baseline,
-                "irrational": fixed_payoff(invader, "irrational"),
-                "above": int(np.sum(finals > baseline)),
-                "prior": prior(config.learner, frame),
                 "frame": frame,
+                "prior": prior(config.learner, frame),
+                "trained_start": mean_interval(finals),
+                "judged": judge_guards(tables, workers=workers),
             }
         )
     return rows
 
 
-def regrets(seeds, epochs, games: int, workers: int) -> list[dict[str, Any]]:
-    """Part 2: one row per (learner, training region); regrets from ``games`` arena starts."""
-    start_seed = EVALUATION_SEEDS[0]
+def regrets(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any]]:
+    """Part 2: one row per (preset, training region), its tables' regret over the runs."""
     rows = []
-    cells = [(n, r) for n in ("paper", "improved") for r in ("paper", "arena")]
-    for name, region in [*cells, ("improved-arena", "arena")]:
-        per_run = []
+    for name, region in REGRET_ROWS:
+        tables = []
         for seed in seeds:
             over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
             if region != "paper" and name != "improved-arena":
@@ -101,55 +111,70 @@ def regrets(seeds, epochs, games: int, workers: int) -> list[dict[str, Any]]:
             if epochs is not None:
                 over["epochs"] = epochs
             config = preset(name, **over)
-            result = run_training(config, workers=workers)
-            table = config.table(result.simulations[0])
-            per_run.append(regret_from_arena(table, "optimal", games, start_seed)["regret"])
+            table = config.table(run_training(config, workers=workers).simulations[0])
+            save_qtable(out / "invaders" / f"{name}-{region}-seed{seed}.npz", table)
+            tables.append(table)
         rows.append(
             {
                 "learner": config.label,
                 "preset": name,
                 "region": region,
-                "mean": mean_interval([r["mean"] for r in per_run]),
-                "median": mean_interval([r["median"] for r in per_run]),
-                "p90": mean_interval([r["p90"] for r in per_run]),
-                "max": mean_interval([r["max"] for r in per_run]),
+                "regret": runs_regret(tables, workers=workers),
             }
         )
-    straight = regret_from_arena("straight", "optimal", games, start_seed)["regret"]
-    rows.append({"learner": "straight invader (baseline)", "region": "-", "single": straight})
+    rows.append(
+        {
+            "learner": "straight invader (baseline)",
+            "preset": "-",
+            "region": "-",
+            "regret": runs_regret(["straight"], workers=workers),
+        }
+    )
     return rows
 
 
-def both_learning(seeds, epochs, br_seeds, workers) -> list[dict[str, Any]]:
-    """Part 3: one row per learner; the runs of all seeds pooled."""
+def both_learning(seeds, epochs, br_seeds: int, workers: int, out: Path) -> list[dict[str, Any]]:
+    """Part 3: one row per learner, one co-learning run per seed, judged on test and arena."""
     rows = []
     for name in ("paper", "improved"):
-        sims, config = [], None
+        summaries, config = [], None
         for seed in seeds:
             over: dict[str, Any] = {"learn": "both", "runs": 1, "seed": seed}
             if epochs is not None:
                 over["epochs"] = epochs
             config = guard_preset(name, **over)
-            sims.append(
-                summarise(
-                    config, run_guard_simulations(config, workers), br_seeds, workers, ("test",)
+            sims = run_guard_simulations(config, workers)
+            for s in sims:
+                meta = {"config": config.to_dict(), "seed": seed}
+                save_qtable(
+                    out / "both" / f"{name}-seed{seed}-invader.npz",
+                    config.invader_table(s.invader, meta),
                 )
-            )
+                save_qtable(
+                    out / "both" / f"{name}-seed{seed}-guard.npz", config.guard_table(s.guard, meta)
+                )
+            summaries.append(summarise(config, sims, br_seeds, workers, ("test", "arena")))
         assert config is not None
+        judged: dict[str, Any] = {}
+        for set_name in ("test", "arena"):
+            judged[set_name] = {}
+            for side in ("guard", "invader", "nash_conv"):
+                values = [s["exploitability"][set_name][side]["per_run"][0] for s in summaries]
+                judged[set_name][side] = {**mean_interval(values), "per_run": values}
+            for side in ("guard", "invader"):
+                pooled: dict[str, float] = {}
+                for s in summaries:
+                    for who, share in s["exploitability"][set_name][side]["by"].items():
+                        pooled[who] = pooled.get(who, 0.0) + share / len(summaries)
+                judged[set_name][side]["by"] = dict(sorted(pooled.items(), key=lambda kv: -kv[1]))
         rows.append(
             {
                 "learner": config.label,
-                "co": mean_interval([s["final_payoffs"][0] for s in sims]),
-                "guard_vs_ne": mean_interval(
-                    [s["frozen_vs_analytic"]["guard_vs_ne_invader"]["mean"] for s in sims]
-                ),
-                "invader_vs_opt": mean_interval(
-                    [s["frozen_vs_analytic"]["invader_vs_optimal_guard"]["mean"] for s in sims]
-                ),
-                "captured": sum(o == "captured" for s in sims for o in s["final_outcomes"]),
-                "games": sum(len(s["final_outcomes"]) for s in sims),
-                "exploit_guard": mean_interval([_gain(s, "guard") for s in sims]),
-                "exploit_invader": mean_interval([_gain(s, "invader") for s in sims]),
+                "co": mean_interval([s["final_payoffs"][0] for s in summaries]),
+                "captured": sum(o == "captured" for s in summaries for o in s["final_outcomes"]),
+                "games": sum(len(s["final_outcomes"]) for s in summaries),
+                "exploitability": judged,
+                "best_responses_per_run": br_seeds,
             }
         )
     return rows
@@ -177,106 +202,136 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
     return {"learner": config.label, **on_robots(tables, roots, games, workers, PhysicsParams())}
 
 
-def _gain(summary: dict[str, Any], side: str) -> float:
-    # One run a seed: its exploitability from the test start (every analytic response and
-    # the trained ones, never below 0).
-    return summary["exploitability"]["test"][side]["per_run"][0]
+# -- the tables ---------------------------------------------------------------------------------
 
 
-def _met(ok: bool) -> str:
-    return "met" if ok else "NOT met"
+def guard_table_md(rows: list[dict[str, Any]]) -> str:
+    """Part 1 as Markdown: each guard vs ne and ne-r on test and arena, analytic guards first."""
+    head = (
+        "| guard (trained vs) | test: vs ne | test: vs ne-r | arena: vs ne | arena: vs ne-r | "
+        "tables above the best analytic guard (arena: ne, ne-r) |\n| --- | --- | --- | --- | "
+        "--- | --- |\n"
+    )
+    j0 = rows[0]["judged"]
+    lines = []
+    for g in ("optimal", "optimal-r", "irrational"):
+        cells = [f"{j0[s][i][g]:.3f}" for s in ("test", "arena") for i in ("ne", "ne-r")]
+        lines.append(f"| {g} guard (analytic) | " + " | ".join(cells) + " | - |")
+    for r in rows:
+        j = r["judged"]
+        cells = [_ci(j[s][i]["learned"]) for s in ("test", "arena") for i in ("ne", "ne-r")]
+        n = len(j["arena"]["ne"]["per_table"])
+        above = ", ".join(
+            f"{j['arena'][i]['above']['best_analytic']} / {n}" for i in ("ne", "ne-r")
+        )
+        frame = "" if r["frame"] == "relative" else f", `--frame {r['frame']}`"
+        what = f"{r['learner']} guard, `{r['preset']}`{frame} ({r['invader']})"
+        lines.append(f"| {what} | " + " | ".join(cells) + f" | {above} |")
+    return head + "\n".join(lines)
 
 
-def report(args: argparse.Namespace) -> None:
+def regret_table_md(rows: list[dict[str, Any]]) -> str:
+    """Part 2 as Markdown: the regret on contested and arena vs optimal and optimal-r."""
+    n_c = rows[0]["regret"]["contested"]["n_starts"]
+    head = (
+        f"| invader (preset, training region) | contested ({n_c}) vs optimal: regret, p90, "
+        "beats every analytic | vs optimal-r | arena (200) vs optimal | vs optimal-r |\n"
+        "| --- | --- | --- | --- | --- |\n"
+    )
+    lines = []
+    for r in rows:
+        cells = []
+        for s in ("contested", "arena"):
+            for g in REGRET_GUARDS:
+                b, n = r["regret"][s][g]["to_best_analytic"], r["regret"][s][g]["to_benchmark"]
+                text = f"{_ci(b['mean'])} (NE {n['mean']['mean']:.3f})"
+                if s == "contested":
+                    beats = 100 * b["beats_every_analytic"]["mean"]
+                    text += f"; p90 {b['p90']['mean']:.3f}; {beats:.1f} %"
+                cells.append(text)
+        where = "-" if r["region"] == "-" else f"`{r['preset']}`, {r['region']}"
+        lines.append(f"| {r['learner']} ({where}) | " + " | ".join(cells) + " |")
+    return head + "\n".join(lines)
+
+
+def both_table_md(rows: list[dict[str, Any]]) -> str:
+    """Part 3 as Markdown: co-learned payoff, captures, exploitability per side and NashConv."""
+    head = (
+        "| learner | co-learned payoff | captured | test: exploitability of the guard | "
+        "of the invader | NashConv | arena: of the guard | of the invader | NashConv |\n"
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- |\n"
+    )
+    lines = []
+    for r in rows:
+        cells = []
+        for s in ("test", "arena"):
+            e = r["exploitability"][s]
+            for side in ("guard", "invader"):
+                top = next(iter(e[side]["by"].items()))
+                cells.append(f"{_ci(e[side])}; by {top[0]} {100 * top[1]:.0f} %")
+            cells.append(_ci(e["nash_conv"]))
+        lines.append(
+            f"| {r['learner']} | {_ci(r['co'])} | {r['captured']} / {r['games']} | "
+            + " | ".join(cells)
+            + " |"
+        )
+    return head + "\n".join(lines)
+
+
+def report(args: argparse.Namespace) -> dict[str, Any]:
     seeds = EVALUATION_SEEDS[:2] if args.quick else EVALUATION_SEEDS
     epochs = 30 if args.quick else None
-    games = 20 if args.quick else args.games
     br = 1 if args.quick else 3
+    out = Path(args.out)
     start = time.perf_counter()
-    print(f"held-out seeds {seeds[0]}-{seeds[-1]}, one run each; epochs: {epochs or 'presets'}")
     parts = {int(p) for p in args.parts.split(",")}
-    print("\n1. learned guards vs fixed invaders (final test payoff, the guard maximises)")
-    for r in learned_guards(seeds, epochs, args.workers) if 1 in parts else []:
-        s = r["stat"]
-        print(
-            f"  {r['learner']:<12} vs {r['invader']:<8} ({r['frame']}): {format_interval(s, 3)}"
-            f"  [{s['ci_low']:.3f}, {s['ci_high']:.3f}]  runs above optimal {r['above']}/"
-            f"{len(r['finals'])}; optimal guard {r['optimal']:.3f} (ratio "
-            f"{s['mean'] / r['optimal']:.3f}), irrational {r['irrational']:.3f}"
-        )
-        print(f"  {'':<12}    prior: {r['prior']}")
-        if r["preset"] == "improved" and r["invader"] == "ne" and r["frame"] == "relative":
-            ok = (
-                s["mean"] >= TARGETS["guard_mean"]
-                and s["ci_low"] > r["optimal"]
-                and r["above"] >= TARGETS["guard_runs_above"]
-            )
-            print(
-                f"  target (mean >= 4.10, interval above {r['optimal']:.3f}, >= 8 of 10 runs "
-                f"above): {_met(ok)}"
-            )
-    print(f"\n2. regret to the NE invader from {games} held-out arena starts (vs optimal guard)")
-    for r in regrets(seeds, epochs, games, args.workers) if 2 in parts else []:
-        if "single" in r:
-            x = r["single"]
-            print(
-                f"  {r['learner']}: mean {x['mean']:.3f}, median {x['median']:.3f}, "
-                f"p90 {x['p90']:.3f}, max {x['max']:.3f}"
-            )
-            continue
-        print(
-            f"  {r['learner']:<12} ({r['preset']}) trained on {r['region']:<5}: "
-            f"mean {format_interval(r['mean'], 3)}"
-            f", median {r['median']['mean']:.3f}, p90 {format_interval(r['p90'], 3)}, "
-            f"max {r['max']['mean']:.3f}"
-        )
-        if r["preset"].startswith("improved") and r["region"] == "arena":
-            ok = r["mean"]["mean"] <= TARGETS["regret_mean"] and r["p90"]["mean"] <= 0.15
-            print(f"  target (mean <= 0.05, p90 <= 0.15): {_met(ok)}")
-    print(
-        "\n3. both sides learning (co-learned test payoff; exploitability from the test start "
-        "over the analytic and trained responses)"
-    )
-    for r in both_learning(seeds, epochs, br, args.workers) if 3 in parts else []:
-        print(
-            f"  {r['learner']:<12}: co-learned {format_interval(r['co'], 3)}; frozen guard vs "
-            f"NE {format_interval(r['guard_vs_ne'], 3)}; frozen invader vs optimal "
-            f"{format_interval(r['invader_vs_opt'], 3)}; {r['captured']} / {r['games']} "
-            "co-learned test games captured"
-        )
-        print(
-            f"  {'':<12}  exploitability: guard {format_interval(r['exploit_guard'], 3)}, "
-            f"invader {format_interval(r['exploit_invader'], 3)} ({br} best responses per run)"
-        )
+    results: dict[str, Any] = {"seeds": list(seeds), "epochs": epochs, "best_responses": br}
+    say = (lambda *_: None) if args.markdown else print
+    say(f"held-out seeds {seeds[0]}-{seeds[-1]}, one run each; epochs: {epochs or 'presets'}")
+    if 1 in parts:
+        results["guards"] = learned_guards(seeds, epochs, args.workers, out)
+        say("\n1. learned guards judged on test and arena (mean payoff; the guard maximises)")
+        say(guard_table_md(results["guards"]))
+    if 2 in parts:
+        results["regret"] = regrets(seeds, epochs, args.workers, out)
+        say("\n2. regret to the best analytic invader per start (to NE alone in brackets)")
+        say(regret_table_md(results["regret"]))
+    if 3 in parts:
+        results["both"] = both_learning(seeds, epochs, br, args.workers, out)
+        say(f"\n3. both sides learning ({br} trained best responses per run, side and set)")
+        say(both_table_md(results["both"]))
     if 4 in parts:
         robot_games = 2 if args.quick else args.robot_games
-        print(
-            f"\n4. the actor-critic guard (vs NE) on the robots, {robot_games} games a table "
-            "(model: the same start jitter)"
-        )
         r = guards_on_robots(seeds, epochs, robot_games, args.workers)
-        print(
-            f"  {r['learner']:<12}: model {format_interval(r['model'], 3)}, robots "
-            f"{format_interval(r['robots'], 3)}, gap robots - model {format_interval(r['gap'], 3)}"
-            f" ({r['tables']} tables)"
+        results["robots"] = r
+        say(
+            f"\n4. the actor-critic guard (vs NE) on the robots, {robot_games} games a table "
+            f"(model: the same start jitter)\n  {r['learner']:<12}: model {_ci(r['model'])}, "
+            f"robots {_ci(r['robots'])}, gap robots - model {_ci(r['gap'])}\n  optimal guard : "
+            f"model {_ci(r['optimal_model'])}, robots {_ci(r['optimal_robots'])}, gap "
+            f"{_ci(r['optimal_gap'])}; learned above the optimal guard on the robots: "
+            f"{r['above_optimal_on_robots']} / {r['tables']} seeds"
         )
-        print(
-            f"  optimal guard : model {format_interval(r['optimal_model'], 3)}, robots "
-            f"{format_interval(r['optimal_robots'], 3)}, gap {format_interval(r['optimal_gap'], 3)}"
-            f"; learned above the optimal guard on the robots: {r['above_optimal_on_robots']} / "
-            f"{r['tables']} seeds"
-        )
-    print(f"\nwall {time.perf_counter() - start:.0f} s (2 shared cores; other jobs running)")
+    atomic.write_json(out / "results.json", results)
+    say(f"\nwrote {out}/ (the tables, results.json); wall {time.perf_counter() - start:.0f} s")
+    if args.markdown:
+        blocks = {1: ("guards", guard_table_md), 2: ("regret", regret_table_md)}
+        blocks[3] = ("both", both_table_md)
+        print("\n\n".join(f(results[k]) for p, (k, f) in sorted(blocks.items()) if p in parts))
+    return results
 
 
 def build_parser() -> argparse.ArgumentParser:
     p = script_parser(__doc__)
-    p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 20 starts")
-    p.add_argument("--games", type=int, default=200, help="arena starts of the regret")
+    p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 1 best response")
     p.add_argument("--workers", type=int, default=2, help="threads")
     p.add_argument("--parts", default="1,2,3,4", help="which parts to run, e.g. 2 or 1,3")
     p.add_argument(
         "--robot-games", type=int, default=5, help="part 4: games per table on each setup"
+    )
+    p.add_argument("--out", default="runs/learning-guards", help="where the tables go")
+    p.add_argument(
+        "--markdown", action="store_true", help="print only the Markdown tables of parts 1-3"
     )
     return p
 

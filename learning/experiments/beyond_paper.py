@@ -13,9 +13,13 @@ reproduce`` (held out from every search that chose a preset):
 - both sides learning (actor-critics): the co-learned payoff, how many co-learned test games
   were captures, each side's exploitability and NashConv on the test and arena starts (the
   responses: the co-learned opponent, every analytic strategy, trained best responses);
-- the regret to the NE invader from arena starts no training drew (vs the optimal guard), for
-  both invader learners trained on the paper's region (the tables of the earlier stages) and
-  on the whole arena.
+- the actor-critic and FQL guard tables judged on the test and arena starts against ``ne``
+  and ``ne-r``, beside ``optimal`` and ``optimal-r`` from the same starts
+  (:mod:`learning.experiments.judge`);
+- the regret to the best analytic invader per start on the league's ``arena`` and
+  ``contested`` starts (vs ``optimal`` and ``optimal-r``; to NE alone beside it), for both
+  invader learners trained on the paper's region (the tables of the earlier stages) and on
+  the whole arena, and for the straight invader.
 
 :func:`beyond_rows` turns the result into the report's headline rows.
 """
@@ -30,7 +34,8 @@ from typing import Any
 import numpy as np
 
 from learning.experiments.guard_run import train_guards
-from learning.experiments.regret import regret_from_arena
+from learning.experiments.judge import judge_guards
+from learning.experiments.regret import REGRET_GUARDS, runs_regret
 from learning.experiments.stats import compact_interval as _ci
 from learning.experiments.stats import mean_interval
 from learning.guard_training import fixed_payoff
@@ -49,7 +54,7 @@ def run_beyond(
     epochs: int,
     eval_games: int,
     br_seeds: int,
-    regret_starts: int,
+    regret_starts: int | None,
     seed: int,
     paper_tables: dict[str, list[str]],
     workers: int,
@@ -92,6 +97,14 @@ def run_beyond(
     both = guard_preset("improved", learn="both", runs=runs, epochs=epochs, seed=seed)
     result["both"] = train_guards(both, out / "guard-both", workers, force=True, br_seeds=br_seeds)
     say(f"      both sides learning: co-learned {result['both']['mean']:.3f}, {_took(t)}")
+    result["guards_judged"] = {
+        key: judge_guards(
+            [load_qtable(p, role="guard") for p in guards[key]["files"]["guard_tables"]],
+            workers=workers,
+        )
+        for key in ("improved-ne", "paper-ne")
+    }
+    say(f"      learned guards judged on the test and arena starts, {_took(t)}")
     regrets: dict[str, Any] = {}
     for name in ("paper", "improved"):
         for region in ("paper", "arena"):
@@ -104,17 +117,11 @@ def run_beyond(
                 )  # fmt: skip
                 trained = run_training(config, workers=workers)
                 tables = [config.table(s) for s in trained.simulations]
-            per = [
-                regret_from_arena(table, "optimal", regret_starts, seed)["regret"]
-                for table in tables
-            ]
-            regrets[f"{name}-{region}"] = {
-                q: mean_interval([r[q] for r in per]) for q in ("mean", "median", "p90", "max")
-            }
-    regrets["straight"] = regret_from_arena("straight", "optimal", regret_starts, seed)["regret"]
+            regrets[f"{name}-{region}"] = runs_regret(tables, workers=workers, games=regret_starts)
+    regrets["straight"] = runs_regret(["straight"], workers=workers, games=regret_starts)
     result["regret"] = {"starts": regret_starts, **regrets}
     result["wall_s"] = time.perf_counter() - t
-    say(f"      regret from {regret_starts} arena starts, {_took(t)}")
+    say(f"      regret on the arena and contested starts, {_took(t)}")
     return result
 
 
@@ -183,8 +190,25 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
         return f"{s['runs_above_optimal']} / {s['runs']} above {s['optimal_payoff']:.3f}"
 
     def regret(key: str) -> str:
-        r = rg[key]
-        return f"{r['mean']['mean']:.3f}; p90 {r['p90']['mean']:.2f}"
+        # Contested starts, vs optimal / optimal-r: regret to the best analytic (to NE).
+        r = rg[key]["contested"]
+        return " / ".join(
+            f"{r[g]['to_best_analytic']['mean']['mean']:.3f} "
+            f"(NE {r[g]['to_benchmark']['mean']['mean']:.3f})"
+            for g in REGRET_GUARDS
+        )
+
+    def judged(key: str) -> str:
+        # The guard tables on test and arena vs ne and ne-r, the analytic guards beside.
+        j = b["guards_judged"][key]
+        return "; ".join(
+            f"{name} vs {inv}: {j[name][inv]['learned']['mean']:.3f} (optimal "
+            f"{j[name][inv]['optimal']:.3f}, optimal-r {j[name][inv]['optimal-r']:.3f}; "
+            f"{j[name][inv]['above']['best_analytic']} / {len(j[name][inv]['per_table'])} above "
+            "the best analytic)"
+            for name in ("test", "arena")
+            for inv in ("ne", "ne-r")
+        )
 
     captured = sum(o == "captured" for o in both["final_outcomes"])
     explo = "-"
@@ -205,9 +229,10 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             "-",
         ),
         (
-            f"actor-critic guard (improved) vs NE invader, {ac['runs']} trained tables",
+            f"actor-critic guard (improved) vs NE invader, {ac['runs']} trained tables: its "
+            "test start; judged on test and arena vs ne and ne-r",
             "(not in the paper)",
-            f"{_ci(ac['interval'])}; {above(ac)}",
+            f"{_ci(ac['interval'])}; {above(ac)}; {judged('improved-ne')}",
             f"{_ci(gr['robots'])}; gap {_ci(gr['gap'])} "
             f"(optimal guard {gr['optimal_gap']['mean']:+.2f})",
             "-",
@@ -228,17 +253,18 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             "-",
         ),
         (
-            f"regret to NE from {rg['starts']} arena starts: FQL paper region; arena",
+            f"regret on {rg['paper-paper']['contested']['n_starts']} contested starts vs "
+            "optimal / optimal-r (to NE): FQL paper region; arena",
             "-",
             f"{regret('paper-paper')}; {regret('paper-arena')}",
             "-",
             "-",
         ),
         (
-            f"regret to NE from {rg['starts']} arena starts: actor-critic paper region; arena",
+            f"regret on {rg['paper-paper']['contested']['n_starts']} contested starts vs "
+            "optimal / optimal-r (to NE): actor-critic paper region; arena; straight",
             "-",
-            f"{regret('improved-paper')}; {regret('improved-arena')} "
-            f"(straight {rg['straight']['mean']:.3f})",
+            f"{regret('improved-paper')}; {regret('improved-arena')}; {regret('straight')}",
             "-",
             "-",
         ),

@@ -299,24 +299,38 @@ def regret_rows(league: League, label: str) -> list[list[Any]]:
 
 
 def runs_regret(
-    tables: Sequence[Table],
+    tables: Sequence[Table | str],
     guards: Sequence[str] = REGRET_GUARDS,
     game: GameConfig | None = None,
     workers: int = 1,
+    sets: Sequence[str] = REGRET_SETS,
+    games: int | None = None,
 ) -> dict[str, Any]:
     """The regret of a training run's tables on ``arena`` and ``contested``, over the runs.
 
     ``{SET: {"n_starts", GUARD: {"to_best_analytic": {"mean", "p90", "max",
     "beats_every_analytic"}, "to_benchmark": {...}}}}``: each statistic is one value per table
     (over that set's starts), then its mean and 95 % interval over the tables
-    (:func:`~learning.experiments.stats.mean_interval`).
+    (:func:`~learning.experiments.stats.mean_interval`). ``games`` keeps each set's first
+    ``games`` starts (default: all; the contested starts are then read off the arena league).
     """
     from learning.experiments.league import contested_indices, regret
 
-    arena, labels = regret_league(list(tables), "arena", guards, game=game, workers=workers)
-    sets = {"arena": arena, "contested": arena.subset(contested_indices(game=game), "contested")}
+    leagues: dict[str, League] = {}
+    labels: list[str] = []
+    if games is None and set(sets) <= {"arena", "contested"}:
+        arena, labels = regret_league(list(tables), "arena", guards, game=game, workers=workers)
+        every = {
+            "arena": arena,
+            "contested": arena.subset(contested_indices(game=game), "contested"),
+        }
+        leagues = {name: every[name] for name in sets}
+    else:
+        for name in sets:
+            leagues[name], labels = regret_league(list(tables), name, guards, games, game, workers)
+    sets_played = leagues
     out: dict[str, Any] = {}
-    for name, league in sets.items():
+    for name, league in sets_played.items():
         record: dict[str, Any] = {"n_starts": len(league.starts)}
         for g in guards:
             per = [regret(league, "invader", label, g) for label in labels]

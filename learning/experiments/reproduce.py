@@ -107,8 +107,8 @@ class Budget:
     """Replicate sessions per online setup under the touch rule [-]."""
     br_seeds: int = 3
     """Best responses per co-learned run and side, for the exploitability [-]."""
-    regret_starts: int = 200
-    """Arena starts of each table's regret to the NE invader [-]."""
+    regret_starts: int | None = None
+    """Starts of each regret set: the first N of ``arena`` and of ``contested`` (None: all) [-]."""
 
 
 FULL = Budget()
@@ -121,7 +121,6 @@ QUICK = Budget(
     replicates=2,
     touch_replicates=2,
     br_seeds=1,
-    regret_starts=10,
 )
 """``--quick``: every stage and every headline row, at a size that checks the pipeline in
 about half a minute (its numbers are far too few draws to compare with the paper's)."""
