@@ -1,7 +1,8 @@
 """The README's speed table, measured now: every benchmark script run in this one process.
 
 Each row comes from a benchmark's own ``run()`` (``bench_kinematic.py``, ``bench_team.py``,
-``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``, ``bench_team_physics.py``)
+``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``, ``bench_team_physics.py``,
+``bench_league.py``)
 and, for whole commands,
 from ``profile_commands.py`` (median of ``--repeats`` processes); then how busy the training
 keeps both cores, and ``territory reproduce --quick`` as one process (``--full``: the whole
@@ -98,6 +99,13 @@ def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
         f"{timed(tp['2v2']['rtf'], 0, 1)}; {timed(tp['3v3']['rtf'], 0, 1)} "
         f"(1v1 {timed(tp['1v1']['rtf'], 0, 1)})",
         f">= 40: {_met(tp['2v2']['rtf'] >= 40)}; >= 25: {_met(tp['3v3']['rtf'] >= 25)}",
+    ))  # fmt: skip
+    lg = _script("bench_league").run()
+    out.append((
+        "kinematic league, 6 x 6 policies on the 200 arena starts, 7,200 games, 2 threads "
+        "(`bench_league.py`); against the plain per-step Python loop",
+        f"{timed(lg['league_s'], 0, 2)} s ({timed(lg['ratio'], 0, 0)} x)",
+        f"< 10 s: {_met(lg['league_s'] < 10.0)}",
     ))  # fmt: skip
     out.append(training_cores_row())
     out += command_rows(repeats)

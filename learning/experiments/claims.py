@@ -1,8 +1,10 @@
 """The paper's results as checks: each with the project's value, its interval and a tolerance.
 
-Every result the paper reports is one :class:`Claim`. Its tolerance (:attr:`Claim.rule`) was
-written down in ``docs/rules.md`` §5 before the figures it judges were measured, and derived
-from the paper's own spread where the paper gives one; :meth:`Claim.judge` computes ``holds``
+Every result the paper reports is one :class:`Claim`. Its tolerance (:attr:`Claim.rule`) is
+written down in ``docs/rules.md`` §5, derived from the paper's own spread where the paper gives
+one and a fixed tolerance where it gives none. The tolerances were written after the figures
+they judge had first been measured (the README held those figures already), and are kept
+fixed from then on: a later figure that falls outside one is shown failing; :meth:`Claim.judge` computes ``holds``
 from the measured values and nothing else, so a result that does not reproduce shows as not
 holding. The arithmetic of each check takes plain numbers (:attr:`Claim.inputs` pulls them out
 of a reproduction's report), so a test can hand it a result that must pass and one that must
@@ -17,6 +19,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from learning.experiments.stats import mean_interval
+
+WITHIN = 0.5
+"""The one threshold of "close" [units]: a table's payoff on the robots within this of its
+model payoff (the paper's spread over its lab games, 0.5 sd) is close to it."""
 
 Z95 = 1.959963984540054
 """Two-sided 95 % quantile of the standard normal [-]."""
@@ -82,9 +88,9 @@ def share_at_least(share: float) -> Callable[[dict[str, Any]], Verdict]:
 
 def _gap_share(x: dict[str, Any]) -> Verdict:
     gaps = [float(g) for g in x["gaps"]]
-    close = sum(abs(g) <= 0.5 for g in gaps)
+    close = sum(abs(g) <= WITHIN for g in gaps)
     s, interval = _interval(gaps)
-    value = f"{close} / {len(gaps)} within 0.5 (mean {s['mean']:+.3f})"
+    value = f"{close} / {len(gaps)} within {WITHIN} (mean {s['mean']:+.3f})"
     return Verdict(value, interval, bool(gaps) and close >= 0.8 * len(gaps))
 
 
@@ -234,7 +240,7 @@ CLAIMS: tuple[Claim, ...] = (
         "gap",
         "each sim-trained table on the robots close to the model (vs optimal guard)",
         "+0.27 (4.43 -> 4.7)",
-        "at least 80 % of the tables within 0.5 (the paper's lab spread) of their model "
+        f"at least 80 % of the tables within {WITHIN} (the paper's lab spread) of their model "
         "payoff, the model with the same start jitter",
         lambda r: {"gaps": _s2r(r, "optimal")["physics"]["gaps"]},
         _gap_share,

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.experiments.claims import WITHIN
 from learning.experiments.evaluate import evaluate_table, write_evaluation
 from learning.experiments.stats import mean_interval
 from learning.qtable import load_qtable
@@ -54,8 +55,6 @@ PHYSICS_SETUPS = tuple(name for name in SETUPS if name not in MODEL_SETUPS)
 REFERENCE = "kinematic-jitter"
 """The model setup each physics setup's gap is taken against: the same start jitter, so the
 gap is the physics alone (the gap to the exact-start model is reported beside it)."""
-WITHIN = 0.6
-"""A table's physics payoff within this of its kinematic one counts as close [units]."""
 
 
 @dataclass(frozen=True)

@@ -26,6 +26,13 @@ def test_bench_kinematic():
     assert f["compiled_steps_per_s"] > f["plain_python_steps_per_s"] > 0
 
 
+def test_bench_league():
+    # A league of 6 x 6 on 4 starts: the same payoffs on one thread and two, and the plain
+    # loop's games agree with the league's (both asserted inside run()).
+    f = load("bench_league").run(workers=2, sample=4, epochs=2, starts=4)
+    assert f["games"] == 6 * 6 * 4 and f["league_s"] > 0.0 and f["ratio"] > 1.0
+
+
 def test_bench_fql():
     f = load("bench_fql").run(epochs=1, seconds=0.05, study=False)
     assert f["ratio"] > 1.0
