@@ -171,6 +171,12 @@ def both_learning(seeds, epochs, br_seeds: int, workers: int, out: Path) -> list
             {
                 "learner": config.label,
                 "co": mean_interval([s["final_payoffs"][0] for s in summaries]),
+                "guard_vs_ne": mean_interval(
+                    [s["frozen_vs_analytic"]["guard_vs_ne_invader"]["mean"] for s in summaries]
+                ),
+                "invader_vs_optimal": mean_interval(
+                    [s["frozen_vs_analytic"]["invader_vs_optimal_guard"]["mean"] for s in summaries]
+                ),
                 "captured": sum(o == "captured" for s in summaries for o in s["final_outcomes"]),
                 "games": sum(len(s["final_outcomes"]) for s in summaries),
                 "exploitability": judged,
@@ -300,6 +306,11 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
         results["both"] = both_learning(seeds, epochs, br, args.workers, out)
         say(f"\n3. both sides learning ({br} trained best responses per run, side and set)")
         say(both_table_md(results["both"]))
+        for r in results["both"]:
+            say(
+                f"  {r['learner']}: frozen guard vs NE {_ci(r['guard_vs_ne'])}, frozen invader "
+                f"vs optimal {_ci(r['invader_vs_optimal'])} (test start)"
+            )
     if 4 in parts:
         robot_games = 2 if args.quick else args.robot_games
         r = guards_on_robots(seeds, epochs, robot_games, args.workers)

@@ -199,15 +199,25 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
         )
 
     def judged(key: str) -> str:
-        # The guard tables on test and arena vs ne and ne-r, the analytic guards beside.
+        # The guard tables on test and arena vs ne and ne-r, optimal and optimal-r beside.
         j = b["guards_judged"][key]
-        return "; ".join(
-            f"{name} vs {inv}: {j[name][inv]['learned']['mean']:.3f} (optimal "
-            f"{j[name][inv]['optimal']:.3f}, optimal-r {j[name][inv]['optimal-r']:.3f}; "
-            f"{j[name][inv]['above']['best_analytic']} / {len(j[name][inv]['per_table'])} above "
-            "the best analytic)"
-            for name in ("test", "arena")
-            for inv in ("ne", "ne-r")
+
+        def cell(name: str, inv: str, first: bool) -> str:
+            c = j[name][inv]
+            names = ("optimal ", "optimal-r ") if first else ("", "")
+            return (
+                f"vs {inv} {c['learned']['mean']:.3f} ({names[0]}{c['optimal']:.3f}, "
+                f"{names[1]}{c['optimal-r']:.3f})"
+            )
+
+        n = len(j["arena"]["ne"]["per_table"])
+        above = ", ".join(
+            f"{j['arena'][i]['above']['best_analytic']} / {n}" for i in ("ne", "ne-r")
+        )
+        return (
+            f"test: {cell('test', 'ne', True)}, {cell('test', 'ne-r', False)}; arena: "
+            f"{cell('arena', 'ne', False)}, {cell('arena', 'ne-r', False)}; above the best "
+            f"analytic guard on arena: {above}"
         )
 
     captured = sum(o == "captured" for o in both["final_outcomes"])

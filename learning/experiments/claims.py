@@ -4,11 +4,11 @@ Every result the paper reports is one :class:`Claim`. Its tolerance (:attr:`Clai
 written down in ``docs/rules.md`` §5, derived from the paper's own spread where the paper gives
 one and a fixed tolerance where it gives none. The tolerances were written after the figures
 they judge had first been measured (the README held those figures already), and are kept
-fixed from then on: a later figure that falls outside one is shown failing; :meth:`Claim.judge` computes ``holds``
-from the measured values and nothing else, so a result that does not reproduce shows as not
-holding. The arithmetic of each check takes plain numbers (:attr:`Claim.inputs` pulls them out
-of a reproduction's report), so a test can hand it a result that must pass and one that must
-fail.
+fixed from then on: a later figure that falls outside one is shown failing.
+:meth:`Claim.judge` computes ``holds`` from the measured values and nothing else, so a result
+that does not reproduce shows as not holding. The arithmetic of each check takes plain
+numbers (:attr:`Claim.inputs` pulls them out of a reproduction's report), so a test can hand it
+a result that must pass and one that must fail.
 """
 
 from __future__ import annotations
