@@ -18,9 +18,11 @@ Stages (each writes into its own sub-directory of ``out``):
    summaries but no figures of their own.
 4. ``beyond/``: beyond the paper (:mod:`learning.experiments.beyond_paper`): learning
    guards against the NE and straight invaders (every actor-critic guard table also on the
-   robots), both sides learning with each side's exploitability, the regret to the NE
-   invader from arena starts of invaders trained on the paper's region and on the arena, and
-   the radius-aware pair beside the paper's.
+   robots), the learned guards judged on the test and arena starts against ``ne`` and
+   ``ne-r``, both sides learning with each side's exploitability and NashConv on the test and
+   arena starts, the regret to the best analytic invader on the contested starts of invaders
+   trained on the paper's region and on the arena, and the radius-aware pair beside the
+   paper's.
 5. ``report.md`` (every table and figure, the learning curves of every preset, and which
    paper figures the simulation reproduces) and ``report.json``.
 
@@ -740,8 +742,11 @@ def render_markdown(report: dict[str, Any]) -> str:
         "## What the simulation reproduces",
         "",
         "Every result of the paper, then the premises of its lab experiments, each judged by "
-        "a tolerance fixed in the project's rules (docs/rules.md §5) before it was measured; "
-        "the interval is the 95 % t interval of the project's mean where it has one.",
+        "a tolerance of the project's rules (docs/rules.md §5). The tolerances were written "
+        "after these figures were first measured and are kept fixed since (a figure outside "
+        "one shows as not holding); where the paper gives no spread the tolerance is fixed, "
+        "and close means within 0.5 everywhere. The interval is the 95 % t interval of the "
+        "project's mean where it has one.",
         "",
         _table(
             [{**c, "holds": "yes" if c["holds"] else "**no**"} for c in report["checks"]],

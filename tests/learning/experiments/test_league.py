@@ -170,3 +170,23 @@ def test_no_training_or_best_response_draws_from_the_arena_stream(monkeypatch):
     arena = [s for s in seen if s[0] == lg.ARENA_SEED and s[1][:1] == (lg.ARENA_STREAM,)]
     assert len(arena) == 3 and len(seen) == n_training + 3
     assert not any(s[1][:1] == (lg.ARENA_STREAM,) for s in seen[:n_training])
+
+
+def test_a_zero_actor_critic_guard_is_judged_as_the_irrational_guard():
+    # A zero actor reads heading 0 relative to the bearing to the invader: it chases, as the
+    # irrational guard does, so its judged payoffs are the irrational guard's,
+    # and it is never above the best analytic guard.
+    from learning.experiments.judge import judge_guards
+    from learning.presets import guard_preset
+
+    config = guard_preset("improved", invader="ne")
+    zero = config.guard_table((np.zeros(225), np.zeros((225, config.facl.heading_sets))), {})
+    judged = judge_guards([zero, zero], sets=("test", "arena"), invaders=("ne", "ne-r"))
+    for name in ("test", "arena"):
+        for inv in ("ne", "ne-r"):
+            cell = judged[name][inv]
+            assert cell["per_table"][0] == pytest.approx(cell["irrational"], abs=1e-9)
+            assert cell["above"]["best_analytic"] == 0
+            assert cell["best_analytic"] >= max(cell["optimal"], cell["optimal-r"])
+            assert cell["regret"]["mean"] >= 0.0
+    assert judged["arena"]["n_starts"] == 200 and judged["test"]["n_starts"] == 1
