@@ -183,7 +183,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     assert "exploitability on test: guard" in report["headline"][22]["model"]
     assert "exploitability on arena: guard" in report["headline"][22]["model"]
     assert beyond[4].startswith("regret on 4 contested starts vs optimal / optimal-r")
-    assert "arena vs ne-r: " in report["headline"][20]["model"]
+    assert "; arena: vs ne " in report["headline"][20]["model"]
     assert (tmp_path / "r" / "beyond" / "guard-both" / "invader-01.npz").is_file()
     # Run again: every evaluation is reused, every session reloaded, the report the same.
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)

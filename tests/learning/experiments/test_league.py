@@ -190,3 +190,27 @@ def test_a_zero_actor_critic_guard_is_judged_as_the_irrational_guard():
             assert cell["best_analytic"] >= max(cell["optimal"], cell["optimal-r"])
             assert cell["regret"]["mean"] >= 0.0
     assert judged["arena"]["n_starts"] == 200 and judged["test"]["n_starts"] == 1
+
+
+def test_a_physics_league_keeps_each_game_and_resumes(tmp_path, monkeypatch):
+    # Each physics game is kept as it ends; a rerun with the same entrants, starts, seed and
+    # physics plays none of them again and gives the same payoffs, start k with seed S + k.
+    invaders, guards = (
+        [lg.Entrant("ne", "invader", "ne")],
+        [lg.Entrant("optimal", "guard", "optimal")],
+    )
+    starts = lg.start_set("arena")[:2]
+    first = lg.play_league(invaders, guards, starts, "arena", seed=5, backend="physics",
+                           workers=1, units=tmp_path)  # fmt: skip
+    assert len(list(tmp_path.glob("*.json"))) == 2 and list(first.seeds) == [5, 6]
+
+    def played(_task):
+        raise AssertionError("a kept game was played again")
+
+    monkeypatch.setattr(lg, "_physics_game", played)
+    again = lg.play_league(invaders, guards, starts, "arena", seed=5, backend="physics",
+                           workers=1, units=tmp_path)  # fmt: skip
+    assert (again.payoffs == first.payoffs).all()
+    # The robots are not the model: the two differ, start by start.
+    model = lg.play_league(invaders, guards, starts, "arena")
+    assert (np.abs(model.payoffs - first.payoffs) > 1e-6).all()
