@@ -223,10 +223,114 @@ def play_facl_pair_kernel(
     return code, steps, payoff(ix, iy, p)
 
 
+@register_jitable
+def play_mixed_pair_kernel(
+    p: KernelParams,
+    invader_fql: bool,
+    relative: bool,
+    start: np.ndarray,
+    rb: RuleBase,
+    q: np.ndarray,
+    f_q: StepFactors,
+    rng_q,
+    ws_q: Workspace,
+    actor: np.ndarray,
+    critic: np.ndarray,
+    f_ac: ACFactors,
+    rng_ac,
+    ws_ac: ACWorkspace,
+    no_trajectory: np.ndarray,
+) -> tuple[int, int, float]:
+    """One greedy game of an FQL table against an actor-critic one, of either side.
+
+    ``invader_fql``: the FQL table (``q``) is the invader and the actor-critic
+    (``actor``, ``critic``) the guard; else the other way round. Neither side learns
+    (greedy factors); each draws from its own generator as in :func:`play_fql_pair_kernel`
+    and :func:`play_facl_pair_kernel`, so a game is the one :func:`sim.game.play_game` plays
+    with the two tables' per-step policies (``no_trajectory``: an empty trajectory buffer,
+    never written: compiled code allocates nothing). Returns ``(outcome code, steps, payoff
+    [units])``.
+    """
+    ix, iy, iphi = start[0], start[1], start[2]
+    gx, gy, gphi = start[3], start[4], start[5]
+    ws_q.cursor[0] = DRAW_BLOCK
+    reset_ac_workspace(ws_ac)
+    desired_i = 0.0
+    steps = 0
+    code = RUNNING
+    while code == RUNNING:
+        if DRAW_BLOCK - ws_q.cursor[0] < DRAWS_PER_STEP:
+            top_up(rng_q, ws_q)
+        if invader_fql:
+            _, desired_i, _ = fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1)
+            if steps % f_ac.hold == 0:
+                guard_decide(actor, critic, rb, f_ac, ix, iy, gx, gy, gphi, p, ws_ac, rng_ac, False)
+            desired_g = guard_heading_now(ws_ac, relative, ix, iy, gx, gy)
+        else:
+            if steps % f_ac.hold == 0:
+                desired_i = decide(
+                    actor, critic, rb, f_ac, ix, iy, iphi, gx, gy, p, ws_ac, rng_ac, False
+                )
+            _, desired_g, _ = guard_fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1, relative)
+        nix, niy, niphi, ngx, ngy, ngphi = _move_both(
+            p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, no_trajectory, steps, False
+        )
+        steps += 1
+        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
+        ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
+    return code, steps, payoff(ix, iy, p)
+
+
 play_fql_pair_compiled = jit.compiled(play_fql_pair_kernel)
 """The compiled :func:`play_fql_pair_kernel`."""
 play_facl_pair_compiled = jit.compiled(play_facl_pair_kernel)
 """The compiled :func:`play_facl_pair_kernel`."""
+play_mixed_pair_compiled = jit.compiled(play_mixed_pair_kernel)
+"""The compiled :func:`play_mixed_pair_kernel`."""
+
+
+class MixedPairGames:
+    """Greedy games of an FQL table against an actor-critic table, compiled. Not thread-safe.
+
+    ``heading_sets`` sizes the actor-critic's critic.
+    """
+
+    def __init__(self, heading_sets: int = 8, config: GameConfig | None = None) -> None:
+        self.config = config or GameConfig()
+        self.rule_base = default_rule_base()
+        self._p = self.config.kernel()
+        self._ws_q = new_workspace()
+        self._ws_ac = new_ac_workspace(self.rule_base.n_rules, heading_sets)
+        self._no_trajectory = np.zeros((0, len(TRAJECTORY_COLUMNS)))
+
+    def play(
+        self,
+        invader_fql: bool,
+        invader_start: Pose,
+        guard_start: Pose,
+        fql: tuple[np.ndarray, StepFactors, np.random.Generator],
+        facl: tuple[np.ndarray, np.ndarray, ACFactors, np.random.Generator],
+        relative: bool = True,
+    ) -> tuple[int, int, float]:
+        """One game: ``(outcome code, steps, payoff [units])``.
+
+        ``fql``: the FQL side's table, greedy factors and generator; ``facl``: the
+        actor-critic side's actor, critic, greedy factors and generator; ``relative``: the
+        guard's heading frame.
+        """
+        q, f_q, rng_q = fql
+        actor, critic, f_ac, rng_ac = facl
+        if actor.shape != (self.rule_base.n_rules,) or critic.size != self._ws_ac.trace_v.size:
+            raise ValueError(
+                f"actor-critic tables: shapes {actor.shape}, {critic.shape} do not fit "
+                "this player's workspace"
+            )
+        code, steps, value = play_mixed_pair_compiled(
+            self._p, bool(invader_fql), bool(relative), pose_array(invader_start, guard_start),
+            self.rule_base, q, _as_floats(f_q), rng_q, self._ws_q, actor, critic,
+            _as_ac_floats(f_ac), rng_ac, self._ws_ac, self._no_trajectory,
+        )  # fmt: skip
+        return int(code), int(steps), float(value)
 
 
 class PairGames:

@@ -1,13 +1,13 @@
 """Speed of a kinematic league: 6 invaders x 6 guards on the 200 arena starts (7,200 games).
 
-The invaders are ``ne``, ``ne-r``, ``straight`` and three actor-critic invader tables, the
-guards ``optimal``, ``optimal-r``, ``irrational`` and three actor-critic guard tables, all
-trained here first (short runs: the bench times the league, not the tables). The league is
-played on ``--workers`` threads (the compiled loops release the GIL) and on one; the simple
-baseline is the plain per-step Python loop (:func:`sim.game.play_game`) on a sample of the
-same league's games, in this process, scaled to the league's 7,200. Tables of different
-learners (an FQL invader against an actor-critic guard) meet in the plain loop only: their
-rate is printed too.
+The invaders are ``ne``, ``ne-r``, ``straight``, two actor-critic invader tables and an FQL
+one; the guards ``optimal``, ``optimal-r``, ``irrational``, two actor-critic guard tables and
+an FQL one, all trained here first (short runs: the bench times the league, not the tables).
+Every pair runs in a compiled loop, an FQL table against an actor-critic one too. The league
+is played on ``--workers`` threads (the compiled loops release the GIL) and on one; the
+simple baseline is the plain per-step Python loop (:func:`sim.game.play_game`) on a sample of
+the same league's games, in this process, scaled to the league's 7,200 (each sampled game
+is checked to give the league's payoff).
 
     python scripts/bench_league.py [--workers 2] [--sample 60]
 """
@@ -34,15 +34,17 @@ TARGET_S = 10.0
 """The league's wall-time target on 2 cores [s]."""
 
 
-def tables(epochs: int, workers: int) -> tuple[list, list, list]:
-    """Three actor-critic invader tables, three guard tables, one FQL invader table."""
-    inv = preset("improved", guard="optimal", runs=3, epochs=epochs, seed=7)
-    result = run_training(inv, workers=workers)
-    invaders = [inv.table(s) for s in result.simulations]
-    grd = guard_preset("improved", invader="ne", runs=3, epochs=epochs, seed=7)
-    guards = [grd.guard_table(s.guard, {}) for s in run_guard_simulations(grd, workers)]
+def tables(epochs: int, workers: int) -> tuple[list, list]:
+    """Invader tables (two actor-critic, one FQL) and guard tables (the same), short runs."""
+    inv = preset("improved", guard="optimal", runs=2, epochs=epochs, seed=7)
+    invaders = [inv.table(s) for s in run_training(inv, workers=workers).simulations]
     fql = preset("paper", guard="optimal", runs=1, epochs=epochs, seed=7)
-    return invaders, guards, [fql.table(run_training(fql).simulations[0])]
+    invaders.append(fql.table(run_training(fql).simulations[0]))
+    guards = []
+    for name, runs in (("improved", 2), ("paper", 1)):
+        grd = guard_preset(name, invader="ne", runs=runs, epochs=epochs, seed=7)
+        guards += [grd.guard_table(s.guard, {}) for s in run_guard_simulations(grd, workers)]
+    return invaders, guards
 
 
 def plain_game(inv: lg.Entrant, grd: lg.Entrant, start: lg.Start, seed: int) -> float:
@@ -71,13 +73,13 @@ def run(
     ``starts`` keeps the arena set's first starts (a smaller league for a smoke test).
     """
     t = time.perf_counter()
-    inv_tables, grd_tables, fql = tables(epochs, workers)
+    inv_tables, grd_tables = tables(epochs, workers)
     trained_s = time.perf_counter() - t
     invaders = lg.analytic("invader") + [
-        lg.Entrant(f"ac-invader-{k}", "invader", None, x) for k, x in enumerate(inv_tables)
+        lg.Entrant(f"{x.learner}-invader-{k}", "invader", None, x) for k, x in enumerate(inv_tables)
     ]
     guards = lg.analytic("guard") + [
-        lg.Entrant(f"ac-guard-{k}", "guard", None, x) for k, x in enumerate(grd_tables)
+        lg.Entrant(f"{x.learner}-guard-{k}", "guard", None, x) for k, x in enumerate(grd_tables)
     ]
     starts = lg.start_set("arena")[:starts]
     lg.play_league(invaders, guards, starts[:1], "arena")  # load the compiled code first
@@ -97,12 +99,20 @@ def run(
         value = plain_game(invaders[a], guards[b], starts[k], 0)
         assert abs(value - league.payoffs[a, b, k]) < 1e-9, "the plain loop disagrees"
     plain_per_game = (time.perf_counter() - t) / len(picks)
-    cross = lg.Entrant("fql-invader", "invader", None, fql[0])
+    # FQL against actor-critic tables: the mixed compiled loop, against the plain loop.
+    mixed = [(5, 3), (5, 4), (3, 5), (4, 5)]
+    few = starts[:20]
     t = time.perf_counter()
-    lg.play_league([cross], guards[3:4], starts[:20], "arena")
-    cross_per_game = (time.perf_counter() - t) / len(starts[:20])
+    for a, b in mixed:
+        lg.play_league([invaders[a]], [guards[b]], few, "arena")
+    mixed_per_game = (time.perf_counter() - t) / (len(few) * len(mixed))
+    t = time.perf_counter()
+    for a, b in mixed[:2]:
+        plain_game(invaders[a], guards[b], starts[0], 0)
+    mixed_plain_per_game = (time.perf_counter() - t) / 2
     return {
         "games": games,
+        "starts": len(starts),
         "trained_s": trained_s,
         "league_s": parallel_s,
         "league_one_thread_s": one_s,
@@ -110,7 +120,8 @@ def run(
         "plain_s_estimate": plain_per_game * games,
         "ratio": plain_per_game * games / parallel_s,
         "threads_speedup": one_s / parallel_s,
-        "cross_learner_ms_per_game": 1e3 * cross_per_game,
+        "mixed_ms_per_game": 1e3 * mixed_per_game,
+        "mixed_plain_ms_per_game": 1e3 * mixed_plain_per_game,
         "workers": workers,
     }
 
@@ -129,8 +140,8 @@ def main(argv: list[str] | None = None) -> None:
     args = build_parser().parse_args(argv)
     f = run(args.workers, args.sample, args.epochs)
     print(
-        f"kinematic league, 6 invaders x 6 guards (3 analytic + 3 actor-critic tables each) on "
-        f"the 200 arena starts: {f['games']:,} games (tables trained first in "
+        f"kinematic league, 6 invaders x 6 guards (3 analytic, 2 actor-critic and 1 FQL table "
+        f"each) on {f['starts']} arena starts: {f['games']:,} games (tables trained first in "
         f"{f['trained_s']:.1f} s)"
     )
     ok = "met" if f["league_s"] < TARGET_S else "NOT met"
@@ -148,8 +159,8 @@ def main(argv: list[str] | None = None) -> None:
         f"(ratio {f['ratio']:.0f} x)"
     )
     print(
-        f"  cross-learner pair (FQL invader vs actor-critic guard, plain loop): "
-        f"{f['cross_learner_ms_per_game']:.1f} ms/game"
+        f"  FQL vs actor-critic tables: {f['mixed_ms_per_game']:.2f} ms/game compiled, "
+        f"{f['mixed_plain_ms_per_game']:.1f} ms/game in the plain loop"
     )
 
 

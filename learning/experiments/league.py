@@ -240,10 +240,10 @@ def play_seeds(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
 class _Games:
     """Plays one kinematic game of any two entrants, with compiled loops where there are any.
 
-    Analytic against analytic, a table against an analytic guard, an analytic invader against
-    a guard table, and two tables of one learner run in the compiled loops; two tables of
-    different learners in the plain per-step loop (:func:`sim.game.play_game`; the same
-    rules). Not thread-safe.
+    Every pair runs in a compiled loop: analytic against analytic, a table against an analytic
+    guard, an analytic invader against a guard table, two tables of one learner, and an FQL
+    table against an actor-critic one (:class:`learning.guard_kernel.MixedPairGames`). Not
+    thread-safe.
     """
 
     def __init__(self, game: GameConfig) -> None:
@@ -301,14 +301,19 @@ class _Games:
                 i_tables, i_greedy, rng_i, relative,
             )  # fmt: skip
             return float(value), OUTCOME_NAMES[code]
-        from sim.backend import KinematicBackend
-        from sim.game import play_game
+        from learning.guard_kernel import MixedPairGames
 
-        backend = self._get(("plain",), lambda: KinematicBackend(self.game))
-        rec = play_game(
-            backend, it.greedy_invader(self.game, rng_i), gt.greedy_guard(self.game, rng_g), i0, g0
-        )
-        return float(rec.payoff), rec.outcome
+        fql_t, ac_t = (it, gt) if isinstance(it, QTable) else (gt, it)
+        fql_rng, ac_rng = (rng_i, rng_g) if isinstance(it, QTable) else (rng_g, rng_i)
+        hs = ac_t.facl.heading_sets
+        games = self._get(("mixed", hs), lambda: MixedPairGames(hs, self.game))
+        code, _, value = games.play(
+            isinstance(it, QTable), i0, g0,
+            (fql_t.q.copy(), fql_t.greedy_factors(), fql_rng),
+            (ac_t.actor.copy(), ac_t.critic.copy(), ac_t.facl.greedy(), ac_rng),
+            relative,
+        )  # fmt: skip
+        return float(value), OUTCOME_NAMES[code]
 
 
 def _arrays(table: Table) -> tuple[tuple[np.ndarray, ...], Any, int]:

@@ -118,3 +118,31 @@ def test_both_sides_learning_compiled_equals_per_step():
     assert fast == plain
     for x, y in zip((*ti1, *tg1), (*ti2, *tg2), strict=True):
         assert np.array_equal(x, y)
+
+
+@pytest.mark.parametrize("invader_fql", [True, False], ids=["fql-invader", "facl-invader"])
+def test_an_fql_table_against_an_actor_critic_compiled_equals_per_step(invader_fql):
+    # Greedy, both sides: a zero FQL table breaks every tie with its generator's draws, so the
+    # draw order is checked; the actor-critic side is a random actor (not the irrational one).
+    from learning.guard_kernel import MixedPairGames
+
+    facl = FACLConfig(init="zero", hold=7)
+    actor, critic = facl.new_tables(RB)
+    actor[:] = np.random.default_rng(9).uniform(-1.0, 1.0, actor.size)
+    q, fq, fac = np.zeros((225, 8)), FQLConfig().greedy(), facl.greedy()
+    games = MixedPairGames(facl.heading_sets, C)
+    for k, (i0, g0) in enumerate([(I0, G0), (Pose(20.0, 4.0, 0.0), Pose(25.0, 25.0, 0.0))]):
+        code, steps, value = games.play(
+            invader_fql, i0, g0, (q, fq, np.random.default_rng(k)),
+            (actor, critic, fac, np.random.default_rng(50 + k)),
+        )  # fmt: skip
+        fql_rng, ac_rng = np.random.default_rng(k), np.random.default_rng(50 + k)
+        if invader_fql:
+            invader = FQLInvader(q, RB, fq, C, fql_rng, compiled=False)
+            guard = ACGuard(actor, critic, RB, fac, C, ac_rng)
+        else:
+            invader = ACInvader(actor, critic, RB, fac, C, ac_rng)
+            guard = FQLGuard(q, RB, fq, C, fql_rng)
+        plain = play_game(KinematicBackend(C), invader, guard, i0, g0)
+        assert (value, steps) == (plain.payoff, plain.steps)
+    assert np.count_nonzero(q) == 0  # greedy: nothing learned
