@@ -20,7 +20,7 @@ start and from the 200 arena starts (or the contested ones), against every analy
    invader) played greedily on the physics robots and on the model with the robots' start
    jitter (the same draws, game for game), beside the optimal guard on the same two setups.
 
-``--markdown`` prints the tables README.md and docs/results.md hold (``scripts/check_docs.py
+``--markdown`` prints the tables docs/results.md holds (``scripts/check_docs.py
 --tables`` pastes them); the figures are the same on every run (no timing in them).
 
     python scripts/learning_guards.py              # the full figures (about 15 minutes)

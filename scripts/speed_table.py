@@ -1,4 +1,4 @@
-"""The README's speed table, measured now: every benchmark script run in this one process.
+"""The speed table of docs/speed.md, measured now: every benchmark script run in this one process.
 
 Each row comes from a benchmark's own ``run()`` (``bench_kinematic.py``, ``bench_team.py``,
 ``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``, ``bench_team_physics.py``,
@@ -8,7 +8,7 @@ from ``profile_commands.py`` (median of ``--repeats`` processes); then how busy 
 keeps both cores, and ``territory reproduce --quick`` as one process (``--full``: the whole
 reproduction too, what ``make run`` runs after its install). Every figure is printed
 beside its baseline and its target; measured times and rates are marked ``~`` (they drift with
-the machine: run it on a quiet one). ``--markdown`` prints the table as the README holds it
+the machine: run it on a quiet one). ``--markdown`` prints the table as docs/speed.md holds it
 (``scripts/check_docs.py --tables --write`` pastes it there).
 
     python scripts/speed_table.py [--seconds 2] [--repeats 3] [--markdown] [--full]
@@ -207,7 +207,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--repeats", type=positive_int, default=3, help="processes per whole command (median)"
     )
     parser.add_argument(
-        "--markdown", action="store_true", help="print the Markdown table the README holds"
+        "--markdown", action="store_true", help="print the Markdown table docs/speed.md holds"
     )
     parser.add_argument(
         "--full",

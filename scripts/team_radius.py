@@ -8,7 +8,7 @@ paper's pair (``ne`` vs ``optimal``, pairwise values from ``P*``) is the baselin
 radius-aware side (pairwise values from ``M*``, the capture radius counted) is printed beside
 it with its gain over the baseline. The games are deterministic: no seed. The ``ne`` / ``ne-r``
 teams are benchmarks built from the two-player strategies, not proven equilibria of the team
-game. ``--markdown`` prints the table README.md and docs/results.md hold
+game. ``--markdown`` prints the table docs/usage.md and docs/results.md hold
 (``scripts/check_docs.py --tables`` pastes it there).
 
     python scripts/team_radius.py [--markdown]
@@ -63,7 +63,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument(
         "--markdown",
         action="store_true",
-        help="print the Markdown table README.md and docs/results.md hold",
+        help="print the Markdown table docs/usage.md and docs/results.md hold",
     )
     return parser
 

@@ -95,8 +95,10 @@ def _run_league(args: argparse.Namespace) -> int:
     if args.json:
         common.print_json(record)
         return 0
+    n = record["n_starts"]
     print(
-        f"league on {args.starts} ({record['n_starts']} starts, {args.teams}, {args.backend}): "
+        f"league on {args.starts} ({n} start{'' if n == 1 else 's'}, {args.teams}, "
+        f"{args.backend}): "
         f"{len(invaders)} invaders x {len(guards)} guards, mean payoff per cell"
     )
     width = max(len(e.label) for e in invaders)

@@ -125,6 +125,7 @@ def test_an_fql_table_against_an_actor_critic_compiled_equals_per_step(invader_f
     # Greedy, both sides: a zero FQL table breaks every tie with its generator's draws, so the
     # draw order is checked; the actor-critic side is a random actor (not the irrational one).
     from learning.guard_kernel import MixedPairGames
+    from sim.rules import OUTCOME_NAMES
 
     facl = FACLConfig(init="zero", hold=7)
     actor, critic = facl.new_tables(RB)
@@ -144,5 +145,5 @@ def test_an_fql_table_against_an_actor_critic_compiled_equals_per_step(invader_f
             invader = ACInvader(actor, critic, RB, fac, C, ac_rng)
             guard = FQLGuard(q, RB, fq, C, fql_rng)
         plain = play_game(KinematicBackend(C), invader, guard, i0, g0)
-        assert (value, steps) == (plain.payoff, plain.steps)
+        assert (value, steps, OUTCOME_NAMES[code]) == (plain.payoff, plain.steps, plain.outcome)
     assert np.count_nonzero(q) == 0  # greedy: nothing learned

@@ -31,7 +31,7 @@ def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
     check_docs = _load("check_docs", ROOT / "scripts" / "check_docs.py")
     _, generated = check_docs.collect()
     blocks = [b for b in generated if b.command == "python scripts/team_radius.py --markdown"]
-    assert {b.path.name for b in blocks} == {"README.md", "results.md"}
+    assert {b.path.name for b in blocks} == {"usage.md", "results.md"}
     assert all(b.text == table for b in blocks)
     script.main([])
     out = capsys.readouterr().out
