@@ -52,7 +52,11 @@ def add(p: argparse.ArgumentParser) -> None:
         "robots start k is played with seed S + k (default: 0)",
     )
     common.add_out(p, "runs/league-STARTS")
-    common.add_workers(p, "processes the physics games are shared out over (default: all cores)")
+    common.add_workers(
+        p,
+        "processes the physics games are shared out over, threads the kinematic ones (default: "
+        "all cores; the games are the same whatever the number)",
+    )
     common.add_backend_args(p, gui=False)
     p.add_argument("--force", action="store_true", help="replace an earlier league in --out")
     common.add_json(p)

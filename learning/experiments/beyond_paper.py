@@ -95,12 +95,15 @@ def run_beyond(
         guards["improved-ne"]["files"]["guard_tables"], eval_games, seed, workers, PhysicsParams()
     )
     both = guard_preset("improved", learn="both", runs=runs, epochs=epochs, seed=seed)
-    result["both"] = train_guards(both, out / "guard-both", workers, force=True, br_seeds=br_seeds)
+    result["both"] = train_guards(
+        both, out / "guard-both", workers, force=True, br_seeds=br_seeds, games=regret_starts
+    )
     say(f"      both sides learning: co-learned {result['both']['mean']:.3f}, {_took(t)}")
     result["guards_judged"] = {
         key: judge_guards(
             [load_qtable(p, role="guard") for p in guards[key]["files"]["guard_tables"]],
             workers=workers,
+            games=regret_starts,
         )
         for key in ("improved-ne", "paper-ne")
     }

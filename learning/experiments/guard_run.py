@@ -64,8 +64,12 @@ def summarise(
     br_seeds: int = 0,
     workers: int = 1,
     judge: Sequence[str] = JUDGE_SETS,
+    games: int | None = None,
 ) -> dict[str, Any]:
-    """The headline numbers of a guard training run (``summary.json`` without file names)."""
+    """The headline numbers of a guard training run (``summary.json`` without file names).
+
+    ``games`` keeps the first ``games`` starts of each judging set (default: all).
+    """
     final = np.array([s.test_payoffs[-1] for s in sims])
     ti, tg = config.test_invader, config.test_guard
     invader = "ne" if config.learn == "both" else config.invader
@@ -107,7 +111,9 @@ def summarise(
             "ne_vs_optimal": fixed_payoff("ne", "optimal", ti, tg),
         }
         if br_seeds > 0 and judge:
-            summary["exploitability"] = exploitability(config, sims, br_seeds, judge, workers)
+            summary["exploitability"] = exploitability(
+                config, sims, br_seeds, judge, workers, games
+            )
     return summary
 
 
@@ -118,6 +124,7 @@ def train_guards(
     force: bool = False,
     br_seeds: int = 0,
     judge: Sequence[str] = JUDGE_SETS,
+    games: int | None = None,
 ) -> dict[str, Any]:
     """Run ``config``, write its tables, curves and summary to ``out``; return the summary."""
     out = Path(out)
@@ -127,7 +134,7 @@ def train_guards(
             f"--out: {out} already holds a training run; choose another directory or pass --force"
         )
     sims = run_guard_simulations(config, workers)
-    summary = summarise(config, sims, br_seeds, workers, judge)
+    summary = summarise(config, sims, br_seeds, workers, judge, games)
     meta = {"config": config.to_dict(), "kind": "guard-training"}
     files: dict[str, str] = {}
     with atomic.staged_dir(out) as stage:

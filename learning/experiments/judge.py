@@ -46,13 +46,17 @@ def judge_guards(
     sets: Sequence[str] = JUDGE_SETS,
     invaders: Sequence[str] = ANALYTIC_INVADERS,
     workers: int = 1,
+    games: int | None = None,
 ) -> dict[str, Any]:
-    """Guard tables against analytic ``invaders`` on each start set (see the module)."""
+    """Guard tables against analytic ``invaders`` on each start set (see the module).
+
+    ``games`` keeps each set's first ``games`` starts (default: all).
+    """
     if not tables:
         raise ValueError("judge_guards: no tables")
     out: dict[str, Any] = {}
     for name in sets:
-        starts = start_set(name)
+        starts = start_set(name)[:games]
         learned = [Entrant(f"table-{k}", "guard", None, t) for k, t in enumerate(tables)]
         guards = [*analytic("guard"), *learned]
         invs = [Entrant(i, "invader", i) for i in invaders]

@@ -25,6 +25,7 @@ exactly as ``play`` draws them).
 
 from __future__ import annotations
 
+import functools
 import io
 import math
 from collections.abc import Callable, Sequence
@@ -124,10 +125,12 @@ def start_set(name: str, teams: str = "1v1", game: GameConfig | None = None) -> 
     return [starts[k] for k in contested_indices(teams, game)]
 
 
-def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> list[int]:
+@functools.lru_cache(maxsize=8)
+def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> tuple[int, ...]:
     """Which arena starts are ``contested``: the NE invader does not reach vs the optimal guard.
 
     Teams: the starts from which not every NE invader reaches against the optimal guards.
+    Kept once computed (the arena stream is fixed).
     """
     game = game or GameConfig()
     games = _Games(game)
@@ -140,7 +143,7 @@ def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> lis
             outcomes = _team_game(ne, opt, s, 0, game)[1].split(";")
         if any(o != "reached" for o in outcomes):
             kept.append(k)
-    return kept
+    return tuple(kept)
 
 
 # -- entrants -----------------------------------------------------------------------------------

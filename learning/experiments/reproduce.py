@@ -110,7 +110,8 @@ class Budget:
     br_seeds: int = 3
     """Best responses per co-learned run and side, for the exploitability [-]."""
     regret_starts: int | None = None
-    """Starts of each regret set: the first N of ``arena`` and of ``contested`` (None: all) [-]."""
+    """Starts of each judging set: the first N of ``arena`` and of ``contested`` for the regret
+    and the learned guards (None: all) [-]."""
 
 
 FULL = Budget()
@@ -123,6 +124,7 @@ QUICK = Budget(
     replicates=2,
     touch_replicates=2,
     br_seeds=1,
+    regret_starts=20,
 )
 """``--quick``: every stage and every headline row, at a size that checks the pipeline in
 about half a minute (its numbers are far too few draws to compare with the paper's)."""
