@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 from pathlib import Path
 
-from learning.cli import common
+from learning.cli import common, guards
 from learning.cli.guards import LEARN_CHOICES
 
 NAME = "online"
@@ -50,6 +51,20 @@ def add(p: argparse.ArgumentParser) -> None:
         metavar="F",
         help="start a learning guard from this guard table (territory train --learn guard, or "
         "an earlier session's guard.npz) instead of fresh tables",
+    )
+    p.add_argument(
+        "--br-seeds",
+        type=common.non_negative_int,
+        metavar="N",
+        help="--learn both: best responses trained per side and start set for the final pair's "
+        "exploitability, judged on the model once the session is complete (default: 3; 0 "
+        "skips it)",
+    )
+    p.add_argument(
+        "--judge-starts",
+        metavar="LIST",
+        help="--learn both: the start sets the exploitability is judged on, comma-separated "
+        "from test, arena, contested (default: test,arena)",
     )
     common.add_teams(
         p,
@@ -178,6 +193,9 @@ def session_from_args(args: argparse.Namespace):
 
 def _check_learn_args(args: argparse.Namespace) -> None:
     """Refuse, in one line, what ``--learn`` does not combine with."""
+    for flag in ("br_seeds", "judge_starts"):
+        if getattr(args, flag) is not None and args.learn != "both":
+            raise common.UsageError(f"--{flag.replace('_', '-')}: only with --learn both")
     if args.learn == "invader":
         for flag in ("invader", "frame", "guard_qtable_init"):
             if getattr(args, flag) is not None:
@@ -310,6 +328,10 @@ def _run_online(args: argparse.Namespace) -> int:
     if reference is not None and config.learn == "invader":
         level = float(evaluate_qtable(load_qtable(reference), config).mean())
     if args.replicates is not None:
+        for flag in ("br_seeds", "judge_starts"):
+            if getattr(args, flag) is not None:
+                name = "--" + flag.replace("_", "-")
+                raise common.UsageError(f"{name}: one session's (not with --replicates)")
         return _run_replicates(args, config, out, level)
     with common.Progress(total=config.games, unit="game", desc="online") as bar:
 
@@ -322,6 +344,8 @@ def _run_online(args: argparse.Namespace) -> int:
             config, out, resume=args.resume, progress=progress, reference_level=level
         )
     summary = result.summary
+    if config.learn == "both" and result.complete and args.br_seeds != 0:
+        summary = _with_exploitability(args, result)
     if args.json:
         common.print_json(summary)
     else:
@@ -367,6 +391,33 @@ def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | 
             )
         print(f"wrote {out}/")
     return 0
+
+
+def _with_exploitability(args: argparse.Namespace, result) -> dict:
+    """The summary of a complete both-sides session with its final pair's exploitability.
+
+    Written into ``summary.json`` atomically; each line of it is printed unless ``--json``.
+    """
+    from learning.experiments.exploitability import session_exploitability
+    from learning.experiments.online_outputs import SUMMARY
+    from sim import atomic
+
+    br = 3 if args.br_seeds is None else args.br_seeds
+    ex = session_exploitability(result, br, guards.judge_sets(args), os.cpu_count() or 1)
+    summary = {**result.summary, "exploitability": ex}
+    atomic.write_json(result.out / SUMMARY, summary)
+    if not args.json:
+        for name in ("test", "arena", "contested"):
+            if name in ex:
+                e = ex[name]
+                print(
+                    f"exploitability on {name} ({e['n_starts']} start"
+                    f"{'' if e['n_starts'] == 1 else 's'}, on the model): guard "
+                    f"{e['guard']['mean']:.3f}, invader {e['invader']['mean']:.3f}, NashConv "
+                    f"{e['nash_conv']['mean']:.3f} (responses: the co-learned opponent, every "
+                    f"analytic strategy, {br} trained)"
+                )
+    return summary
 
 
 def _online_line(summary: dict, config) -> str:

@@ -235,3 +235,33 @@ def test_a_run_trained_on_the_arena_reports_its_regret_there(run_cli, tmp_path):
          "--out", tmp_path / "p", "--json"]
     )  # fmt: skip
     assert code == 0 and "regret" not in json.loads(text)  # the paper's region: judged elsewhere
+
+
+def test_an_online_session_with_both_sides_learning_reports_its_exploitability(run_cli, tmp_path):
+    out = tmp_path / "s"
+    code, text, err = run_cli(
+        ["online", "--learn", "both", "--learner", "facl", "--backend", "kinematic", "--games", 6,
+         "--br-seeds", 1, "--judge-starts", "test", "--out", out, "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    ex = json.loads(text)["exploitability"]
+    assert json.loads((out / "summary.json").read_text())["exploitability"] == ex
+    assert list(ex) == ["best_responses_per_run", "test", "runs", "judged_on"]
+    run = ex["runs"][0]
+    # The session's own table files replay it: at least every analytic strategy's gain.
+    code, text, err = run_cli(
+        ["league", "--invaders", f"ne,{run['invader_table']}", "--guards",
+         f"optimal,{run['guard_table']}", "--starts", "test", "--out", tmp_path / "l", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    cell = {(c["invader"], c["guard"]): c["mean"] for c in json.loads(text)["cells"]}
+    inv, grd = run["invader_table"], run["guard_table"]
+    co = cell[(inv, grd)]
+    gain_g = max(co - cell[(a, grd)] for a in ("ne", "ne-r", "straight"))
+    gain_i = max(cell[(inv, g)] for g in ("optimal", "optimal-r", "irrational")) - co
+    assert ex["test"]["guard"]["per_run"][0] >= max(gain_g, 0.0) - 1e-9
+    assert ex["test"]["invader"]["per_run"][0] >= max(gain_i, 0.0) - 1e-9
+    code, _, err = run_cli(
+        ["online", "--guard", "optimal", "--br-seeds", 1, "--out", tmp_path / "x"]
+    )  # fmt: skip
+    assert code == 2 and "--br-seeds: only with --learn both" in err
