@@ -114,9 +114,33 @@ def write_text(path: str | os.PathLike[str], text: str) -> None:
     write_bytes(path, text.encode("utf-8"))
 
 
+def json_ready(obj: Any) -> Any:
+    """``obj`` with every non-finite float (NaN, inf) as ``None``: standard JSON has no NaN.
+
+    Recurses through dicts, lists and tuples (tuples become lists); numpy scalars and arrays
+    become Python numbers and lists.
+    """
+    if isinstance(obj, dict):
+        return {k: json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_ready(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_ready(obj.tolist())
+    if isinstance(obj, np.generic):
+        obj = obj.item()
+    if isinstance(obj, float) and not np.isfinite(obj):
+        return None
+    return obj
+
+
+def json_text(obj: Any, indent: int | None = 2) -> str:
+    """``obj`` as standard JSON (:func:`json_ready`; a strict parser reads it back)."""
+    return json.dumps(json_ready(obj), indent=indent, sort_keys=False, allow_nan=False)
+
+
 def write_json(path: str | os.PathLike[str], obj: Any) -> None:
-    """Write ``obj`` as indented JSON to ``path`` atomically."""
-    write_text(path, json.dumps(obj, indent=2, sort_keys=False) + "\n")
+    """Write ``obj`` as indented, standard JSON to ``path`` atomically (NaN as ``null``)."""
+    write_text(path, json_text(obj) + "\n")
 
 
 def _fsync_dir(directory: Path) -> None:

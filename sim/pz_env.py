@@ -267,7 +267,7 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
                 truncs[agent] = team.truncated(int(k))
             else:
                 rewards[agent] = guard_reward
-                terms[agent] = team.over and not np.any([team.truncated(i) for i in range(n)])
+                terms[agent] = team.over and not any(team.truncated(i) for i in range(n))
                 truncs[agent] = team.over and not terms[agent]
         infos = self._team_infos(live)
         self.agents = [a for a in live if not (terms[a] or truncs[a])]

@@ -75,16 +75,17 @@ class TeamMatch:
 
     def terminated(self, i: int) -> bool:
         """Invader ``i`` was captured or reached."""
-        return self.status[i] != RUNNING and self.status[i] != TIMEOUT
+        # Python bools: the multi-agent APIs (PettingZoo's AEC test) check for True or False.
+        return bool(self.status[i] != RUNNING and self.status[i] != TIMEOUT)
 
     def truncated(self, i: int) -> bool:
         """Invader ``i`` was still playing at the time limit."""
-        return self.status[i] == TIMEOUT
+        return bool(self.status[i] == TIMEOUT)
 
     @property
     def over(self) -> bool:
         """No invader plays any more."""
-        return not np.any(self.status == RUNNING)
+        return not bool(np.any(self.status == RUNNING))
 
     def reset(self, rng: np.random.Generator, options: dict[str, Any] | None = None) -> None:
         """A new game from the fixed starts or from starts drawn with ``rng`` (no options used)."""

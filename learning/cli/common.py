@@ -8,7 +8,6 @@ kinematic backend).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import re
@@ -175,7 +174,10 @@ def check_writable(flag: str, directory: Path) -> None:
 
 
 def print_json(obj: object) -> None:
-    sys.stdout.write(json.dumps(obj, indent=2) + "\n")
+    """Print ``obj`` as standard JSON (NaN as ``null``: :func:`sim.atomic.json_text`)."""
+    from sim.atomic import json_text
+
+    sys.stdout.write(json_text(obj) + "\n")
 
 
 def number_in(

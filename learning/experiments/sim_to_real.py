@@ -149,6 +149,9 @@ def cached(out: Path, unit: Unit) -> dict[str, Any] | None:
         return None
     if not isinstance(stored, dict) or stored.get("unit") != json.loads(json.dumps(asdict(unit))):
         return None
+    if stored.get("std", 0.0) is None:
+        # One game has no spread: JSON holds null, the figures NaN (as a fresh run's do).
+        stored["std"] = math.nan
     return stored
 
 

@@ -189,6 +189,9 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     again = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
     assert again["headline"] == report["headline"]
     assert json.loads((tmp_path / "r" / "report.json").read_text())["budget"]["runs"] == 2
+    # Every JSON file of the reproduction is standard JSON (one game: null spreads, not NaN).
+    for path in (tmp_path / "r").rglob("*.json"):
+        json.loads(path.read_text(), parse_constant=lambda c, p=path: pytest.fail(f"{p}: {c}"))
     assert any(line.startswith("[4/4]") for line in lines)
     # The rerun played no evaluation: 2 guards x 6 setups x (2 tables + the NE invader).
     assert [line for line in lines if "evaluations of" in line][-1].count("36 evaluations") == 1

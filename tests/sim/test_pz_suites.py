@@ -1,0 +1,50 @@
+"""PettingZoo's own test functions on every team shape and option set of the parallel env.
+
+Many multi-agent libraries train through the AEC API, which ``parallel_to_aec`` gives from a
+parallel env; PettingZoo's ``api_test`` checks it (Python ``bool`` terminations among the
+rest), ``parallel_api_test`` and ``parallel_seed_test`` the parallel env itself.
+"""
+
+from __future__ import annotations
+
+import pytest
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+from pettingzoo.utils import parallel_to_aec
+
+from sim.pz_env import parallel_env
+
+SHAPES = ("1v1", "2v1", "1v2", "2v2", "3v2", "3v3")
+OPTIONS = [
+    {},
+    {"observation": "state"},
+    {"action": "continuous"},
+    {"action": "continuous", "action_scale": "unit", "dtype": "float32"},
+    {"start": "random"},
+]
+
+
+@pytest.mark.parametrize("teams", SHAPES)
+@pytest.mark.parametrize("options", OPTIONS, ids=lambda o: ",".join(map(str, o.values())) or "-")
+def test_the_aec_and_parallel_suites_pass(teams, options):
+    api_test(parallel_to_aec(parallel_env(teams=teams, **options)), num_cycles=150)
+    parallel_api_test(parallel_env(teams=teams, **options), num_cycles=150)
+    parallel_seed_test(lambda: parallel_env(teams=teams, **options), num_cycles=150)
+
+
+def test_a_held_decision_passes_the_suites():
+    # Decisions held several control periods: the two-player env (teams play hold=1).
+    api_test(parallel_to_aec(parallel_env(hold=5, start="random")), num_cycles=150)
+    parallel_seed_test(lambda: parallel_env(hold=5, start="random"), num_cycles=150)
+
+
+def test_an_8v8_game_passes_the_aec_suite():
+    api_test(parallel_to_aec(parallel_env(teams="8v8")), num_cycles=60)
+
+
+def test_terminations_are_python_bools_in_a_team_game():
+    env = parallel_env(teams="3v2")
+    env.reset(seed=1)
+    while env.agents:
+        actions = {a: env.action_space(a).sample() for a in env.agents}
+        _, _, terms, truncs, _ = env.step(actions)
+        assert all(type(v) is bool for v in (*terms.values(), *truncs.values()))
