@@ -66,6 +66,7 @@ from sim.validate import ConfigError, check_choice, optional_module
 ParallelEnv = optional_module("pettingzoo", "sim.pz_env", "gym").ParallelEnv
 seeding = optional_module("gymnasium.utils.seeding", "sim.pz_env", "gym")
 spaces = optional_module("gymnasium.spaces", "sim.pz_env", "gym")
+gym_logger = optional_module("gymnasium.logger", "sim.pz_env", "gym")
 
 PZ_NAME = "guarding_territory_v0"
 """PettingZoo name of :class:`GuardingTerritoryParallelEnv`."""
@@ -119,7 +120,7 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
                 raise ConfigError(f"hold: teams={teams!r} plays hold=1 only, got {hold!r}")
             self._init_team(teams, backend, observation, action, start, region,
                             (reward_k, reward_j), with_time_limit(config, time_limit),
-                            render_mode)  # fmt: skip
+                            render_mode, render_size)  # fmt: skip
             return
         self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
         self.action_kind = check_choice("action", action, ACTION_KINDS)
@@ -148,14 +149,21 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         self._rng: np.random.Generator | None = None
 
     def _init_team(self, teams, backend, observation, action, start, region, weights, config,
-                   render_mode) -> None:  # fmt: skip
+                   render_mode, render_size) -> None:  # fmt: skip
         if backend != "kinematic":
             raise ConfigError(f"backend: teams={teams!r} runs on the kinematic model only")
-        if render_mode is not None:
-            raise ConfigError(f"render_mode: teams={teams!r} does not render yet")
+        if render_mode not in (None, "rgb_array"):
+            raise ConfigError(
+                f"render_mode: teams={teams!r} renders rgb_array only (top-down frames, no "
+                f"window), got {render_mode!r}"
+            )
+        if not isinstance(render_size, int) or render_size < 32:
+            raise ConfigError(f"render_size: must be an integer >= 32 px, got {render_size!r}")
         self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
         self.action_kind = check_choice("action", action, ACTION_KINDS)
-        self.render_mode = None
+        self.render_mode = render_mode
+        self._render_size = render_size
+        self._frames = None
         self._team = TeamMatch(teams, config, start, region, weights)
         self.config = config
         n, m = self._team.n, self._team.m
@@ -178,7 +186,11 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
             agent: action_space(action, self.action_scale) for agent in self.possible_agents
         }
         self.state_space = state
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / config.dt)}
+        self.metadata = {
+            **self.metadata,
+            "render_modes": ["rgb_array"],
+            "render_fps": round(1.0 / config.dt),
+        }
         self._viewer = None
         self._rng = None
 
@@ -300,13 +312,34 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         return as_dtype(observe("state", self.match._truth(), self.config), self.dtype)
 
     def render(self) -> np.ndarray | None:
-        """A ``(render_size, render_size, 3)`` uint8 top-down image, or None (``human``)."""
+        """A ``(render_size, render_size, 3)`` uint8 top-down image, or None (``human``).
+
+        A team game: every invader (red) and guard (blue) at its true pose, the territory, as
+        ``territory play --teams NvM --record`` draws them (``rgb_array`` only).
+        """
+        if self._team is not None:
+            return self._team_frame()
         if self._viewer is None:
             return None
         return self._viewer.render()
 
+    def _team_frame(self) -> np.ndarray | None:
+        if self.render_mode is None:
+            gym_logger.warn("render() called without a render_mode; pass render_mode=...")
+            return None
+        if self._frames is None:
+            from sim.physics.view import TopDownView
+
+            team = self._team
+            self._frames = TopDownView(self.config, None, self._render_size, teams=(team.n, team.m))
+        poses = [tuple(p) for p in (*self._team.inv, *self._team.grd)]
+        return self._frames.frame_poses(poses)
+
     def close(self) -> None:
         if self._team is not None:
+            if self._frames is not None:
+                self._frames.close()
+                self._frames = None
             return
         self._viewer.close()
         self.match.close()

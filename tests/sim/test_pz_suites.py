@@ -48,3 +48,18 @@ def test_terminations_are_python_bools_in_a_team_game():
         actions = {a: env.action_space(a).sample() for a in env.agents}
         _, _, terms, truncs, _ = env.step(actions)
         assert all(type(v) is bool for v in (*terms.values(), *truncs.values()))
+
+
+def test_a_team_game_renders_top_down_frames():
+    env = parallel_env(teams="3v2", render_mode="rgb_array", render_size=120)
+    assert env.metadata["render_modes"] == ["rgb_array"]
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (120, 120, 3) and first.dtype.name == "uint8"
+    for _ in range(200):
+        env.step({a: env.action_space(a).sample() for a in env.agents})
+    assert (env.render() != first).any()  # the players moved
+    env.close()
+    with pytest.raises(ValueError, match="rgb_array"):
+        parallel_env(teams="3v2", render_mode="human")
+    assert parallel_env(teams="2v2").render() is None  # no render_mode: nothing, a warning
