@@ -181,6 +181,27 @@ def record_gif(
     return len(frames)
 
 
+def frames_gif(frames, path: str | os.PathLike[str], fps: float = 10.0) -> int:
+    """Write RGB frames as the GIF ``path`` atomically; return how many were written.
+
+    ``frames``: ``(h, w, 3)`` uint8 arrays, e.g. an environment's ``render()``; ``fps`` frames
+    a second, the last held 2 s.
+    """
+    from PIL import Image
+
+    images = [Image.fromarray(np.asarray(f, dtype=np.uint8)) for f in frames]
+    if not images or fps <= 0:
+        raise ValueError("frames_gif: need at least one frame and fps > 0")
+    images = [im.convert("P", palette=Image.Palette.ADAPTIVE, colors=64) for im in images]
+    durations = [round(1000 / fps)] * len(images)
+    durations[-1] = 2000
+    with atomic_path(path, suffix=".gif") as tmp:
+        images[0].save(
+            tmp, format="GIF", save_all=True, append_images=images[1:], duration=durations, loop=0
+        )
+    return len(images)
+
+
 def _font(px: int):
     """Pillow's default font at ``px`` pixels (a scalable one from Pillow 10.1; else bitmap)."""
     from PIL import ImageFont

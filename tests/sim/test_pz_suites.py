@@ -63,3 +63,26 @@ def test_a_team_game_renders_top_down_frames():
     with pytest.raises(ValueError, match="rgb_array"):
         parallel_env(teams="3v2", render_mode="human")
     assert parallel_env(teams="2v2").render() is None  # no render_mode: nothing, a warning
+
+
+def test_rendered_frames_make_a_gif(tmp_path):
+    from PIL import Image
+
+    from sim.physics.view import frames_gif
+
+    env = parallel_env(teams="2v1", render_mode="rgb_array", render_size=64)
+    env.reset(seed=2)
+    for k, agent in enumerate(env.possible_agents):
+        env.action_space(agent).seed(k)
+    frames = [env.render()]
+    for _ in range(3):
+        for _ in range(150):  # far enough apart that no two frames are the same
+            if env.agents:
+                env.step({a: env.action_space(a).sample() for a in env.agents})
+        frames.append(env.render())
+    assert frames_gif(frames, tmp_path / "e.gif", fps=5) == 4
+    with Image.open(tmp_path / "e.gif") as gif:
+        assert gif.n_frames == 4 and gif.size == (64, 64)
+    with pytest.raises(ValueError, match="at least one frame"):
+        frames_gif([], tmp_path / "none.gif")
+    assert not (tmp_path / "none.gif").exists()
