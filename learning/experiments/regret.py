@@ -24,7 +24,17 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.league import League
+from learning.experiments.league import (
+    ANALYTIC_INVADERS,
+    Entrant,
+    League,
+    analytic,
+    best_analytic,
+    contested_indices,
+    play_league,
+    regret,
+    start_set,
+)
 from learning.experiments.stats import mean_interval
 from learning.fql import FQLConfig
 from learning.kernel import CompiledGames
@@ -218,8 +228,6 @@ def regret_league(
     ``games`` keeps the set's first ``games`` starts (default: all). Returns the league and
     the labels of ``invaders`` in it (``table-K`` for the K-th table, else the name).
     """
-    from learning.experiments.league import Entrant, analytic, play_league, start_set
-
     starts = start_set(starts_name, game=game)
     if games is not None:
         if not 1 <= games <= len(starts):
@@ -261,8 +269,6 @@ def judged_regret(
     max, beats_every_analytic, n}, "to_benchmark": {...}, "mean_payoff"}}, "rows": [...]}``;
     ``rows`` are the per-start payoffs (:func:`regret_rows`).
     """
-    from learning.experiments.league import regret
-
     league, (label,) = regret_league([invader], starts_name, guards, games, game, workers)
     return {
         "start_set": starts_name,
@@ -280,17 +286,20 @@ REGRET_COLUMNS = (
 
 
 def regret_rows(league: League, label: str) -> list[list[Any]]:
-    """Per guard and start: the poses, the invader's payoff, each analytic's, the regrets."""
-    from learning.experiments.league import best_analytic
+    """Per guard and start: the poses, the invader's payoff, each analytic's, the regrets.
 
+    The analytic invaders' payoffs in :data:`REGRET_COLUMNS` order (``ne``, ``ne-r``,
+    ``straight``).
+    """
     best, _ = best_analytic(league, "invader")
     a = league.index("invader", label)
+    analytic_rows = [league.index("invader", n) for n in ANALYTIC_INVADERS]
     rows = []
     for g, grd in enumerate(league.guards):
         for k, s in enumerate(league.starts):
             i0, g0 = s.pair
             mine = float(league.payoffs[a, g, k])
-            by = [float(league.payoffs[league.index("invader", n), g, k]) for n in FIXED_INVADERS]
+            by = [float(league.payoffs[r, g, k]) for r in analytic_rows]
             rows.append(
                 [grd.label, k, i0.x, i0.y, g0.x, g0.y, mine, *by, float(best[g, k]),
                  mine - float(best[g, k]), mine - by[0]]
@@ -314,8 +323,6 @@ def runs_regret(
     (:func:`~learning.experiments.stats.mean_interval`). ``games`` keeps each set's first
     ``games`` starts (default: all; the contested starts are then read off the arena league).
     """
-    from learning.experiments.league import contested_indices, regret
-
     leagues: dict[str, League] = {}
     labels: list[str] = []
     if games is None and set(sets) <= {"arena", "contested"}:
@@ -328,9 +335,8 @@ def runs_regret(
     else:
         for name in sets:
             leagues[name], labels = regret_league(list(tables), name, guards, games, game, workers)
-    sets_played = leagues
     out: dict[str, Any] = {}
-    for name, league in sets_played.items():
+    for name, league in leagues.items():
         record: dict[str, Any] = {"n_starts": len(league.starts)}
         for g in guards:
             per = [regret(league, "invader", label, g) for label in labels]

@@ -177,6 +177,16 @@ def test_evaluate_from_arena_starts(run_cli, tmp_path):
         assert float(row["best_analytic"]) == best
         assert float(row["regret"]) == pytest.approx(float(row["payoff"]) - best, abs=1e-12)
     assert (tmp_path / "r" / "regret_map.png").stat().st_size > 10_000
+    # Each analytic invader's column is its own: ne-r evaluated is the ne_r column.
+    code, _, err = run_cli(
+        ["evaluate", "--invader", "ne-r", "--guard", "optimal", "--starts", "contested",
+         "--games", 5, "--out", tmp_path / "nr"]
+    )  # fmt: skip
+    assert code == 0, err
+    with (tmp_path / "nr" / "regret.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert all(row["ne_r"] == row["payoff"] for row in rows)
+    assert any(row["straight"] != row["payoff"] for row in rows)
 
 
 def test_regret_on_contested_is_the_arena_leagues_contested_starts(run_cli, tmp_path):
