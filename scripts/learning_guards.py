@@ -38,6 +38,7 @@ from typing import Any
 import numpy as np
 
 from learning.cli.common import script_parser
+from learning.experiments.exploitability import pool_shares
 from learning.experiments.guard_run import prior, summarise
 from learning.experiments.judge import judge_guards
 from learning.experiments.regret import REGRET_GUARDS, runs_regret
@@ -162,11 +163,8 @@ def both_learning(seeds, epochs, br_seeds: int, workers: int, out: Path) -> list
                 values = [s["exploitability"][set_name][side]["per_run"][0] for s in summaries]
                 judged[set_name][side] = {**mean_interval(values), "per_run": values}
             for side in ("guard", "invader"):
-                pooled: dict[str, float] = {}
-                for s in summaries:
-                    for who, share in s["exploitability"][set_name][side]["by"].items():
-                        pooled[who] = pooled.get(who, 0.0) + share / len(summaries)
-                judged[set_name][side]["by"] = dict(sorted(pooled.items(), key=lambda kv: -kv[1]))
+                by = [s["exploitability"][set_name][side]["by"] for s in summaries]
+                judged[set_name][side]["by"] = pool_shares(by)
         rows.append(
             {
                 "learner": config.label,

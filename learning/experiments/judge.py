@@ -37,9 +37,6 @@ from learning.experiments.league import (
 from learning.experiments.stats import mean_interval
 from learning.qtable import Table
 
-JUDGE_INVADERS = ("ne", "ne-r")
-"""The invaders a learned guard's headline is given against: NE-based and radius-aware."""
-
 
 def judge_guards(
     tables: Sequence[Table],

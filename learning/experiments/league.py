@@ -677,14 +677,14 @@ def summary(league: League) -> dict[str, Any]:
     record["best_analytic_invader"] = {
         g.label: {
             "mean": float(best_i[b].mean()),
-            "by": _shares([league.invaders[k].label for k in by_i[b]]),
+            "by": shares([league.invaders[k].label for k in by_i[b]]),
         }
         for b, g in enumerate(league.guards)
     }
     record["best_analytic_guard"] = {
         i.label: {
             "mean": float(best_g[a].mean()),
-            "by": _shares([league.guards[k].label for k in by_g[a]]),
+            "by": shares([league.guards[k].label for k in by_g[a]]),
         }
         for a, i in enumerate(league.invaders)
     }
@@ -701,7 +701,7 @@ def summary(league: League) -> dict[str, Any]:
     return record
 
 
-def _shares(labels: Sequence[str]) -> dict[str, float]:
+def shares(labels: Sequence[str]) -> dict[str, float]:
     """How often each label occurs [-], most frequent first."""
     names, counts = np.unique(np.asarray(labels, dtype=object).astype(str), return_counts=True)
     order = np.argsort(-counts, kind="stable")
