@@ -70,7 +70,7 @@ def _tables(name: str, workers: int):
 
 
 def tables_part(games: int, workers: int) -> dict[str, Any]:
-    from learning.experiments.sim_to_real import _jittered_model
+    from sim.backends import jittered_model
 
     print(f"\n2. every trained table vs the optimal guard, {games} games a table and engine")
     medians = {}
@@ -83,7 +83,7 @@ def tables_part(games: int, workers: int) -> dict[str, Any]:
             for engine in ENGINES:
                 level[engine].append(_level(table, "optimal", engine, games, seed, workers))
             model = evaluate_table(table, "optimal", "kinematic", games, seed,
-                                   world=_jittered_model)  # fmt: skip
+                                   world=jittered_model)  # fmt: skip
             level["model"].append(model.summary()["mean"])
         lv = {e: np.array(v) for e, v in level.items()}
         print(f"  {name:<9}: model (start jitter) {format_interval(mean_interval(lv['model']), 3)}")

@@ -1,7 +1,8 @@
 """Deep RL beside the fuzzy learners: Stable-Baselines3's PPO (or SAC) trains an invader through
-the Gymnasium environment on the kinematic model, then it is evaluated as the toolkit's tables
-are (greedy from the paper's test start vs the guard, from random training-region starts beside
-the NE invader, and on the robots).
+the Gymnasium environment on the kinematic model; each policy is then judged as the tables
+are (:mod:`learning.experiments.policy_eval`): from the paper's test start against every
+analytic guard, by its regret on the league's ``arena`` and ``contested`` sets (a stream no
+training draws from), and on the robots against the model with the robots' start jitter.
 
 The environment is ``GuardingTerritory-v0`` with the options deep RL libraries expect
 (``action="continuous", action_scale="unit", dtype="float32"``: a float32 ``Box(-1, 1)`` for
@@ -10,12 +11,15 @@ control periods (the rewards summed), random starts from the paper's training re
 optimal guard. ``--steps`` is the budget in decisions (SB3's ``total_timesteps``); the
 algorithm's settings are SB3's defaults (no tuning), on the CPU with one torch thread per
 process, ``--jobs`` seeds at a time. Each trained policy is saved (``OUT/ALGO-seedS.zip``, with
-``OUT/ALGO-seedS.json``: its training figures and evaluation); ``--evaluate-only`` evaluates
-the saved policies again without training; ``--resume DIR`` trains DIR's policies ``--steps``
-decisions more (a second leg), into ``--out``.
+``OUT/ALGO-seedS.json``: its training figures and its evaluation, every judged start's payoffs
+among them); ``OUT/ALGO-summary.json`` holds every record and the NE invader's figures from
+the same starts and games. ``--evaluate-only`` judges the saved policies again without
+training; ``--resume DIR`` trains DIR's policies ``--steps`` decisions more (a second leg),
+into ``--out``; ``--markdown`` prints the table of a saved summary. A saved policy is also a
+``territory league`` entrant (``--invaders ne,OUT/ppo-seed100.zip``).
 
     pip install .[deep]
-    python scripts/train_sb3.py --seeds 100 101 102 --steps 300000 --hold 25 --jobs 2
+    python scripts/train_sb3.py --seeds 100 101 102 --steps 150000 --hold 25 --jobs 2
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from learning.cli.common import UsageError, non_negative_int, positive_int, script_parser
+from learning.deep_policy import DEEP_ENV, load_deep_policy
 from learning.experiments import policy_eval
 from sim import atomic
 
@@ -69,7 +74,7 @@ def make_env(hold: int, counter: ControlSteps | None = None):
 
     from sim.envs import GuardingTerritoryEnv
 
-    env = GuardingTerritoryEnv(start="random", hold=hold, **policy_eval.DEEP_ENV)
+    env = GuardingTerritoryEnv(start="random", hold=hold, **DEEP_ENV)
     if counter is None:
         return env
 
@@ -160,52 +165,34 @@ def train_one(
 
 
 def evaluate_saved(
-    algo: str, path: str, hold: int, starts: int, start_seed: int, robot_games: int
+    path: str, robot_games: int, robot_seed: int, games: int | None = None, workers: int = 1
 ) -> dict[str, Any]:
-    """A saved policy's figures (:func:`learning.experiments.policy_eval.evaluate`), greedy.
-
-    ``decisions`` among them: the decisions it was trained on (whole rollouts, so a little
-    over the budget).
-    """
-    import torch
-
-    sb3 = require_sb3()
-    torch.set_num_threads(1)
-    model = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo].load(path, device="cpu")
-
-    def make_predict(_env):
-        return lambda obs: model.predict(obs, deterministic=True)[0]
-
-    return {"decisions": int(model.num_timesteps)} | policy_eval.evaluate(
-        make_predict,
-        {**policy_eval.DEEP_ENV, "hold": hold},
-        starts=starts,
-        start_seed=start_seed,
-        robot_games=robot_games,
-        robot_seed=start_seed,
+    """A saved policy's figures (:func:`learning.experiments.policy_eval.evaluate`), greedy."""
+    return policy_eval.evaluate(
+        load_deep_policy(path), robot_games, robot_seed, workers=workers, games=games
     )
 
 
 def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
-    """Train (unless evaluating only) and evaluate one seed; write ``ALGO-seedS.json``."""
+    """Train (unless evaluating only) and evaluate one seed; write ``ALGO-seedS.json``.
+
+    The record holds the training figures and, under ``evaluation``, every judged start's
+    payoffs and every robot game's (the per-start rows of ``arena`` and ``contested``).
+    """
     out = Path(args["out"])
     record_path = out / f"{args['algo']}-seed{seed}.json"
     if args["evaluate_only"]:
         record = json.loads(record_path.read_text())
+        record["policy"] = str(policy_path(out, args["algo"], seed))
     else:
         record = train_one(
             args["algo"], seed, args["steps"], args["hold"], args["out"], position, args["resume"]
         )
-    evaluation = evaluate_saved(
-        args["algo"],
-        record["policy"],
-        record["hold"],
-        args["starts"],
-        args["start_seed"],
-        args["robot_games"],
+        # The record names the algorithm and hold before evaluation loads the policy by it.
+        atomic.write_json(record_path, record)
+    record["evaluation"] = evaluate_saved(
+        record["policy"], args["robot_games"], args["robot_seed"], args["games"]
     )
-    record["decisions"] = evaluation.pop("decisions")
-    record["evaluation"] = evaluation
     atomic.write_json(record_path, record)
     return record
 
@@ -239,18 +226,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="seeds trained at once (processes, one torch thread each)",
     )
     parser.add_argument(
-        "--starts", type=positive_int, default=20, help="training-region starts of the evaluation"
+        "--games",
+        type=positive_int,
+        default=None,
+        help="judge on the first N starts of the arena and contested sets (default: all)",
     )
     parser.add_argument(
-        "--start-seed",
+        "--robot-seed",
         type=int,
-        default=100,
-        help="seed of the evaluation's starts and robot games",
+        default=policy_eval.ROBOT_SEED,
+        help="root seed of the robot games (start jitter, tracker noise)",
     )
     parser.add_argument(
         "--robot-games",
         type=non_negative_int,
-        default=3,
+        default=10,
         help="games on the robots (physics backend) per policy; 0 skips them",
     )
     parser.add_argument(
@@ -266,6 +256,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="directory of an earlier run: its policies train --steps decisions more",
     )
     parser.add_argument(
+        "--markdown",
+        action="store_true",
+        help="print the Markdown table of the summary saved in --out (no training, no games)",
+    )
+    parser.add_argument(
         "--evaluate-only",
         action="store_true",
         help="evaluate the policies saved in --out, without training",
@@ -273,49 +268,136 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _regret(evaluation: dict[str, Any], name: str, guard: str) -> dict[str, Any]:
+    return evaluation[name]["guards"][guard]
+
+
 def report(records: list[dict[str, Any]], ne: dict[str, Any]) -> list[str]:
     """The per-seed and mean lines the script prints."""
+    guards = policy_eval.REGRET_GUARDS
     lines = [
-        "seed  test payoff (outcome)   region mean (reached)   robots mean (gap)   "
-        "decisions   control steps   wall [s]"
+        "seed  test vs optimal (outcome)  contested regret "
+        + " / ".join(guards)
+        + "   robots (gap to model)   decisions   control steps   wall [s]"
     ]
     for r in records:
         e = r["evaluation"]
         rob = e.get("robots")
-        robots = f"{rob['mean']:.3f} ({rob['gap']:+.3f})" if rob else "-"
+        robots = f"{rob['mean']:.3f} ({rob['gap']['mean']:+.3f})" if rob else "-"
+        regrets = " / ".join(
+            f"{_regret(e, 'contested', g)['to_best_analytic']['mean']:.3f}" for g in guards
+        )
+        test = e["test"]["optimal"]
         lines.append(
-            f"{r['seed']:<5} {e['test']['payoff']:.3f} ({e['test']['outcome']:<8})"
-            f"      {e['region']['mean']:.3f} ({e['region']['reached']:>2})"
-            f"              {robots:<19} {r['decisions']:>9,}   {r['control_steps']:>13,}"
+            f"{r['seed']:<5} {test['payoff']:.3f} ({test['outcome']:<8})"
+            f"         {regrets:<25} {robots:<23} {r['decisions']:>9,}   {r['control_steps']:>13,}"
             f"   {r['wall_s']:8.0f}"
         )
     n = len(records)
     summ = policy_eval.summarise
-    tests = summ([r["evaluation"]["test"]["payoff"] for r in records])
-    region = [r["evaluation"]["region"]["mean"] for r in records]
-    ratio = sum(region) / n / ne["region"]["mean"]
-    lines.append(f"mean over {n} seeds (95 % t interval):")
-    lines.append(f"  test payoff vs optimal : {tests}   (NE invader {ne['test']['payoff']:.3f})")
-    lines.append(
-        f"  region starts mean     : {summ(region)}   (NE invader {ne['region']['mean']:.3f}"
-        f" from the same starts; ratio {ratio:.3f})"
-    )
+    lines.append(f"mean over {n} seeds (95 % t interval over seeds):")
+    for g in ("optimal", "optimal-r"):
+        tests = summ([r["evaluation"]["test"][g]["payoff"] for r in records])
+        lines.append(
+            f"  test payoff vs {g:<9}       : {tests}   (NE invader {ne['test'][g]['payoff']:.3f})"
+        )
+    for name in policy_eval.JUDGE_SETS:
+        for g in guards:
+            per = [_regret(r["evaluation"], name, g) for r in records]
+            regret = summ([p["to_best_analytic"]["mean"] for p in per])
+            pay = summ([p["mean_payoff"] for p in per])
+            won = summ([100 * p["to_best_analytic"]["beats_every_analytic"] for p in per], 1)
+            ne_r = _regret(ne, name, g)
+            lines.append(
+                f"  {name} ({ne[name]['n_starts']}) vs {g}: payoff {pay}, regret {regret}, "
+                f"beats every analytic on {won} % of starts   (NE invader payoff "
+                f"{ne_r['mean_payoff']:.3f}, regret {ne_r['to_best_analytic']['mean']:.3f})"
+            )
     if all("robots" in r["evaluation"] for r in records):
         rob = summ([r["evaluation"]["robots"]["mean"] for r in records])
-        gap = summ([r["evaluation"]["robots"]["gap"] for r in records])
+        gap = summ([r["evaluation"]["robots"]["gap"]["mean"] for r in records])
         lines.append(
-            f"  robots payoff          : {rob}   (NE invader {ne['robots']['mean']:.3f},"
+            f"  robots payoff vs optimal      : {rob}   (NE invader {ne['robots']['mean']:.3f},"
             " the same games)"
         )
-        lines.append(f"  robots minus model     : {gap}   (NE invader {ne['robots']['gap']:+.3f})")
-    lines.append(f"  control steps          : {summ([r['control_steps'] for r in records], 0)}")
-    lines.append(f"  wall [s] per policy    : {summ([r['wall_s'] for r in records], 0)}")
+        lines.append(
+            f"  robots minus jittered model   : {gap}   (NE invader "
+            f"{ne['robots']['gap']['mean']:+.3f})"
+        )
+    steps = summ([r["control_steps"] for r in records], 0)
+    lines.append(f"  control steps                 : {steps}")
+    lines.append(f"  wall [s] per policy           : {summ([r['wall_s'] for r in records], 0)}")
     return lines
+
+
+def _brief(record: dict[str, Any]) -> dict[str, Any]:
+    """A policy's record without its per-start rows (they are in its own ``ALGO-seedS.json``)."""
+    e = record["evaluation"]
+    brief = {k: ({**v, "rows": None} if "rows" in v else v) for k, v in e.items()}
+    return {**record, "evaluation": brief, "rows_in": f"{record['algo']}-seed{record['seed']}.json"}
+
+
+def _cells(e: dict[str, Any]) -> list[str]:
+    """One policy's (or NE's) figures as the Markdown table's cells."""
+    out = [f"{e['test'][g]['payoff']:.3f}" for g in ("optimal", "optimal-r")]
+    for name in policy_eval.JUDGE_SETS:
+        for g in policy_eval.REGRET_GUARDS:
+            r = _regret(e, name, g)["to_best_analytic"]
+            out.append(f"{r['mean']:.3f} ({100 * r['beats_every_analytic']:.0f} %)")
+    rob = e.get("robots")
+    out.append(f"{rob['mean']:.3f}; {rob['gap']['mean']:+.3f}" if rob else "-")
+    return out
+
+
+def markdown(summary: dict[str, Any]) -> str:
+    """The Markdown table of a run's summary (``ALGO-summary.json``): a row per policy, the
+    mean over policies (95 % t interval), and the NE invader from the same starts and games."""
+    records, ne = summary["runs"], summary["ne"]
+    n_arena = ne["arena"]["n_starts"]
+    n_cont = ne["contested"]["n_starts"]
+    robots = ne.get("robots", {})
+    head = [
+        "invader",
+        "test vs optimal",
+        "test vs optimal-r",
+        *[
+            f"{name} ({n_arena if name == 'arena' else n_cont}) regret vs {g} (beats all)"
+            for name in policy_eval.JUDGE_SETS
+            for g in policy_eval.REGRET_GUARDS
+        ],
+        f"robots vs optimal ({len(robots.get('payoffs', []))} games); minus jittered model",
+    ]
+    rows = [head, ["---"] * len(head)]
+    for r in records:
+        rows.append([f"{r['algo'].upper()} seed {r['seed']}", *_cells(r["evaluation"])])
+    means = [f"mean of {len(records)} (95 % t)"]
+    evs = [r["evaluation"] for r in records]
+    summ = policy_eval.summarise
+    means += [summ([e["test"][g]["payoff"] for e in evs]) for g in ("optimal", "optimal-r")]
+    for name in policy_eval.JUDGE_SETS:
+        for g in policy_eval.REGRET_GUARDS:
+            means.append(summ([_regret(e, name, g)["to_best_analytic"]["mean"] for e in evs]))
+    if all("robots" in e for e in evs):
+        rob = summ([e["robots"]["mean"] for e in evs])
+        gap = summ([e["robots"]["gap"]["mean"] for e in evs])
+        means.append(f"{rob}; {gap}")
+    else:
+        means.append("-")
+    rows.append(means)
+    rows.append(["NE invader", *_cells(ne)])
+    return "\n".join("| " + " | ".join(row) + " |" for row in rows)
 
 
 def main(argv: list[str] | None = None) -> None:
     parser = build_parser()
     args = parser.parse_args(argv)
+    if args.markdown:
+        path = args.out / f"{args.algo}-summary.json"
+        try:
+            print(markdown(json.loads(path.read_text())))
+        except (OSError, ValueError, KeyError) as err:
+            parser.error(f"--markdown: {path} is not a summary of this script ({err})")
+        return
     try:
         require_sb3()
     except UsageError as err:
@@ -332,21 +414,20 @@ def main(argv: list[str] | None = None) -> None:
             ]
             records = [f.result() for f in futures]
     ne = policy_eval.evaluate_ne(
-        starts=args.starts,
-        start_seed=args.start_seed,
-        robot_games=args.robot_games,
-        robot_seed=args.start_seed,
+        robot_games=args.robot_games, robot_seed=args.robot_seed, games=args.games
     )
     lines = report(records, ne)
-    atomic.write_json(args.out / f"{args.algo}-summary.json", {"runs": records, "ne": ne})
+    atomic.write_json(
+        args.out / f"{args.algo}-summary.json", {"runs": [_brief(r) for r in records], "ne": ne}
+    )
     if args.evaluate_only:
         trained = f"the policies saved in {args.out}"
     else:
         more = f" more from {args.resume}" if args.resume else ""
         trained = f"hold {args.hold}, a budget of {args.steps:,} decisions a policy{more}"
     print(
-        f"{args.algo.upper()} (SB3 defaults), {trained}; evaluation: test start, "
-        f"{args.starts} region starts (seed {args.start_seed}), {args.robot_games} robot games"
+        f"{args.algo.upper()} (SB3 defaults), {trained}; judged from the test start, the arena "
+        f"and contested sets, and {args.robot_games} robot games (seed {args.robot_seed})"
     )
     print("\n".join(lines))
 

@@ -83,3 +83,12 @@ def make_team_backend(
     from sim.physics.team_backend import PhysicsTeamBackend
 
     return PhysicsTeamBackend(config, params or PhysicsParams(), teams=(n, m), rng=rng, gui=gui)
+
+
+def jittered_model(rng: np.random.Generator) -> Backend:
+    """The kinematic model with the robots' default start placement error, drawn from ``rng``.
+
+    Drawn as the physics backend draws it: game ``k`` of an evaluation sees the same jitter
+    on this model as on the robots, so robots minus model is the gap the physics alone adds.
+    """
+    return make_backend("kinematic", rng=rng, start_jitter=True)

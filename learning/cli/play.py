@@ -27,7 +27,12 @@ def add(p: argparse.ArgumentParser) -> None:
         help="invader strategy (default: ne, the Nash-equilibrium benchmark); fql plays a "
         "Q-table greedily (needs --qtable)",
     )
-    p.add_argument("--qtable", type=Path, metavar="FILE", help="Q-table (.npz) for --invader fql")
+    p.add_argument(
+        "--qtable",
+        type=Path,
+        metavar="FILE",
+        help="table (.npz) for --invader fql, or a network saved by scripts/train_sb3.py (.zip)",
+    )
     common.add_seed(
         p,
         "seed of the FQL invader's random tie-breaking and of the physics world's start "
@@ -190,6 +195,10 @@ def _make_invader(args: argparse.Namespace, config: GameConfig):
 
     from learning.qtable import load_qtable
 
+    if args.qtable.suffix == ".zip":
+        from learning.deep_policy import load_deep_policy
+
+        return load_deep_policy(args.qtable, "--qtable").greedy_invader(config)
     # Tie-breaking draws from default_rng(seed), exactly as the study's reach test does.
     # One game: plain Python plays it in less time than numba takes to load (same numbers).
     table = load_qtable(args.qtable)

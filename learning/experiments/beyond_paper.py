@@ -149,11 +149,11 @@ def guards_on_robots(
     the optimal guard on the robots.
     """
     from learning.experiments.evaluate import evaluate_table
-    from learning.experiments.sim_to_real import _jittered_model
+    from sim.backends import jittered_model
 
     def pair(guard: str, table, root: np.random.SeedSequence) -> tuple[float, float]:
         kw = {"guard_table": table} if table is not None else {}
-        model = evaluate_table("ne", guard, "kinematic", games, root, world=_jittered_model, **kw)
+        model = evaluate_table("ne", guard, "kinematic", games, root, world=jittered_model, **kw)
         robots = evaluate_table("ne", guard, "physics", games, root, params, workers=workers, **kw)
         return model.summary()["mean"], robots.summary()["mean"]
 

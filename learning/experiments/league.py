@@ -4,10 +4,11 @@ A learner is judged from starts it never trained on, against every opponent ther
 module holds the three **start sets** (:func:`start_set`: ``test``, the paper's test start;
 ``arena``, :data:`ARENA_SIZE` starts anywhere in the arena from a stream of their own;
 ``contested``, the arena starts the NE invader does not reach against the optimal guard), the
-**entrants** (an analytic strategy by name, or a table file of either side and either
-learner: :func:`parse_entrants`), and the **league** itself (:func:`play_league`): every
-pair played greedily from every start, the payoff of each kept. Every judgement of
-docs/rules.md §8 is computed from those per-start payoffs:
+**entrants** (an analytic strategy by name, a table file of either side and either learner,
+or an invader network saved by ``scripts/train_sb3.py``: :func:`parse_entrants`), and the
+**league** itself (:func:`play_league`): every pair played greedily from every start, the
+payoff of each kept. Every judgement of docs/rules.md §8 is computed from those per-start
+payoffs:
 
 - the best analytic response per start (:func:`best_analytic`): against a guard, the lowest
   payoff any analytic invader gets from that start; against an invader, the highest any
@@ -35,6 +36,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.deep_policy import DeepPolicy, Network, PredictPolicy, load_deep_policy
 from learning.experiments.stats import mean_interval
 from learning.qtable import ACTable, QTable, QTableError, Table, load_qtable
 from sim import atomic
@@ -151,7 +153,7 @@ def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> tup
 
 @dataclass(frozen=True)
 class Entrant:
-    """One policy of a league: an analytic strategy, or a table played greedily."""
+    """One policy of a league: an analytic strategy, a table or a saved network, greedily."""
 
     label: str
     """How tables and figures name it: the strategy's name or the file as given."""
@@ -159,8 +161,8 @@ class Entrant:
     """``invader`` or ``guard``."""
     strategy: str | None = None
     """The analytic strategy's name (:data:`ANALYTIC_INVADERS`, :data:`ANALYTIC_GUARDS`)."""
-    table: Table | None = field(default=None, compare=False)
-    """The table of a learned policy."""
+    table: Table | Network | None = field(default=None, compare=False)
+    """The table of a learned policy, or a saved deep RL invader."""
 
     @property
     def analytic(self) -> bool:
@@ -169,7 +171,7 @@ class Entrant:
 
     @property
     def learner(self) -> str | None:
-        """``fql`` or ``facl`` for a table, ``None`` for an analytic strategy."""
+        """``fql``, ``facl`` (tables), ``ppo``, ``sac`` (networks); ``None`` if analytic."""
         return None if self.table is None else self.table.learner
 
 
@@ -179,8 +181,10 @@ def analytic(side: str) -> list[Entrant]:
     return [Entrant(n, side, n) for n in names]
 
 
-def table_teams(table: Table) -> str:
+def table_teams(table: Table | Network) -> str:
     """The team shape a table was trained for (``1v1`` when its file does not say)."""
+    if isinstance(table, (DeepPolicy, PredictPolicy)):
+        return "1v1"
     training = table.meta.get("training")
     if isinstance(training, dict):
         return str(training.get("teams", "1v1"))
@@ -188,7 +192,10 @@ def table_teams(table: Table) -> str:
 
 
 def parse_entrants(text: str, side: str, teams: str = "1v1") -> list[Entrant]:
-    """The entrants of ``--invaders`` / ``--guards``: names and table files, comma-separated.
+    """The entrants of ``--invaders`` / ``--guards``: names and files, comma-separated.
+
+    A file is a table (``.npz``) or, among the invaders, a network saved by
+    ``scripts/train_sb3.py`` (``.zip``, its record ``.json`` beside it).
 
     Every analytic strategy of ``side`` comes first, listed or not; then the tables in the
     order given. A one-line :class:`ConfigError` names the flag for an empty list, an unknown
@@ -208,12 +215,17 @@ def parse_entrants(text: str, side: str, teams: str = "1v1") -> list[Entrant]:
         if item in names:
             continue
         path = Path(item)
+        if path.suffix == ".zip" and side == "invader":
+            if teams != "1v1":
+                raise ConfigError(f"{flag}: {item}: a saved network plays 1v1 only, not {teams}")
+            entrants.append(Entrant(item, side, None, load_deep_policy(path, flag)))
+            continue
         if path.suffix != ".npz" or not path.is_file():
             other = ANALYTIC_GUARDS if side == "invader" else ANALYTIC_INVADERS
             hint = f" ({item!r} is {'a guard' if side == 'invader' else 'an invader'})"
             raise ConfigError(
                 f"{flag}: unknown policy {item!r}; allowed: {', '.join(names)} or a table file "
-                f"(.npz){hint if item in other else ''}"
+                f"(.npz; a saved network .zip among the invaders){hint if item in other else ''}"
             )
         try:
             table = load_qtable(path, role=side)
@@ -268,6 +280,8 @@ class _Games:
         i0, g0 = start.pair
         rng_i, rng_g = play_seeds(seed)
         it, gt = inv.table, grd.table
+        if isinstance(it, (DeepPolicy, PredictPolicy)):
+            return _network_game(it, grd, i0, g0, rng_g, self.game)
         if gt is None:
             gcode = GUARDS[grd.strategy]  # type: ignore[index]
             if it is None:
@@ -317,6 +331,20 @@ class _Games:
             relative,
         )  # fmt: skip
         return float(value), OUTCOME_NAMES[code]
+
+
+def _network_game(
+    policy: Network, grd: Entrant, i0: Pose, g0: Pose, rng_g: np.random.Generator, game: Any
+) -> tuple[float, str]:
+    """A saved network's kinematic game (plain Python: the network runs in torch)."""
+    from sim.backends import make_backend
+    from sim.game import play_game
+    from sim.policies import Guard
+
+    guard = Guard(game, grd.strategy) if grd.table is None else grd.table.greedy_guard(game, rng_g)
+    backend = make_backend("kinematic", game, rng=np.random.default_rng(0))
+    rec = play_game(backend, policy.greedy_invader(game), guard, i0, g0)
+    return float(rec.payoff), rec.outcome
 
 
 def _arrays(table: Table) -> tuple[tuple[np.ndarray, ...], Any, int]:
@@ -382,7 +410,9 @@ def _unit_key(inv: Entrant, grd: Entrant, start: Start, seed: int, params: Any) 
     h = hashlib.sha256()
     for e in (inv, grd):
         h.update(f"{e.side}:{e.strategy}".encode())
-        if e.table is not None:
+        if isinstance(e.table, (DeepPolicy, PredictPolicy)):
+            h.update(e.table.digest())
+        elif e.table is not None:
             for name in ("q", "actor", "critic"):
                 if hasattr(e.table, name):
                     h.update(np.ascontiguousarray(getattr(e.table, name)).tobytes())

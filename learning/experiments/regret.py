@@ -24,6 +24,7 @@ from typing import Any
 
 import numpy as np
 
+from learning.deep_policy import DeepPolicy, Network, PredictPolicy
 from learning.experiments.league import (
     ANALYTIC_INVADERS,
     Entrant,
@@ -216,7 +217,7 @@ def plot_regret_map(
 
 
 def regret_league(
-    invaders: Sequence[Table | str],
+    invaders: Sequence[Table | Network | str],
     starts_name: str,
     guards: Sequence[str] = REGRET_GUARDS,
     games: int | None = None,
@@ -226,7 +227,7 @@ def regret_league(
     """Every analytic invader and ``invaders`` against analytic ``guards`` on a start set.
 
     ``games`` keeps the set's first ``games`` starts (default: all). Returns the league and
-    the labels of ``invaders`` in it (``table-K`` for the K-th table, else the name).
+    the labels of ``invaders`` in it (``table-K`` or ``network-K`` for the K-th, else the name).
     """
     starts = start_set(starts_name, game=game)
     if games is not None:
@@ -248,7 +249,9 @@ def regret_league(
                 raise ConfigError(f"invader: one of {', '.join(FIXED_INVADERS)}, got {inv!r}")
             labels.append(inv)
         else:
-            labels.append(f"table-{k}")
+            labels.append(
+                f"{'network' if isinstance(inv, PredictPolicy | DeepPolicy) else 'table'}-{k}"
+            )
             entrants.append(Entrant(labels[-1], "invader", None, inv))
     opponents = [Entrant(g, "guard", g) for g in guards]
     league = play_league(entrants, opponents, starts, starts_name, game=game, workers=workers)
@@ -256,7 +259,7 @@ def regret_league(
 
 
 def judged_regret(
-    invader: Table | str,
+    invader: Table | Network | str,
     starts_name: str,
     guards: Sequence[str] = REGRET_GUARDS,
     games: int | None = None,

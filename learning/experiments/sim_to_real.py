@@ -30,6 +30,7 @@ from learning.experiments.evaluate import evaluate_table, write_evaluation
 from learning.experiments.stats import mean_interval
 from learning.qtable import load_qtable
 from sim import atomic
+from sim.backends import jittered_model
 from sim.physics.params import MUJOCO_WHEEL_SEPARATION
 
 SETUPS: dict[str, dict[str, Any]] = {
@@ -87,21 +88,13 @@ class Unit:
         return PhysicsParams(**SETUPS[self.setup])
 
 
-def _jittered_model(rng: np.random.Generator):
-    # The robots' default placement error, drawn as the physics backend draws it: game k of
-    # a table sees the same jitter on the model as on the robots.
-    from sim.backends import make_backend
-
-    return make_backend("kinematic", rng=rng, start_jitter=True)
-
-
 def evaluate_unit(unit: Unit) -> dict[str, Any]:
     """Play one unit; its summary (an evaluation's summary and the unit)."""
     invader = "ne" if unit.table is None else load_qtable(unit.table)
     backend = "kinematic" if unit.setup in MODEL_SETUPS else "physics"
     entropy, *key = unit.seed
     seed = np.random.SeedSequence(entropy, spawn_key=tuple(key))
-    world = _jittered_model if unit.setup == "kinematic-jitter" else None
+    world = jittered_model if unit.setup == "kinematic-jitter" else None
     evaluation = evaluate_table(
         invader, unit.guard, backend, unit.games, seed, unit.params(), world=world
     )

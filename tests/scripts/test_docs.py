@@ -67,8 +67,12 @@ def test_a_marker_without_a_fenced_block_is_refused(tmp_path):
         check_docs.parse(page)
 
 
-@pytest.mark.parametrize(
-    "block", [b for b in GENERATED if "study_cells.py" in b.command], ids=lambda b: b.command
-)
-def test_the_generated_study_tables_are_current(block):
+# The tables printed from files alone (no games): a study's plan, a committed run's summary.
+FROM_FILES = [
+    b for b in GENERATED if "study_cells.py" in b.command or "train_sb3.py --markdown" in b.command
+]
+
+
+@pytest.mark.parametrize("block", FROM_FILES, ids=lambda b: b.command)
+def test_the_generated_tables_from_files_are_current(block):
     assert check_docs.run_generated(block, timeout=120) == block.text

@@ -8,14 +8,25 @@ import numpy as np
 import pytest
 
 from learning.cli.common import UsageError
+from learning.deep_policy import PredictPolicy
 from learning.experiments import policy_eval
+from learning.experiments.league import start_set
 from learning.training import ne_benchmark
-from sim.starts import TrainingRegion
+from sim.config import GameConfig
+from sim.envs import GuardingTerritoryEnv, unit_action
+from sim.policies import FIXED_INVADERS, fixed_invader_heading
 
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 # The stand-in: a pure function of the observation (the poses), as a trained network is.
 STAND_IN = {"observation": "state", "action": "continuous", "action_scale": "unit",
-            "dtype": "float32", "hold": 1}  # fmt: skip
+            "dtype": "float32"}  # fmt: skip
+
+
+def state_ne(obs: np.ndarray) -> np.ndarray:
+    """The NE invader from a float32 ``state`` observation."""
+    p = GameConfig().kernel()
+    ix, iy, _, gx, gy, _ = (float(v) for v in obs)
+    return unit_action(fixed_invader_heading(FIXED_INVADERS["ne"], ix, iy, gx, gy, p))
 
 
 def load():
@@ -25,59 +36,59 @@ def load():
     return module
 
 
-def test_the_ne_baseline_scores_the_ne_invaders_payoff():
-    ne = policy_eval.evaluate_ne(starts=4, robot_games=0)
-    assert ne["test"]["payoff"] == ne_benchmark("optimal")
-    assert ne["test"]["outcome"] == "captured" and ne["test"]["decisions"] == 1152
-    assert "robots" not in ne and ne["region"]["n"] == 4
+def test_the_ne_baseline_scores_the_league_values():
+    ne = policy_eval.evaluate_ne(robot_games=0, games=5)
+    assert ne["test"]["optimal"] == {"payoff": ne_benchmark("optimal"), "outcome": "captured"}
+    assert set(ne["test"]) == {"optimal", "optimal-r", "irrational"} and "robots" not in ne
+    for name in policy_eval.JUDGE_SETS:
+        judged = ne[name]["guards"]["optimal"]
+        assert ne[name]["n_starts"] == 5 and judged["to_best_analytic"]["n"] == 5
+        assert judged["to_best_analytic"]["mean"] >= 0  # NE is one of the analytic invaders
+        assert judged["to_benchmark"]["mean"] == 0
+        assert len(ne[name]["rows"]) == 5 * len(policy_eval.REGRET_GUARDS)
 
 
-def test_a_stand_in_policy_is_evaluated_as_the_toolkits_tables_are():
-    def make_predict(_env):
-        return policy_eval.state_ne_predict
-
-    got = policy_eval.evaluate(make_predict, STAND_IN, starts=6, start_seed=100, robot_games=0)
-    ne = policy_eval.evaluate_ne(starts=6, start_seed=100, robot_games=0)
+def test_a_stand_in_policy_is_judged_on_the_league_sets():
+    policy = PredictPolicy(state_ne, 1, STAND_IN)
+    got = policy_eval.evaluate(policy, robot_games=0, games=6)
+    ne = policy_eval.evaluate_ne(robot_games=0, games=6)
     # The stand-in sees float32 poses and answers a float32 action: the NE game, rounded.
-    assert got["test"]["payoff"] == pytest.approx(ne_benchmark("optimal"), abs=1e-3)
-    assert got["test"]["payoff"] != ne["test"]["payoff"]  # it did play through the rounding
-    assert got["region"]["payoffs"] == pytest.approx(ne["region"]["payoffs"], abs=1e-3)
-    assert got["region"]["mean"] == pytest.approx(np.mean(got["region"]["payoffs"]))
-    assert got["region"]["half_width"] > 0 and got["region"]["reached"] >= 1
+    assert got["test"]["optimal"]["payoff"] == pytest.approx(ne_benchmark("optimal"), abs=1e-3)
+    assert got["test"]["optimal"]["payoff"] != ne["test"]["optimal"]["payoff"]
+    for name in policy_eval.JUDGE_SETS:
+        mine = got[name]["guards"]["optimal"]
+        assert mine["to_benchmark"]["mean"] == pytest.approx(0, abs=1e-3)
+        assert mine["mean_payoff"] == pytest.approx(
+            ne[name]["guards"]["optimal"]["mean_payoff"], abs=1e-3
+        )
     # A policy that runs straight at +x does worse from the same starts.
     straight = policy_eval.evaluate(
-        lambda env: lambda obs: np.zeros(1, np.float32), STAND_IN, starts=6, robot_games=0
+        PredictPolicy(lambda obs: np.zeros(1, np.float32), 1, STAND_IN), robot_games=0, games=6
     )
-    assert straight["region"]["mean"] > got["region"]["mean"] + 0.5
+    for name in policy_eval.JUDGE_SETS:
+        regret = straight[name]["guards"]["optimal"]["to_best_analytic"]["mean"]
+        assert regret > got[name]["guards"]["optimal"]["to_best_analytic"]["mean"] + 0.5
 
 
-def test_the_training_region_starts_follow_the_seed():
-    a = policy_eval.training_starts(3, 100)
-    assert a == policy_eval.training_starts(3, 100) and a != policy_eval.training_starts(3, 101)
-    rng = np.random.default_rng(100)
-    i, g = TrainingRegion().draw(rng)
-    assert a[0] == {"invader_start": (i.x, i.y, 0.0), "guard_start": (g.x, g.y, 0.0)}
+def test_the_judged_starts_are_the_leagues_and_no_training_stream():
+    # The arena stream is never the environment's training stream of any seed.
+    arena = [s.pair for s in start_set("arena")[:3]]
+    env = GuardingTerritoryEnv(start="random")
+    for seed in (100, 101, 102):
+        env.reset(seed=seed)
+        i, g = env.match.obs.truth
+        assert all((tuple(i), tuple(g)) != (tuple(a), tuple(b)) for a, b in arena)
 
 
-def test_held_decisions_are_evaluated_with_their_hold():
-    held = policy_eval.evaluate(
-        lambda env: policy_eval.state_ne_predict, {**STAND_IN, "hold": 25}, starts=2,
-        robot_games=0,
-    )  # fmt: skip
-    assert held["test"]["decisions"] == -(-held["test"]["steps"] // 25)
-    assert abs(held["test"]["payoff"] - ne_benchmark("optimal")) < 0.5
-
-
-def test_robot_games_pair_the_policy_with_the_ne_invader():
-    ne = policy_eval.evaluate_ne(starts=1, robot_games=1, robot_seed=100)
-    got = policy_eval.evaluate(
-        lambda env: policy_eval.ne_predict(env), {"action": "continuous"}, starts=1,
-        robot_games=1, robot_seed=100,
-    )  # fmt: skip
-    # The same seeded game in a fresh world: the very same payoff.
-    assert got["robots"]["payoffs"] == ne["robots"]["payoffs"]
-    assert got["robots"]["gap"] == pytest.approx(got["robots"]["mean"] - got["test"]["payoff"])
-    assert abs(got["robots"]["gap"]) < 0.5
+def test_robot_games_are_judged_against_the_model_with_their_jitter():
+    ne = policy_eval.robots("ne", 1, 100)
+    got = policy_eval.robots(PredictPolicy(state_ne, 1, STAND_IN), 1, 100)
+    # The same seeded game in a fresh world: the same start jitter and noise; the float32
+    # inputs change the payoff only a little.
+    assert got["payoffs"] == pytest.approx(ne["payoffs"], abs=0.05)
+    assert got["gap"]["mean"] == pytest.approx(got["payoffs"][0] - got["model_payoffs"][0])
+    assert ne["model_payoffs"][0] != ne_benchmark("optimal")  # the model had the jitter
+    assert abs(got["gap"]["mean"]) < 0.5
 
 
 def test_the_control_step_counter_adds_up_every_game():
@@ -119,17 +130,29 @@ def test_bad_values_are_refused(option, capsys):
 
 def test_the_report_prints_per_seed_and_mean_lines():
     script = load()
+
+    def judged(payoff, regret):
+        stats = {"mean": regret, "beats_every_analytic": 0.25}
+        guards = {
+            g: {"mean_payoff": payoff, "to_best_analytic": stats}
+            for g in script.policy_eval.REGRET_GUARDS
+        }
+        return {"n_starts": 124, "guards": guards}
+
     ev = {
-        "test": {"payoff": 4.0, "outcome": "captured"},
-        "region": {"mean": 2.5, "reached": 10},
-        "robots": {"mean": 4.1, "gap": 0.1},
+        "test": {g: {"payoff": 4.0, "outcome": "captured"} for g in ("optimal", "optimal-r")},
+        "arena": judged(2.5, 0.2),
+        "contested": judged(4.5, 0.4),
+        "robots": {"mean": 4.1, "gap": {"mean": 0.1}},
     }
     records = [
         {"seed": s, "evaluation": ev, "decisions": 40, "control_steps": 1000 + s, "wall_s": 10.0}
         for s in (100, 101)
     ]
-    ne = {"test": {"payoff": 3.976}, "region": {"mean": 2.4}, "robots": {"mean": 4.0, "gap": 0.02}}
+    ne = {**ev, "test": {g: {"payoff": 3.976} for g in ("optimal", "optimal-r")}}
+    ne["robots"] = {"mean": 4.0, "gap": {"mean": 0.02}}
     text = "\n".join(script.report(records, ne))
     assert "100   4.000 (captured)" in text and "1,101" in text
-    assert "test payoff vs optimal : 4.000 +- 0.000 (n=2)   (NE invader 3.976)" in text
-    assert "ratio 1.042" in text
+    assert "test payoff vs optimal         : 4.000 +- 0.000 (n=2)   (NE invader 3.976)" in text
+    assert "contested (124) vs optimal-r: payoff 4.500 +- 0.000 (n=2), regret 0.400" in text
+    assert "beats every analytic on 25.0 +- 0.0 (n=2) %" in text
