@@ -1,6 +1,6 @@
 """Train-test runs of the learning guard, alone or with a learning invader (docs/rules.md §7).
 
-As the invader's runs (:mod:`learning.training`): a *simulation* starts from fresh tables and
+As the invader's runs (:mod:`learning.train.invader`): a *simulation* starts from fresh tables and
 plays ``epochs`` epochs, each one training game from the region's random starts and one greedy
 test game from the fixed test starts. With ``learn="guard"`` the guard learns against a fixed
 invader (``ne``, ``straight``, ``ne-r``); with ``learn="both"`` the invader learns too, from
@@ -24,16 +24,16 @@ from learning.facl import ACFactors, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.guard import FRAMES
-from learning.guard_kernel import LEARNING_INVADER, PairGames
-from learning.kernel import CompiledGames
+from learning.kernels.guard import LEARNING_INVADER, PairGames
+from learning.kernels.pair import CompiledGames
 from learning.qtable import ACTable, QTable, Table
-from learning.training import LEARNERS
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
-from sim.policies import FIXED_INVADERS, GUARDS, Pose
-from sim.record import GameRecord
-from sim.starts import TrainingRegion
-from sim.validate import check_choice, check_int
+from learning.train.invader import LEARNERS
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
+from sim.core.record import GameRecord
+from sim.core.starts import TrainingRegion
+from sim.util.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
+from sim.util.validate import check_choice, check_int
 
 LEARN = ("guard", "both")
 """Who learns in a guard training run: the guard against a fixed invader, or both sides."""
@@ -126,7 +126,7 @@ class GuardTrainingConfig:
         return self.facl.new_tables(rb)
 
     def new_invader_tables(self, rb: RuleBase) -> tuple[np.ndarray, ...]:
-        """Fresh invader tables, as :meth:`learning.training.TrainingConfig.new_tables`."""
+        """Fresh invader tables, as :meth:`learning.train.invader.TrainingConfig.new_tables`."""
         if self.learner == "fql":
             return (np.zeros((rb.n_rules, rb.n_actions)),)
         return self.invader_facl.new_tables(rb)

@@ -1,11 +1,11 @@
 """Training a team of learning invaders that share one table (docs/rules.md §6).
 
-A team simulation is :func:`learning.training.run_simulation`'s train-test loop on the team
+A team simulation is :func:`learning.train.invader.run_simulation`'s train-test loop on the team
 game: epoch ``j`` is one training game from starts drawn in the paper's two regions
-(:meth:`sim.starts.TrainingRegion.draw_team`) with the learning factors of epoch ``j``, then
+(:meth:`sim.core.starts.TrainingRegion.draw_team`) with the learning factors of epoch ``j``, then
 one greedy test game from the team's default starts (docs/rules.md §6). Its test payoff is
 the team payoff and its outcome the count of invaders that reached the territory. All games
-run in the compiled team loop (:mod:`learning.team_kernel`) on the kinematic model.
+run in the compiled team loop (:mod:`learning.kernels.team`) on the kinematic model.
 """
 
 from __future__ import annotations
@@ -16,18 +16,16 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from learning.fuzzy import default_rule_base
+from learning.kernels.team import CompiledTeamLearning
 from learning.qtable import ACTable, Table
-from learning.simulation import SimulationResult
-from learning.team_kernel import CompiledTeamLearning
-from sim.config import GameConfig
-from sim.game import game_streams
-from sim.rules import OUTCOME_NAMES
-from sim.team import TEAM_GUARDS, TeamConfig, parse_teams
-from sim.team_game import CompiledTeamGames, TeamRecord
-from sim.validate import check_choice
+from learning.train.config import SimulationResult, TrainingConfig
+from sim.core.config import GameConfig
+from sim.core.game import game_streams
+from sim.core.rules import OUTCOME_NAMES
+from sim.team.game import CompiledTeamGames, TeamRecord
+from sim.team.rules import TEAM_GUARDS, TeamConfig, parse_teams
+from sim.util.validate import check_choice
 
-if TYPE_CHECKING:  # a type only: learning.training runs team simulations through this module
-    from learning.training import TrainingConfig
 
 EVALUATION_GUARDS = ("optimal", "irrational")
 """The guard teams a trained team table is evaluated against."""
@@ -50,7 +48,7 @@ def run_team_simulation(
     """Simulation ``index`` of a team training run, from its own seed sequence.
 
     ``as_pair`` (``1v1`` only) stores the test games as two-player records with outcome
-    codes, the form :func:`learning.training.run_simulation` gives: a 1v1 team simulation
+    codes, the form :func:`learning.train.invader.run_simulation` gives: a 1v1 team simulation
     then equals the 1v1 learner's to the bit (a test compares them).
     """
     game = game or GameConfig()
@@ -107,7 +105,7 @@ def greedy_team_games(
     """``games`` greedy team games of ``table`` shared by every invader against ``guard``.
 
     From ``starts`` (the team's default starts when ``None``); game ``k`` breaks FQL's ties
-    with the invader stream of child ``k`` of ``seed`` (:func:`sim.game.game_streams`, as
+    with the invader stream of child ``k`` of ``seed`` (:func:`sim.core.game.game_streams`, as
     ``territory evaluate``'s games). The table is never changed.
     """
     game = game or GameConfig()

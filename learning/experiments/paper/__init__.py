@@ -1,0 +1,3 @@
+"""The paper's report: ``territory reproduce``, its claims, and
+the results beyond the paper.
+"""

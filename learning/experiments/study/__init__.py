@@ -1,0 +1,3 @@
+"""TOML studies: the study file, its cells, running them and
+their outputs.
+"""

@@ -1,0 +1,2 @@
+"""Hyperparameter searches (Optuna): the search and its spaces.
+"""

@@ -1,0 +1,299 @@
+"""What a training run is: its settings, its result, and one simulation's result.
+
+A :class:`TrainingConfig` defines a run (paper Algorithm 2: ``runs`` independent simulations of
+``epochs`` train-test epochs); :class:`SimulationResult` is one simulation, :class:`TrainingResult`
+the whole run with the benchmarks it is compared with. Every trainer (:mod:`.invader`,
+:mod:`.team`) and the dispatch above them (:mod:`.run`) share these types.
+"""
+
+
+from __future__ import annotations
+
+import multiprocessing
+import os
+import threading
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor, wait
+from dataclasses import asdict, dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from learning.facl import ACFactors, ACInvader, ACSchedule, FACLConfig
+from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
+from learning.fuzzy import RuleBase, default_rule_base
+from learning.kernels.pair import CompiledACGames, CompiledGames
+from learning.qtable import ACTable, QTable, Table
+from learning.train.pool import run_tasks
+from sim.core.backend import Backend, KinematicBackend
+from sim.registry import BACKENDS, make_backend
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.game import game_streams, play_game
+from sim.core.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
+from sim.core.record import GameRecord
+from sim.core.rules import OUTCOME_NAMES, check_starts
+from sim.core.starts import TrainingRegion
+from sim.physics import PhysicsParams
+from sim.team.rules import TEAM_GUARDS, parse_teams
+from sim.util.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
+from sim.util.stats import sample_sd
+from sim.util.validate import ConfigError, check_choice, check_int
+
+REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
+"""Invader start of the reach test (paper Fig. 11) [units]; the guard starts at (5, 25)."""
+LEARNERS = ("fql", "facl")
+"""The learners: the paper's fuzzy Q-learning, the fuzzy actor-critic (:mod:`learning.facl`)."""
+ENGINES = ("compiled", "plain", "physics")
+"""How :func:`learning.train.run.run_simulation` plays: compiled kinematic loop, plain Python, physics robots."""
+REACH_TEST_SEED = 0
+"""Seed of the reach test's tie-breaking: the same as ``territory play``'s default."""
+
+
+@dataclass
+class SimulationResult:
+    """One simulation: its learning curve, its final table and two recorded test games."""
+
+    index: int
+    test_payoffs: np.ndarray
+    """Test payoff after each epoch [units]."""
+    test_outcomes: np.ndarray
+    """Outcome code of each test game (a team game: how many invaders reached)."""
+    q: np.ndarray
+    """Final table: FQL's Q-table, or the actor-critic's actor (a heading per rule [rad])."""
+    first_test: GameRecord | TeamRecord
+    """The test game of the first epoch (paper Fig. 8/12; a team run's is a team record)."""
+    final_test: GameRecord | TeamRecord
+    """The test game of the last epoch (paper Fig. 9/13)."""
+    steps: int
+    """Control steps played, training and test [-]."""
+    critic: np.ndarray | None = None
+    """The actor-critic's final critic (None for FQL)."""
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    """Everything that defines a training run; two runs with equal configs are equal."""
+
+    guard: str = "optimal"
+    """The guard the invader trains and is tested against."""
+    runs: int = 10
+    """Independent simulations [-]."""
+    epochs: int = 400
+    """Epochs per simulation: one training and one test game each [-]."""
+    seed: int = 0
+    """Root of the ``SeedSequence`` the simulations' streams are spawned from."""
+    learner: str = "fql"
+    """Which learner trains: ``fql`` (the paper's) or ``facl`` (the actor-critic)."""
+    fql: FQLConfig = field(default_factory=FQLConfig)
+    """The FQL learner's settings (used when ``learner="fql"``)."""
+    facl: FACLConfig = field(default_factory=FACLConfig)
+    """The actor-critic's settings (used when ``learner="facl"``)."""
+    region: TrainingRegion = field(default_factory=TrainingRegion)
+    """Training start region."""
+    test_invader: tuple[float, float] = DEFAULT_INVADER_START
+    """Test-game invader start [units]."""
+    test_guard: tuple[float, float] = DEFAULT_GUARD_START
+    """Test-game guard start [units]."""
+    preset: str = "paper"
+    """Name of the preset these settings came from (documentation only)."""
+    backend: str = "kinematic"
+    """Where the games are played: the ideal model, or the physics robots (headless)."""
+    physics: PhysicsParams | None = None
+    """The physics parameters for ``backend="physics"`` (None: the defaults)."""
+    teams: str = "1v1"
+    """``NvM``: ``N`` learning invaders sharing one table against ``M`` guards
+    (docs/rules.md §6; kinematic model, guard teams ``optimal``, ``optimal-r``, ``irrational``)."""
+
+    def __post_init__(self) -> None:
+        check_choice("guard", self.guard, GUARDS)
+        parse_teams(self.teams)
+        if self.teams != "1v1":
+            if self.backend != "kinematic":
+                raise ConfigError(f"teams: {self.teams} trains on the kinematic model only")
+            if self.guard not in TEAM_GUARDS:
+                raise ConfigError(
+                    f"guard: a team game takes one of {', '.join(TEAM_GUARDS)}, got {self.guard!r}"
+                )
+        check_choice("learner", self.learner, LEARNERS)
+        check_choice("backend", self.backend, BACKENDS)
+        if self.backend == "physics" and self.physics is None:
+            object.__setattr__(self, "physics", PhysicsParams())
+        if self.backend == "kinematic" and self.physics is not None:
+            raise ConfigError("physics: only with backend='physics'")
+        for name in ("runs", "epochs"):
+            check_int(name, getattr(self, name), 1, MAX_RUNS if name == "runs" else MAX_EPOCHS)
+        check_int("seed", self.seed, 0, MAX_SEED)
+
+    @property
+    def label(self) -> str:
+        """The learner's name in titles and summaries: ``FQL`` or ``actor-critic``."""
+        return "FQL" if self.learner == "fql" else "actor-critic"
+
+    def factors(self, j: int) -> StepFactors | ACFactors:
+        """The learner's factors of training epoch ``j``."""
+        return self.fql.factors(j) if self.learner == "fql" else self.facl.factors(j)
+
+    def greedy(self) -> StepFactors | ACFactors:
+        """The learner's factors of a test game (no learning, no exploring)."""
+        return self.fql.greedy() if self.learner == "fql" else self.facl.greedy()
+
+    def new_tables(self, rb: RuleBase) -> tuple[np.ndarray, ...]:
+        """A simulation's starting tables: ``(q,)`` zero for FQL, ``(actor, critic)`` else."""
+        if self.learner == "fql":
+            return (np.zeros((rb.n_rules, rb.n_actions)),)
+        return self.facl.new_tables(rb)
+
+    def table(self, sim: SimulationResult, meta: dict[str, Any] | None = None) -> Table:
+        """The final table of ``sim`` as a file's :class:`QTable` or :class:`ACTable`."""
+        if self.learner == "fql":
+            return QTable(sim.q, defuzz=self.fql.defuzz, meta=meta or {})
+        assert sim.critic is not None
+        return ACTable(sim.q, sim.critic, self.facl, meta=meta or {})
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready form (also stored in every Q-table's metadata).
+
+        ``teams`` appears only when it is not ``1v1``: a 1v1 run's files stay as they were.
+        """
+        data = asdict(self)
+        if self.teams == "1v1":
+            del data["teams"]
+        return data
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainingConfig:
+        """Inverse of :meth:`to_dict`."""
+        fql = dict(data["fql"])
+        fql["schedule"] = LearningSchedule(**fql["schedule"])
+        facl = dict(data.get("facl") or {"schedule": {}})
+        facl["schedule"] = ACSchedule(**facl["schedule"])
+        region = {k: tuple(v) if isinstance(v, list) else v for k, v in data["region"].items()}
+        physics = data.get("physics")
+        if physics is not None:
+            physics = PhysicsParams.from_dict(physics)
+        return cls(
+            **{
+                **data,
+                "fql": FQLConfig(**fql),
+                "facl": FACLConfig(**facl),
+                "region": TrainingRegion(**region),
+                "test_invader": tuple(data["test_invader"]),
+                "test_guard": tuple(data["test_guard"]),
+                "physics": physics,
+            }
+        )
+
+
+@dataclass
+class TrainingResult:
+    """A whole training run: every simulation plus the benchmarks it is compared with."""
+
+    config: TrainingConfig
+    simulations: list[SimulationResult]
+    ne_payoff: float
+    """NE invader vs the same guard from the test starts [units]."""
+    reach_payoffs: list[float]
+    """Reach test (paper Fig. 11): each final table vs the optimal guard from (7, 7)."""
+    wall_s: float
+    """Wall time of the simulations [s]."""
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def curves(self) -> np.ndarray:
+        """``(runs, epochs)`` test payoffs [units]."""
+        return np.array([s.test_payoffs for s in self.simulations])
+
+    @property
+    def final_payoffs(self) -> np.ndarray:
+        """Test payoff of the last epoch of each run [units]."""
+        return self.curves[:, -1]
+
+    @property
+    def median_run(self) -> int:
+        """Index of the run whose final payoff is the (lower) median.
+
+        The representative table the sim-to-real tests use, as the paper used the one table
+        of its Figs. 9 and 13.
+        """
+        order = np.argsort(self.final_payoffs, kind="stable")
+        return int(order[(len(order) - 1) // 2])
+
+    def median_table(self, meta: dict[str, Any] | None = None) -> Table:
+        """A copy of the :attr:`median_run`'s final table, with the run's settings."""
+        sim = self.simulations[self.median_run]
+        critic = None if sim.critic is None else sim.critic.copy()
+        return self.config.table(replace(sim, q=sim.q.copy(), critic=critic), meta)
+
+    def summary(self) -> dict[str, Any]:
+        """The headline numbers (``summary.json``)."""
+        if self.config.teams != "1v1":
+            return self._team_summary()
+        final = self.final_payoffs
+        curves = self.curves
+        tail = max(1, min(50, curves.shape[1] // 4))
+        reach = np.array(self.reach_payoffs)
+        final_outcomes = [OUTCOME_NAMES[s.test_outcomes[-1]] for s in self.simulations]
+        steps = sum(s.steps for s in self.simulations)
+        return {
+            "guard": self.config.guard,
+            "backend": self.config.backend,
+            "preset": self.config.preset,
+            "learner": self.config.learner,
+            "defuzz": self.config.fql.defuzz,
+            "runs": self.config.runs,
+            "epochs": self.config.epochs,
+            "seed": self.config.seed,
+            "mean": float(final.mean()),
+            "std": sample_sd(final),
+            "final_payoffs": [float(v) for v in final],
+            "final_outcomes": final_outcomes,
+            "median_run": self.median_run,
+            "runs_reaching": int(sum(o == "reached" for o in final_outcomes)),
+            "converged_mean": float(curves[:, -tail:].mean()),
+            "converged_epochs": tail,
+            "ne_payoff": float(self.ne_payoff),
+            "gap_to_ne": float(final.mean() - self.ne_payoff),
+            "reach_test": {
+                "invader_start": list(REACH_TEST_INVADER),
+                "guard": "optimal",
+                "backend": self.config.backend,
+                "payoffs": [float(v) for v in reach],
+                "reached": int(np.sum(reach <= GameConfig().territory_radius)),
+                "of": len(self.reach_payoffs),
+            },
+            "control_steps": int(steps),
+            "wall_s": float(self.wall_s),
+            **self.extra,
+        }
+
+    def _team_summary(self) -> dict[str, Any]:
+        """A team run's headline numbers: team payoffs, and how many reached, per run."""
+        final = self.final_payoffs
+        curves = self.curves
+        tail = max(1, min(50, curves.shape[1] // 4))
+        reached = [int(s.test_outcomes[-1]) for s in self.simulations]
+        return {
+            "teams": self.config.teams,
+            "guard": self.config.guard,
+            "backend": self.config.backend,
+            "preset": self.config.preset,
+            "learner": self.config.learner,
+            "defuzz": self.config.fql.defuzz,
+            "runs": self.config.runs,
+            "epochs": self.config.epochs,
+            "seed": self.config.seed,
+            "mean": float(final.mean()),
+            "std": sample_sd(final),
+            "final_payoffs": [float(v) for v in final],
+            "final_reached": reached,
+            "reached_mean": float(np.mean(reached)),
+            "median_run": self.median_run,
+            "converged_mean": float(curves[:, -tail:].mean()),
+            "converged_epochs": tail,
+            "ne_payoff": float(self.ne_payoff),
+            "gap_to_ne": float(final.mean() - self.ne_payoff),
+            "control_steps": int(sum(s.steps for s in self.simulations)),
+            "wall_s": float(self.wall_s),
+            **self.extra,
+        }

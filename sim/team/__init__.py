@@ -1,0 +1,3 @@
+"""The team game (N invaders against M guards): its rules, the guards' target
+assignment, the game loop and a match between policies.
+"""
