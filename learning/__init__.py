@@ -1,10 +1,12 @@
-"""The learner, and above it the experiments and the command line.
+"""The learners, and above them training, the experiments and the command line.
 
-The learner: fuzzy partitions and rules (:mod:`learning.fuzzy`), fuzzy Q-learning
-(:mod:`learning.fql`), its compiled whole-game loop (:mod:`learning.kernel`), Q-table files
-(:mod:`learning.qtable`) and the train-test loop of paper Algorithm 2
-(:mod:`learning.training`). :mod:`learning.experiments` runs studies of it (evaluation, online
-sessions, replicates, TOML studies, reproduce) and :mod:`learning.cli` is ``territory``.
+The learners: fuzzy partitions and rules (:mod:`learning.fuzzy`), fuzzy Q-learning
+(:mod:`learning.fql`), the fuzzy actor-critic (:mod:`learning.facl`), the learning guard
+(:mod:`learning.guard`) and their table files (:mod:`learning.qtable`). Their compiled
+whole-game loops are :mod:`learning.kernels`, the train-test loop of paper Algorithm 2
+:mod:`learning.train`. :mod:`learning.experiments` runs studies of them (evaluation, the
+league, online sessions, TOML studies, searches, the paper's report) and :mod:`learning.cli`
+is ``territory``.
 """
 
 from __future__ import annotations
@@ -12,6 +14,6 @@ from __future__ import annotations
 from pathlib import Path
 
 import sim
-from sim.jit import key_cache_by
+from sim.util.jit import key_cache_by
 
 key_cache_by(Path(sim.__file__).resolve().parent, Path(__file__).resolve().parent)

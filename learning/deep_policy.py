@@ -3,9 +3,9 @@
 ``scripts/train_sb3.py`` trains an invader with Stable-Baselines3 (PPO or SAC) through the
 Gymnasium environment and saves it as ``ALGO-seedS.zip`` beside ``ALGO-seedS.json`` (its
 record: the algorithm, the ``hold`` it decided at, the budget). :func:`load_deep_policy` reads
-that pair; :meth:`DeepPolicy.greedy_invader` gives a :class:`sim.policies.Policy`, so a saved
+that pair; :meth:`DeepPolicy.greedy_invader` gives a :class:`sim.core.policies.Policy`, so a saved
 network plays wherever a table does: in ``territory league`` (against any guard, analytic or
-learned, on either backend) and in :func:`learning.experiments.evaluate.evaluate_table` (the
+learned, on either backend) and in :func:`learning.experiments.judge.evaluate.evaluate_table` (the
 robots and the model with the robots' start jitter, the very games a table plays).
 
 The network sees what it saw in training (:data:`DEEP_ENV`: float32 ``(theta, d1, d2)``)
@@ -25,10 +25,10 @@ from typing import Any
 
 import numpy as np
 
-from sim.config import GameConfig
-from sim.kinematics import steer
-from sim.policies import GameState
-from sim.validate import ConfigError
+from sim.core.config import GameConfig
+from sim.core.kinematics import steer
+from sim.core.policies import GameState
+from sim.util.validate import ConfigError
 
 DEEP_ALGOS = ("ppo", "sac")
 """The Stable-Baselines3 algorithms a saved policy may be of."""
@@ -77,7 +77,7 @@ class HeldInvader:
         hold: int = 1,
         options: dict[str, Any] | None = None,
     ) -> None:
-        from sim.envs import check_action_scale
+        from sim.envs.gymnasium import check_action_scale
 
         o = {**DEEP_ENV, **(options or {})}
         self._predict = predict
@@ -96,7 +96,7 @@ class HeldInvader:
 
     def command(self, state: GameState) -> float:
         """Turn-rate command [rad/s] towards the held heading."""
-        from sim.envs import as_dtype, heading_of, observe
+        from sim.envs.gymnasium import as_dtype, heading_of, observe
 
         if self._left == 0:
             obs = as_dtype(observe(self._kind, state, self._config), self._dtype)

@@ -16,7 +16,7 @@ Beside the paper's FQL (:mod:`learning.fql`), over the same fuzzy state (docs/ru
   earlier decisions: ``v += critic_rate delta e_v``, ``a += actor_rate delta e_a`` with
   ``e_a[l] += phi_l (U' - U)``.
 
-Every piece is ``register_jitable``: the compiled game loop (:mod:`learning.kernel`) and the
+Every piece is ``register_jitable``: the compiled game loop (:mod:`learning.kernels.pair`) and the
 per-step :class:`ACInvader` policy (physics robots, ``territory play``) run the same code.
 """
 
@@ -29,13 +29,13 @@ from typing import NamedTuple
 import numpy as np
 
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
-from sim import jit
-from sim.config import GameConfig, KernelParams
-from sim.inputs import position_reward, state_inputs
-from sim.jit import register_jitable
-from sim.kinematics import steer
-from sim.policies import GameState
-from sim.validate import check_choice, check_int, check_number
+from sim.core.config import GameConfig, KernelParams
+from sim.core.inputs import position_reward, state_inputs
+from sim.core.kinematics import steer
+from sim.core.policies import GameState
+from sim.util import jit
+from sim.util.jit import register_jitable
+from sim.util.validate import check_choice, check_int, check_number
 
 INITS = ("territory", "zero")
 """Initial actor: every rule heading at its angle set's line of sight to the territory, or 0."""
@@ -44,11 +44,16 @@ MAX_HOLD = 1000
 MAX_HEADING_SETS = 64
 """Most sets in the critic's partition of the invader's heading [-]."""
 
-# Slots of the workspace's float state (see ACWorkspace.state).
-_VALUE = 0  # V(x) of the pending decision
-_REWARD = 1  # reward summed since that decision
-_PENDING = 2  # 1.0 while a decision awaits its temporal difference
-_HEADING = 3  # the held desired heading U' [rad]
+# Slots of the workspace's float state (ACWorkspace.state), shared with the guard's and the
+# team's actor-critic steps.
+SLOT_VALUE = 0
+"""V(x) of the pending decision."""
+SLOT_REWARD = 1
+"""Reward summed since that decision."""
+SLOT_PENDING = 2
+"""1.0 while a decision awaits its temporal difference."""
+SLOT_HEADING = 3
+"""The held desired heading U' [rad]."""
 
 
 class ACFactors(NamedTuple):
@@ -237,7 +242,7 @@ def temporal_difference(
     actor: np.ndarray, critic: np.ndarray, f: ACFactors, ws: ACWorkspace, v_next: float
 ) -> None:
     """Settle the pending decision: ``delta = R + gamma v_next - V(x)``; update along the traces."""
-    delta = ws.state[_REWARD] + f.gamma * v_next - ws.state[_VALUE]
+    delta = ws.state[SLOT_REWARD] + f.gamma * v_next - ws.state[SLOT_VALUE]
     step_v = f.critic_rate * delta
     step_a = f.actor_rate * delta
     heading_sets = critic.shape[1]
@@ -246,7 +251,7 @@ def temporal_difference(
         base = l * heading_sets
         for h in range(heading_sets):
             critic[l, h] += step_v * ws.trace_v[base + h]
-    ws.state[_PENDING] = 0.0
+    ws.state[SLOT_PENDING] = 0.0
 
 
 @register_jitable
@@ -279,7 +284,7 @@ def decide(
     if learning:
         heading_sets = critic.shape[1]
         m = heading_memberships(iphi, heading_sets, ws.hidx, ws.hw)
-        if ws.state[_PENDING] != 0.0:
+        if ws.state[SLOT_PENDING] != 0.0:
             temporal_difference(actor, critic, f, ws, critic_value(critic, ws, n, m))
             # The actor moved: this decision's heading is the updated actor's.
             heading = 0.0
@@ -295,10 +300,10 @@ def decide(
             ws.trace_a[row] += ws.w[k] * explore
             for h in range(m):
                 ws.trace_v[row * heading_sets + ws.hidx[h]] += ws.w[k] * ws.hw[h]
-        ws.state[_VALUE] = critic_value(critic, ws, n, m)
-        ws.state[_REWARD] = 0.0
-        ws.state[_PENDING] = 1.0
-    ws.state[_HEADING] = heading + explore
+        ws.state[SLOT_VALUE] = critic_value(critic, ws, n, m)
+        ws.state[SLOT_REWARD] = 0.0
+        ws.state[SLOT_PENDING] = 1.0
+    ws.state[SLOT_HEADING] = heading + explore
     return heading + explore
 
 
@@ -320,10 +325,10 @@ def after_step(
     p: KernelParams,
 ) -> None:
     """Add one step's eq. (12) reward to the pending decision; settle it when the game ended."""
-    ws.state[_REWARD] += position_reward(
+    ws.state[SLOT_REWARD] += position_reward(
         ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, p.territory_x, p.territory_y, f.reward_k, f.reward_j
     )
-    if done and ws.state[_PENDING] != 0.0:
+    if done and ws.state[SLOT_PENDING] != 0.0:
         temporal_difference(actor, critic, f, ws, 0.0)
 
 
@@ -337,8 +342,17 @@ decide_compiled = jit.compiled(decide)
 after_step_compiled = jit.compiled(after_step)
 
 
+def check_ac_tables(actor: np.ndarray, critic: np.ndarray, rule_base: RuleBase) -> None:
+    """Refuse an actor and a critic that are not one heading and one row of values per rule."""
+    if actor.shape != (rule_base.n_rules,) or critic.shape[:1] != (rule_base.n_rules,):
+        raise ValueError(
+            f"actor-critic tables: expected ({rule_base.n_rules},) and "
+            f"({rule_base.n_rules}, sets), got {actor.shape} and {critic.shape}"
+        )
+
+
 class ACInvader:
-    """The actor-critic invader as a per-step policy for :func:`sim.game.play_game`.
+    """The actor-critic invader as a per-step policy for :func:`sim.core.game.play_game`.
 
     It learns when ``factors`` has a step size, updating ``actor`` and ``critic`` in place;
     its exploration draws from ``rng``. ``compiled=False`` runs the plain Python form of the
@@ -357,11 +371,7 @@ class ACInvader:
         rng: np.random.Generator,
         compiled: bool = True,
     ) -> None:
-        if actor.shape != (rule_base.n_rules,) or critic.shape[:1] != (rule_base.n_rules,):
-            raise ValueError(
-                f"actor-critic tables: expected ({rule_base.n_rules},) and "
-                f"({rule_base.n_rules}, sets), got {actor.shape} and {critic.shape}"
-            )
+        check_ac_tables(actor, critic, rule_base)
         self.actor = actor
         self.critic = critic
         self.rule_base = rule_base
@@ -387,7 +397,7 @@ class ACInvader:
                 self._ws, self.rng, self._learning,
             )  # fmt: skip
         self._step += 1
-        return steer(self._ws.state[_HEADING], i.phi, p.max_turn_rate, p.dt)
+        return steer(self._ws.state[SLOT_HEADING], i.phi, p.max_turn_rate, p.dt)
 
     def observe(self, state: GameState, next_state: GameState, done: bool) -> None:
         if not self._learning:

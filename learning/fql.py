@@ -16,13 +16,13 @@ from typing import NamedTuple
 import numpy as np
 
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
-from sim import jit
-from sim.config import GameConfig, KernelParams, kernel_params_from
-from sim.inputs import position_reward, state_inputs
-from sim.jit import register_jitable
-from sim.kinematics import steer
-from sim.policies import GameState
-from sim.validate import check_choice, check_number
+from sim.core.config import GameConfig, KernelParams, kernel_params_from
+from sim.core.inputs import position_reward, state_inputs
+from sim.core.kinematics import steer
+from sim.core.policies import GameState
+from sim.util import jit
+from sim.util.jit import register_jitable
+from sim.util.validate import check_choice, check_number
 
 ARITHMETIC = 0
 CIRCULAR = 1
@@ -451,7 +451,7 @@ invader_learn_compiled = jit.compiled(invader_learn)
 
 
 class FQLInvader:
-    """The learning invader as a per-step policy for :func:`sim.game.play_game`.
+    """The learning invader as a per-step policy for :func:`sim.core.game.play_game`.
 
     It learns in :meth:`observe` when ``factors.alpha > 0``, updating ``q`` in place, and
     draws every random number from ``rng``. ``compiled=False`` runs the plain Python form of

@@ -1,6 +1,6 @@
 """Triangular partitions and the 225-rule base (paper 4.1, eq. 5; docs/rules.md §3).
 
-The inputs ``x = (theta, d1, d2)`` are the game's (:func:`sim.inputs.state_inputs`): the
+The inputs ``x = (theta, d1, d2)`` are the game's (:func:`sim.core.inputs.state_inputs`): the
 line-of-sight angle to the territory in ``[0, 2 pi)`` and the Manhattan components of the
 invader-guard offset, clipped to the outer set centres. Each input has a triangular partition
 of unity; at most two sets fire per input, so at most ``2^3 = 8`` of the 225 rules fire, and
@@ -15,8 +15,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.inputs import D_LIMIT, HEADINGS
-from sim.jit import register_jitable
+from sim.core.inputs import D_LIMIT, HEADINGS
+from sim.util.jit import register_jitable
 
 THETA_CENTRES: tuple[float, ...] = tuple(k * math.pi / 4.0 for k in range(9))
 """Centres of the 9 angle sets ZE, SS, SM, SL, MS, MM, ML, LS, LM [rad] (paper 4.1)."""

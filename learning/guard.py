@@ -1,16 +1,16 @@
 """The learning guard: FQL and the actor-critic from the guard's side (docs/rules.md §7).
 
-The guard sees ``(theta_G, e1, e2)`` (:func:`sim.inputs.guard_inputs`: its bearing to the
+The guard sees ``(theta_G, e1, e2)`` (:func:`sim.core.inputs.guard_inputs`: its bearing to the
 territory and the invader's offset from it), fuzzified by the same partitions and 225 rules
 as the invader's inputs. Its action, or the actor's continuous output, is a heading
 **relative to its bearing to the invader** (``frame="relative"``, 0 = straight at the
 invader), so a zero actor is the irrational guard; ``frame="global"`` reads it as a global
-heading instead. It is paid :func:`sim.inputs.guard_reward` and maximises the payoff.
+heading instead. It is paid :func:`sim.core.inputs.guard_reward` and maximises the payoff.
 
 The learners' own step functions do the work: the guard's inputs are the invader's with the
 players exchanged, so :func:`learning.fql.fql_act` and :func:`learning.facl.decide` are
 called with the guard's position where the invader's goes. Every piece is
-``register_jitable``: the compiled loops (:mod:`learning.guard_kernel`) and the per-step
+``register_jitable``: the compiled loops (:mod:`learning.kernels.guard`) and the per-step
 :class:`FQLGuard` / :class:`ACGuard` run the same code.
 """
 
@@ -19,9 +19,9 @@ from __future__ import annotations
 import numpy as np
 
 from learning.facl import (
-    _HEADING,
-    _PENDING,
-    _REWARD,
+    SLOT_HEADING,
+    SLOT_PENDING,
+    SLOT_REWARD,
     ACFactors,
     decide,
     is_learning,
@@ -40,13 +40,13 @@ from learning.fql import (
     workspace_views,
 )
 from learning.fuzzy import RuleBase
-from sim.config import GameConfig, KernelParams
-from sim.geometry import heading_to
-from sim.inputs import guard_position_reward
-from sim.jit import register_jitable
-from sim.kinematics import steer
-from sim.policies import GameState
-from sim.validate import check_choice
+from sim.core.config import GameConfig, KernelParams
+from sim.core.geometry import heading_to
+from sim.core.inputs import guard_position_reward
+from sim.core.kinematics import steer
+from sim.core.policies import GameState
+from sim.util.jit import register_jitable
+from sim.util.validate import check_choice
 
 FRAMES: dict[str, bool] = {"relative": True, "global": False}
 """How a guard's action is read: relative to its bearing to the invader, or global."""
@@ -55,7 +55,7 @@ ROLES = ("invader", "guard")
 
 
 def check_frame(frame: str) -> bool:
-    """``True`` for the relative frame; a :class:`~sim.validate.ConfigError` for a bad name."""
+    """``True`` for the relative frame; a :class:`~sim.util.validate.ConfigError` for a bad name."""
     check_choice("frame", frame, FRAMES)
     return FRAMES[frame]
 
@@ -139,7 +139,7 @@ def guard_heading_now(ws, relative: bool, ix: float, iy: float, gx: float, gy: f
 
     The frame moves with the invader between decisions, so a zero actor chases every step.
     """
-    return ws.state[_HEADING] + frame_offset(relative, ix, iy, gx, gy)
+    return ws.state[SLOT_HEADING] + frame_offset(relative, ix, iy, gx, gy)
 
 
 @register_jitable
@@ -160,15 +160,15 @@ def guard_after_step(
     p: KernelParams,
 ) -> None:
     """Add one step's guard reward to the pending decision; settle it when the game ended."""
-    ws.state[_REWARD] += guard_position_reward(
+    ws.state[SLOT_REWARD] += guard_position_reward(
         ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, p.territory_x, p.territory_y, f.reward_k, f.reward_j
     )
-    if done and ws.state[_PENDING] != 0.0:
+    if done and ws.state[SLOT_PENDING] != 0.0:
         temporal_difference(actor, critic, f, ws, 0.0)
 
 
 class FQLGuard:
-    """The FQL guard as a per-step policy for :func:`sim.game.play_game` (plain Python).
+    """The FQL guard as a per-step policy for :func:`sim.core.game.play_game` (plain Python).
 
     Learns in :meth:`observe` when ``factors.alpha > 0`` (``q`` updated in place); every
     random number comes from ``rng``. The readable form of the compiled loop.
@@ -225,7 +225,7 @@ class FQLGuard:
 
 
 class ACGuard:
-    """The actor-critic guard as a per-step policy for :func:`sim.game.play_game` (plain Python).
+    """The actor-critic guard as a per-step policy for :func:`sim.core.game.play_game` (Python).
 
     Learns when ``factors`` has a step size (``actor``, ``critic`` updated in place); its
     exploration draws from ``rng``.

@@ -1,6 +1,6 @@
 """Named training settings, and the seeds each one was chosen on.
 
-A preset is a :class:`~learning.training.TrainingConfig` with a name. A preset other than the
+A preset is a :class:`~learning.train.config.TrainingConfig` with a name. A preset other than the
 paper's was chosen by a search, and a search looks at some random draws: the root seeds of
 the training runs (``territory train --seed``) or the seeds of the online sessions
 (``territory online --seed``) it compared. A figure measured on those draws would be tuned to
@@ -18,10 +18,10 @@ from typing import Any
 
 from learning.facl import ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule
-from learning.guard_training import GUARD_FACL, GuardTrainingConfig
-from learning.training import TrainingConfig
-from sim.starts import ARENA_REGION
-from sim.validate import check_choice
+from learning.train.config import TrainingConfig
+from learning.train.guard import GUARD_FACL, GuardTrainingConfig
+from sim.core.starts import ARENA_REGION
+from sim.util.validate import check_choice
 
 
 def _tuned_fql() -> TrainingConfig:

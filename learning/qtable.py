@@ -28,9 +28,9 @@ from learning.facl import ACInvader, ACSchedule, FACLConfig
 from learning.fql import DEFUZZ, FQLConfig, FQLInvader, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.guard import ACGuard, FQLGuard
-from sim import atomic
-from sim.config import GameConfig
-from sim.validate import ConfigError, choice_error
+from sim.core.config import GameConfig
+from sim.util import atomic
+from sim.util.validate import ConfigError, choice_error
 
 SCHEMA_VERSION = 1
 """Version of the file layout; bumped when it changes incompatibly."""

@@ -21,7 +21,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import number_in, positive_int, script_parser
-from learning.training import LEARNERS, TrainingConfig, run_simulation, run_training
+from learning.train.config import LEARNERS, TrainingConfig
+from learning.train.run import run_simulation, run_training
 
 
 def _simulate(config: TrainingConfig, engine: str, epochs: int):

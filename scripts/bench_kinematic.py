@@ -15,11 +15,11 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from learning.cli.common import number_in, script_parser
-from learning.kernel import CompiledGames
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import GUARD_OPTIMAL, INVADER_NE, FixedInvader, Guard, Pose
+from learning.kernels.pair import CompiledGames
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import GUARD_OPTIMAL, INVADER_NE, FixedInvader, Guard, Pose
 
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
 

@@ -5,7 +5,7 @@ one; the guards ``optimal``, ``optimal-r``, ``irrational``, two actor-critic gua
 an FQL one, all trained here first (short runs: the bench times the league, not the tables).
 Every pair runs in a compiled loop, an FQL table against an actor-critic one too. The league
 is played on ``--workers`` threads (the compiled loops release the GIL) and on one; the
-simple baseline is the plain per-step Python loop (:func:`sim.game.play_game`) on a sample of
+simple baseline is the plain per-step Python loop (:func:`sim.core.game.play_game`) on a sample of
 the same league's games, in this process, scaled to the league's 7,200 (each sampled game
 is checked to give the league's payoff).
 
@@ -21,14 +21,14 @@ import time
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from learning.cli.common import positive_int, script_parser
-from learning.experiments import league as lg
-from learning.guard_training import run_guard_simulations
+from learning.experiments.judge import league as lg
 from learning.presets import guard_preset, preset
-from learning.training import run_training
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import FixedInvader, Guard
+from learning.train.guard import run_guard_simulations
+from learning.train.run import run_training
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard
 
 TARGET_S = 10.0
 """The league's wall-time target on 2 cores [s]."""

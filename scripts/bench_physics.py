@@ -3,10 +3,11 @@
 One game: the FQL invader (greedy, a Q-table trained in 100 quick kinematic games) against the
 optimal guard from the paper's test start, on the physics backend with its default parameters
 (tracker noise and latency, start jitter, both wheel controllers), through
-:func:`sim.game.play_game`. Then the same world is restored and the game's recorded commands are
-replayed with only ``stepSimulation`` timed (the same substeps, the same contacts: the replay
-is bit-identical). Prints the real-time factor (game time / wall time) and the ratio of the
-game's cost to the bare stepping. Targets on one core: RTF >= 50, ratio <= 1.25.
+:func:`sim.core.game.play_game`. Then the same world is restored and the game's recorded
+commands are replayed with only ``stepSimulation`` timed (the same substeps, the same
+contacts: the replay is bit-identical). Prints the real-time factor (game time / wall time)
+and the ratio of the game's cost to the bare stepping. Targets on one core: RTF >= 50,
+ratio <= 1.25.
 
 ``--engine mujoco`` compares the engines instead: the same game (the same table, seed, start
 jitter and tracker noise draws) on the PyBullet robots and on the MuJoCo robots, each with its
@@ -36,11 +37,11 @@ import numpy as np
 from learning.cli.common import non_negative_int, positive_int, script_parser
 from learning.fql import FQLConfig, FQLInvader
 from learning.fuzzy import default_rule_base
-from learning.kernel import CompiledGames
-from sim.config import GameConfig
-from sim.game import play_game
+from learning.kernels.pair import CompiledGames
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import GUARD_OPTIMAL, INVADER_FQL, Guard, Pose
 from sim.physics import PhysicsBackend, PhysicsParams, TrackerParams
-from sim.policies import GUARD_OPTIMAL, INVADER_FQL, Guard, Pose
 
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
 
@@ -222,7 +223,7 @@ def run(
     parts["backend reset (world restore), per step"] = totals["backend reset"] * per_step
     parts["FQL invader"] = totals["FQL invader"] * per_step
     parts["optimal guard"] = totals["optimal guard"] * per_step
-    parts["runner and rules (sim/game.py)"] = (
+    parts["runner and rules (sim/core/game.py)"] = (
         timed_wall * per_step - sum(totals.values()) * per_step
     )
     return {

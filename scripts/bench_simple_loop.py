@@ -25,13 +25,14 @@ from numba import njit  # not cached: the tests load this file under another mod
 
 from learning.cli.common import positive_int, script_parser
 from learning.fuzzy import default_rule_base
-from learning.training import TrainingConfig, run_training
-from sim.config import GameConfig
-from sim.inputs import position_reward
-from sim.jit import activate
-from sim.kinematics import euler_step, steer
-from sim.policies import GUARDS, guard_heading
-from sim.rules import RUNNING, outcome_after_step, payoff
+from learning.train.config import TrainingConfig
+from learning.train.run import run_training
+from sim.core.config import GameConfig
+from sim.core.inputs import position_reward
+from sim.core.kinematics import euler_step, steer
+from sim.core.policies import GUARDS, guard_heading
+from sim.core.rules import RUNNING, outcome_after_step, payoff
+from sim.util.jit import activate
 
 # The project's helpers called below are registered with numba only once compiled code is in
 # use; this loop is compiled by numba directly, so it brings them in first.

@@ -30,11 +30,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import positive_int, script_parser
-from learning.experiments.study import parse_study
-from learning.experiments.study_run import run_study
+from learning.experiments.study.run import run_study
+from learning.experiments.study.spec import parse_study
 from learning.presets import preset
 from learning.qtable import QTable, save_qtable
-from learning.training import run_training
+from learning.train.run import run_training
 
 
 def study(qtable: Path, cells: int, games: int, time_limit: float, backend: str) -> dict:

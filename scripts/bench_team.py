@@ -30,12 +30,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import script_parser
-from learning.experiments.stats import format_interval, mean_interval
-from learning.kernel import CompiledGames
-from sim.config import GameConfig
-from sim.policies import GUARD_IRRATIONAL, GUARD_OPTIMAL, INVADER_NE, Pose
-from sim.team import TeamConfig, draw_team_starts
-from sim.team_game import CompiledTeamGames
+from learning.kernels.pair import CompiledGames
+from sim.core.config import GameConfig
+from sim.core.policies import GUARD_IRRATIONAL, GUARD_OPTIMAL, INVADER_NE, Pose
+from sim.team.game import CompiledTeamGames
+from sim.team.rules import TeamConfig, draw_team_starts
+from sim.util.stats import format_interval, mean_interval
 
 ROUNDS = 5
 """Alternating measurement rounds of each loop; the best round of each is reported."""

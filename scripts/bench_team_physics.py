@@ -3,9 +3,9 @@
 Each game runs end to end on one core with the physics backend's default parameters (tracker
 noise and latency, start jitter, every robot's wheel controller): the NE invader team against
 the assignment guards from the default team starts (docs/rules.md §6) through
-:func:`sim.team_game.play_team_game` on :class:`sim.physics.PhysicsTeamBackend`, and, as the
+:func:`sim.team.game.play_team_game` on :class:`sim.physics.PhysicsTeamBackend`, and, as the
 baseline in the same process, the two-player game (the NE invader against the optimal guard,
-(5, 5) vs (5, 25)) through :func:`sim.game.play_game` on :class:`sim.physics.PhysicsBackend`.
+(5, 5) vs (5, 25)) through :func:`sim.core.game.play_game` on :class:`sim.physics.PhysicsBackend`.
 Every game is repeated from the same generator state (the same game, to the bit), in
 alternating rounds; each figure is the best round. The real-time factor is game time / wall
 time; the bare-stepping factor counts only ``stepSimulation``, timed within the same games
@@ -30,12 +30,12 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import non_negative_int, positive_int, script_parser
-from sim.config import GameConfig
-from sim.game import play_game
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
 from sim.physics import PhysicsBackend, PhysicsParams, PhysicsTeamBackend
-from sim.policies import FixedInvader, Guard, Pose
-from sim.team import TeamConfig
-from sim.team_game import play_team_game
+from sim.team.game import play_team_game
+from sim.team.rules import TeamConfig
 
 SHAPES = ((2, 2), (3, 3))
 """The team games measured."""

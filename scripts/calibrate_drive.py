@@ -20,7 +20,7 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import add_markdown, number_in, positive_int, print_fenced, script_parser
-from sim.config import GameConfig
+from sim.core.config import GameConfig
 from sim.physics import UNCALIBRATED_WHEEL_SEPARATION, PhysicsParams
 from sim.physics.calibration import measure_turn
 from sim.physics.params import CALIBRATED_SEPARATION, FRICTION_RANGE
@@ -35,7 +35,7 @@ COARSE = (1.0, 1.25, 1.5, 1.75, 1.875, 2.0, 2.25, 2.5)
 
 def speeds(config: GameConfig) -> tuple[float, float]:
     """The invader's and the guard's forward speeds [m/s]."""
-    from sim.config import METRES_PER_UNIT
+    from sim.core.config import METRES_PER_UNIT
 
     return config.invader_speed * METRES_PER_UNIT, config.guard_speed * METRES_PER_UNIT
 

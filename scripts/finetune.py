@@ -19,14 +19,14 @@ import time
 from pathlib import Path
 
 from learning.cli.common import non_negative_int, positive_int, script_parser
-from learning.experiments.evaluate import evaluate_table
-from learning.experiments.replicates import run_replicates
-from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
-from learning.experiments.stats import format_interval, mean_interval
-from learning.experiments.training_outputs import write_training
+from learning.experiments.judge.evaluate import evaluate_table
+from learning.experiments.online.config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.online.replicates import run_replicates
+from learning.experiments.runs.train_outputs import write_training
 from learning.presets import preset
-from learning.training import run_training
+from learning.train.run import run_training
 from sim.physics import PhysicsParams
+from sim.util.stats import format_interval, mean_interval
 
 WORLDS = {
     "default robots": PhysicsParams(),

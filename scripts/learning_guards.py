@@ -38,17 +38,17 @@ from typing import Any
 import numpy as np
 
 from learning.cli.common import script_parser
-from learning.experiments.exploitability import pool_shares
-from learning.experiments.guard_run import prior, summarise
-from learning.experiments.judge import judge_guards
-from learning.experiments.regret import REGRET_GUARDS, runs_regret
-from learning.experiments.stats import compact_interval, mean_interval
-from learning.guard_training import run_guard_simulations
+from learning.experiments.judge.exploitability import pool_shares
+from learning.experiments.judge.guards import judge_guards
+from learning.experiments.judge.regret import REGRET_GUARDS, runs_regret
+from learning.experiments.runs.guard import prior, summarise
 from learning.presets import EVALUATION_SEEDS, guard_preset, preset
 from learning.qtable import save_qtable
-from learning.training import run_training
-from sim import atomic
-from sim.starts import REGIONS
+from learning.train.guard import run_guard_simulations
+from learning.train.run import run_training
+from sim.core.starts import REGIONS
+from sim.util import atomic
+from sim.util.stats import compact_interval, mean_interval
 
 GUARD_ROWS = (
     ("paper", "ne", "relative"),
@@ -191,7 +191,7 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
     robots draw from the same seed (``SeedSequence((seed, 4))``), so game k starts from the
     same jittered poses on both; the optimal guard plays the same games as the baseline.
     """
-    from learning.experiments.beyond_paper import guards_on_robots as on_robots
+    from learning.experiments.paper.beyond import guards_on_robots as on_robots
     from sim.physics import PhysicsParams
 
     tables = []

@@ -31,12 +31,12 @@ import numpy as np
 from learning.cli.common import add_markdown, positive_int, print_fenced, script_parser, timed
 from robots import urdf_path
 from robots.description import TYRE_COLLISION
-from sim.backend import KinematicBackend
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.game import play_game
+from sim.core.backend import KinematicBackend
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
 from sim.physics import PhysicsBackend, PhysicsParams, WetPatch
 from sim.physics.calibration import measure_turn
-from sim.policies import FixedInvader, Guard, Pose
 
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
 REFERENCE_SUBSTEPS = 40

@@ -18,12 +18,13 @@ import argparse
 import math
 
 from learning.cli.common import script_parser
-from learning.training import REACH_TEST_INVADER, ne_benchmark
-from sim.backend import KinematicBackend
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.game import play_game
-from sim.kinematics import steer
-from sim.policies import GameState, Guard, Pose
+from learning.train.config import REACH_TEST_INVADER
+from learning.train.invader import ne_benchmark
+from sim.core.backend import KinematicBackend
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.game import play_game
+from sim.core.kinematics import steer
+from sim.core.policies import GameState, Guard, Pose
 
 
 class BlendInvader:

@@ -17,12 +17,12 @@ import time
 from pathlib import Path
 
 from learning.cli.common import non_negative_int, positive_int, script_parser
-from learning.experiments import sim_to_real as s2r
-from learning.experiments.stats import format_interval
-from learning.experiments.training_outputs import write_training
-from learning.pool import run_tasks
+from learning.experiments.paper import sim_to_real as s2r
+from learning.experiments.runs.train_outputs import write_training
 from learning.presets import PRESETS, preset
-from learning.training import run_training
+from learning.train.pool import run_tasks
+from learning.train.run import run_training
+from sim.util.stats import format_interval
 
 PAPER = {
     ("optimal", "kinematic"): "4.43 (simulation)",

@@ -34,11 +34,11 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import positive_int, script_parser
-from learning.experiments.evaluate import evaluate_table
-from learning.experiments.stats import format_interval, mean_interval
+from learning.experiments.judge.evaluate import evaluate_table
 from learning.presets import EVALUATION_SEED, preset
-from learning.training import run_training
+from learning.train.run import run_training
 from sim.physics import PhysicsParams
+from sim.util.stats import format_interval, mean_interval
 
 ENGINES = ("pybullet", "mujoco")
 FRICTIONS = (1.0, 0.6, 0.3, 0.2)
@@ -70,7 +70,7 @@ def _tables(name: str, workers: int):
 
 
 def tables_part(games: int, workers: int) -> dict[str, Any]:
-    from sim.backends import jittered_model
+    from sim.registry import jittered_model
 
     print(f"\n2. every trained table vs the optimal guard, {games} games a table and engine")
     medians = {}
@@ -103,8 +103,8 @@ def tables_part(games: int, workers: int) -> dict[str, Any]:
 
 
 def online_part(sessions: int, out: Path, workers: int) -> None:
-    from learning.experiments.replicates import run_replicates
-    from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+    from learning.experiments.online.config import ONLINE_PRESETS, SessionConfig
+    from learning.experiments.online.replicates import run_replicates
 
     print(f"\n3. online, {sessions} sessions each (seed 100; last 20 games)")
     for guard, games in (("optimal", 100), ("irrational", 50)):
@@ -148,8 +148,8 @@ def reproduction_sets_part(reproduction: Path, out: Path, workers: int) -> None:
     import json
     from dataclasses import replace
 
-    from learning.experiments.replicates import run_replicates
-    from learning.experiments.reproduce import FULL, session_sets
+    from learning.experiments.online.replicates import run_replicates
+    from learning.experiments.paper.reproduce import FULL, session_sets
     from sim.physics.params import CALIBRATED_SEPARATION
 
     report = json.loads((reproduction / "report.json").read_text())

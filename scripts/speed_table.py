@@ -116,7 +116,8 @@ def training_cores_row() -> tuple[str, str, str]:
     """How busy the kinematic training keeps two cores: CPU time over wall time."""
     import time
 
-    from learning.training import TrainingConfig, run_simulations
+    from learning.train.config import TrainingConfig
+    from learning.train.run import run_simulations
 
     config = TrainingConfig(guard="optimal")
     run_simulations(config, range(1), 1)  # load the compiled loop outside the timing

@@ -15,7 +15,7 @@ from collections import defaultdict
 from pathlib import Path
 
 from learning.cli.common import script_parser
-from learning.experiments.study import load_study
+from learning.experiments.study.spec import load_study
 
 STUDIES = Path(__file__).resolve().parent / "studies"
 

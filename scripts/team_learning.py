@@ -26,10 +26,10 @@ from functools import partial
 os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from learning.cli.common import positive_int, script_parser
-from learning.experiments.stats import format_interval, mean_interval
 from learning.presets import EVALUATION_SEEDS, preset
-from learning.team_training import greedy_team_games, team_benchmark
-from learning.training import run_simulation, simulation_seeds
+from learning.train.run import run_simulation, simulation_seeds
+from learning.train.team import greedy_team_games, team_benchmark
+from sim.util.stats import format_interval, mean_interval
 
 SHAPES = ("2v2", "3v2")
 LEARNERS = (("FQL (paper)", "paper"), ("actor-critic (improved)", "improved"))

@@ -19,9 +19,9 @@ from __future__ import annotations
 import argparse
 
 from learning.cli.common import script_parser
-from sim.config import GameConfig
-from sim.team import TeamConfig
-from sim.team_game import CompiledTeamGames
+from sim.core.config import GameConfig
+from sim.team.game import CompiledTeamGames
+from sim.team.rules import TeamConfig
 
 SHAPES = ("2v1", "1v2", "2v2", "3v2", "2v3", "3v3")
 PAIRS = (("ne", "optimal"), ("ne", "optimal-r"), ("ne-r", "optimal"), ("ne-r", "optimal-r"))

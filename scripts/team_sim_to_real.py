@@ -25,16 +25,16 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 import numpy as np
 
 from learning.cli.common import positive_int, script_parser
-from learning.experiments.stats import format_interval, mean_interval
+from learning.kernels.team import TeamACL, TeamFQL, play_team_learning_game
 from learning.presets import EVALUATION_SEEDS, preset
 from learning.qtable import ACTable
-from learning.team_kernel import TeamACL, TeamFQL, play_team_learning_game
-from learning.team_training import greedy_team_games, table_arrays, team_test_starts
-from learning.training import run_simulation, simulation_seeds
-from sim.backends import make_team_backend
-from sim.config import GameConfig
-from sim.team import TeamConfig
-from sim.team_game import TeamGuards, play_team_game
+from learning.train.run import run_simulation, simulation_seeds
+from learning.train.team import greedy_team_games, table_arrays, team_test_starts
+from sim.core.config import GameConfig
+from sim.registry import make_team_backend
+from sim.team.game import TeamGuards, play_team_game
+from sim.team.rules import TeamConfig
+from sim.util.stats import format_interval, mean_interval
 
 TEAMS = "2v2"
 GUARD = "optimal"

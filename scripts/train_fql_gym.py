@@ -7,7 +7,7 @@ rewards (eq. 12) and uses the FQL step functions of :mod:`learning.fql`. Epoch `
 training game from the paper's training region with the learning factors of eq. (13), then one
 greedy test game from the test starts.
 
-It reproduces ``learning.training.run_simulation`` (the compiled native loop) bit for bit: same
+It reproduces ``learning.train.run.run_simulation`` (the compiled native loop) bit for bit: same
 test payoffs, same Q-table, for the same seed. Two things make that so:
 
 - Algorithm 2 draws the training starts and the learner's exploration from one stream, so
@@ -34,7 +34,7 @@ from dataclasses import dataclass
 import gymnasium as gym
 import numpy as np
 
-import sim.envs  # noqa: F401  (registers GuardingTerritory-v0)
+import sim.envs.gymnasium  # noqa: F401  (registers GuardingTerritory-v0)
 from learning.cli.common import non_negative_int, positive_int, script_parser
 from learning.facl import ACFactors, FACLConfig, decide, new_ac_workspace, reset_ac_workspace
 from learning.facl import temporal_difference as ac_temporal_difference
@@ -49,9 +49,10 @@ from learning.fql import (
 )
 from learning.fuzzy import default_rule_base, fire_rules
 from learning.presets import PRESETS, preset
-from learning.training import TrainingConfig, run_simulation
-from sim.config import GameConfig
-from sim.envs import ENV_ID
+from learning.train.config import TrainingConfig
+from learning.train.run import run_simulation
+from sim.core.config import GameConfig
+from sim.envs.gymnasium import ENV_ID
 
 
 class FQLAgent:
@@ -213,7 +214,7 @@ def native(
     preset_name: str = "paper",
     run_index: int = 0,
 ):
-    """The same simulation on the native compiled loop (``learning.training.run_simulation``)."""
+    """The same simulation on the native compiled loop (``learning.train.invader``)."""
     config = study_config(guard, epochs, seed, preset_name, run_index)
     stream = np.random.SeedSequence(config.seed).spawn(config.runs)[run_index]
     return run_simulation(config, run_index, stream)

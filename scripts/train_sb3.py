@@ -1,6 +1,6 @@
 """Deep RL beside the fuzzy learners: Stable-Baselines3's PPO (or SAC) trains an invader through
 the Gymnasium environment on the kinematic model; each policy is then judged as the tables
-are (:mod:`learning.experiments.policy_eval`): from the paper's test start against every
+are (:mod:`learning.experiments.runs.policy_eval`): from the paper's test start against every
 analytic guard, by its regret on the league's ``arena`` and ``contested`` sets (a stream no
 training draws from), and on the robots against the model with the robots' start jitter.
 
@@ -34,8 +34,8 @@ from typing import Any
 
 from learning.cli.common import UsageError, non_negative_int, positive_int, script_parser
 from learning.deep_policy import DEEP_ENV, load_deep_policy
-from learning.experiments import policy_eval
-from sim import atomic
+from learning.experiments.runs import policy_eval
+from sim.util import atomic
 
 ALGOS = ("ppo", "sac")
 """The algorithms: PPO (any action space) and SAC (continuous actions only, as here)."""
@@ -72,7 +72,7 @@ def make_env(hold: int, counter: ControlSteps | None = None):
     """The training environment: random training-region starts, optimal guard, deep options."""
     import gymnasium as gym
 
-    from sim.envs import GuardingTerritoryEnv
+    from sim.envs.gymnasium import GuardingTerritoryEnv
 
     env = GuardingTerritoryEnv(start="random", hold=hold, **DEEP_ENV)
     if counter is None:
@@ -167,7 +167,7 @@ def train_one(
 def evaluate_saved(
     path: str, robot_games: int, robot_seed: int, games: int | None = None, workers: int = 1
 ) -> dict[str, Any]:
-    """A saved policy's figures (:func:`learning.experiments.policy_eval.evaluate`), greedy."""
+    """A saved policy's figures (:func:`learning.experiments.runs.policy_eval.evaluate`), greedy."""
     return policy_eval.evaluate(
         load_deep_policy(path), robot_games, robot_seed, workers=workers, games=games
     )

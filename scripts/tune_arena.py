@@ -19,10 +19,11 @@ from dataclasses import replace
 import numpy as np
 
 from learning.cli.common import script_parser
-from learning.experiments.regret import regret_from_arena
+from learning.experiments.judge.regret import regret_from_arena
 from learning.facl import ACSchedule, FACLConfig
-from learning.training import TrainingConfig, run_training
-from sim.starts import ARENA_REGION
+from learning.train.config import TrainingConfig
+from learning.train.run import run_training
+from sim.core.starts import ARENA_REGION
 
 SEEDS = (44, 45, 46)
 """Training root seeds (and arena-start seeds) of the search."""

@@ -21,7 +21,7 @@ import numpy as np
 
 from learning.cli.common import script_parser
 from learning.facl import ACSchedule
-from learning.guard_training import (
+from learning.train.guard import (
     GUARD_FACL,
     GuardTrainingConfig,
     fixed_payoff,

@@ -4,6 +4,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sim.jit import key_cache_by
+from sim.util.jit import key_cache_by
 
 key_cache_by(Path(__file__).resolve().parent)

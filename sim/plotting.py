@@ -19,12 +19,12 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Rectangle
 from matplotlib.transforms import offset_copy
 
-from sim import atomic
-from sim.config import GameConfig
-from sim.record import GameRecord
+from sim.core.config import GameConfig
+from sim.core.record import GameRecord
+from sim.util import atomic
 
 if TYPE_CHECKING:
-    from sim.team_game import TeamRecord
+    from sim.team.game import TeamRecord
 
 INVADER_COLOUR = "tab:red"
 GUARD_COLOUR = "tab:blue"
@@ -246,7 +246,7 @@ def plot_team_game(
 
     Invaders in :data:`INVADER_COLOUR`, guards in :data:`GUARD_COLOUR`, each path labelled
     ``I_k`` / ``G_k`` at its start (o); an end (x), the capture circles round the guards' final
-    positions. ``record`` is a :class:`sim.team_game.TeamRecord` with its trajectory.
+    positions. ``record`` is a :class:`sim.team.game.TeamRecord` with its trajectory.
     """
     if record.trajectory is None:
         raise ValueError("plot_team_game: the game was played without a trajectory")

@@ -1,23 +1,23 @@
 """The backends by name: the one place a backend is built.
 
-``kinematic`` is the ideal model (:class:`sim.backend.KinematicBackend`); ``physics`` the two
+``kinematic`` is the ideal model (:class:`sim.core.backend.KinematicBackend`); ``physics`` the two
 robots in PyBullet (:class:`sim.physics.PhysicsBackend`; PyBullet itself is imported only
 when one is built) or, with ``PhysicsParams(engine="mujoco")``, in MuJoCo
 (:mod:`sim.physics.engines`). :func:`make_team_backend` builds the team game's backends the same way
-(:class:`sim.team_backend.KinematicTeamBackend`,
-:class:`sim.physics.team_backend.PhysicsTeamBackend`).
+(:class:`sim.team.backend.KinematicTeamBackend`,
+:class:`sim.physics.pybullet.team.PhysicsTeamBackend`).
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from sim.backend import Backend, JitteredKinematicBackend, KinematicBackend
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.core.backend import Backend, JitteredKinematicBackend, KinematicBackend
+from sim.core.config import METRES_PER_UNIT, GameConfig
 from sim.physics.params import PhysicsParams
-from sim.team import parse_teams
-from sim.team_backend import KinematicTeamBackend, TeamBackend
-from sim.validate import ConfigError, check_choice
+from sim.team.backend import KinematicTeamBackend, TeamBackend
+from sim.team.rules import parse_teams
+from sim.util.validate import ConfigError, check_choice
 
 BACKENDS = ("kinematic", "physics")
 """Names of the backends :func:`make_backend` builds."""
@@ -80,7 +80,7 @@ def make_team_backend(
         return KinematicTeamBackend(config)
     if rng is None:
         raise ConfigError(f"rng: the {name} team backend needs a numpy.random.Generator")
-    from sim.physics.team_backend import PhysicsTeamBackend
+    from sim.physics.pybullet.team import PhysicsTeamBackend
 
     return PhysicsTeamBackend(config, params or PhysicsParams(), teams=(n, m), rng=rng, gui=gui)
 

@@ -10,12 +10,13 @@ import pytest
     ("modules", "above"),
     [
         (
-            "sim, sim.backends, sim.game, sim.physics, sim.physics.view, sim.envs, sim.pz_env, "
-            "sim.assignment, sim.team, sim.team_game, sim.plotting",
+            "sim, sim.registry, sim.core.game, sim.physics, sim.physics.view, "
+            "sim.envs.gymnasium, sim.envs.pettingzoo, "
+            "sim.team.assignment, sim.team.rules, sim.team.game, sim.plotting",
             ("learning",),
         ),
         (
-            "learning.fql, learning.kernel, learning.qtable, learning.training",
+            "learning.fql, learning.kernels.pair, learning.qtable, learning.train.invader",
             ("learning.experiments", "learning.cli"),
         ),
     ],

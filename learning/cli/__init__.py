@@ -14,7 +14,7 @@ from collections.abc import Sequence
 
 from learning.cli import evaluate, league, online, play, reproduce, study, train, tune
 from learning.cli.common import Parser, UsageError
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 SUBCOMMANDS = (play, train, evaluate, league, online, reproduce, study, tune)
 """The subcommands' modules, in the order ``territory --help`` lists them."""
@@ -75,7 +75,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 _LOADED_ERRORS = (
     ("robots.description", "DescriptionError", 2),  # a robot description that does not load
-    ("learning.experiments.executor", "ExecutorError", 1),  # a lost worker: finished work kept
+    (
+        "learning.experiments.infra.executor",
+        "ExecutorError",
+        1,
+    ),  # a lost worker: finished work kept
 )
 """Errors reported in one line, with their exit codes, from modules not every command loads."""
 

@@ -16,9 +16,9 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from sim.config import GameConfig
-from sim.env_view import has_display
-from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
+from sim.core.config import GameConfig
+from sim.core.rules import check_starts
+from sim.envs.view import has_display
 from sim.physics.params import FRICTION_RANGE, WHEEL_SEPARATION_RANGE
 from sim.physics.tracker import (
     FILTERS,
@@ -26,8 +26,8 @@ from sim.physics.tracker import (
     MAX_FILTER_TURN_ACCELERATION,
     MAX_LATENCY,
 )
-from sim.rules import check_starts
-from sim.validate import ConfigError, closest, integer_error, number_error
+from sim.util.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
+from sim.util.validate import ConfigError, closest, integer_error, number_error
 
 
 class UsageError(Exception):
@@ -39,7 +39,7 @@ class Parser(argparse.ArgumentParser):
 
     ``territory play --seeed 3`` answers ``unrecognized arguments: --seeed 3 (did you mean
     --seed?)``, and a misspelled choice names the closest allowed one, with the same matcher
-    as the study files' keys (:func:`sim.validate.closest`).
+    as the study files' keys (:func:`sim.util.validate.closest`).
     """
 
     def error(self, message: str) -> None:  # type: ignore[override]
@@ -174,8 +174,8 @@ def check_writable(flag: str, directory: Path) -> None:
 
 
 def print_json(obj: object) -> None:
-    """Print ``obj`` as standard JSON (NaN as ``null``: :func:`sim.atomic.json_text`)."""
-    from sim.atomic import json_text
+    """Print ``obj`` as standard JSON (NaN as ``null``: :func:`sim.util.atomic.json_text`)."""
+    from sim.util.atomic import json_text
 
     sys.stdout.write(json_text(obj) + "\n")
 
@@ -183,7 +183,7 @@ def print_json(obj: object) -> None:
 def number_in(
     low: float | None = None, high: float | None = None, low_open: bool = False
 ) -> Callable[[str], float]:
-    """An option type: a finite number within the bounds (:func:`sim.validate.number_error`)."""
+    """An option type: a finite number within the bounds (as ``sim.util.validate``)."""
 
     def parse(text: str) -> float:
         value = finite(text)
@@ -212,9 +212,9 @@ def latency(text: str) -> int:
 
 def add_backend_args(p: argparse.ArgumentParser, gui: bool = True) -> None:
     """``--backend`` and the physics options (``--drive``, ``--friction``, the tracker's, ...)."""
-    from sim.backends import BACKENDS
     from sim.physics import ROBOT_CONTACT, PhysicsParams
     from sim.physics.params import ENGINES
+    from sim.registry import BACKENDS
 
     d = PhysicsParams()
     g = p.add_argument_group("backend (the physics options apply to --backend physics)")
@@ -444,7 +444,7 @@ class Progress:
         from tqdm import tqdm
 
         # No monitor thread: a process with one thread may fork its workers
-        # (learning.pool).
+        # (learning.train.pool).
         tqdm.monitor_interval = 0
         self._bar = tqdm(
             total=total, unit=unit, desc=desc, disable=not sys.stderr.isatty(), leave=False
@@ -471,7 +471,7 @@ def add_guard(p: argparse.ArgumentParser, default: str | None = None, table: boo
 
     ``table`` adds the choice ``table``: a learned guard read from ``--guard-qtable``.
     """
-    from sim.policies import GUARDS
+    from sim.core.policies import GUARDS
 
     choices = sorted(GUARDS) + (["table"] if table else [])
     also = "; table: a learned guard (--guard-qtable)" if table else ""
@@ -496,7 +496,7 @@ def add_guard(p: argparse.ArgumentParser, default: str | None = None, table: boo
 
 def teams(text: str) -> str:
     """An ``NvM`` team shape, ``1 <= N, M <= 8`` (docs/rules.md §6)."""
-    from sim.team import parse_teams
+    from sim.team.rules import parse_teams
 
     try:
         parse_teams(text)
@@ -534,7 +534,7 @@ def check_team_kinematic(args: argparse.Namespace, does: str) -> None:
 
     ``does`` is what the command does there (``"trains"``, ``"evaluates"``).
     """
-    from sim.team import TEAM_GUARDS
+    from sim.team.rules import TEAM_GUARDS
 
     if args.backend != "kinematic":
         raise UsageError(f"--backend: --teams {args.teams} {does} on kinematic only")
@@ -594,7 +594,7 @@ def add_executor_args(p: argparse.ArgumentParser, units: str) -> None:
 
 def check_executor_args(args: argparse.Namespace) -> None:
     """Refuse ``--address`` without Ray, and Ray when it is not installed, before any work."""
-    from learning.experiments.executor import check_executor
+    from learning.experiments.infra.executor import check_executor
 
     if args.address is not None and args.executor != "ray":
         raise UsageError("--address: only with --executor ray")

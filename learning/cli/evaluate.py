@@ -19,7 +19,7 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory evaluate`` on ``p``."""
-    from sim.policies import FIXED_INVADERS
+    from sim.core.policies import FIXED_INVADERS
 
     p.add_argument(
         "--qtable", type=Path, metavar="FILE", help="the invader's Q-table (.npz); or --invader"
@@ -62,7 +62,7 @@ def add(p: argparse.ArgumentParser) -> None:
 
 
 def _run_evaluate(args: argparse.Namespace) -> int:
-    from learning.experiments.evaluate import (
+    from learning.experiments.judge.evaluate import (
         check_evaluation_out,
         evaluate_table,
         write_evaluation,
@@ -121,8 +121,8 @@ def _run_evaluate(args: argparse.Namespace) -> int:
 
 def _run_team_evaluate(args: argparse.Namespace) -> int:
     """``territory evaluate --teams NvM``: the table shared by the invader team (kinematic)."""
-    from learning.experiments.evaluate import check_evaluation_out
-    from learning.experiments.team_evaluate import evaluate_team_table, write_team_evaluation
+    from learning.experiments.judge.evaluate import check_evaluation_out
+    from learning.experiments.judge.team_evaluate import evaluate_team_table, write_team_evaluation
     from learning.qtable import load_qtable
 
     common.check_team_kinematic(args, "evaluates")

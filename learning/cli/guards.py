@@ -20,8 +20,8 @@ LEARN_CHOICES = ("invader", "guard", "both")
 
 def add_train_options(p: argparse.ArgumentParser) -> None:
     """``--learn``, ``--invader``, ``--region``, ``--frame`` and ``--br-seeds`` on ``p``."""
-    from sim.policies import FIXED_INVADERS
-    from sim.starts import REGIONS
+    from sim.core.policies import FIXED_INVADERS
+    from sim.core.starts import REGIONS
 
     p.add_argument(
         "--learn",
@@ -60,7 +60,7 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
 
 def region_override(args: argparse.Namespace) -> dict[str, Any]:
     """``{"region": ...}`` for ``--region arena``; nothing for the default region."""
-    from sim.starts import REGIONS
+    from sim.core.starts import REGIONS
 
     return {} if args.region == "paper" else {"region": REGIONS[args.region]}
 
@@ -74,7 +74,7 @@ def check_invader_only(args: argparse.Namespace) -> None:
 
 
 def guard_config_from_args(args: argparse.Namespace):
-    """The :class:`~learning.guard_training.GuardTrainingConfig` the arguments describe."""
+    """The :class:`~learning.train.guard.GuardTrainingConfig` the arguments describe."""
     from learning.presets import GUARD_PRESETS, guard_preset
 
     for flag in ("guard", "defuzz", "alpha_decay", "gamma_decay", "epsilon_decay"):
@@ -106,7 +106,7 @@ def guard_config_from_args(args: argparse.Namespace):
 
 def run_guard_train(args: argparse.Namespace) -> int:
     """``territory train --learn guard|both``: train, write, print (or ``--json``)."""
-    from learning.experiments.guard_run import train_guards
+    from learning.experiments.runs.guard import train_guards
 
     config = guard_config_from_args(args)
     if args.executor != "process":
@@ -132,7 +132,7 @@ def run_guard_train(args: argparse.Namespace) -> int:
 
 def judge_sets(args: argparse.Namespace) -> tuple[str, ...]:
     """The start sets of ``--judge-starts`` (default ``test,arena``), checked."""
-    from learning.experiments.league import START_SETS
+    from learning.experiments.judge.league import START_SETS
 
     if args.judge_starts is None:
         return ("test", "arena")
@@ -215,7 +215,7 @@ def guard_policy(args: argparse.Namespace, config, rng, compiled: bool = True):
     ``rng`` breaks a learned FQL guard's ties; ``compiled=False``: plain Python (the same
     numbers; a fixed strategy only, a learned guard is always compiled).
     """
-    from sim.policies import Guard
+    from sim.core.policies import Guard
 
     table = guard_table_from_args(args)
     if table is None:
@@ -230,15 +230,15 @@ def run_regret(args: argparse.Namespace, table, guard_table) -> int:
     start: ``regret.csv`` (every analytic invader's payoff beside the learner's),
     ``regret_map.png`` (over the invader's start, vs ``--guard``), ``summary.json``.
     """
-    from learning.experiments.evaluate import MARKER, check_evaluation_out
-    from learning.experiments.league import ARENA_SEED
-    from learning.experiments.regret import (
+    from learning.experiments.judge.evaluate import MARKER, check_evaluation_out
+    from learning.experiments.judge.league import ARENA_SEED
+    from learning.experiments.judge.regret import (
         REGRET_COLUMNS,
         REGRET_GUARDS,
         judged_regret,
         plot_regret_map,
     )
-    from sim import atomic
+    from sim.util import atomic
 
     flag = f"--starts {args.starts}"
     if args.backend != "kinematic":

@@ -21,7 +21,7 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory league`` on ``p``."""
-    from learning.experiments.league import ANALYTIC_GUARDS, ANALYTIC_INVADERS, START_SETS
+    from learning.experiments.judge.league import ANALYTIC_GUARDS, ANALYTIC_INVADERS, START_SETS
 
     p.add_argument(
         "--invaders",
@@ -64,7 +64,7 @@ def add(p: argparse.ArgumentParser) -> None:
 
 
 def _run_league(args: argparse.Namespace) -> int:
-    from learning.experiments.league import (
+    from learning.experiments.judge.league import (
         check_league_out,
         parse_entrants,
         play_league,

@@ -25,7 +25,7 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory online`` on ``p``."""
-    from sim.policies import FIXED_INVADERS, GUARDS
+    from sim.core.policies import FIXED_INVADERS, GUARDS
 
     p.add_argument(
         "--guard",
@@ -128,8 +128,8 @@ def add(p: argparse.ArgumentParser) -> None:
 
 
 def session_from_args(args: argparse.Namespace):
-    """The :class:`learning.experiments.online.SessionConfig` the online arguments describe."""
-    from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+    """The :class:`~learning.experiments.online.config.SessionConfig` the arguments describe."""
+    from learning.experiments.online.config import ONLINE_PRESETS, SessionConfig
     from learning.presets import GUARD_PRESETS, LEARNER_PRESETS
 
     physics = common.physics_params_from_args(args)
@@ -257,9 +257,9 @@ def _out(args: argparse.Namespace) -> Path:
 
 def _check_team_args(args: argparse.Namespace) -> None:
     """Refuse what a team session cannot do yet, in one line, before anything runs."""
-    from learning.experiments.online import physics_team_backend_class
-    from sim.team import TEAM_GUARDS
-    from sim.validate import ConfigError
+    from learning.experiments.online.session import physics_team_backend_class
+    from sim.team.rules import TEAM_GUARDS
+    from sim.util.validate import ConfigError
 
     if args.guard not in TEAM_GUARDS:
         raise common.UsageError(
@@ -282,9 +282,9 @@ def _warm_start(args: argparse.Namespace, name: str) -> tuple[str | None, str | 
     A resumed session knows its table by the sha256 in its checkpoint: the option may be left
     out, or point at a copy elsewhere, once the original file has moved.
     """
-    from learning.experiments.checkpoint import file_sha256
-    from learning.experiments.online import load_session_config
-    from learning.experiments.online_outputs import CHECKPOINT
+    from learning.experiments.infra.checkpoint import file_sha256
+    from learning.experiments.online.outputs import CHECKPOINT
+    from learning.experiments.online.session import load_session_config
 
     given = str(getattr(args, name)) if getattr(args, name) else None
     out = _out(args)
@@ -300,7 +300,7 @@ def _warm_start(args: argparse.Namespace, name: str) -> tuple[str | None, str | 
 
 
 def _run_online(args: argparse.Namespace) -> int:
-    from learning.experiments.online import evaluate_qtable, run_session
+    from learning.experiments.online.session import evaluate_qtable, run_session
     from learning.qtable import load_qtable
 
     common.check_backend_args(args)
@@ -355,7 +355,7 @@ def _run_online(args: argparse.Namespace) -> int:
 
 
 def _run_replicates(args: argparse.Namespace, config, out: Path, level: float | None) -> int:
-    from learning.experiments.replicates import run_replicates
+    from learning.experiments.online.replicates import run_replicates
 
     total = config.games * args.replicates
     with common.Progress(total=total, unit="game", desc=f"online x{args.replicates}") as bar:
@@ -398,9 +398,9 @@ def _with_exploitability(args: argparse.Namespace, result) -> dict:
 
     Written into ``summary.json`` atomically; each line of it is printed unless ``--json``.
     """
-    from learning.experiments.exploitability import session_exploitability
-    from learning.experiments.online_outputs import SUMMARY
-    from sim import atomic
+    from learning.experiments.judge.exploitability import session_exploitability
+    from learning.experiments.online.outputs import SUMMARY
+    from sim.util import atomic
 
     br = 3 if args.br_seeds is None else args.br_seeds
     ex = session_exploitability(result, br, guards.judge_sets(args), os.cpu_count() or 1)

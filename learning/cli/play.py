@@ -6,9 +6,9 @@ import argparse
 from pathlib import Path
 
 from learning.cli import common, guards
-from sim import atomic
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.policies import FIXED_INVADERS, Pose
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.policies import FIXED_INVADERS, Pose
+from sim.util import atomic
 
 NAME = "play"
 HELP = "play one game and write its record and plot"
@@ -83,9 +83,9 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_play(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from learning.experiments.outdir import PLAY, claim
-    from sim.backends import make_backend
-    from sim.game import play_game
+    from learning.experiments.infra.outdir import PLAY, claim
+    from sim.core.game import play_game
+    from sim.registry import make_backend
 
     config = GameConfig()
     teams = _teams(args)
@@ -159,7 +159,7 @@ def _write_played(args, record, summary: dict, config, params, plot: str, title:
     Its record, the figure drawn by ``sim.plotting.<plot>`` (not with ``--no-plot``), the GIF
     (``--record``), the marker and the summary.
     """
-    from learning.experiments.outdir import PLAY
+    from learning.experiments.infra.outdir import PLAY
 
     with atomic.staged_dir(args.out) as stage:
         record.to_csv(stage / "game.csv")
@@ -181,7 +181,7 @@ def _written(files: dict[str, str]) -> str:
 
 
 def _make_invader(args: argparse.Namespace, config: GameConfig):
-    from sim.policies import FixedInvader
+    from sim.core.policies import FixedInvader
 
     if args.invader != "fql":
         if args.qtable is not None:
@@ -206,8 +206,8 @@ def _make_invader(args: argparse.Namespace, config: GameConfig):
 
 
 def _teams(args: argparse.Namespace) -> tuple[int, int]:
-    from sim.team import parse_teams
-    from sim.validate import ConfigError
+    from sim.team.rules import parse_teams
+    from sim.util.validate import ConfigError
 
     try:
         return parse_teams(args.teams)
@@ -237,14 +237,14 @@ def _run_team_play(args: argparse.Namespace, config: GameConfig, teams: tuple[in
     """``territory play --teams NvM``: one team game on either backend (docs/rules.md §6)."""
     import numpy as np
 
-    from learning.experiments.outdir import PLAY, claim
-    from sim.backends import make_team_backend
-    from sim.team import TeamConfig, check_team_starts
-    from sim.team_game import play_team_game
+    from learning.experiments.infra.outdir import PLAY, claim
+    from sim.registry import make_team_backend
+    from sim.team.game import play_team_game
+    from sim.team.rules import TeamConfig, check_team_starts
 
     shape = args.teams
     common.check_backend_args(args)
-    from sim.team import TEAM_GUARDS, TEAM_INVADERS
+    from sim.team.rules import TEAM_GUARDS, TEAM_INVADERS
 
     if args.invader not in TEAM_INVADERS:
         raise common.UsageError(

@@ -39,7 +39,7 @@ def add(p: argparse.ArgumentParser) -> None:
 
 
 def _run_reproduce(args: argparse.Namespace) -> int:
-    from learning.experiments.reproduce import headline_text, run_reproduce
+    from learning.experiments.paper.reproduce import headline_text, run_reproduce
 
     common.check_executor_args(args)
     out = args.out or Path("runs/reproduce-quick" if args.quick else "runs/reproduce")

@@ -36,9 +36,9 @@ def add(p: argparse.ArgumentParser) -> None:
 def _run_study_file(args: argparse.Namespace) -> int:
     import time
 
-    from learning.experiments.study import load_study
-    from learning.experiments.study_outputs import headline_lines
-    from learning.experiments.study_run import run_study
+    from learning.experiments.study.outputs import headline_lines
+    from learning.experiments.study.run import run_study
+    from learning.experiments.study.spec import load_study
 
     common.check_executor_args(args)
     spec = load_study(args.file)

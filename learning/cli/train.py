@@ -8,7 +8,7 @@ import threading
 from pathlib import Path
 
 from learning.cli import common, guards
-from learning.experiments import stats
+from sim.util import stats
 
 NAME = "train"
 HELP = "train learning invaders: train-test runs of paper Algorithm 2"
@@ -24,8 +24,8 @@ DESCRIPTION = (
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory train`` on ``p``."""
     from learning.presets import PRESETS
-    from learning.training import LEARNERS
-    from sim.policies import GUARDS
+    from learning.train.config import LEARNERS
+    from sim.core.policies import GUARDS
 
     p.add_argument(
         "--guard",
@@ -127,7 +127,7 @@ def training_from_args(args: argparse.Namespace):
 
 
 def _run_train(args: argparse.Namespace) -> int:
-    from learning.experiments.training_run import train
+    from learning.experiments.runs.train import train
 
     if args.learn != "invader":
         if args.teams != "1v1":

@@ -20,8 +20,8 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory tune`` on ``p``."""
-    # Not learning.experiments.tune: its imports (Optuna's helpers, SciPy) are for running.
-    from learning.experiments.tune_spaces import MAX_TRIALS, MAX_TUNE_SEED, SPACES, STORAGE_FILE
+    # Not learning.experiments.tune.search: its imports (Optuna's helpers, SciPy) are for running.
+    from learning.experiments.tune.spaces import MAX_TRIALS, MAX_TUNE_SEED, SPACES, STORAGE_FILE
 
     p.add_argument(
         "--space",
@@ -76,7 +76,7 @@ def add(p: argparse.ArgumentParser) -> None:
 
 
 def _run_tune(args: argparse.Namespace) -> int:
-    from learning.experiments.tune import summary_lines, tune
+    from learning.experiments.tune.search import summary_lines, tune
 
     out = args.out or Path(f"runs/tune-{args.space}")
     summary = tune(

@@ -1,9 +1,8 @@
-"""Experiments on the learner: what researchers run, above the learner and the world.
+"""Experiments on the learners: what researchers run, above the learners and the world.
 
-Evaluation of tables (:mod:`.evaluate`), training outputs (:mod:`.training_outputs`), online
-sessions with checkpoints (:mod:`.online`, :mod:`.session_config`, :mod:`.checkpoint`,
-:mod:`.online_outputs`), replicate sessions (:mod:`.replicates`), sim-to-real tests
-(:mod:`.sim_to_real`), TOML studies (:mod:`.study`, :mod:`.study_cells`, :mod:`.study_run`,
-:mod:`.study_outputs`), ``territory reproduce`` (:mod:`.reproduce`), and the process pool and
-statistics they share (:mod:`.pool`, :mod:`.stats`).
+Bottom layer first: what long commands share (:mod:`.infra`: executors, checkpoints, output
+directories); judging tables and policies (:mod:`.judge`: evaluation, the league, regret,
+exploitability); online sessions (:mod:`.online`); training runs, guard runs and deep RL
+policies (:mod:`.runs`), TOML studies (:mod:`.study`) and searches (:mod:`.tune`); the paper's
+report (:mod:`.paper`: ``territory reproduce``, its claims, sim-to-real).
 """

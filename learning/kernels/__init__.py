@@ -1,3 +1,5 @@
-"""The compiled whole-game loops: the invader against a guard (pair), the
-learning guard (guard) and the team game (team).
+"""The compiled whole-game loops.
+
+The invader against a guard (:mod:`.pair`), the learning guard (:mod:`.guard`) and the
+team game (:mod:`.team`).
 """

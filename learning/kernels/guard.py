@@ -2,13 +2,14 @@
 
 :func:`play_fql_pair_kernel` and :func:`play_facl_pair_kernel` play one kinematic game whose
 guard is the FQL (or actor-critic) guard of :mod:`learning.guard`, and whose invader is a
-fixed strategy (a :data:`sim.policies.FIXED_INVADERS` code) or, for the code
+fixed strategy (a :data:`sim.core.policies.FIXED_INVADERS` code) or, for the code
 :data:`LEARNING_INVADER`, the same learner on the invader's side. Each side learns when its
 factors have a step size and draws only from its own generator, so either may be frozen
 (greedy factors) while the other trains: the best responses of an exploitability test.
 They compose the same ``register_jitable`` pieces in the same order as
-:func:`sim.game.play_game` with :class:`learning.guard.FQLGuard` / :class:`~learning.guard.ACGuard`
-and the invader learners' per-step policies; ``tests/learning/test_guard.py`` checks it.
+:func:`sim.core.game.play_game` with :class:`learning.guard.FQLGuard` /
+:class:`~learning.guard.ACGuard` and the invader learners' per-step policies;
+``tests/learning/test_guard.py`` checks it.
 """
 
 from __future__ import annotations
@@ -43,44 +44,17 @@ from learning.guard import (
     guard_fql_learn,
     guard_heading_now,
 )
-from learning.kernel import _as_ac_floats, _as_floats, _record_pose
-from sim import jit
-from sim.config import GameConfig, KernelParams
-from sim.inputs import guard_position_reward, position_reward
-from sim.jit import register_jitable
-from sim.kinematics import euler_step, steer
-from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, pose_array
-from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
-from sim.rules import RUNNING, outcome_after_step, payoff
+from learning.kernels.common import ac_floats, fql_floats, move_both, record_pose
+from sim.core.config import GameConfig, KernelParams
+from sim.core.inputs import guard_position_reward, position_reward
+from sim.core.policies import INVADER_FQL, Pose, fixed_invader_heading, pose_array
+from sim.core.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
+from sim.core.rules import RUNNING, outcome_after_step, payoff
+from sim.util import jit
+from sim.util.jit import register_jitable
 
 LEARNING_INVADER = INVADER_FQL
 """Invader code of the kernels' learning invader (the kernel's own learner)."""
-
-
-@register_jitable
-def _move_both(
-    p: KernelParams,
-    desired_i: float,
-    desired_g: float,
-    ix: float,
-    iy: float,
-    iphi: float,
-    gx: float,
-    gy: float,
-    gphi: float,
-    trajectory: np.ndarray,
-    step: int,
-    record: bool,
-) -> tuple[float, float, float, float, float, float]:
-    """Steer both players to their desired headings [rad]; one Euler step each."""
-    w_i = steer(desired_i, iphi, p.max_turn_rate, p.dt)
-    w_g = steer(desired_g, gphi, p.max_turn_rate, p.dt)
-    if record:
-        trajectory[step, 6] = w_i
-        trajectory[step, 7] = w_g
-    nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
-    ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
-    return nix, niy, niphi, ngx, ngy, ngphi
 
 
 @register_jitable
@@ -103,7 +77,8 @@ def play_fql_pair_kernel(
     """One game of the FQL guard (``q_g``) against a fixed or the FQL invader (``q_i``).
 
     Returns ``(outcome code, steps, payoff [units])``; ``start`` as
-    :func:`sim.policies.pose_array`; ``trajectory`` as in :func:`learning.kernel.play_game_kernel`.
+    :func:`sim.core.policies.pose_array`; ``trajectory`` as in
+    :func:`learning.kernels.pair.play_game_kernel`.
     """
     ix, iy, iphi = start[0], start[1], start[2]
     gx, gy, gphi = start[3], start[4], start[5]
@@ -117,7 +92,7 @@ def play_fql_pair_kernel(
     fired_i = fired_g = -1
     qt_i = qt_g = 0.0
     if record:
-        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+        record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
     steps = 0
     code = RUNNING
     tx, ty = p.territory_x, p.territory_y
@@ -133,7 +108,7 @@ def play_fql_pair_kernel(
         n_g, desired_g, qt_g = guard_fql_act(
             q_g, rb, f_g, ix, iy, gx, gy, p, ws_g, fired_g, relative
         )
-        nix, niy, niphi, ngx, ngy, ngphi = _move_both(
+        nix, niy, niphi, ngx, ngy, ngphi = move_both(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
@@ -153,7 +128,7 @@ def play_fql_pair_kernel(
             adopt_next(ws_g, fired_g)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:
-            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -191,7 +166,7 @@ def play_facl_pair_kernel(
     reset_ac_workspace(ws_g)
     desired_i = 0.0
     if record:
-        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+        record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
     steps = 0
     code = RUNNING
     while code == RUNNING:
@@ -205,7 +180,7 @@ def play_facl_pair_kernel(
         if steps % f_g.hold == 0:
             guard_decide(actor_g, critic_g, rb, f_g, ix, iy, gx, gy, gphi, p, ws_g, rng_g, learn_g)
         desired_g = guard_heading_now(ws_g, relative, ix, iy, gx, gy)
-        nix, niy, niphi, ngx, ngy, ngphi = _move_both(
+        nix, niy, niphi, ngx, ngy, ngphi = move_both(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
@@ -219,7 +194,7 @@ def play_facl_pair_kernel(
             )
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:
-            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -246,7 +221,7 @@ def play_mixed_pair_kernel(
     ``invader_fql``: the FQL table (``q``) is the invader and the actor-critic
     (``actor``, ``critic``) the guard; else the other way round. Neither side learns
     (greedy factors); each draws from its own generator as in :func:`play_fql_pair_kernel`
-    and :func:`play_facl_pair_kernel`, so a game is the one :func:`sim.game.play_game` plays
+    and :func:`play_facl_pair_kernel`, so a game is the one :func:`sim.core.game.play_game` plays
     with the two tables' per-step policies (``no_trajectory``: an empty trajectory buffer,
     never written: compiled code allocates nothing). Returns ``(outcome code, steps, payoff
     [units])``.
@@ -272,7 +247,7 @@ def play_mixed_pair_kernel(
                     actor, critic, rb, f_ac, ix, iy, iphi, gx, gy, p, ws_ac, rng_ac, False
                 )
             _, desired_g, _ = guard_fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1, relative)
-        nix, niy, niphi, ngx, ngy, ngphi = _move_both(
+        nix, niy, niphi, ngx, ngy, ngphi = move_both(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, no_trajectory, steps, False
         )
         steps += 1
@@ -327,8 +302,8 @@ class MixedPairGames:
             )
         code, steps, value = play_mixed_pair_compiled(
             self._p, bool(invader_fql), bool(relative), pose_array(invader_start, guard_start),
-            self.rule_base, q, _as_floats(f_q), rng_q, self._ws_q, actor, critic,
-            _as_ac_floats(f_ac), rng_ac, self._ws_ac, self._no_trajectory,
+            self.rule_base, q, fql_floats(f_q), rng_q, self._ws_q, actor, critic,
+            ac_floats(f_ac), rng_ac, self._ws_ac, self._no_trajectory,
         )  # fmt: skip
         return int(code), int(steps), float(value)
 
@@ -395,8 +370,8 @@ class PairGames:
             f_i = invader_factors or StepFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0)
             code, steps, value = play_fql_pair_compiled(
                 self._p, int(invader), bool(relative), start, self.rule_base,
-                tables_i[0], _as_floats(f_i), rng_i, self._ws_i,
-                guard_tables[0], _as_floats(guard_factors), guard_rng, self._ws_g, trajectory,
+                tables_i[0], fql_floats(f_i), rng_i, self._ws_i,
+                guard_tables[0], fql_floats(guard_factors), guard_rng, self._ws_g, trajectory,
             )  # fmt: skip
         else:
             self._check_ac(guard_tables, self._ws_g, "guard")
@@ -405,8 +380,8 @@ class PairGames:
             f_i = invader_factors or ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1)
             code, steps, value = play_facl_pair_compiled(
                 self._p, int(invader), bool(relative), start, self.rule_base,
-                tables_i[0], tables_i[1], _as_ac_floats(f_i), rng_i, self._ws_i,
-                guard_tables[0], guard_tables[1], _as_ac_floats(guard_factors), guard_rng,
+                tables_i[0], tables_i[1], ac_floats(f_i), rng_i, self._ws_i,
+                guard_tables[0], guard_tables[1], ac_floats(guard_factors), guard_rng,
                 self._ws_g, trajectory,
             )  # fmt: skip
         rec = (

@@ -2,14 +2,12 @@
 
 :func:`play_game_kernel` is the training hot path (about 16,000 games and 15-20 million control
 steps for the paper's study). It composes exactly the ``register_jitable`` pieces that the
-readable runner :func:`sim.game.play_game` composes, in the same order and with the same
+readable runner :func:`sim.core.game.play_game` composes, in the same order and with the same
 random draws, so both produce identical games; ``tests/test_equivalence.py`` checks it.
-:data:`play_game_compiled` is the numba build (see :func:`sim.jit.compiled`).
+:data:`play_game_compiled` is the numba build (see :func:`sim.util.jit.compiled`).
 """
 
 from __future__ import annotations
-
-import math
 
 import numpy as np
 
@@ -34,14 +32,14 @@ from learning.fql import (
     top_up,
 )
 from learning.fuzzy import RuleBase, default_rule_base
-from sim import jit
-from sim.config import GameConfig, KernelParams
-from sim.inputs import position_reward
-from sim.jit import register_jitable
-from sim.kinematics import euler_step, steer
-from sim.policies import INVADER_FQL, Pose, fixed_invader_heading, guard_heading, pose_array
-from sim.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
-from sim.rules import RUNNING, outcome_after_step, payoff
+from learning.kernels.common import ac_floats, fql_floats, move_both, record_pose
+from sim.core.config import GameConfig, KernelParams
+from sim.core.inputs import position_reward
+from sim.core.policies import INVADER_FQL, Pose, fixed_invader_heading, guard_heading, pose_array
+from sim.core.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
+from sim.core.rules import RUNNING, outcome_after_step, payoff
+from sim.util import jit
+from sim.util.jit import register_jitable
 
 
 @register_jitable
@@ -63,7 +61,7 @@ def play_game_kernel(
     (``invader_kind == INVADER_FQL``) reads ``q`` and, when ``f.alpha > 0``, updates it in
     place, drawing uniforms from ``rng`` through the workspace ``ws``; other invaders ignore
     ``q``, ``rb``, ``f`` and ``rng``. If ``trajectory`` has rows, it receives the game in
-    :data:`sim.record.TRAJECTORY_COLUMNS` layout (it needs ``p.max_steps + 1`` rows); pass an
+    :data:`sim.core.record.TRAJECTORY_COLUMNS` layout (it needs ``p.max_steps + 1`` rows); pass an
     empty ``(0, 8)`` array to skip recording.
     """
     ix, iy, iphi = start[0], start[1], start[2]
@@ -76,7 +74,7 @@ def play_game_kernel(
     fired = -1
     q_taken = 0.0
     if record:
-        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+        record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
     steps = 0
     code = RUNNING
     while code == RUNNING:
@@ -99,7 +97,7 @@ def play_game_kernel(
             adopt_next(ws, fired)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:
-            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -121,37 +119,10 @@ def _move_players(
     """Steer the invader to ``desired`` [rad] and the guard by its policy; one Euler step each.
 
     Records both turn rates in row ``step`` when ``record``; returns the new poses
-    ``(ix, iy, iphi, gx, gy, gphi)`` [units, rad]. Every game loop moves the players this way.
+    ``(ix, iy, iphi, gx, gy, gphi)`` [units, rad] (:func:`.common.move_both`).
     """
-    w_i = steer(desired, iphi, p.max_turn_rate, p.dt)
-    w_g = steer(guard_heading(guard_kind, ix, iy, gx, gy, p), gphi, p.max_turn_rate, p.dt)
-    if record:
-        trajectory[step, 6] = w_i
-        trajectory[step, 7] = w_g
-    nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
-    ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
-    return nix, niy, niphi, ngx, ngy, ngphi
-
-
-@register_jitable
-def _record_pose(
-    trajectory: np.ndarray,
-    row: int,
-    ix: float,
-    iy: float,
-    iphi: float,
-    gx: float,
-    gy: float,
-    gphi: float,
-) -> None:
-    trajectory[row, 0] = ix
-    trajectory[row, 1] = iy
-    trajectory[row, 2] = iphi
-    trajectory[row, 3] = gx
-    trajectory[row, 4] = gy
-    trajectory[row, 5] = gphi
-    trajectory[row, 6] = math.nan
-    trajectory[row, 7] = math.nan
+    desired_g = guard_heading(guard_kind, ix, iy, gx, gy, p)
+    return move_both(p, desired, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, step, record)
 
 
 play_game_compiled = jit.compiled(play_game_kernel)
@@ -186,7 +157,7 @@ class CompiledGames:
     ) -> tuple[int, int, float]:
         """One game without a trajectory: ``(outcome code, steps, payoff [units])``.
 
-        ``invader``/``guard`` are policy codes (:mod:`sim.policies`). The FQL invader needs
+        ``invader``/``guard`` are policy codes (:mod:`sim.core.policies`). The FQL invader needs
         ``q`` (updated in place when ``factors.alpha > 0``), ``factors`` and ``rng``.
         """
         return self._run(invader, guard, invader_start, guard_start, q, factors, rng, False)
@@ -201,7 +172,7 @@ class CompiledGames:
         factors: StepFactors | None = None,
         rng: np.random.Generator | None = None,
     ) -> GameRecord:
-        """Like :meth:`play`, returning the full :class:`~sim.record.GameRecord`."""
+        """Like :meth:`play`, returning the full :class:`~sim.core.record.GameRecord`."""
         code, steps, value = self._run(
             invader, guard, invader_start, guard_start, q, factors, rng, True
         )
@@ -218,24 +189,12 @@ class CompiledGames:
             pose_array(invader_start, guard_start),
             q if q is not None else self._unused_q,
             self.rule_base,
-            _as_floats(f),
+            fql_floats(f),
             rng if rng is not None else self._unused_rng,
             self._ws,
             self._trajectory if keep else self._no_trajectory,
         )
         return int(code), int(steps), float(value)
-
-
-def _as_floats(f: StepFactors) -> StepFactors:
-    # One compiled signature: an int where a float belongs would trigger a second build.
-    return StepFactors(
-        float(f.alpha),
-        float(f.gamma),
-        float(f.epsilon),
-        float(f.reward_k),
-        float(f.reward_j),
-        int(f.defuzz),
-    )
 
 
 @register_jitable
@@ -263,7 +222,7 @@ def play_facl_kernel(
     reset_ac_workspace(ws)
     desired = 0.0
     if record:
-        _record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
+        record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
     steps = 0
     code = RUNNING
     while code == RUNNING:
@@ -278,7 +237,7 @@ def play_facl_kernel(
             after_step(actor, critic, f, ws, ix, iy, gx, gy, nix, niy, ngx, ngy, code != RUNNING, p)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:
-            _record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
+            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -312,7 +271,7 @@ class CompiledACGames:
     ) -> tuple[int, int, float, GameRecord | None]:
         """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``.
 
-        ``guard`` is a policy code (:mod:`sim.policies`); ``actor`` and ``critic`` are updated
+        ``guard`` is a policy code (:mod:`sim.core.policies`); ``actor`` and ``critic`` are updated
         in place when ``factors`` has a step size.
         """
         # Compiled code does not check bounds: the traces must fit the critic exactly.
@@ -329,7 +288,7 @@ class CompiledACGames:
             actor,
             critic,
             self.rule_base,
-            _as_ac_floats(factors),
+            ac_floats(factors),
             rng,
             self._ws,
             self._trajectory if record else self._no_trajectory,
@@ -338,8 +297,3 @@ class CompiledACGames:
         if record:
             rec = record_from_buffer(self._trajectory, code, steps, value, self._p.dt)
         return int(code), int(steps), float(value), rec
-
-
-def _as_ac_floats(f: ACFactors) -> ACFactors:
-    # One compiled signature (see _as_floats).
-    return ACFactors(*(float(v) for v in f[:-1]), int(f.hold))

@@ -2,7 +2,7 @@
 
 One table (FQL's Q-table, or the actor-critic's actor and critic) is shared by all ``N``
 invaders of a homogeneous team. Each invader still playing fuzzifies its own state
-``(theta, d1, d2)`` against its most constraining guard (:func:`sim.team.constraining_guard`,
+``(theta, d1, d2)`` against its most constraining guard (:func:`sim.team.rules.constraining_guard`,
 the guard the benchmark ``ne`` invader plays against) and is rewarded by eq. (12) against the
 guard it chose against; the learners' steps are applied to the shared table in invader-index
 order; an invader that has finished stops learning.
@@ -19,7 +19,7 @@ The per-invader steps are the 1v1 learners' own ``register_jitable`` functions
 
 :func:`team_fql_kernel` / :func:`team_facl_kernel` are whole games as one loop, compiled as
 :data:`team_fql_compiled` / :data:`team_facl_compiled`; :func:`play_team_learning_game` is the
-readable per-step form through any :class:`sim.team_backend.TeamBackend`, the players as
+readable per-step form through any :class:`sim.team.backend.TeamBackend`, the players as
 policy objects (:class:`TeamFQL`, :class:`TeamACL`). Both compose :func:`team_fql_act`,
 :func:`team_fql_learn`, :func:`team_facl_act` and :func:`team_facl_learn` in the same order
 with the same draws, and a test keeps them bit-identical; ``1v1`` is the 1v1 learner's game.
@@ -33,10 +33,11 @@ from typing import NamedTuple
 import numpy as np
 
 from learning.facl import (
-    _HEADING,
+    SLOT_HEADING,
     ACFactors,
     ACWorkspace,
     after_step,
+    check_ac_tables,
     decide,
     is_learning,
     reset_ac_workspace,
@@ -52,12 +53,13 @@ from learning.fql import (
     top_up,
 )
 from learning.fuzzy import MAX_FIRING, RuleBase
-from sim import jit
-from sim.config import GameConfig, KernelParams
-from sim.inputs import position_reward
-from sim.jit import register_jitable
-from sim.rules import OUTCOME_NAMES, RUNNING, payoff
-from sim.team import (
+from learning.kernels.common import ac_floats, fql_floats
+from sim.core.config import GameConfig, KernelParams
+from sim.core.inputs import position_reward
+from sim.core.rules import OUTCOME_NAMES, RUNNING, payoff
+from sim.team.backend import TeamBackend
+from sim.team.game import TeamGuards, TeamRecord, record_state
+from sim.team.rules import (
     MAX_PLAYERS,
     TeamWorkspace,
     constraining_guard,
@@ -68,8 +70,8 @@ from sim.team import (
     steer_team,
     update_outcomes,
 )
-from sim.team_backend import TeamBackend
-from sim.team_game import TeamGuards, TeamRecord, _record_state
+from sim.util import jit
+from sim.util.jit import register_jitable
 
 # -- workspaces -------------------------------------------------------------------------------
 
@@ -332,7 +334,7 @@ def team_facl_act(
         if step % f.hold == 0:
             decide(actor, critic, rb, f, inv[i, 0], inv[i, 1], inv[i, 2], grd[g, 0], grd[g, 1],
                    p, view, rng, learning)  # fmt: skip
-        out[i] = view.state[_HEADING]
+        out[i] = view.state[SLOT_HEADING]
 
 
 @register_jitable
@@ -395,7 +397,7 @@ def team_fql_kernel(
 ) -> int:
     """One team game of FQL invaders sharing ``q``; returns the control steps.
 
-    As :func:`sim.team_game.team_game_kernel` (``inv``, ``grd``, ``status``, ``finished``,
+    As :func:`sim.team.game.team_game_kernel` (``inv``, ``grd``, ``status``, ``finished``,
     ``heads``, ``trajectory``), the invaders choosing by :func:`team_fql_act` and, when
     ``f.alpha > 0``, updating ``q`` in place by :func:`team_fql_learn` after every step.
     """
@@ -405,7 +407,7 @@ def team_fql_kernel(
     head_i, head_g, w_i, w_g = heads[0], heads[1], heads[2], heads[3]
     reset_team_fql(tw)
     if record:
-        _record_state(trajectory, 0, inv, n, grd, m)
+        record_state(trajectory, 0, inv, n, grd, m)
     steps = 0
     playing = n
     while playing > 0:
@@ -420,7 +422,7 @@ def team_fql_kernel(
         if learning:
             team_fql_learn(q, rb, f, inv, n, status, grd, m, p, ws, tw)
         if record:
-            _record_state(trajectory, steps, inv, n, grd, m)
+            record_state(trajectory, steps, inv, n, grd, m)
     return steps
 
 
@@ -453,7 +455,7 @@ def team_facl_kernel(
     head_i, head_g, w_i, w_g = heads[0], heads[1], heads[2], heads[3]
     reset_team_ac(tw)
     if record:
-        _record_state(trajectory, 0, inv, n, grd, m)
+        record_state(trajectory, 0, inv, n, grd, m)
     steps = 0
     playing = n
     while playing > 0:
@@ -468,7 +470,7 @@ def team_facl_kernel(
         if learning:
             team_facl_learn(actor, critic, f, inv, n, status, grd, p, tw)
         if record:
-            _record_state(trajectory, steps, inv, n, grd, m)
+            record_state(trajectory, steps, inv, n, grd, m)
     return steps
 
 
@@ -530,7 +532,7 @@ class CompiledTeamLearning:
             np.zeros((self._p.max_steps + 1, 4 * (n + m))) if record else _NO_TRAJECTORY[n + m]
         )
         if len(tables) == 1:
-            f = _fql_floats(factors)
+            f = fql_floats(factors)
             steps = team_fql_compiled(
                 self._p, int(guard_kind), inv, grd, status, finished, tables[0], self.rule_base,
                 f, rng, self._ws, self._fql, self._heads, trajectory,
@@ -544,20 +546,11 @@ class CompiledTeamLearning:
                 )
             steps = team_facl_compiled(
                 self._p, int(guard_kind), inv, grd, status, finished, actor, critic,
-                self.rule_base, _ac_floats(factors), rng, self._ws, self._ac, self._heads,
+                self.rule_base, ac_floats(factors), rng, self._ws, self._ac, self._heads,
                 trajectory,
             )  # fmt: skip
         kept = trajectory[: steps + 1].copy() if record else None
         return _team_record(inv, status, finished, steps, self._p, m, kept)
-
-
-def _fql_floats(f) -> StepFactors:
-    # One compiled signature: an int where a float belongs would trigger a second build.
-    return StepFactors(*(float(v) for v in f[:5]), int(f.defuzz))
-
-
-def _ac_floats(f) -> ACFactors:
-    return ACFactors(*(float(v) for v in f[:-1]), int(f.hold))
 
 
 # -- the readable per-step form ---------------------------------------------------------------
@@ -588,7 +581,7 @@ class TeamFQL:
         compiled: bool = True,
     ) -> None:
         self.q, self.rule_base, self.rng = q, rule_base, rng
-        self.factors = _fql_floats(factors)
+        self.factors = fql_floats(factors)
         self._p = config.kernel()
         self._ws = new_team_workspace()
         self._tw = new_team_fql_workspace()
@@ -629,13 +622,9 @@ class TeamACL:
         rng: np.random.Generator,
         compiled: bool = True,
     ) -> None:
-        if actor.shape != (rule_base.n_rules,) or critic.shape[:1] != (rule_base.n_rules,):
-            raise ValueError(
-                f"actor-critic tables: expected ({rule_base.n_rules},) and "
-                f"({rule_base.n_rules}, sets), got {actor.shape} and {critic.shape}"
-            )
+        check_ac_tables(actor, critic, rule_base)
         self.actor, self.critic, self.rule_base, self.rng = actor, critic, rule_base, rng
-        self.factors = _ac_floats(factors)
+        self.factors = ac_floats(factors)
         self._p = config.kernel()
         self._ws = new_team_workspace()
         self._tw = new_team_ac_workspace(rule_base.n_rules, critic.shape[1])

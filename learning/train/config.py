@@ -6,35 +6,25 @@ the whole run with the benchmarks it is compared with. Every trainer (:mod:`.inv
 :mod:`.team`) and the dispatch above them (:mod:`.run`) share these types.
 """
 
-
 from __future__ import annotations
 
-import multiprocessing
-import os
-import threading
-import time
-from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, wait
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from learning.facl import ACFactors, ACInvader, ACSchedule, FACLConfig
-from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
-from learning.fuzzy import RuleBase, default_rule_base
-from learning.kernels.pair import CompiledACGames, CompiledGames
+from learning.facl import ACFactors, ACSchedule, FACLConfig
+from learning.fql import FQLConfig, LearningSchedule, StepFactors
+from learning.fuzzy import RuleBase
 from learning.qtable import ACTable, QTable, Table
-from learning.train.pool import run_tasks
-from sim.core.backend import Backend, KinematicBackend
-from sim.registry import BACKENDS, make_backend
 from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.core.game import game_streams, play_game
-from sim.core.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
+from sim.core.policies import GUARDS
 from sim.core.record import GameRecord
-from sim.core.rules import OUTCOME_NAMES, check_starts
+from sim.core.rules import OUTCOME_NAMES
 from sim.core.starts import TrainingRegion
 from sim.physics import PhysicsParams
+from sim.registry import BACKENDS
+from sim.team.game import TeamRecord
 from sim.team.rules import TEAM_GUARDS, parse_teams
 from sim.util.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
 from sim.util.stats import sample_sd
@@ -45,7 +35,7 @@ REACH_TEST_INVADER: tuple[float, float] = (7.0, 7.0)
 LEARNERS = ("fql", "facl")
 """The learners: the paper's fuzzy Q-learning, the fuzzy actor-critic (:mod:`learning.facl`)."""
 ENGINES = ("compiled", "plain", "physics")
-"""How :func:`learning.train.run.run_simulation` plays: compiled kinematic loop, plain Python, physics robots."""
+"""How a simulation plays: compiled kinematic loop, plain Python, physics robots."""
 REACH_TEST_SEED = 0
 """Seed of the reach test's tie-breaking: the same as ``territory play``'s default."""
 

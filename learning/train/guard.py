@@ -27,7 +27,7 @@ from learning.guard import FRAMES
 from learning.kernels.guard import LEARNING_INVADER, PairGames
 from learning.kernels.pair import CompiledGames
 from learning.qtable import ACTable, QTable, Table
-from learning.train.invader import LEARNERS
+from learning.train.config import LEARNERS
 from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
 from sim.core.record import GameRecord
@@ -126,7 +126,7 @@ class GuardTrainingConfig:
         return self.facl.new_tables(rb)
 
     def new_invader_tables(self, rb: RuleBase) -> tuple[np.ndarray, ...]:
-        """Fresh invader tables, as :meth:`learning.train.invader.TrainingConfig.new_tables`."""
+        """Fresh invader tables, as :meth:`learning.train.config.TrainingConfig.new_tables`."""
         if self.learner == "fql":
             return (np.zeros((rb.n_rules, rb.n_actions)),)
         return self.invader_facl.new_tables(rb)

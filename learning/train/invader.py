@@ -5,38 +5,17 @@ starts with the learning factors of eq. (13) at ``j``, then one greedy test game
 test starts (``alpha = gamma = epsilon = 0``). The test payoffs are the learning curve.
 """
 
-
 from __future__ import annotations
 
-import multiprocessing
-import os
-import threading
-import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import asdict, dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
-from learning.facl import ACFactors, ACInvader, ACSchedule, FACLConfig
-from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
+from learning.facl import ACFactors, ACInvader
+from learning.fql import FQLInvader, StepFactors
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.kernels.pair import CompiledACGames, CompiledGames
 from learning.qtable import ACTable, QTable, Table
-from sim.core.backend import Backend, KinematicBackend
-from sim.registry import BACKENDS, make_backend
-from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.core.game import game_streams, play_game
-from sim.core.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
-from sim.core.record import GameRecord
-from sim.core.rules import OUTCOME_NAMES, check_starts
-from sim.core.starts import TrainingRegion
-from sim.physics import PhysicsParams
-from sim.team.rules import TEAM_GUARDS, parse_teams
-from sim.util.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
-from sim.util.stats import sample_sd
-from sim.util.validate import ConfigError, check_choice, check_int
 from learning.train.config import (
     ENGINES,
     REACH_TEST_INVADER,
@@ -44,6 +23,14 @@ from learning.train.config import (
     SimulationResult,
     TrainingConfig,
 )
+from sim.core.backend import Backend, KinematicBackend
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.game import game_streams, play_game
+from sim.core.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
+from sim.core.record import GameRecord
+from sim.core.rules import OUTCOME_NAMES, check_starts
+from sim.registry import make_backend
+from sim.util.validate import check_choice
 
 _WORLD_STREAM = 1 << 20
 """Spawn index of a physics simulation's world stream (far from any index a training run uses)."""
@@ -65,8 +52,8 @@ def run_invader_simulation(
     reference). ``engine="physics"`` plays on the physics robots (``config.physics``); their
     start jitter and tracker noise draw from a second stream spawned from ``seed``.
     ``epochs`` overrides ``config.epochs`` (to time a prefix). A two-player run only (a team
-    run is :func:`learning.train.team.run_team_simulation`; :func:`learning.train.run.run_simulation`
-    chooses).
+    run is :func:`learning.train.team.run_team_simulation`;
+    :func:`learning.train.run.run_simulation` chooses).
     """
     game = game or GameConfig()
     rng = np.random.Generator(np.random.PCG64(seed))

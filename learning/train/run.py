@@ -6,7 +6,6 @@ so the results do not depend on the number of workers. This module chooses the t
 two-player one (:mod:`.invader`) or the team one (:mod:`.team`).
 """
 
-
 from __future__ import annotations
 
 import multiprocessing
@@ -15,36 +14,13 @@ import threading
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor, wait
-from dataclasses import asdict, dataclass, field, replace
-from typing import Any
 
 import numpy as np
 
-from learning.facl import ACFactors, ACInvader, ACSchedule, FACLConfig
-from learning.fql import FQLConfig, FQLInvader, LearningSchedule, StepFactors
-from learning.fuzzy import RuleBase, default_rule_base
-from learning.kernels.pair import CompiledACGames, CompiledGames
-from learning.qtable import ACTable, QTable, Table
-from learning.train.pool import run_tasks
-from sim.core.backend import Backend, KinematicBackend
-from sim.registry import BACKENDS, make_backend
-from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.core.game import game_streams, play_game
-from sim.core.policies import GUARD_OPTIMAL, GUARDS, INVADER_FQL, INVADER_NE, Guard, Pose
-from sim.core.record import GameRecord
-from sim.core.rules import OUTCOME_NAMES, check_starts
-from sim.core.starts import TrainingRegion
-from sim.physics import PhysicsParams
-from sim.team.rules import TEAM_GUARDS, parse_teams
-from sim.util.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
-from sim.util.stats import sample_sd
-from sim.util.validate import ConfigError, check_choice, check_int
 from learning.train.config import (
-    ENGINES,
-    REACH_TEST_INVADER,
-    REACH_TEST_SEED,
     SimulationResult,
     TrainingConfig,
+    TrainingResult,
 )
 from learning.train.invader import (
     ne_benchmark,
@@ -52,7 +28,10 @@ from learning.train.invader import (
     reach_test,
     run_invader_simulation,
 )
+from learning.train.pool import run_tasks
 from learning.train.team import evaluate_team_tables, run_team_simulation, team_benchmark
+from sim.core.config import GameConfig
+from sim.util.validate import ConfigError
 
 
 def run_simulation(

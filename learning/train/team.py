@@ -1,6 +1,6 @@
 """Training a team of learning invaders that share one table (docs/rules.md §6).
 
-A team simulation is :func:`learning.train.invader.run_simulation`'s train-test loop on the team
+A team simulation is :func:`learning.train.run.run_simulation`'s train-test loop on the team
 game: epoch ``j`` is one training game from starts drawn in the paper's two regions
 (:meth:`sim.core.starts.TrainingRegion.draw_team`) with the learning factors of epoch ``j``, then
 one greedy test game from the team's default starts (docs/rules.md §6). Its test payoff is
@@ -11,7 +11,6 @@ run in the compiled team loop (:mod:`learning.kernels.team`) on the kinematic mo
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -25,7 +24,6 @@ from sim.core.rules import OUTCOME_NAMES
 from sim.team.game import CompiledTeamGames, TeamRecord
 from sim.team.rules import TEAM_GUARDS, TeamConfig, parse_teams
 from sim.util.validate import check_choice
-
 
 EVALUATION_GUARDS = ("optimal", "irrational")
 """The guard teams a trained team table is evaluated against."""
@@ -48,7 +46,7 @@ def run_team_simulation(
     """Simulation ``index`` of a team training run, from its own seed sequence.
 
     ``as_pair`` (``1v1`` only) stores the test games as two-player records with outcome
-    codes, the form :func:`learning.train.invader.run_simulation` gives: a 1v1 team simulation
+    codes, the form :func:`learning.train.run.run_simulation` gives: a 1v1 team simulation
     then equals the 1v1 learner's to the bit (a test compares them).
     """
     game = game or GameConfig()

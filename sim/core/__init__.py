@@ -1,3 +1,5 @@
-"""The game of one invader and one guard: its constants, geometry, motion, rules,
-players' inputs, start sets, analytic strategies, records and the game loop.
+"""The two-player game.
+
+Its constants, geometry, motion, rules, the players' inputs, start sets, analytic
+strategies, records and the game loop.
 """

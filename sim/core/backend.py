@@ -1,4 +1,4 @@
-"""The backend interface and the ideal kinematic model (:mod:`sim.backends` builds any by name).
+"""The backend interface and the ideal kinematic model (:mod:`sim.registry`: any by name).
 
 A backend owns the world: it places both players, advances them by one control period from
 their turn-rate commands, and reports their poses. The game rules (termination, payoff) and
@@ -11,10 +11,10 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sim.config import GameConfig
-from sim.kinematics import euler_step
-from sim.policies import GameState, Pose
-from sim.starts import start_jitter
+from sim.core.config import GameConfig
+from sim.core.kinematics import euler_step
+from sim.core.policies import GameState, Pose
+from sim.core.starts import start_jitter
 
 
 class Observation(NamedTuple):
@@ -90,7 +90,7 @@ class JitteredKinematicBackend(KinematicBackend):
 
     ``reset`` adds Gaussian noise to the start poses: ``position_jitter`` [units] on each
     coordinate and ``heading_jitter`` [rad] on each heading, drawn from ``rng`` by
-    :func:`sim.starts.start_jitter`, as the physics backend draws it (no draw when both are 0).
+    :func:`sim.core.starts.start_jitter`, as the physics backend draws it (no draw when both are 0).
     """
 
     def __init__(

@@ -12,8 +12,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.jit import register_jitable
-from sim.validate import ConfigError
+from sim.util.jit import register_jitable
+from sim.util.validate import ConfigError
 
 METRES_PER_UNIT: float = 8.3 / 30.0
 """Length of one game unit in the lab [m/unit] (30 units = 8.3 m, paper 7)."""

@@ -1,17 +1,17 @@
 """The game runner: two policies on any backend, under the rules of docs/rules.md §1.
 
 This is the readable, per-step Python loop. Training uses the compiled whole-game loop in
-:mod:`learning.kernel`; a test keeps the two identical.
+:mod:`learning.kernels.pair`; a test keeps the two identical.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from sim.backend import Backend
-from sim.policies import Policy, Pose
-from sim.record import TRAJECTORY_COLUMNS, GameRecord
-from sim.rules import OUTCOME_NAMES, RUNNING, outcome_after_step, payoff
+from sim.core.backend import Backend
+from sim.core.policies import Policy, Pose
+from sim.core.record import TRAJECTORY_COLUMNS, GameRecord
+from sim.core.rules import OUTCOME_NAMES, RUNNING, outcome_after_step, payoff
 
 
 def play_game(

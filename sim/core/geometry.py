@@ -15,7 +15,7 @@ import math
 
 import numpy as np
 
-from sim.jit import register_jitable
+from sim.util.jit import register_jitable
 
 _WRAP_EXACT = 64.0 * math.pi
 """Angles within this [rad] are wrapped turn by turn, exactly as they always were."""

@@ -10,8 +10,8 @@ from __future__ import annotations
 
 import math
 
-from sim.geometry import distance
-from sim.jit import register_jitable
+from sim.core.geometry import distance
+from sim.util.jit import register_jitable
 
 D_LIMIT: float = 20.0
 """Clip of the offset inputs ``d1, d2`` [units]."""

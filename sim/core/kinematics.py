@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import math
 
-from sim.geometry import wrap_angle
-from sim.jit import register_jitable
+from sim.core.geometry import wrap_angle
+from sim.util.jit import register_jitable
 
 
 @register_jitable

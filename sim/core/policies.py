@@ -4,7 +4,7 @@ Beside the paper's pair, the radius-aware pair ``optimal-r`` / ``ne-r`` steers t
 the safe point closest to the territory when the capture radius counts.
 
 Every policy looks at the game state (both poses), picks a desired global heading and turns
-it into a turn-rate command with the shared steering rule (:func:`sim.kinematics.steer`).
+it into a turn-rate command with the shared steering rule (:func:`sim.core.kinematics.steer`).
 The heading functions are ``register_jitable`` so the compiled game loop runs the same code.
 """
 
@@ -14,11 +14,11 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sim import jit
-from sim.config import GameConfig, KernelParams, kernel_params_from
-from sim.geometry import closest_interception_point, heading_to, radius_aware_point
-from sim.jit import register_jitable
-from sim.kinematics import steer
+from sim.core.config import GameConfig, KernelParams, kernel_params_from
+from sim.core.geometry import closest_interception_point, heading_to, radius_aware_point
+from sim.core.kinematics import steer
+from sim.util import jit
+from sim.util.jit import register_jitable
 
 # Policy codes the compiled loop dispatches on.
 GUARD_OPTIMAL = 0
@@ -115,7 +115,7 @@ def fixed_command(
 ) -> float:
     """Turn-rate command [rad/s] of a fixed strategy; ``params`` is a KernelParams as floats.
 
-    Flat arguments, for the reason given at :func:`sim.config.kernel_params_from`.
+    Flat arguments, for the reason given at :func:`sim.core.config.kernel_params_from`.
     """
     p = kernel_params_from(params)
     return steering_command(is_guard, kind, ix, iy, iphi, gx, gy, gphi, p)

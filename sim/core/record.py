@@ -7,8 +7,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim import atomic
-from sim.rules import OUTCOME_NAMES
+from sim.core.rules import OUTCOME_NAMES
+from sim.util import atomic
 
 TRAJECTORY_COLUMNS = (
     "invader_x",

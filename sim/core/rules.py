@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import math
 
-from sim.config import GameConfig
-from sim.geometry import distance
-from sim.jit import register_jitable
-from sim.policies import Pose
-from sim.validate import ConfigError
+from sim.core.config import GameConfig
+from sim.core.geometry import distance
+from sim.core.policies import Pose
+from sim.util.jit import register_jitable
+from sim.util.validate import ConfigError
 
 RUNNING = 0
 CAPTURED = 1
@@ -27,7 +27,7 @@ def outcome_after_step(
     Checked in this order: ``captured`` if the centres are within the capture distance (or
     the bodies touch, on the physics backend); else ``reached`` if the invader is within the
     territory radius; else ``timeout`` at the time limit; else ``running``. ``p`` is a
-    :class:`sim.config.KernelParams`.
+    :class:`sim.core.config.KernelParams`.
     """
     return outcome_given_capture(
         contact or distance(ix, iy, gx, gy) <= p.capture_distance, ix, iy, steps, p

@@ -11,9 +11,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim.config import GameConfig
-from sim.policies import Pose
-from sim.validate import ConfigError
+from sim.core.config import GameConfig
+from sim.core.policies import Pose
+from sim.util.validate import ConfigError
 
 
 @dataclass(frozen=True)

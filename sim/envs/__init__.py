@@ -1,3 +1,5 @@
-"""The game as environments for reinforcement-learning libraries: Gymnasium,
-PettingZoo, and the rendering they share.
+"""The game as environments for reinforcement-learning libraries.
+
+Gymnasium (:mod:`.gymnasium`), PettingZoo (:mod:`.pettingzoo`) and the rendering they share
+(:mod:`.view`).
 """

@@ -1,12 +1,12 @@
 """The game as a Gymnasium environment for the invader, on either backend.
 
 Single-invader: one invader against one guard. The team game (docs/rules.md §6) has a
-multi-agent interface only, the PettingZoo env of :mod:`sim.pz_env` with ``teams="NvM"``.
+multi-agent interface only, the PettingZoo env of :mod:`sim.envs.pettingzoo` with ``teams="NvM"``.
 
 ``GuardingTerritory-v0`` (registered on import) is one game per episode: the invader is the
 agent, the guard (``optimal`` or ``irrational``, docs/rules.md §2) is part of the environment. One
 :meth:`~GuardingTerritoryEnv.step` is one control period (``config.dt``, 10 ms): the action is
-a desired global heading, which the shared steering rule (:func:`sim.kinematics.steer`) turns
+a desired global heading, which the shared steering rule (:func:`sim.core.kinematics.steer`) turns
 into a turn-rate command, exactly as every policy of the project does.
 
 - **Observation** (float64 :class:`~gymnasium.spaces.Box`): ``"fuzzy"`` (default), the paper's
@@ -18,7 +18,7 @@ into a turn-rate command, exactly as every policy of the project does.
   ``dtype="float32"`` gives the same observation as float32 (the type deep RL libraries
   expect; the float64 value rounded to the nearest float32).
 - **Action**: ``"discrete"`` (default), ``Discrete(8)`` indexing the paper's headings
-  :data:`sim.inputs.HEADINGS`; or ``"continuous"``, a heading [rad] as a float64
+  :data:`sim.core.inputs.HEADINGS`; or ``"continuous"``, a heading [rad] as a float64
   ``Box(-pi, pi, (1,))`` (any finite value is accepted: the steering rule wraps it).
   ``action_scale="unit"`` (continuous only) makes it a float32 ``Box(-1, 1, (1,))`` mapped
   linearly onto the headings: ``a`` stands for ``pi a`` [rad] (``-1`` and ``1`` both point
@@ -34,18 +34,18 @@ into a turn-rate command, exactly as every policy of the project does.
   ``payoff`` (paper eq. 1, the invader-territory distance [units], final once the episode
   ends), ``steps`` and ``time_s``.
 - **Starts**: the paper's test starts by default; ``start="random"`` draws them from the
-  paper's training region (:class:`sim.starts.TrainingRegion`). Per episode,
+  paper's training region (:class:`sim.core.starts.TrainingRegion`). Per episode,
   ``reset(options={"start": "fixed" | "random", "invader_start": (x, y[, phi]),
   "guard_start": (x, y[, phi])})`` overrides them; other option keys are ignored.
 - **Randomness**: ``reset(seed=...)`` seeds the one generator (``self.np_random``) that
   everything draws from: random starts, then the physics backend's start jitter and tracker
   noise. The kinematic backend itself is deterministic.
-- **Rendering** (:mod:`sim.env_view`): ``"rgb_array"`` gives a top-down
+- **Rendering** (:mod:`sim.envs.view`): ``"rgb_array"`` gives a top-down
   ``(render_size, render_size, 3)`` uint8 image (PyBullet's TinyRenderer, no display needed);
   ``"human"`` opens the PyBullet GUI (physics) or a matplotlib window (kinematic) and raises
-  :class:`sim.env_view.DisplayError` at construction when there is no display.
+  :class:`sim.envs.view.DisplayError` at construction when there is no display.
 
-The two-player version is :mod:`sim.pz_env`. Both are built on :class:`Match`, the game
+The two-player version is :mod:`sim.envs.pettingzoo`. Both are built on :class:`Match`, the game
 without any RL library in it.
 """
 
@@ -58,17 +58,13 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from sim.backend import Observation
-from sim.backends import make_backend
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.env_view import PlotWindow, require_display
-from sim.geometry import wrap_angle
-from sim.inputs import D_LIMIT, HEADINGS, position_reward, state_inputs
-from sim.kinematics import steer
-from sim.physics.params import PhysicsParams
-from sim.physics.view import TopDownView
-from sim.policies import GUARDS, GameState, guard_heading
-from sim.rules import (
+from sim.core.backend import Observation
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.geometry import wrap_angle
+from sim.core.inputs import D_LIMIT, HEADINGS, position_reward, state_inputs
+from sim.core.kinematics import steer
+from sim.core.policies import GUARDS, GameState, guard_heading
+from sim.core.rules import (
     OUTCOME_NAMES,
     RUNNING,
     TIMEOUT,
@@ -76,11 +72,15 @@ from sim.rules import (
     outcome_after_step,
     payoff,
 )
-from sim.starts import TrainingRegion
-from sim.validate import ConfigError, check_choice, check_int, check_number, optional_module
+from sim.core.starts import TrainingRegion
+from sim.envs.view import PlotWindow, require_display
+from sim.physics.params import PhysicsParams
+from sim.physics.view import TopDownView
+from sim.registry import make_backend
+from sim.util.validate import ConfigError, check_choice, check_int, check_number, optional_module
 
-gym = optional_module("gymnasium", "sim.envs", "gym")
-spaces = optional_module("gymnasium.spaces", "sim.envs", "gym")
+gym = optional_module("gymnasium", "sim.envs.gymnasium", "gym")
+spaces = optional_module("gymnasium.spaces", "sim.envs.gymnasium", "gym")
 
 ENV_ID = "GuardingTerritory-v0"
 """Gymnasium id of :class:`GuardingTerritoryEnv`."""
@@ -207,7 +207,7 @@ class Match:
 
     Both players' commands come from the same observed (``seen``) state, the backend advances
     one period, the rules are checked on the true poses (docs/rules.md §1), the order of
-    :func:`sim.game.play_game`. ``rng`` is bound at every :meth:`reset`, so the backend's
+    :func:`sim.core.game.play_game`. ``rng`` is bound at every :meth:`reset`, so the backend's
     draws (physics start jitter, tracker noise) come from the caller's current generator.
     """
 
@@ -274,7 +274,7 @@ class Match:
         return self.obs
 
     def guard_heading(self, strategy: int) -> float:
-        """Desired heading [rad] of a fixed guard (a :data:`sim.policies.GUARDS` code)."""
+        """Desired heading [rad] of a fixed guard (a :data:`sim.core.policies.GUARDS` code)."""
         i, g = self._seen()
         return guard_heading(strategy, i.x, i.y, g.x, g.y, self._p)
 
@@ -346,7 +346,7 @@ class Match:
 
 
 class Viewer:
-    """The render modes of both environments (see :mod:`sim.env_view`)."""
+    """The render modes of both environments (see :mod:`sim.envs.view`)."""
 
     def __init__(self, match: Match, mode: str | None, size: int) -> None:
         if mode is not None:
@@ -534,4 +534,4 @@ def _weights(k: float, j: float) -> tuple[float, float]:
 
 
 if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="sim.envs:GuardingTerritoryEnv")
+    gym.register(id=ENV_ID, entry_point="sim.envs.gymnasium:GuardingTerritoryEnv")

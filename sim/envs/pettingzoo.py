@@ -4,7 +4,7 @@ For training a learning guard against a learning invader. Each :meth:`step` take
 per agent, both chosen from the same state, and advances one control period (``config.dt``,
 10 ms); each action is a desired global heading (``"discrete"``: an index into the paper's 8
 headings; ``"continuous"``: a heading [rad]) that the shared steering rule follows. Backends,
-observations, starts, seeding and rendering are those of :mod:`sim.envs`, with two choices
+observations, starts, seeding and rendering are those of :mod:`sim.envs.gymnasium`, with two choices
 for the guard:
 
 - its ``"fuzzy"`` observation mirrors the invader's: the bearing from the guard to the
@@ -16,12 +16,12 @@ for the guard:
 Both agents terminate together on capture or reaching and are truncated together at the time
 limit; ``infos`` carry ``outcome`` and ``payoff`` for each. :meth:`state` gives the true poses
 (for centralised critics). ``action_scale="unit"``, ``dtype="float32"`` and ``hold=K`` are the
-options of :mod:`sim.envs`: both agents' actions become float32 ``Box(-1, 1)`` standing for
-``pi a`` [rad], the observations (and :meth:`state`) float32, and one step holds both actions
-``K`` control periods, each agent's reward the sum of the periods' rewards.
+options of :mod:`sim.envs.gymnasium`: both agents' actions become float32 ``Box(-1, 1)``
+standing for ``pi a`` [rad], the observations (and :meth:`state`) float32, and one step holds
+both actions ``K`` control periods, each agent's reward the sum of the periods' rewards.
 
 ``teams="NvM"`` (not ``1v1``) plays the team game of docs/rules.md §6 on the kinematic model
-(:class:`sim.team_match.TeamMatch`: its observations and rewards): agents ``invader_0 ..
+(:class:`sim.team.match.TeamMatch`: its observations and rewards): agents ``invader_0 ..
 invader_{N-1}`` and ``guard_0 .. guard_{M-1}``. An invader that is captured or reaches is
 terminated and leaves :attr:`agents` that step (PettingZoo's convention); the guards
 terminate when no invader plays; at the time limit everyone still playing is truncated.
@@ -38,8 +38,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.envs import (
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.starts import TrainingRegion
+from sim.envs.gymnasium import (
     ACTION_KINDS,
     DTYPES,
     OBSERVATIONS,
@@ -58,15 +59,14 @@ from sim.envs import (
     with_time_limit,
 )
 from sim.physics.params import PhysicsParams
-from sim.starts import TrainingRegion
-from sim.team import parse_teams
-from sim.team_match import TeamMatch
-from sim.validate import ConfigError, check_choice, optional_module
+from sim.team.match import TeamMatch
+from sim.team.rules import parse_teams
+from sim.util.validate import ConfigError, check_choice, optional_module
 
-ParallelEnv = optional_module("pettingzoo", "sim.pz_env", "gym").ParallelEnv
-seeding = optional_module("gymnasium.utils.seeding", "sim.pz_env", "gym")
-spaces = optional_module("gymnasium.spaces", "sim.pz_env", "gym")
-gym_logger = optional_module("gymnasium.logger", "sim.pz_env", "gym")
+ParallelEnv = optional_module("pettingzoo", "sim.envs.pettingzoo", "gym").ParallelEnv
+seeding = optional_module("gymnasium.utils.seeding", "sim.envs.pettingzoo", "gym")
+spaces = optional_module("gymnasium.spaces", "sim.envs.pettingzoo", "gym")
+gym_logger = optional_module("gymnasium.logger", "sim.envs.pettingzoo", "gym")
 
 PZ_NAME = "guarding_territory_v0"
 """PettingZoo name of :class:`GuardingTerritoryParallelEnv`."""
@@ -75,8 +75,8 @@ PZ_NAME = "guarding_territory_v0"
 class GuardingTerritoryParallelEnv(ParallelEnv):
     """Invader and guard as the two agents of a ``ParallelEnv`` (see the module docstring).
 
-    Keyword arguments as :class:`sim.envs.GuardingTerritoryEnv`, without ``guard`` (the guard
-    is an agent here).
+    Keyword arguments as :class:`sim.envs.gymnasium.GuardingTerritoryEnv`, without ``guard``
+    (the guard is an agent here).
     """
 
     metadata: ClassVar[dict[str, Any]] = {

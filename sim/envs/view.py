@@ -18,8 +18,8 @@ import math
 import os
 import sys
 
-from sim.config import GameConfig
-from sim.policies import GameState
+from sim.core.config import GameConfig
+from sim.core.policies import GameState
 
 FRAME_INTERVAL = 1.0 / 30.0
 """Game time between two redraws of a :class:`PlotWindow` [s] (about 30 frames per second)."""

@@ -1,9 +1,9 @@
 """The physics backend: two Husky-like robots in PyBullet (docs/rules.md §4, docs/physics.md).
 
 - :mod:`sim.physics.params`: :class:`PhysicsParams`, everything physical but the robot.
-- :mod:`sim.physics.world`: building the PyBullet world; PyBullet plumbing.
-- :mod:`sim.physics.backend`: :class:`PhysicsBackend`, the game's backend on that world.
-- :mod:`sim.physics.team_backend`: :class:`PhysicsTeamBackend`, the team game's (``N``v``M``).
+- :mod:`sim.physics.pybullet.world`: building the PyBullet world; PyBullet plumbing.
+- :mod:`sim.physics.pybullet.backend`: :class:`PhysicsBackend`, the game's backend on that world.
+- :mod:`sim.physics.pybullet.team`: :class:`PhysicsTeamBackend`, the team game's (``N``v``M``).
 - :mod:`sim.physics.drive`: the wheel-velocity controller of a skid-steer robot.
 - :mod:`sim.physics.tracker`: the motion-capture stand-in the players see the world through.
 - :mod:`sim.physics.calibration`: measuring the yaw rate the drive really reaches.
@@ -28,10 +28,10 @@ from sim.physics.params import (
 from sim.physics.tracker import TrackerParams
 
 if TYPE_CHECKING:
-    from sim.physics.backend import PhysicsBackend
-    from sim.physics.team_backend import PhysicsTeamBackend
+    from sim.physics.pybullet.backend import PhysicsBackend
+    from sim.physics.pybullet.team import PhysicsTeamBackend
 
-_BACKENDS = {"PhysicsBackend": "backend", "PhysicsTeamBackend": "team_backend"}
+_BACKENDS = {"PhysicsBackend": "pybullet.backend", "PhysicsTeamBackend": "pybullet.team"}
 """The backends, imported on first use: a command that only reads physics parameters (every
 kinematic one) does not load the drive, the world builder and their dependencies."""
 

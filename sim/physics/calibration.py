@@ -14,10 +14,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 
 from robots.description import RobotDescription
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.core.config import METRES_PER_UNIT, GameConfig
 from sim.physics import PhysicsParams
 from sim.physics.drive import WheelDrive
-from sim.physics.world import (
+from sim.physics.pybullet.world import (
     build_world,
     heading_from_quaternion,
     import_pybullet,
@@ -101,7 +101,7 @@ def _measure_turn_mujoco(
 ) -> TurnMeasurement:
     # measure_turn on the MuJoCo robots: the same start, parking spot, command and window.
     from sim.physics.drive import wheel_speeds
-    from sim.physics.mujoco_world import base_pose, build_mujoco_world, import_mujoco
+    from sim.physics.mujoco.world import base_pose, build_mujoco_world, import_mujoco
 
     mj = import_mujoco()
     side = config.arena * METRES_PER_UNIT

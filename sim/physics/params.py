@@ -9,10 +9,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field, fields
 
-from sim.config import GameConfig
-from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
+from sim.core.config import GameConfig
 from sim.physics.tracker import TrackerParams
-from sim.validate import (
+from sim.util.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
+from sim.util.validate import (
     ConfigError,
     check_choice,
     check_int,

@@ -13,8 +13,8 @@ from operator import add
 
 import numpy as np
 
-from sim.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
-from sim.validate import check_choice, check_int, check_number
+from sim.util.limits import MAX_HEADING_NOISE, MAX_POSITION_NOISE
+from sim.util.validate import check_choice, check_int, check_number
 
 MAX_LATENCY = 100
 """Longest tracker delay [control periods] (1 s at 100 Hz)."""

@@ -15,17 +15,17 @@ import os
 
 import numpy as np
 
-from sim.atomic import atomic_path
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.policies import GameState
 from sim.physics import PhysicsParams
-from sim.physics.world import (
+from sim.physics.pybullet.world import (
     build_team_world,
     import_pybullet,
     quiet_output,
     robot_description,
     yaw_quaternion,
 )
-from sim.policies import GameState
+from sim.util.atomic import atomic_path
 
 CAMERA_HEIGHT = 25.0
 """Height of the virtual camera above the floor's centre [m]; high and narrow, so the view
@@ -117,8 +117,8 @@ def record_gif(
 ) -> int:
     """Render ``record`` top-down to the GIF ``path``; return the number of frames.
 
-    ``record`` is a two-player :class:`sim.record.GameRecord` or a team game's
-    :class:`sim.team_game.TeamRecord` (every player drawn, invaders red, guards blue).
+    ``record`` is a two-player :class:`sim.core.record.GameRecord` or a team game's
+    :class:`sim.team.game.TeamRecord` (every player drawn, invaders red, guards blue).
     ``fps`` frames per second of animation, each ``speedup`` x ``1/fps`` seconds of game time
     apart; ``size`` the image side [px]; ``params`` supplies the wet patches to draw.
     Requires Pillow (installed with matplotlib).

@@ -18,7 +18,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.jit import register_jitable
+from sim.util.jit import register_jitable
 
 # Rows of the workspace arrays, indexed in place (no row views are made).
 _U, _V, _COST = 0, 1, 2

@@ -1,6 +1,6 @@
 """The team backend interface and the ideal kinematic model of the team game (docs/rules.md §6).
 
-A team backend owns the world of an ``N``v``M`` game as :class:`sim.backend.Backend` owns the
+A team backend owns the world of an ``N``v``M`` game as :class:`sim.core.backend.Backend` owns the
 two-player one: it places every player, advances them one control period from their
 turn-rate commands and reports their poses, true and as seen. The team rules and players stay
 outside it, so the kinematic model and the robots are exchangeable. An invader that has
@@ -15,8 +15,8 @@ from typing import NamedTuple, Protocol
 
 import numpy as np
 
-from sim.config import GameConfig
-from sim.kinematics import euler_step
+from sim.core.config import GameConfig
+from sim.core.kinematics import euler_step
 
 
 class TeamObservation(NamedTuple):
@@ -64,9 +64,9 @@ class TeamBackend(Protocol):
 class KinematicTeamBackend:
     """Every player an ideal unicycle, explicit Euler (paper eq. 2), as in the compiled loop.
 
-    Each step applies :func:`sim.kinematics.euler_step` to every invader still playing and
+    Each step applies :func:`sim.core.kinematics.euler_step` to every invader still playing and
     to every guard, in index order, from the same state: the very arithmetic of
-    :func:`sim.team.move_team`, so a game run through this backend gives the same bits.
+    :func:`sim.team.rules.move_team`, so a game run through this backend gives the same bits.
     """
 
     name = "kinematic"

@@ -3,13 +3,13 @@
 :func:`play_team_game` plays one game step by step in Python, the players as policy objects
 (:class:`TeamInvaders`, :class:`TeamGuards`). :func:`team_game_kernel` is the same game as one
 loop, compiled as :data:`team_game_compiled` (:class:`CompiledTeamGames` drives it); both
-compose the very same ``register_jitable`` rules of :mod:`sim.team` in the same order, and
-tests keep them bit-identical (and ``1v1`` identical to :func:`sim.game.play_game`).
+compose the very same ``register_jitable`` rules of :mod:`sim.team.rules` in the same order, and
+tests keep them bit-identical (and ``1v1`` identical to :func:`sim.core.game.play_game`).
 
 Trajectory layout (:func:`trajectory_columns`): row ``k`` is the state at ``t = k dt``, the
 poses of ``I_0 .. I_{N-1}`` then ``G_0 .. G_{M-1}`` (x, y, phi each), then the turn rates
 applied from ``k`` to ``k + 1`` of the invaders and of the guards (NaN once an invader has
-finished, and on the last row). For ``1v1`` it is :data:`sim.record.TRAJECTORY_COLUMNS`.
+finished, and on the last row). For ``1v1`` it is :data:`sim.core.record.TRAJECTORY_COLUMNS`.
 """
 
 from __future__ import annotations
@@ -20,14 +20,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sim import atomic, jit
-from sim.assignment import AssignmentWorkspace
-from sim.config import GameConfig, KernelParams, kernel_params_from
-from sim.jit import register_jitable
-from sim.policies import GUARD_OPTIMAL_R, INVADER_NE_R
-from sim.record import TRAJECTORY_COLUMNS, GameRecord
-from sim.rules import OUTCOME_NAMES, RUNNING, payoff
-from sim.team import (
+from sim.core.config import GameConfig, KernelParams, kernel_params_from
+from sim.core.policies import GUARD_OPTIMAL_R, INVADER_NE_R
+from sim.core.record import TRAJECTORY_COLUMNS, GameRecord
+from sim.core.rules import OUTCOME_NAMES, RUNNING, payoff
+from sim.team.assignment import AssignmentWorkspace
+from sim.team.backend import TeamBackend
+from sim.team.rules import (
     MAX_PLAYERS,
     TEAM_GUARDS,
     TEAM_INVADERS,
@@ -45,7 +44,8 @@ from sim.team import (
     team_payoff,
     update_outcomes,
 )
-from sim.team_backend import TeamBackend
+from sim.util import atomic, jit
+from sim.util.jit import register_jitable
 
 
 def trajectory_columns(n: int, m: int) -> tuple[str, ...]:
@@ -129,7 +129,7 @@ class TeamRecord:
         atomic.write_text(path, buf.getvalue())
 
     def game_record(self) -> GameRecord:
-        """A ``1v1`` game as the two-player :class:`sim.record.GameRecord` (same layout)."""
+        """A ``1v1`` game as the two-player :class:`sim.core.record.GameRecord` (same layout)."""
         if self.n_invaders != 1 or self.n_guards != 1 or self.trajectory is None:
             raise ValueError("game_record: only a recorded 1v1 team game is a two-player game")
         return GameRecord(
@@ -205,7 +205,7 @@ def play_team_game(
     Every player chooses from the same state; all move one control period; then every
     invader still playing is checked, in index order (docs/rules.md §6). The game ends when
     no invader plays (at the time limit the rest end as ``timeout``). Without ``backend`` the
-    players move by :func:`sim.team.move_team` on the kinematic model, every rule run as plain
+    players move by :func:`sim.team.rules.move_team` on the kinematic model, every rule run as plain
     Python. With one, the players choose from the poses it reports as seen, it moves them, and
     the rules judge its true poses and count its body contacts (the robots' touch rule); the
     players' choice and the rules then run as compiled code (:data:`team_commands_compiled`,
@@ -308,7 +308,7 @@ def team_commands(
     :func:`play_team_game`'s players choose them: the invaders' commands into
     ``heads[2, :N]`` (NaN once finished), the guards' into ``heads[3, :M]`` (``heads`` is a
     ``float64[4, 8]`` scratch). ``values`` is ``np.array(KernelParams)`` and the six arrays
-    after it are a :class:`sim.team.TeamWorkspace`'s, in its order: numba checks every field
+    after it are a :class:`sim.team.rules.TeamWorkspace`'s, in its order: numba checks every field
     of a tuple argument on each call, which costs more than this.
     """
     p = kernel_params_from(values)
@@ -335,7 +335,7 @@ def team_rules(
     values: np.ndarray,
     contact: np.ndarray,
 ) -> int:
-    """:func:`sim.team.update_outcomes` on a backend's true poses and contacts (compiled)."""
+    """:func:`sim.team.rules.update_outcomes` on a backend's true poses and contacts (compiled)."""
     p = kernel_params_from(values)
     n, m = inv.shape[0], grd.shape[0]
     return update_outcomes(inv, n, status, finished, grd, m, steps, p, contact)
@@ -374,7 +374,7 @@ def team_game_kernel(
     record = trajectory.shape[0] > 0
     head_i, head_g, w_i, w_g = heads[0], heads[1], heads[2], heads[3]
     if record:
-        _record_state(trajectory, 0, inv, n, grd, m)
+        record_state(trajectory, 0, inv, n, grd, m)
     steps = 0
     playing = n
     while playing > 0:
@@ -389,14 +389,15 @@ def team_game_kernel(
         steps += 1
         playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
         if record:
-            _record_state(trajectory, steps, inv, n, grd, m)
+            record_state(trajectory, steps, inv, n, grd, m)
     return steps
 
 
 @register_jitable
-def _record_state(
+def record_state(
     trajectory: np.ndarray, row: int, inv: np.ndarray, n: int, grd: np.ndarray, m: int
 ) -> None:
+    """Every player's pose [units, rad] in row ``row`` of ``trajectory``; turn rates unknown."""
     for i in range(n):
         for q in range(3):
             trajectory[row, 3 * i + q] = inv[i, q]
@@ -451,8 +452,8 @@ class CompiledTeamGames:
         """The hot path: one game from pose arrays (overwritten with the final poses).
 
         Returns ``(team payoff [units], reached count, control steps)``; the starts are not
-        checked (draw them with :func:`sim.team.draw_team_starts` or check a
-        :class:`sim.team.TeamConfig`).
+        checked (draw them with :func:`sim.team.rules.draw_team_starts` or check a
+        :class:`sim.team.rules.TeamConfig`).
         """
         n = inv.shape[0]
         status = np.zeros(n, dtype=np.int64)

@@ -1,14 +1,14 @@
 """One team game at a time, step by step from every player's heading: the team's RL view.
 
-:class:`TeamMatch` is to the team game (docs/rules.md §6) what :class:`sim.envs.Match` is to
-the two-player game: it places the players (the team's default starts, or random starts in
-the paper's regions, :meth:`sim.starts.TrainingRegion.draw_team`), advances one control period
+:class:`TeamMatch` is to the team game (docs/rules.md §6) what :class:`sim.envs.gymnasium.Match` is
+to the two-player game: it places the players (the team's default starts, or random starts in
+the paper's regions, :meth:`sim.core.starts.TrainingRegion.draw_team`), advances one control period
 from one desired heading per player still playing, checks every invader on the true poses,
 and gives each player its observation and reward. The PettingZoo team env
-(:mod:`sim.pz_env` with ``teams="NvM"``) is built on it.
+(:mod:`sim.envs.pettingzoo` with ``teams="NvM"``) is built on it.
 
 - **Observations**: ``fuzzy`` for invader ``i`` is ``(theta, d1, d2)`` against its most
-  constraining guard (:func:`sim.team.constraining_guard`, the learning invaders' input); for
+  constraining guard (:func:`sim.team.rules.constraining_guard`, the learning invaders' input); for
   guard ``g`` the bearing from it to T and the offset of the nearest invader still playing.
   ``state`` is every pose, invaders then guards (headings wrapped into ``(-pi, pi]``).
 - **Rewards**: invader ``i``'s is eq. (12) against the guard it was observing at the start of
@@ -22,13 +22,14 @@ from typing import Any
 
 import numpy as np
 
-from sim.config import GameConfig
-from sim.geometry import wrap_angle
-from sim.inputs import position_reward, state_inputs
-from sim.kinematics import steer
-from sim.rules import OUTCOME_NAMES, REACHED, RUNNING, TIMEOUT, payoff
-from sim.starts import TrainingRegion
-from sim.team import (
+from sim.core.config import GameConfig
+from sim.core.geometry import wrap_angle
+from sim.core.inputs import position_reward, state_inputs
+from sim.core.kinematics import steer
+from sim.core.rules import OUTCOME_NAMES, REACHED, RUNNING, TIMEOUT, payoff
+from sim.core.starts import TrainingRegion
+from sim.team.backend import KinematicTeamBackend
+from sim.team.rules import (
     TeamConfig,
     constraining_guard,
     nearest_invader,
@@ -37,8 +38,7 @@ from sim.team import (
     parse_teams,
     update_outcomes,
 )
-from sim.team_backend import KinematicTeamBackend
-from sim.validate import check_choice
+from sim.util.validate import check_choice
 
 D_LIMIT = 20.0
 """Clip of the fuzzy observation's offsets [units] (docs/rules.md §3)."""

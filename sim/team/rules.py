@@ -9,10 +9,10 @@ invaders' (``ne``: pairwise NE against the most constraining guard; ``straight``
 radius-aware pair ``optimal-r`` / ``ne-r`` is the same assignment and the same pairwise NE with
 the pairwise values taken from ``M*`` (the safe point closest to T when the capture radius
 counts) instead of ``P*``. The plain runner and the compiled whole-game loop
-(:mod:`sim.team_game`) compose these same functions.
+(:mod:`sim.team.game`) compose these same functions.
 
 Pose arrays are ``float64[k, 3]`` rows ``(x [units], y [units], phi [rad])``; ``status`` is
-``int64[N]`` of :mod:`sim.rules` outcome codes (``RUNNING`` while an invader plays).
+``int64[N]`` of :mod:`sim.core.rules` outcome codes (``RUNNING`` while an invader plays).
 """
 
 from __future__ import annotations
@@ -24,17 +24,10 @@ from typing import NamedTuple
 
 import numpy as np
 
-from sim.assignment import (
-    AssignmentWorkspace,
-    assigned_column,
-    new_assignment_workspace,
-    solve_assignment,
-)
-from sim.config import GameConfig
-from sim.geometry import closest_interception_point, distance, heading_to, radius_aware_point
-from sim.jit import register_jitable
-from sim.kinematics import euler_step, steer
-from sim.policies import (
+from sim.core.config import GameConfig
+from sim.core.geometry import closest_interception_point, distance, heading_to, radius_aware_point
+from sim.core.kinematics import euler_step, steer
+from sim.core.policies import (
     GUARD_IRRATIONAL,
     GUARD_OPTIMAL,
     GUARD_OPTIMAL_R,
@@ -43,8 +36,15 @@ from sim.policies import (
     INVADER_STRAIGHT,
     Pose,
 )
-from sim.rules import REACHED, RUNNING, outcome_given_capture, payoff, start_pose
-from sim.validate import ConfigError
+from sim.core.rules import REACHED, RUNNING, outcome_given_capture, payoff, start_pose
+from sim.team.assignment import (
+    AssignmentWorkspace,
+    assigned_column,
+    new_assignment_workspace,
+    solve_assignment,
+)
+from sim.util.jit import register_jitable
+from sim.util.validate import ConfigError
 
 MAX_PLAYERS = 8
 """Most players of one team [-]."""
@@ -129,7 +129,7 @@ class TeamConfig:
     :data:`DEFAULT_INVADER_STARTS` / :data:`DEFAULT_GUARD_STARTS`. The starts are checked
     (docs/rules.md §6): every player inside the arena, every invader outside the territory and
     more than the capture distance from every guard; players of one team may stand anywhere
-    relative to each other. They are stored as tuples of :class:`sim.policies.Pose`.
+    relative to each other. They are stored as tuples of :class:`sim.core.policies.Pose`.
     """
 
     teams: str = "1v1"
@@ -285,7 +285,7 @@ def pair_tables(
     ``V[g, i] = |P*(I_i, G_g) - T|`` [units], ``P*`` of docs/rules.md §2 for that pair alone
     (0 when the invader reaches T first), the distance ``|G_g - I_i|`` [units] and ``P*``.
     ``radius_aware``: ``M*`` of §2 in place of ``P*`` (the capture radius counts), for the
-    radius-aware teams. ``p`` is a :class:`sim.config.KernelParams`.
+    radius-aware teams. ``p`` is a :class:`sim.core.config.KernelParams`.
     """
     k = p.guard_speed / p.invader_speed
     r = p.capture_distance
@@ -350,7 +350,7 @@ def assign_guards(n: int, status: np.ndarray, m: int, ws: TeamWorkspace) -> None
 
     Over the ``n'`` invaders still playing, each repeated ``c = ceil(M / n')`` times as
     columns in invader-index order, guards are assigned to distinct columns maximising the sum
-    of ``W[g, col] = V[g, i] - 1e-6 |G_g - I_i|`` (:func:`sim.assignment.solve_assignment`).
+    of ``W[g, col] = V[g, i] - 1e-6 |G_g - I_i|`` (:func:`sim.team.assignment.solve_assignment`).
     One invader playing, or one guard, is settled without the solver, as the solver would.
     """
     playing = 0
@@ -586,7 +586,7 @@ def update_outcomes(
 
     An invader that finishes gets its outcome in ``status[i]`` and ``steps`` in
     ``finished[i]``; from then on it stops where it is and every rule ignores it.
-    ``contact`` (``bool[N]``, a team backend's :attr:`sim.team_backend.TeamObservation.contact`)
+    ``contact`` (``bool[N]``, a team backend's :attr:`sim.team.backend.TeamObservation.contact`)
     marks the invaders whose bodies touch a guard's: a capture, under the robots' touch rule.
     ``None`` (the kinematic model, the compiled loop): no bodies, no touch.
     """

@@ -1,3 +1,4 @@
-"""What every layer above uses: atomic writes, the compiled-loop cache, input
-validation, limits, statistics and plotting.
+"""What every layer above uses.
+
+Atomic writes, the compiled-loop cache, input validation, limits, statistics and plotting.
 """

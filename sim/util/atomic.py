@@ -83,9 +83,9 @@ def exclusive_dir(directory: Path, what: str) -> Iterator[None]:
     """Hold an advisory lock on ``directory`` itself (no lock file; released if killed).
 
     A second process that tries to run ``what`` (a session, a study) there gets a
-    :class:`sim.config.ConfigError` instead of writing alongside the first.
+    :class:`sim.core.config.ConfigError` instead of writing alongside the first.
     """
-    from sim.validate import ConfigError
+    from sim.util.validate import ConfigError
 
     if fcntl is None:  # pragma: no cover - not POSIX: no protection
         yield
@@ -213,7 +213,7 @@ def staged_dir(out: str | os.PathLike[str]) -> Iterator[Path]:
     by one rename, :data:`SUMMARY` last; otherwise they are removed and ``out`` is as it was:
     a full disk or a crash half-way leaves no half-written set of files.
     """
-    from sim.validate import ConfigError
+    from sim.util.validate import ConfigError
 
     out = Path(out)
     if out.exists() and not out.is_dir():

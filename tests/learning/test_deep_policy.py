@@ -6,17 +6,17 @@ import numpy as np
 import pytest
 
 from learning.deep_policy import DeepPolicy, PredictPolicy, load_deep_policy
-from learning.experiments.league import (
+from learning.experiments.judge.league import (
     Entrant,
     analytic,
     parse_entrants,
     play_league,
     start_set,
 )
-from sim.config import GameConfig
-from sim.envs import GuardingTerritoryEnv, unit_action
-from sim.policies import FIXED_INVADERS, fixed_invader_heading
-from sim.validate import ConfigError
+from sim.core.config import GameConfig
+from sim.core.policies import FIXED_INVADERS, fixed_invader_heading
+from sim.envs.gymnasium import GuardingTerritoryEnv, unit_action
+from sim.util.validate import ConfigError
 
 STATE = {"observation": "state", "action": "continuous", "action_scale": "unit",
          "dtype": "float32"}  # fmt: skip

@@ -5,12 +5,13 @@ import pytest
 
 from learning.fql import FQLConfig, FQLInvader
 from learning.fuzzy import default_rule_base
-from learning.kernel import CompiledGames
-from learning.training import TrainingConfig, run_simulation
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import GUARDS, INVADER_FQL, Guard, Pose
+from learning.kernels.pair import CompiledGames
+from learning.train.config import TrainingConfig
+from learning.train.run import run_simulation
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import GUARDS, INVADER_FQL, Guard, Pose
 
 C = GameConfig()
 RB = default_rule_base()

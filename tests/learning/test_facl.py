@@ -12,15 +12,17 @@ from learning.facl import (
     heading_memberships,
 )
 from learning.fuzzy import default_rule_base
-from learning.kernel import CompiledACGames
+from learning.kernels.pair import CompiledACGames
 from learning.presets import preset
 from learning.qtable import ACTable, QTableError, load_qtable, save_qtable
-from learning.training import TrainingConfig, reach_test, run_simulation, run_training
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import GUARDS, Guard, Pose
-from sim.validate import ConfigError
+from learning.train.config import TrainingConfig
+from learning.train.invader import reach_test
+from learning.train.run import run_simulation, run_training
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import GUARDS, Guard, Pose
+from sim.util.validate import ConfigError
 
 C = GameConfig()
 RB = default_rule_base()

@@ -16,9 +16,9 @@ import pytest
 from matplotlib.figure import Figure
 from matplotlib.text import Text
 
-from learning.experiments import reproduce, sim_to_real
-from learning.experiments.study import load_study
-from learning.experiments.study_run import run_study
+from learning.experiments.paper import reproduce, sim_to_real
+from learning.experiments.study.run import run_study
+from learning.experiments.study.spec import load_study
 
 TOLERANCE = 1.0
 """Slack for the rounding of text extents [px]."""
@@ -172,7 +172,7 @@ def test_recovery_figure_fits_and_labels_only_what_it_draws(tmp_path, saved):
 
 
 def test_the_replicate_band_is_a_range_for_two_and_stays_in_the_payoff_range():
-    from learning.experiments.replicates import draw_replicates
+    from learning.experiments.online.replicates import draw_replicates
     from sim.plotting import new_figure, payoff_limit
 
     assert payoff_limit() == pytest.approx(np.hypot(20.0, 15.0))  # (0, 0) from (20, 15)
@@ -266,7 +266,7 @@ def test_titles_wrap_after_semicolons_and_keep_a_plus_minus_b_together():
 
 
 def test_the_regret_map_fits(tmp_path, saved):
-    from learning.experiments.regret import plot_regret_map
+    from learning.experiments.judge.regret import plot_regret_map
 
     plot_regret_map("straight", "optimal", tmp_path / "regret_map.png", cells=6)
     assert "regret_map.png" in saved

@@ -20,9 +20,9 @@ from learning.fql import (
     top_up,
 )
 from learning.fuzzy import default_rule_base
-from sim.config import GameConfig
-from sim.inputs import reward
-from sim.validate import ConfigError
+from sim.core.config import GameConfig
+from sim.core.inputs import reward
+from sim.util.validate import ConfigError
 
 RB = default_rule_base()
 P = GameConfig().kernel()

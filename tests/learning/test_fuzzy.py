@@ -15,7 +15,7 @@ from learning.fuzzy import (
     firing_strengths_dense,
     memberships,
 )
-from sim.inputs import state_inputs
+from sim.core.inputs import state_inputs
 
 RB = default_rule_base()
 thetas = st.floats(0.0, 2.0 * math.pi, exclude_max=True, allow_nan=False)

@@ -9,13 +9,13 @@ from learning.facl import ACInvader, FACLConfig
 from learning.fql import FQLConfig, FQLInvader
 from learning.fuzzy import default_rule_base
 from learning.guard import ACGuard, FQLGuard
-from learning.guard_kernel import LEARNING_INVADER, PairGames
-from learning.kernel import CompiledGames
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.inputs import guard_inputs, guard_position_reward
-from sim.policies import FIXED_INVADERS, GUARD_IRRATIONAL, INVADER_NE, FixedInvader, Pose
+from learning.kernels.guard import LEARNING_INVADER, PairGames
+from learning.kernels.pair import CompiledGames
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.inputs import guard_inputs, guard_position_reward
+from sim.core.policies import FIXED_INVADERS, GUARD_IRRATIONAL, INVADER_NE, FixedInvader, Pose
 
 C = GameConfig()
 RB = default_rule_base()
@@ -124,8 +124,8 @@ def test_both_sides_learning_compiled_equals_per_step():
 def test_an_fql_table_against_an_actor_critic_compiled_equals_per_step(invader_fql):
     # Greedy, both sides: a zero FQL table breaks every tie with its generator's draws, so the
     # draw order is checked; the actor-critic side is a random actor (not the irrational one).
-    from learning.guard_kernel import MixedPairGames
-    from sim.rules import OUTCOME_NAMES
+    from learning.kernels.guard import MixedPairGames
+    from sim.core.rules import OUTCOME_NAMES
 
     facl = FACLConfig(init="zero", hold=7)
     actor, critic = facl.new_tables(RB)

@@ -7,15 +7,15 @@ import math
 import numpy as np
 import pytest
 
-from learning.experiments import league as lg
-from learning.experiments.exploitability import pair_tables, run_exploitability
-from learning.experiments.regret import arena_starts, regret_from_arena
-from learning.guard_kernel import LEARNING_INVADER
-from learning.guard_training import GuardSimulation, GuardTrainingConfig, train_response
+from learning.experiments.judge import league as lg
+from learning.experiments.judge.exploitability import pair_tables, run_exploitability
+from learning.experiments.judge.regret import arena_starts, regret_from_arena
+from learning.kernels.guard import LEARNING_INVADER
 from learning.qtable import load_qtable
-from sim.config import GameConfig
-from sim.policies import Pose
-from sim.rules import check_starts
+from learning.train.guard import GuardSimulation, GuardTrainingConfig, train_response
+from sim.core.config import GameConfig
+from sim.core.policies import Pose
+from sim.core.rules import check_starts
 
 C = GameConfig()
 
@@ -192,10 +192,10 @@ def test_evaluate_from_arena_starts(run_cli, tmp_path):
 def test_regret_on_contested_is_the_arena_leagues_contested_starts(run_cli, tmp_path):
     # A table's regret over runs on contested (a subset of the arena league) is the same as
     # evaluating it on the contested set itself; the contested set is the first N when limited.
-    from learning.experiments.league import start_set
-    from learning.experiments.regret import judged_regret, runs_regret
+    from learning.experiments.judge.league import start_set
+    from learning.experiments.judge.regret import judged_regret, runs_regret
     from learning.presets import preset
-    from learning.training import run_training
+    from learning.train.run import run_training
 
     config = preset("paper", guard="optimal", runs=1, epochs=5, seed=4)
     table = config.table(run_training(config).simulations[0])

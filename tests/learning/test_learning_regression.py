@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from learning.presets import preset
-from learning.training import run_training
+from learning.train.run import run_training
 
 # (preset, epochs): final test payoff of each of 2 runs, seed 100, vs the optimal guard.
 PINNED = {

@@ -2,7 +2,7 @@
 
 import pytest
 
-from learning.experiments.replicates import replicate_seeds
+from learning.experiments.online.replicates import replicate_seeds
 from learning.presets import (
     EVALUATION_SEED,
     EVALUATION_SEEDS,

@@ -5,16 +5,16 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from learning import team_kernel
 from learning.facl import FACLConfig
 from learning.fql import FQLConfig
 from learning.fuzzy import default_rule_base
-from learning.kernel import CompiledACGames, CompiledGames
-from learning.team_kernel import CompiledTeamLearning, TeamACL, TeamFQL, play_team_learning_game
-from sim.config import GameConfig
-from sim.policies import GUARD_IRRATIONAL, GUARD_OPTIMAL, INVADER_FQL, Pose
-from sim.team_backend import KinematicTeamBackend
-from sim.team_game import TeamGuards
+from learning.kernels import team as team_kernel
+from learning.kernels.pair import CompiledACGames, CompiledGames
+from learning.kernels.team import CompiledTeamLearning, TeamACL, TeamFQL, play_team_learning_game
+from sim.core.config import GameConfig
+from sim.core.policies import GUARD_IRRATIONAL, GUARD_OPTIMAL, INVADER_FQL, Pose
+from sim.team.backend import KinematicTeamBackend
+from sim.team.game import TeamGuards
 
 RB = default_rule_base()
 INV = np.array([[7.0, 8.0, 0.0], [9.5, 6.0, 0.3], [12.0, 5.0, 0.0]])

@@ -6,9 +6,10 @@ import numpy as np
 import pytest
 
 from learning.presets import preset
-from learning.team_training import run_team_simulation
-from learning.training import TrainingConfig, run_simulation, simulation_seeds
-from sim.starts import TrainingRegion
+from learning.train.config import TrainingConfig
+from learning.train.run import run_simulation, simulation_seeds
+from learning.train.team import run_team_simulation
+from sim.core.starts import TrainingRegion
 
 
 @pytest.mark.parametrize("name", ["paper", "improved"])
@@ -49,7 +50,7 @@ def test_a_team_config_keeps_1v1_files_and_round_trips():
 
 
 def test_a_stored_team_simulation_loads_back_exactly(tmp_path):
-    from learning.experiments.training_run import load_simulations, store_simulation
+    from learning.experiments.runs.train import load_simulations, store_simulation
 
     config = preset("paper", teams="2v1", runs=1, epochs=2, seed=3)
     sim = run_simulation(config, 0, simulation_seeds(config)[0])

@@ -9,7 +9,9 @@ import pytest
 from learning.cli import main
 from learning.presets import preset
 from learning.qtable import load_qtable
-from learning.training import TrainingConfig, reach_test, run_training
+from learning.train.config import TrainingConfig
+from learning.train.invader import reach_test
+from learning.train.run import run_training
 
 SMALL = TrainingConfig(guard="optimal", runs=3, epochs=12, seed=5)
 

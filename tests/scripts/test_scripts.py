@@ -8,7 +8,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from learning.training import TrainingConfig, run_training
+from learning.train.config import TrainingConfig
+from learning.train.run import run_training
 
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
@@ -92,8 +93,8 @@ def test_the_simple_baseline_loop_plays_the_same_game(guard):
     import numpy as np
 
     from learning.fuzzy import default_rule_base
-    from sim.config import GameConfig
-    from sim.policies import GUARDS
+    from sim.core.config import GameConfig
+    from sim.core.policies import GUARDS
 
     bench = load("bench_simple_loop")
     ours = run_training(TrainingConfig(guard=guard, runs=3, epochs=40, seed=3))

@@ -16,8 +16,8 @@ def _load(name, path):
 
 
 def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
-    from sim.team import TeamConfig
-    from sim.team_game import CompiledTeamGames
+    from sim.team.game import CompiledTeamGames
+    from sim.team.rules import TeamConfig
 
     script = _load("team_radius", ROOT / "scripts" / "team_radius.py")
     rows = script.run()

@@ -9,12 +9,12 @@ import pytest
 
 from learning.cli.common import UsageError
 from learning.deep_policy import PredictPolicy
-from learning.experiments import policy_eval
-from learning.experiments.league import start_set
-from learning.training import ne_benchmark
-from sim.config import GameConfig
-from sim.envs import GuardingTerritoryEnv, unit_action
-from sim.policies import FIXED_INVADERS, fixed_invader_heading
+from learning.experiments.judge.league import start_set
+from learning.experiments.runs import policy_eval
+from learning.train.invader import ne_benchmark
+from sim.core.config import GameConfig
+from sim.core.policies import FIXED_INVADERS, fixed_invader_heading
+from sim.envs.gymnasium import GuardingTerritoryEnv, unit_action
 
 SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 # The stand-in: a pure function of the observation (the poses), as a trained network is.

@@ -7,7 +7,7 @@ import pytest
 from numba import njit
 from scipy.optimize import linear_sum_assignment
 
-from sim.assignment import new_assignment_workspace, solve_assignment
+from sim.team.assignment import new_assignment_workspace, solve_assignment
 
 MAX_COLS = 64
 

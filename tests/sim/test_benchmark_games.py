@@ -3,11 +3,11 @@
 import numpy as np
 import pytest
 
-from learning.kernel import CompiledGames
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard, Pose
+from learning.kernels.pair import CompiledGames
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard, Pose
 
 C = GameConfig()
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)

@@ -9,11 +9,11 @@ from gymnasium import spaces
 from gymnasium.utils.env_checker import check_env
 from pettingzoo.test import parallel_api_test
 
-from learning.training import ne_benchmark
-from sim.envs import GuardingTerritoryEnv, heading_of, unit_action
-from sim.policies import INVADER_NE, fixed_invader_heading
-from sim.pz_env import GuardingTerritoryParallelEnv
-from sim.validate import ConfigError
+from learning.train.invader import ne_benchmark
+from sim.core.policies import INVADER_NE, fixed_invader_heading
+from sim.envs.gymnasium import GuardingTerritoryEnv, heading_of, unit_action
+from sim.envs.pettingzoo import GuardingTerritoryParallelEnv
+from sim.util.validate import ConfigError
 
 DEEP = {"action": "continuous", "action_scale": "unit", "dtype": "float32"}
 

@@ -15,12 +15,12 @@ from gymnasium.utils.passive_env_checker import env_render_passive_checker
 from pettingzoo.test import parallel_api_test, parallel_seed_test
 
 from learning.fuzzy import default_rule_base
-from learning.training import ne_benchmark
-from sim.env_view import DisplayError
-from sim.envs import ENV_ID, GuardingTerritoryEnv
+from learning.train.invader import ne_benchmark
+from sim.core.policies import INVADER_NE, fixed_invader_heading
+from sim.envs.gymnasium import ENV_ID, GuardingTerritoryEnv
+from sim.envs.pettingzoo import GuardingTerritoryParallelEnv, parallel_env
+from sim.envs.view import DisplayError
 from sim.physics import PhysicsParams
-from sim.policies import INVADER_NE, fixed_invader_heading
-from sim.pz_env import GuardingTerritoryParallelEnv, parallel_env
 
 VARIANTS = [
     (backend, obs, act)
@@ -236,7 +236,8 @@ def test_parallel_rewards_are_zero_sum_and_agents_leave_together():
 
 
 @pytest.mark.parametrize(
-    ("module", "hidden"), [("sim.envs", "gymnasium"), ("sim.pz_env", "pettingzoo")]
+    ("module", "hidden"),
+    [("sim.envs.gymnasium", "gymnasium"), ("sim.envs.pettingzoo", "pettingzoo")],
 )
 def test_missing_optional_dependency_names_the_extra(monkeypatch, module, hidden):
     monkeypatch.setitem(sys.modules, hidden, None)
@@ -271,7 +272,7 @@ def test_physics_params_are_passed_through():
 
 
 def test_the_environment_plays_on_the_mujoco_robots():
-    from sim.physics.mujoco_backend import MujocoBackend
+    from sim.physics.mujoco.backend import MujocoBackend
 
     env = GuardingTerritoryEnv(
         backend="physics", physics=PhysicsParams.ideal(engine="mujoco"), time_limit=0.5

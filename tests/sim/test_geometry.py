@@ -8,7 +8,7 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from sim.geometry import apollonius_circle, closest_interception_point, distance, wrap_angle
+from sim.core.geometry import apollonius_circle, closest_interception_point, distance, wrap_angle
 
 coord = st.floats(0.0, 30.0, allow_nan=False)
 K = 1.2
@@ -115,7 +115,7 @@ def test_wrap_angle_keeps_the_turn_by_turn_bits_for_ordinary_headings():
 
 
 def test_the_radius_aware_point_from_the_papers_start():
-    from sim.geometry import radius_aware_point
+    from sim.core.geometry import radius_aware_point
 
     m = radius_aware_point(5.0, 5.0, 5.0, 25.0, 1.2, 2.0, 20.0, 15.0)
     assert distance(*m, 20.0, 15.0) == pytest.approx(4.490, abs=5e-4)
@@ -125,7 +125,7 @@ def test_the_radius_aware_point_from_the_papers_start():
 def test_the_radius_aware_point_is_the_closest_safe_point(seed):
     # An independent check on a dense cloud of points: none safe and closer to T than M*,
     # and M* itself safe (to 1e-6), with the capture radius r.
-    from sim.geometry import closest_interception_point, radius_aware_point
+    from sim.core.geometry import closest_interception_point, radius_aware_point
 
     rng = np.random.default_rng(seed)
     a, b = rng.uniform(0.0, 30.0, 2), rng.uniform(0.0, 30.0, 2)

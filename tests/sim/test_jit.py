@@ -1,15 +1,15 @@
-"""sim.jit: numba comes in only when compiled code first runs, with every marked helper."""
+"""sim.util.jit: numba comes in only when compiled code first runs, with every marked helper."""
 
 import os
 import subprocess
 import sys
 
-from sim import jit
+from sim.util import jit
 
 
 def test_nothing_imports_numba_until_a_build_runs():
     code = (
-        "import sys; import sim.team_game, learning.kernel, learning.cli; "
+        "import sys; import sim.team.game, learning.kernels.pair, learning.cli; "
         "print('numba' in sys.modules)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
@@ -21,10 +21,10 @@ def test_numba_loads_without_scipy_and_scipy_still_imports_after():
     # numba loads, and only then: SciPy's linear algebra works afterwards as usual.
     code = (
         "import sys, numpy as np\n"
-        "from sim.backend import KinematicBackend\n"
-        "from sim.config import GameConfig\n"
-        "from sim.game import play_game\n"
-        "from sim.policies import FixedInvader, Guard\n"
+        "from sim.core.backend import KinematicBackend\n"
+        "from sim.core.config import GameConfig\n"
+        "from sim.core.game import play_game\n"
+        "from sim.core.policies import FixedInvader, Guard\n"
         "c = GameConfig()\n"
         "def game(compiled):\n"
         "    i, g = FixedInvader(c, 'ne', compiled), Guard(c, 'optimal', compiled)\n"

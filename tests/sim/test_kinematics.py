@@ -6,8 +6,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from sim.config import GameConfig
-from sim.kinematics import euler_step, steer
+from sim.core.config import GameConfig
+from sim.core.kinematics import euler_step, steer
 
 C = GameConfig()
 angles = st.floats(-20.0, 20.0, allow_nan=False)

@@ -11,7 +11,7 @@ import pytest
 from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
 from pettingzoo.utils import parallel_to_aec
 
-from sim.pz_env import parallel_env
+from sim.envs.pettingzoo import parallel_env
 
 SHAPES = ("1v1", "2v1", "1v2", "2v2", "3v2", "3v3")
 OPTIONS = [

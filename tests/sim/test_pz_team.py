@@ -6,8 +6,8 @@ import pytest
 pytest.importorskip("pettingzoo")
 from pettingzoo.test import parallel_api_test
 
-from sim.pz_env import parallel_env
-from sim.validate import ConfigError
+from sim.envs.pettingzoo import parallel_env
+from sim.util.validate import ConfigError
 
 
 def test_a_3v2_env_passes_the_parallel_api_test():

@@ -4,12 +4,12 @@ import math
 
 import pytest
 
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import FixedInvader, Guard, Pose
-from sim.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, outcome_after_step, payoff
-from sim.validate import ConfigError
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
+from sim.core.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, outcome_after_step, payoff
+from sim.util.validate import ConfigError
 
 P = GameConfig().kernel()
 

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sim.config import GameConfig
-from sim.rules import CAPTURED, REACHED, RUNNING, TIMEOUT
-from sim.team import (
+from sim.core.config import GameConfig
+from sim.core.rules import CAPTURED, REACHED, RUNNING, TIMEOUT
+from sim.team.rules import (
     DEFAULT_GUARD_STARTS,
     DEFAULT_INVADER_STARTS,
     TeamConfig,
@@ -19,7 +19,7 @@ from sim.team import (
     team_payoff,
     update_outcomes,
 )
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 C = GameConfig()
 P = C.kernel()
@@ -186,7 +186,7 @@ def test_team_payoff_is_the_mean_distance():
 
 
 def test_assignment_shortcuts_match_the_solver():
-    from sim.assignment import new_assignment_workspace, solve_assignment
+    from sim.team.assignment import new_assignment_workspace, solve_assignment
 
     rng = np.random.default_rng(3)
     solver_ws = new_assignment_workspace(16)

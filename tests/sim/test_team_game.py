@@ -3,15 +3,15 @@
 import numpy as np
 import pytest
 
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import FixedInvader, Guard, Pose
-from sim.record import TRAJECTORY_COLUMNS
-from sim.team import TeamConfig, draw_team_starts
-from sim.team_backend import KinematicTeamBackend
-from sim.team_game import CompiledTeamGames, play_team_game, trajectory_columns
-from sim.validate import ConfigError
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
+from sim.core.record import TRAJECTORY_COLUMNS
+from sim.team.backend import KinematicTeamBackend
+from sim.team.game import CompiledTeamGames, play_team_game, trajectory_columns
+from sim.team.rules import TeamConfig, draw_team_starts
+from sim.util.validate import ConfigError
 
 C = GameConfig()
 GAMES = CompiledTeamGames(C)

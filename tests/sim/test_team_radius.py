@@ -7,14 +7,22 @@ import pytest
 
 from learning.fql import FQLConfig
 from learning.fuzzy import default_rule_base
-from learning.team_kernel import CompiledTeamLearning, TeamFQL, play_team_learning_game
-from learning.team_training import team_benchmark
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
-from sim.policies import FixedInvader, Guard
-from sim.rules import CAPTURED, RUNNING
-from sim.team import (
+from learning.kernels.team import CompiledTeamLearning, TeamFQL, play_team_learning_game
+from learning.train.team import team_benchmark
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard
+from sim.core.rules import CAPTURED, RUNNING
+from sim.team.backend import KinematicTeamBackend
+from sim.team.game import (
+    CompiledTeamGames,
+    TeamGuards,
+    TeamInvaders,
+    play_team_game,
+    team_commands_compiled,
+)
+from sim.team.rules import (
     TEAM_GUARDS,
     TEAM_INVADERS,
     TeamConfig,
@@ -22,15 +30,7 @@ from sim.team import (
     new_team_workspace,
     steer_team,
 )
-from sim.team_backend import KinematicTeamBackend
-from sim.team_game import (
-    CompiledTeamGames,
-    TeamGuards,
-    TeamInvaders,
-    play_team_game,
-    team_commands_compiled,
-)
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 C = GameConfig()
 GAMES = CompiledTeamGames(C)

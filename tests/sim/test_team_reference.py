@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from sim.config import GameConfig
-from sim.team import TeamConfig, draw_team_starts
-from sim.team_game import CompiledTeamGames
+from sim.core.config import GameConfig
+from sim.team.game import CompiledTeamGames
+from sim.team.rules import TeamConfig, draw_team_starts
 
 C = GameConfig()
 T = np.array([C.territory_x, C.territory_y])
@@ -196,9 +196,9 @@ def test_an_independent_implementation_agrees(shape, invaders, guards):
 
 
 def test_the_radius_aware_pairwise_values_and_assignment_agree():
-    """Ours (``sim.team`` on ``M*``) against the reference, state by state on random starts."""
-    from sim.rules import RUNNING
-    from sim.team import assign_guards, constraining_guard, new_team_workspace, pair_tables
+    """Ours (``sim.team.rules`` on ``M*``) against the reference, state by state, random starts."""
+    from sim.core.rules import RUNNING
+    from sim.team.rules import assign_guards, constraining_guard, new_team_workspace, pair_tables
 
     p = C.kernel()
     ws = new_team_workspace()

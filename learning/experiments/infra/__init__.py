@@ -1,3 +1,4 @@
-"""What long commands share: the process/Ray executor, resumable
-checkpoints and output directories.
+"""What long commands share.
+
+The process or Ray executor, resumable checkpoints and output directories.
 """

@@ -2,7 +2,7 @@
 
 A checkpoint is an ``.npz`` holding ``state`` (a JSON string), the arrays, and ``sha256``: a
 digest over the state text and every array's name, dtype, shape and bytes. It is written
-atomically (temp file, fsync, rename; :mod:`sim.atomic`), so a crash leaves the old checkpoint
+atomically (temp file, fsync, rename; :mod:`sim.util.atomic`), so a crash leaves the old checkpoint
 or the new one, never a mixture. On load a truncated or damaged file, or one whose digest does
 not match, is refused with :class:`CheckpointError`; it is never used silently.
 """
@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from sim import atomic
-from sim.validate import ConfigError
+from sim.util import atomic
+from sim.util.validate import ConfigError
 
 _STATE = "state"
 _DIGEST = "sha256"

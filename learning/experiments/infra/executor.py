@@ -6,7 +6,7 @@ finishes. A unit's result depends only on the unit (each carries its own seed), 
 where or in which order it ran, so every executor and every number of workers gives the
 same results.
 
-- ``process``: a local pool of worker processes (:func:`learning.pool.run_tasks`: workers
+- ``process``: a local pool of worker processes (:func:`learning.train.pool.run_tasks`: workers
   die with their parent and ignore Ctrl-C);
 - ``ray``: one-CPU Ray tasks, on a local Ray instance started for the command or on the
   cluster at ``address``; at most ``workers`` run at once (default: the cluster's CPUs);
@@ -26,8 +26,8 @@ import os
 from collections.abc import Callable, Iterator, Sequence
 from typing import Any, TypeVar
 
-from learning.pool import run_tasks
-from sim.validate import ConfigError, check_choice
+from learning.train.pool import run_tasks
+from sim.util.validate import ConfigError, check_choice
 
 T = TypeVar("T")
 R = TypeVar("R")
@@ -103,7 +103,7 @@ def run_units(
 ) -> Iterator[tuple[int, R]]:
     """Yield ``(i, fn(units[i]))`` for every unit, in the order the units finish.
 
-    ``process_options`` go to :func:`learning.pool.run_tasks` (``short``, ``initializer``,
+    ``process_options`` go to :func:`learning.train.pool.run_tasks` (``short``, ``initializer``,
     ``initargs``, ``meanwhile``) on the process executor. A lost worker or node raises
     :class:`ExecutorError`, its message ending in ``lost`` (what is kept, how to resume). On
     ``ray``, call inside :func:`executor_session`.

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 TRAINING = "training.json"
 """The marker of a training run (``territory train``)."""
@@ -22,6 +22,10 @@ EVALUATION = "evaluation.json"
 """The marker of an evaluation (``territory evaluate``)."""
 GUARD_TRAINING = "guard-training.json"
 """The marker of a learning guard's training run (``territory train --learn guard|both``)."""
+QTABLE = "qtable.npz"
+"""An online session's (or a replayable run's) invader table."""
+GUARD_TABLE = "guard.npz"
+"""A learning guard's tables (a guard table file, as ``territory train --learn guard`` writes)."""
 MARKERS = {
     TRAINING: "a training run",
     SESSION: "an online session",

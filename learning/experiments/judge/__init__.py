@@ -1,3 +1,5 @@
-"""Judging learners from anywhere: the league (cross-play),
-regret against the best analytic opponent, exploitability, and the analytic guards.
+"""Judging learners from anywhere.
+
+The league (cross-play), regret against the best analytic opponent, exploitability, and
+the learned guards judged against the analytic ones.
 """

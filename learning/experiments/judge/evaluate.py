@@ -18,21 +18,21 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from learning.experiments import outdir
-from learning.experiments.outdir import claim
-from learning.pool import default_workers, run_tasks
+from learning.experiments.infra import outdir
+from learning.experiments.infra.outdir import claim
 from learning.qtable import QTable, Table
-from sim import atomic
-from sim.backend import Backend
-from sim.backends import make_backend
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.game import game_streams, play_game
-from sim.limits import MAX_GAMES
-from sim.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
-from sim.record import GameRecord
-from sim.rules import check_starts
-from sim.stats import sample_sd
-from sim.validate import ConfigError, check_choice, check_int
+from learning.train.pool import default_workers, run_tasks
+from sim.core.backend import Backend
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.game import game_streams, play_game
+from sim.core.policies import FIXED_INVADERS, GUARDS, FixedInvader, Guard
+from sim.core.record import GameRecord
+from sim.core.rules import check_starts
+from sim.registry import make_backend
+from sim.util import atomic
+from sim.util.limits import MAX_GAMES
+from sim.util.stats import sample_sd
+from sim.util.validate import ConfigError, check_choice, check_int
 
 if TYPE_CHECKING:
     from sim.physics import PhysicsParams
@@ -97,7 +97,7 @@ def evaluate_table(
     draws from its own two streams, spawned from child ``k`` of ``seed`` (an int or a
     ``SeedSequence``): the invader's tie-breaking and the world (start jitter, tracker
     noise). So a game does not depend on the games before it, and ``workers`` processes
-    (:mod:`learning.pool`; each builds its world once) give the very games one process
+    (:mod:`learning.train.pool`; each builds its world once) give the very games one process
     does. ``world`` needs ``workers=1`` (a builder function does not cross into other processes).
     ``guard_table`` (with ``guard="table"``) plays a learned guard greedily; its ties are
     broken by the invader's stream.
@@ -232,7 +232,7 @@ def write_evaluation(
     """Write ``games.csv``, ``trajectories.png`` (all games overlaid) and ``summary.json``.
 
     A directory holding a run of another kind is refused; the files are written beside ``out``
-    and moved in together (:func:`sim.atomic.staged_dir`), the summary last.
+    and moved in together (:func:`sim.util.atomic.staged_dir`), the summary last.
     """
     claim(Path(out), MARKER)
     with atomic.staged_dir(out) as stage:

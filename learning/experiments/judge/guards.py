@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.exploitability import JUDGE_SETS
-from learning.experiments.league import (
+from learning.experiments.judge.exploitability import JUDGE_SETS
+from learning.experiments.judge.league import (
     ANALYTIC_GUARDS,
     ANALYTIC_INVADERS,
     Entrant,
@@ -34,8 +34,8 @@ from learning.experiments.league import (
     play_league,
     start_set,
 )
-from learning.experiments.stats import mean_interval
 from learning.qtable import Table
+from sim.util.stats import mean_interval
 
 
 def judge_guards(

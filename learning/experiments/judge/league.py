@@ -14,7 +14,7 @@ payoffs:
   payoff any analytic invader gets from that start; against an invader, the highest any
   analytic guard gets;
 - the regret of a learner to that response (:func:`regret`);
-- the exploitability of a co-learned pair, in :mod:`learning.experiments.exploitability`.
+- the exploitability of a co-learned pair, in :mod:`learning.experiments.judge.exploitability`.
 
 Every analytic strategy is always in a league, listed or not: a response set without them
 would let a learner look strong against the one opponent it trained against.
@@ -37,14 +37,14 @@ from typing import Any
 import numpy as np
 
 from learning.deep_policy import DeepPolicy, Network, PredictPolicy, load_deep_policy
-from learning.experiments.stats import mean_interval
 from learning.qtable import ACTable, QTable, QTableError, Table, load_qtable
-from sim import atomic
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.policies import FIXED_INVADERS, GUARDS, Pose
-from sim.rules import OUTCOME_NAMES
-from sim.starts import ARENA_REGION
-from sim.validate import ConfigError
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
+from sim.core.rules import OUTCOME_NAMES
+from sim.core.starts import ARENA_REGION
+from sim.util import atomic
+from sim.util.stats import mean_interval
+from sim.util.validate import ConfigError
 
 START_SETS = ("test", "arena", "contested")
 """The start sets a learner is judged on (docs/rules.md §8)."""
@@ -83,7 +83,7 @@ class Start:
 
 def arena_generator(teams: str = "1v1") -> np.random.Generator:
     """The arena stream's generator (one per team shape; ``1v1`` the two-player set's)."""
-    from sim.team import parse_teams
+    from sim.team.rules import parse_teams
 
     n, m = parse_teams(teams)
     key = (ARENA_STREAM,) if (n, m) == (1, 1) else (ARENA_STREAM, n, m)
@@ -93,10 +93,10 @@ def arena_generator(teams: str = "1v1") -> np.random.Generator:
 def arena_starts(teams: str = "1v1", n: int = ARENA_SIZE) -> list[Start]:
     """The first ``n`` starts of the arena stream, headings 0 (docs/rules.md §8).
 
-    Two players: :data:`sim.starts.ARENA_REGION` (uniform on the arena, drawn again until the
-    start rules hold). Teams: :func:`sim.team.draw_team_starts` (every player so drawn).
+    Two players: :data:`sim.core.starts.ARENA_REGION` (uniform on the arena, drawn again until the
+    start rules hold). Teams: :func:`sim.team.rules.draw_team_starts` (every player so drawn).
     """
-    from sim.team import draw_team_starts, parse_teams
+    from sim.team.rules import draw_team_starts, parse_teams
 
     rng = arena_generator(teams)
     n_inv, n_grd = parse_teams(teams)
@@ -107,7 +107,7 @@ def arena_starts(teams: str = "1v1", n: int = ARENA_SIZE) -> list[Start]:
 
 def test_start(teams: str = "1v1") -> Start:
     """The test start: the paper's (5, 5) vs (5, 25), or a team shape's default starts."""
-    from sim.team import TeamConfig
+    from sim.team.rules import TeamConfig
 
     if teams == "1v1":
         return Start((Pose(*DEFAULT_INVADER_START, 0.0),), (Pose(*DEFAULT_GUARD_START, 0.0),))
@@ -135,7 +135,7 @@ def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> tup
     Kept once computed (the arena stream is fixed).
     """
     game = game or GameConfig()
-    games = _Games(game)
+    games = LeagueGames(game)
     ne, opt = Entrant("ne", "invader", "ne"), Entrant("optimal", "guard", "optimal")
     kept = []
     for k, s in enumerate(arena_starts(teams)):
@@ -252,12 +252,12 @@ def play_seeds(seed: int) -> tuple[np.random.Generator, np.random.Generator]:
     return np.random.default_rng(seed), np.random.default_rng(guard_seq)
 
 
-class _Games:
+class LeagueGames:
     """Plays one kinematic game of any two entrants, with compiled loops where there are any.
 
     Every pair runs in a compiled loop: analytic against analytic, a table against an analytic
     guard, an analytic invader against a guard table, two tables of one learner, and an FQL
-    table against an actor-critic one (:class:`learning.guard_kernel.MixedPairGames`). Not
+    table against an actor-critic one (:class:`learning.kernels.guard.MixedPairGames`). Not
     thread-safe.
     """
 
@@ -273,9 +273,9 @@ class _Games:
     def play(self, inv: Entrant, grd: Entrant, start: Start, seed: int) -> tuple[float, str]:
         """``(payoff [units], outcome)`` of one greedy game from ``start``."""
         from learning.guard import FRAMES
-        from learning.guard_kernel import LEARNING_INVADER, PairGames
-        from learning.kernel import CompiledACGames, CompiledGames
-        from sim.policies import INVADER_FQL
+        from learning.kernels.guard import LEARNING_INVADER, PairGames
+        from learning.kernels.pair import CompiledACGames, CompiledGames
+        from sim.core.policies import INVADER_FQL
 
         i0, g0 = start.pair
         rng_i, rng_g = play_seeds(seed)
@@ -318,7 +318,7 @@ class _Games:
                 i_tables, i_greedy, rng_i, relative,
             )  # fmt: skip
             return float(value), OUTCOME_NAMES[code]
-        from learning.guard_kernel import MixedPairGames
+        from learning.kernels.guard import MixedPairGames
 
         fql_t, ac_t = (it, gt) if isinstance(it, QTable) else (gt, it)
         fql_rng, ac_rng = (rng_i, rng_g) if isinstance(it, QTable) else (rng_g, rng_i)
@@ -337,9 +337,9 @@ def _network_game(
     policy: Network, grd: Entrant, i0: Pose, g0: Pose, rng_g: np.random.Generator, game: Any
 ) -> tuple[float, str]:
     """A saved network's kinematic game (plain Python: the network runs in torch)."""
-    from sim.backends import make_backend
-    from sim.game import play_game
-    from sim.policies import Guard
+    from sim.core.game import play_game
+    from sim.core.policies import Guard
+    from sim.registry import make_backend
 
     guard = Guard(game, grd.strategy) if grd.table is None else grd.table.greedy_guard(game, rng_g)
     backend = make_backend("kinematic", game, rng=np.random.default_rng(0))
@@ -360,14 +360,14 @@ def _arrays(table: Table) -> tuple[tuple[np.ndarray, ...], Any, int]:
 
 def _team_game(inv: Entrant, grd: Entrant, start: Start, seed: int, game: GameConfig) -> tuple:
     """``(team payoff [units], outcomes)`` of one kinematic team game from ``start``."""
-    from learning.team_training import greedy_team_games
-    from sim.team_game import CompiledTeamGames
+    from learning.train.team import greedy_team_games
+    from sim.team.game import CompiledTeamGames
 
     inv_a = np.array(start.invaders, dtype=np.float64).reshape(-1, 3)
     grd_a = np.array(start.guards, dtype=np.float64).reshape(-1, 3)
     teams = f"{inv_a.shape[0]}v{grd_a.shape[0]}"
     if inv.table is None:
-        from sim.team import TeamConfig
+        from sim.team.rules import TeamConfig
 
         team = TeamConfig(teams, tuple(start.invaders), tuple(start.guards), game)
         rec = CompiledTeamGames(game).play(team, inv.strategy, grd.strategy)  # type: ignore[arg-type]
@@ -379,9 +379,9 @@ def _team_game(inv: Entrant, grd: Entrant, start: Start, seed: int, game: GameCo
 def _physics_game(task: tuple) -> tuple[float, str]:
     """One physics game of a league (a worker's task): ``(payoff [units], outcome)``."""
     inv, grd, start, seed, params, game = task
-    from sim.backends import make_backend
-    from sim.game import play_game
-    from sim.policies import FixedInvader, Guard
+    from sim.core.game import play_game
+    from sim.core.policies import FixedInvader, Guard
+    from sim.registry import make_backend
 
     rng_i, rng_g = play_seeds(seed)
     world = np.random.Generator(np.random.PCG64(np.random.SeedSequence(seed).spawn(2)[1]))
@@ -490,13 +490,13 @@ def play_league(
 
     On the kinematic model the games run in this process, pair by pair over ``workers``
     threads (compiled; a 6 x 6 league on the arena set takes seconds); on the robots every
-    game is a task of :mod:`learning.pool` over ``workers`` processes, start ``k`` with the
+    game is a task of :mod:`learning.train.pool` over ``workers`` processes, start ``k`` with the
     world seed ``seed + k`` (the same start jitter and tracker noise for every pair). Teams
     play on the kinematic model. With ``units``, each physics game is kept there as it ends
     (``KEY.json``) and not played again by a rerun with the same entrants, start, seed and
     physics: an interrupted league resumes.
     """
-    from sim.team import parse_teams
+    from sim.team.rules import parse_teams
 
     game = game or GameConfig()
     if not starts:
@@ -513,7 +513,7 @@ def play_league(
     if physics:
         if teams != "1v1":
             raise ConfigError("backend: a team league plays on the kinematic model")
-        from learning.pool import run_tasks
+        from learning.train.pool import run_tasks
 
         every = [
             (a, b, k) for a in range(shape[0]) for b in range(shape[1]) for k in range(shape[2])
@@ -581,7 +581,7 @@ def _play_kinematic(
         a, b = ab
         games = getattr(local, "games", None)
         if games is None:
-            games = local.games = _Games(game)
+            games = local.games = LeagueGames(game)
         inv, grd = invaders[a], guards[b]
         for k, start in enumerate(starts):
             if teams == "1v1":
@@ -834,7 +834,7 @@ def _short(label: str) -> str:
 def write_league(league: League, out: Path, force: bool = False) -> dict[str, Any]:
     """Write ``league.csv``, ``matrix.csv``, ``matrix.png`` and ``summary.json`` into ``out``.
 
-    Written beside ``out`` and moved in together (:func:`sim.atomic.staged_dir`); a directory
+    Written beside ``out`` and moved in together (:func:`sim.util.atomic.staged_dir`); a directory
     holding another kind of run, or (without ``force``) an earlier league, is refused first.
     """
     check_league_out(out, force)
@@ -854,7 +854,7 @@ def write_league(league: League, out: Path, force: bool = False) -> dict[str, An
 
 def check_league_out(out: Path, force: bool) -> None:
     """Refuse ``out`` before any game: a run of another kind, or an earlier league."""
-    from learning.experiments.outdir import claim
+    from learning.experiments.infra.outdir import claim
 
     claim(Path(out), LEAGUE_MARKER)
     if not force and (Path(out) / LEAGUE_MARKER).is_file():

@@ -7,7 +7,7 @@ regret is what it lost to the best strategy we know, a negative one a start wher
 them all). Beside it, the regret to the NE invader alone, as earlier versions reported it.
 
 - :func:`judged_regret` and :func:`runs_regret`: on the league's fixed start sets ``arena``
-  and ``contested`` (:mod:`learning.experiments.league`), against the NE-based and the
+  and ``contested`` (:mod:`learning.experiments.judge.league`), against the NE-based and the
   radius-aware guard (``territory evaluate --starts arena|contested``, ``territory train
   --region arena``);
 - :func:`regret_from_arena`: the regret to NE from ``n`` starts of a stream of each seed's
@@ -25,7 +25,7 @@ from typing import Any
 import numpy as np
 
 from learning.deep_policy import DeepPolicy, Network, PredictPolicy
-from learning.experiments.league import (
+from learning.experiments.judge.league import (
     ANALYTIC_INVADERS,
     Entrant,
     League,
@@ -36,16 +36,17 @@ from learning.experiments.league import (
     regret,
     start_set,
 )
-from learning.experiments.stats import mean_interval
 from learning.fql import FQLConfig
-from learning.kernel import CompiledGames
+from learning.kernels.pair import CompiledGames
 from learning.qtable import QTable, Table
-from learning.training import TrainingConfig, greedy_payoffs
-from sim import atomic
-from sim.config import GameConfig
-from sim.policies import FIXED_INVADERS, GUARDS, Pose
-from sim.starts import ARENA_REGION, legal_start
-from sim.validate import ConfigError
+from learning.train.config import TrainingConfig
+from learning.train.invader import greedy_payoffs
+from sim.core.config import GameConfig
+from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
+from sim.core.starts import ARENA_REGION, legal_start
+from sim.util import atomic
+from sim.util.stats import mean_interval
+from sim.util.validate import ConfigError
 
 REGRET_GUARDS = ("optimal", "optimal-r")
 """The guards a learning invader's regret is reported against: NE-based and radius-aware."""
@@ -323,7 +324,7 @@ def runs_regret(
     ``{SET: {"n_starts", GUARD: {"to_best_analytic": {"mean", "p90", "max",
     "beats_every_analytic"}, "to_benchmark": {...}}}}``: each statistic is one value per table
     (over that set's starts), then its mean and 95 % interval over the tables
-    (:func:`~learning.experiments.stats.mean_interval`). ``games`` keeps each set's first
+    (:func:`~sim.util.stats.mean_interval`). ``games`` keeps each set's first
     ``games`` starts (default: all; the contested starts are then read off the arena league).
     """
     leagues: dict[str, League] = {}

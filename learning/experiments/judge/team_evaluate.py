@@ -1,6 +1,6 @@
 """A shared table played greedily by a whole invader team for several games (docs/rules.md §6).
 
-The team form of :mod:`learning.experiments.evaluate` on the kinematic model: every invader
+The team form of :mod:`learning.experiments.judge.evaluate` on the kinematic model: every invader
 plays the same table against the guard team from the team's default starts; game ``k``
 breaks FQL's ties with its own stream (child ``k`` of the seed), so the games are the same
 whatever ran before. Writes ``games.csv``, ``trajectories.png`` (the first game) and
@@ -15,16 +15,16 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.evaluate import MARKER
-from learning.experiments.outdir import claim
+from learning.experiments.infra.outdir import claim
+from learning.experiments.judge.evaluate import MARKER
 from learning.qtable import Table
-from learning.team_training import greedy_team_games, team_benchmark
-from sim import atomic
-from sim.config import GameConfig
-from sim.limits import MAX_GAMES
-from sim.stats import sample_sd
-from sim.team_game import TeamRecord
-from sim.validate import check_int
+from learning.train.team import greedy_team_games, team_benchmark
+from sim.core.config import GameConfig
+from sim.team.game import TeamRecord
+from sim.util import atomic
+from sim.util.limits import MAX_GAMES
+from sim.util.stats import sample_sd
+from sim.util.validate import check_int
 
 
 def evaluate_team_table(
@@ -62,7 +62,7 @@ def team_evaluation_summary(
 def write_team_evaluation(
     records: list[TeamRecord], out: Path, teams: str, guard: str, seed: int
 ) -> dict[str, Any]:
-    """Write the evaluation's files into ``out`` together (:func:`sim.atomic.staged_dir`)."""
+    """Write the evaluation's files into ``out`` together (:func:`sim.util.atomic.staged_dir`)."""
     from sim.plotting import plot_team_game  # matplotlib: only when a figure is drawn
 
     claim(Path(out), MARKER)

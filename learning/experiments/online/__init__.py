@@ -1,3 +1,4 @@
-"""Online sessions: their configuration, the session loop with
-exact resume, its outputs, and replicate sessions.
+"""Online sessions.
+
+Their configuration, the session loop with exact resume, its outputs, replicate sessions.
 """

@@ -17,21 +17,21 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.checkpoint import file_sha256
+from learning.experiments.infra.checkpoint import file_sha256
 from learning.facl import ACFactors, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
 from learning.guard import FRAMES
 from learning.presets import GUARD_PRESETS, LEARNER_PRESETS
 from learning.qtable import ACTable, QTableError, Table, load_qtable
-from learning.training import LEARNERS
-from sim.backends import BACKENDS
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.limits import MAX_GAMES, MAX_SEED
+from learning.train.config import LEARNERS
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.policies import FIXED_INVADERS, GUARDS
+from sim.core.rules import check_starts
 from sim.physics import PhysicsParams
-from sim.policies import FIXED_INVADERS, GUARDS
-from sim.rules import check_starts
-from sim.team import TEAM_GUARDS, parse_teams
-from sim.validate import ConfigError, check_choice, check_int, check_keys
+from sim.registry import BACKENDS
+from sim.team.rules import TEAM_GUARDS, parse_teams
+from sim.util.limits import MAX_GAMES, MAX_SEED
+from sim.util.validate import ConfigError, check_choice, check_int, check_keys
 
 LEARN_SIDES = ("invader", "guard", "both")
 """Who learns in a session (:attr:`SessionConfig.learn`): the invader against a fixed guard (the

@@ -3,8 +3,8 @@
 Layout of a session directory::
 
     checkpoint.npz       THE state: Q-table, generator states, game count, log, last game
-                         (learning.experiments.checkpoint: atomic, sha256-checked); resume reads
-                         only this
+                         (learning.experiments.infra.checkpoint: atomic,
+                         sha256-checked); resume reads only this
     session.json         the SessionConfig
     games.csv            one row per game (GAME_COLUMNS), rewritten after every game
     qtable.npz           the current Q-table (learning.qtable format, with provenance); not
@@ -28,28 +28,27 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from learning.experiments import outdir
+from learning.experiments.infra import outdir
 from learning.qtable import ACTable, QTable, Table, save_qtable
-from sim import atomic
+from sim.core.record import GameRecord
 from sim.plotting import finish_axes, new_figure, plot_game, plot_team_game, save_figure
-from sim.record import GameRecord
-from sim.stats import sample_sd
-from sim.team_game import TeamRecord
+from sim.team.game import TeamRecord
+from sim.util import atomic
+from sim.util.stats import sample_sd
 
 if TYPE_CHECKING:
-    from learning.experiments.session_config import SessionConfig
+    from learning.experiments.online.config import SessionConfig
 
 CHECKPOINT = "checkpoint.npz"
 CONFIG_FILE = outdir.SESSION
 GAMES_CSV = "games.csv"
-QTABLE = "qtable.npz"
+QTABLE = outdir.QTABLE
 SUMMARY = "summary.json"
 PAYOFF_FIGURE = "payoff_per_game.png"
 LAST_GAME_FIGURE = "last_game.png"
 OWN_FILES = (CHECKPOINT, CONFIG_FILE, GAMES_CSV, QTABLE, SUMMARY, PAYOFF_FIGURE, LAST_GAME_FIGURE)
 """The files an invader's session writes."""
-GUARD_TABLE = "guard.npz"
-"""A learning guard's tables (a guard table file, as ``territory train --learn guard`` writes)."""
+GUARD_TABLE = outdir.GUARD_TABLE
 SESSION_FILES = (*OWN_FILES, GUARD_TABLE)
 """Every file a session may write (and the only ones it ever replaces or cleans up after)."""
 

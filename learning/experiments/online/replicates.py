@@ -2,13 +2,14 @@
 
 An online session is a random draw (its exploration, the start jitter, the tracker noise), so a
 statement about online learning rests on several sessions. :func:`run_replicates` plays
-``replicates`` sessions of one :class:`learning.experiments.online.SessionConfig`, each with its
-own seed, on local worker processes (:mod:`learning.pool`), each in its own
-subdirectory with every guarantee of a single session (checkpoint after every game, exact resume),
+``replicates`` sessions of one
+:class:`~learning.experiments.online.config.SessionConfig`, each with its own seed, on local
+worker processes (:mod:`learning.train.pool`), each in its own subdirectory with every
+guarantee of a single session (checkpoint after every game, exact resume),
 and writes the aggregate beside them::
 
     replicates.json      the setup: the session config (its seed is the root), N, the seeds
-    session-00/ ...      one complete session directory per replicate (learning.experiments.online)
+    session-00/ ...      one complete session directory per replicate (online.session)
     sessions.csv         one row per session: seed, last-20 level, reach counts and streaks
     summary.json         the level's mean over the sessions with its 95 % interval, reach
                          counts, streaks, games to the final level, every session's numbers
@@ -34,9 +35,9 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.executor import check_executor, executor_session, run_units
-from learning.experiments.online import run_session
-from learning.experiments.online_outputs import (
+from learning.experiments.infra.executor import check_executor, executor_session, run_units
+from learning.experiments.online.config import SessionConfig
+from learning.experiments.online.outputs import (
     CHECKPOINT,
     LAST_N,
     SESSION_FILES,
@@ -45,11 +46,11 @@ from learning.experiments.online_outputs import (
     rows_csv_text,
     session_words,
 )
-from learning.experiments.session_config import SessionConfig
-from learning.experiments.stats import format_interval, mean_interval
-from sim import atomic
-from sim.limits import MAX_REPLICATES
-from sim.validate import ConfigError, brief_differences, check_int, difference_lines
+from learning.experiments.online.session import run_session
+from sim.util import atomic
+from sim.util.limits import MAX_REPLICATES
+from sim.util.stats import format_interval, mean_interval
+from sim.util.validate import ConfigError, brief_differences, check_int, difference_lines
 
 MARKER = "replicates.json"
 SESSIONS_CSV = "sessions.csv"
@@ -72,7 +73,7 @@ SESSION_COLUMNS = (
     "frozen_at_game",
 )
 """Columns of ``sessions.csv``: replicate number, its seed, games played, the mean and sample
-std of its last :data:`learning.experiments.online_outputs.LAST_N` payoffs [units], games
+std of its last :data:`learning.experiments.online.outputs.LAST_N` payoffs [units], games
 reached, the reach streak at the end and the longest, the games to its final level, the games
 it learned in, and the game from which the fine-tuning schedule froze the table (empty:
 never)."""
@@ -98,7 +99,7 @@ class ReplicatesResult:
     seeds: list[int]
     summaries: list[dict[str, Any]]
     """Every session's ``summary.json``
-    (``learning.experiments.online_outputs.session_summary``)."""
+    (``learning.experiments.online.outputs.session_summary``)."""
     payoffs: list[np.ndarray]
     """Every session's payoff per game [units]."""
     summary: dict[str, Any]
@@ -126,7 +127,7 @@ def run_replicates(
     A new aggregate refuses a directory holding one (or a single session's files); ``resume``
     refuses a directory without one and one made with other settings, naming what differs
     (all as :class:`ConfigError`, before anything runs). The sessions run on ``executor``
-    (:mod:`learning.experiments.executor`; ``workers`` at once, default all cores; ``address``
+    (:mod:`learning.experiments.infra.executor`; ``workers`` at once, default all cores; ``address``
     a Ray cluster) and write their own directories, so on a cluster ``out`` must be on a file
     system every node shares. ``reference_level``: the sim-trained table's level on the same
     setup [units], drawn in every figure.

@@ -4,7 +4,7 @@ In the paper's lab the invader learned on the real robots: its Q-table started a
 kept from one game to the next, every game starting from invader (5, 5) and guard (5, 25),
 headings 0. :func:`run_session` plays such a *session*: ``games`` successive games on a backend
 (the physics robots by default, the kinematic model allowed) in which the per-step
-:class:`learning.fql.FQLInvader` learns during play (through :func:`sim.game.play_game`) and
+:class:`learning.fql.FQLInvader` learns during play (through :func:`sim.core.game.play_game`) and
 keeps its table across games. The table starts at zero or from a Q-table file (a warm start
 from simulation, which the paper did not run; its path and sha256 are part of the config).
 
@@ -19,8 +19,8 @@ Choices the paper leaves open (docs/rules.md §3, §4):
   then greedy learning at :data:`FINETUNE`, undone if it does worse).
 - **Start jitter.** Every game starts from the nominal poses plus the lab-like placement error
   of :class:`sim.physics.PhysicsParams` (``start_position_jitter`` [m] per coordinate,
-  ``start_heading_jitter`` [rad], Gaussian), drawn by :func:`sim.starts.start_jitter` on
-  both backends (on the kinematic one, :class:`sim.backend.JitteredKinematicBackend`, the
+  ``start_heading_jitter`` [rad], Gaussian), drawn by :func:`sim.core.starts.start_jitter` on
+  both backends (on the kinematic one, :class:`sim.core.backend.JitteredKinematicBackend`, the
   position figure converted to units); the kinematic players see the true poses (no tracker).
 - **Randomness.** Generators spawned from ``SeedSequence(seed)``: child 0 for the invader
   (exploration and tie-breaks), child 1 for the world (start jitter, tracker noise), child 3 for
@@ -36,10 +36,10 @@ the session writes ``guard.npz`` (a guard table file) beside (or, when only the 
 instead of) ``qtable.npz``. The payoff stays the invader's: the guard maximises it.
 
 Nothing lost: before the first game and after every game the session writes ONE checkpoint
-(:mod:`learning.experiments.checkpoint`: atomic, with a sha256 over its payload) holding the
+(:mod:`learning.experiments.infra.checkpoint`: atomic, with a sha256 over its payload) holding the
 Q-table, both generators' ``bit_generator.state``, the game count, the whole log and the last game's
 trajectory; every other file in the directory is a view regenerated from it
-(:mod:`learning.experiments.online_outputs`). Each game depends only on the Q-table and the
+(:mod:`learning.experiments.online.outputs`). Each game depends only on the Q-table and the
 generator states at its start (the invader drops its buffered uniforms at every reset, the tracker
 its noise block, the physics backend restores its freshly built world), so ``resume=True``
 continues from the last completed game and produces the same Q-table and log, bit for bit, as
@@ -59,13 +59,18 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.checkpoint import (
+from learning.experiments.infra.checkpoint import (
     CheckpointError,
     load_checkpoint,
     save_checkpoint,
 )
-from learning.experiments.evaluate import Evaluation, evaluate_table
-from learning.experiments.online_outputs import (
+from learning.experiments.judge.evaluate import Evaluation, evaluate_table
+from learning.experiments.online.config import (
+    SessionConfig,
+    load_guard_init_table,
+    load_init_table,
+)
+from learning.experiments.online.outputs import (
     CHECKPOINT,
     CONFIG_FILE,
     FACTOR_COLUMNS,
@@ -75,31 +80,26 @@ from learning.experiments.online_outputs import (
     write_figures,
     write_views,
 )
-from learning.experiments.session_config import (
-    SessionConfig,
-    load_guard_init_table,
-    load_init_table,
-)
 from learning.facl import ACFactors, ACInvader
 from learning.fql import FQLInvader, StepFactors
 from learning.fuzzy import default_rule_base
 from learning.guard import ACGuard, FQLGuard
-from learning.guard_training import fixed_payoff
+from learning.kernels.team import TeamACL, TeamFQL, play_team_learning_game
 from learning.qtable import QTable, Table
-from learning.team_kernel import TeamACL, TeamFQL, play_team_learning_game
-from learning.team_training import greedy_team_games, team_benchmark, team_test_starts
-from learning.training import ne_benchmark
-from sim import atomic
-from sim.backend import Backend
-from sim.backends import make_backend
-from sim.game import play_game
-from sim.limits import MAX_GAMES
-from sim.policies import FixedInvader, Guard, Pose
-from sim.record import GameRecord
-from sim.team import parse_teams
-from sim.team_backend import KinematicTeamBackend, TeamBackend
-from sim.team_game import TeamGuards, TeamRecord
-from sim.validate import ConfigError, check_int, difference_lines
+from learning.train.guard import fixed_payoff
+from learning.train.invader import ne_benchmark
+from learning.train.team import greedy_team_games, team_benchmark, team_test_starts
+from sim.core.backend import Backend
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
+from sim.core.record import GameRecord
+from sim.registry import make_backend
+from sim.team.backend import KinematicTeamBackend, TeamBackend
+from sim.team.game import TeamGuards, TeamRecord
+from sim.team.rules import parse_teams
+from sim.util import atomic
+from sim.util.limits import MAX_GAMES
+from sim.util.validate import ConfigError, check_int, difference_lines
 
 CHECKPOINT_KIND = "territory-online-checkpoint"
 """``kind`` field of a session checkpoint's state."""
@@ -137,7 +137,7 @@ def team_session_backend(config: SessionConfig, rng: np.random.Generator) -> Tea
 def physics_team_backend_class() -> type:
     """The robots' team backend class, or a :class:`ConfigError` naming ``backend``."""
     try:
-        from sim.physics.team_backend import PhysicsTeamBackend
+        from sim.physics.pybullet.team import PhysicsTeamBackend
     except ImportError:
         raise ConfigError(
             "backend: team sessions run on the kinematic model only in this build (no physics "

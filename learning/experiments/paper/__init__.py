@@ -1,3 +1,4 @@
-"""The paper's report: ``territory reproduce``, its claims, and
-the results beyond the paper.
+"""The paper's report.
+
+``territory reproduce``, its claims, and the results beyond the paper.
 """

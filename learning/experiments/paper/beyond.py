@@ -15,7 +15,7 @@ reproduce`` (held out from every search that chose a preset):
   responses: the co-learned opponent, every analytic strategy, trained best responses);
 - the actor-critic and FQL guard tables judged on the test and arena starts against ``ne``
   and ``ne-r``, beside ``optimal`` and ``optimal-r`` from the same starts
-  (:mod:`learning.experiments.judge`);
+  (:mod:`learning.experiments.judge.guards`);
 - the regret to the best analytic invader per start on the league's ``arena`` and
   ``contested`` starts (vs ``optimal`` and ``optimal-r``; to NE alone beside it), for both
   invader learners trained on the paper's region (the tables of the earlier stages) and on
@@ -33,16 +33,16 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.guard_run import train_guards
-from learning.experiments.judge import judge_guards
-from learning.experiments.regret import REGRET_GUARDS, runs_regret
-from learning.experiments.stats import compact_interval as _ci
-from learning.experiments.stats import mean_interval
-from learning.guard_training import fixed_payoff
+from learning.experiments.judge.guards import judge_guards
+from learning.experiments.judge.regret import REGRET_GUARDS, runs_regret
+from learning.experiments.runs.guard import train_guards
 from learning.presets import guard_preset, preset
 from learning.qtable import load_qtable
-from learning.training import run_training
-from sim.starts import REGIONS
+from learning.train.guard import fixed_payoff
+from learning.train.run import run_training
+from sim.core.starts import REGIONS
+from sim.util.stats import compact_interval as _ci
+from sim.util.stats import mean_interval
 
 _GUARD_STREAM = 4
 """Spawn-key entry of the guard tables' robot games (apart from the other stages' draws)."""
@@ -66,7 +66,7 @@ def run_beyond(
     the optimal guard (``{"paper": [...], "improved": [...]}``, file paths), whose regret is
     measured beside the arena-trained ones'.
     """
-    from learning.experiments.evaluate import evaluate_table
+    from learning.experiments.judge.evaluate import evaluate_table
     from sim.physics import PhysicsParams
 
     t = time.perf_counter()
@@ -148,8 +148,8 @@ def guards_on_robots(
     robots, the gap robots minus model, the optimal guard's three, and how many tables beat
     the optimal guard on the robots.
     """
-    from learning.experiments.evaluate import evaluate_table
-    from sim.backends import jittered_model
+    from learning.experiments.judge.evaluate import evaluate_table
+    from sim.registry import jittered_model
 
     def pair(guard: str, table, root: np.random.SeedSequence) -> tuple[float, float]:
         kw = {"guard_table": table} if table is not None else {}

@@ -18,7 +18,7 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from typing import Any
 
-from learning.experiments.stats import mean_interval
+from sim.util.stats import mean_interval
 
 WITHIN = 0.5
 """The one threshold of "close" [units]: a table's payoff on the robots within this of its

@@ -16,7 +16,7 @@ Stages (each writes into its own sub-directory of ``out``):
    actor-critic (the ``improved`` online preset) from a fresh table on the robots and the model.
    Each set draws its sessions in one figure; the sessions write their games, tables and
    summaries but no figures of their own.
-4. ``beyond/``: beyond the paper (:mod:`learning.experiments.beyond_paper`): learning
+4. ``beyond/``: beyond the paper (:mod:`learning.experiments.paper.beyond`): learning
    guards against the NE and straight invaders (every actor-critic guard table also on the
    robots), the learned guards judged on the test and arena starts against ``ne`` and
    ``ne-r``, both sides learning with each side's exploitability and NashConv on the test and
@@ -26,7 +26,7 @@ Stages (each writes into its own sub-directory of ``out``):
 5. ``report.md`` (every table and figure, the learning curves of every preset, and which
    paper figures the simulation reproduces) and ``report.json``.
 
-Stages 2 and 3 share one pool of worker processes (:mod:`learning.pool`), longest tasks
+Stages 2 and 3 share one pool of worker processes (:mod:`learning.train.pool`), longest tasks
 first. An interrupted reproduction continues where it stopped: the studies rewrite the same numbers,
 finished evaluations are reused from ``sim-to-real/units/``, sessions resume from their
 checkpoints. ``quick`` shrinks every stage.
@@ -36,7 +36,6 @@ from __future__ import annotations
 
 import math
 import os
-import sys
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -45,11 +44,14 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments import sim_to_real as s2r
-from learning.experiments.beyond_paper import beyond_rows, run_beyond
-from learning.experiments.claims import check_claims
-from learning.experiments.executor import check_executor, executor_session, run_units
-from learning.experiments.replicates import (
+from learning.experiments.infra.executor import check_executor, executor_session, run_units
+from learning.experiments.infra.progress import Stages
+from learning.experiments.online.config import (
+    ONLINE_AC_SCHEDULE,
+    ONLINE_PRESETS,
+    SessionConfig,
+)
+from learning.experiments.online.replicates import (
     ReplicateSet,
     SessionTask,
     draw_replicates,
@@ -57,23 +59,20 @@ from learning.experiments.replicates import (
     play_session,
     share_counters,
 )
-from learning.experiments.session_config import (
-    ONLINE_AC_SCHEDULE,
-    ONLINE_PRESETS,
-    SessionConfig,
-)
-from learning.experiments.stats import compact_interval as _ci
-from learning.experiments.stats import mean_interval
-from learning.experiments.training_outputs import prepare_training_dir, write_training
+from learning.experiments.paper import sim_to_real as s2r
+from learning.experiments.paper.beyond import beyond_rows, run_beyond
+from learning.experiments.paper.claims import check_claims
+from learning.experiments.runs.train_outputs import prepare_training_dir, write_training
 from learning.facl import FACLConfig
 from learning.presets import EVALUATION_SEED, check_held_out, preset
-from learning.training import run_training
-from sim import atomic
+from learning.train.run import run_training
 from sim.physics import PhysicsParams, TrackerParams
-from sim.physics.mujoco_world import import_mujoco
+from sim.physics.mujoco.world import import_mujoco
 from sim.plotting import finish_axes, new_figure, save_figure
-from sim.stats import sample_sd
-from sim.validate import ConfigError
+from sim.util import atomic
+from sim.util.stats import compact_interval as _ci
+from sim.util.stats import mean_interval, sample_sd
+from sim.util.validate import ConfigError
 
 PAPER = {
     "ne_optimal": "3.96",
@@ -115,6 +114,15 @@ class Budget:
 
 
 FULL = Budget()
+STAGE_SHARES = {
+    "paper vs optimal": 3.0,
+    "paper vs irrational": 3.0,
+    "the other presets": 12.0,
+    "sim-to-real and online": 55.0,
+    "beyond the paper": 25.0,
+    "report": 2.0,
+}
+"""Each stage's share of a whole reproduction's wall time [%], measured (docs/speed.md)."""
 QUICK = Budget(
     runs=2,
     epochs=40,
@@ -211,7 +219,7 @@ def run_reproduce(
     """Run every stage into ``out``; return the report (also written as report.json/.md).
 
     ``budget`` overrides the stage sizes (``quick`` picks :data:`QUICK`, else :data:`FULL`);
-    stages 2 and 3 run on ``executor`` (:mod:`learning.experiments.executor`), ``workers``
+    stages 2 and 3 run on ``executor`` (:mod:`learning.experiments.infra.executor`), ``workers``
     at once (default: all cores); ``address``: a Ray cluster. ``seed`` roots every draw; the
     default is held out from every search that chose a preset (:mod:`learning.presets`), and
     the report says which presets another seed tuned.
@@ -233,7 +241,8 @@ def _reproduce(
     budget = budget or (QUICK if quick else FULL)
     quick = quick or budget != FULL
     out = Path(out).resolve()  # stored evaluations name their tables by absolute path
-    say = log or (lambda text: print(text, file=sys.stderr, flush=True))
+    stages = Stages(STAGE_SHARES)
+    say = log or stages.write
     started = time.perf_counter()
     out.mkdir(parents=True, exist_ok=True)
     report: dict[str, Any] = {"quick": quick, "seed": seed, "budget": asdict(budget)}
@@ -249,16 +258,24 @@ def _reproduce(
             t = time.perf_counter()
             size = f"{budget.runs} x {budget.epochs}"
             say(f"[{k}/4] kinematic training vs the {guard} guard ({size})")
+            stages.start(f"paper vs {guard}")
             config = preset("paper", guard=guard, runs=budget.runs, epochs=budget.epochs, seed=seed)
             directory = out / f"train-{guard}"
             prepare_training_dir(directory, config, force=False)
-            studies[guard] = write_training(run_training(config, workers=workers), directory)
+            trained = run_training(config, workers=workers, progress=stages.advance_by)
+            studies[guard] = write_training(trained, directory)
             s = studies[guard]
             say(f"      final test payoff {s['mean']:.3f} +- {s['std']:.3f} sd, {_took(t)}")
         report["studies"] = studies
+        stages.start("the other presets")
         report["learners"] = _train_learners(out, budget, seed, workers, say)
-        report.update(_evaluate_and_learn(out, budget, seed, studies, workers, executor, say))
+        stages.start("sim-to-real and online")
+        report.update(
+            _evaluate_and_learn(out, budget, seed, studies, workers, executor, say, stages.advance)
+        )
+        stages.start("beyond the paper")
         report["beyond"] = _beyond(out, budget, seed, report, workers, say)
+        stages.start("report")
         say("[4/4] writing report.md and report.json")
         report["headline"] = headline(report)
         report["checks"] = check_claims(report)
@@ -268,6 +285,7 @@ def _reproduce(
         plot_online_learners(out / "online-learners.png", report)
         plot_learning_curves(out / "learning-curves.png", out)
         atomic.write_text(out / "report.md", render_markdown(report))
+        stages.finish()
     return report
 
 
@@ -283,7 +301,7 @@ def _train_learners(
     say: Callable[[str], None],
 ) -> dict[str, Any]:
     """Every other shipped preset trained vs both guards; the ``improved`` median on the robots."""
-    from learning.experiments.evaluate import evaluate_table
+    from learning.experiments.judge.evaluate import evaluate_table
 
     learners: dict[str, Any] = {}
     for name in VARIANTS:
@@ -317,7 +335,7 @@ def _beyond(
     workers: int | None,
     say: Callable[[str], None],
 ) -> dict[str, Any]:
-    """Learning guards, both sides learning, starts anywhere (:mod:`.beyond_paper`)."""
+    """Learning guards, both sides learning, starts anywhere (:mod:`.beyond`)."""
     say("      beyond the paper: learning guards, both sides learning, regret from anywhere")
     paper_tables = {
         "paper": report["studies"]["optimal"]["qtables"],
@@ -349,8 +367,12 @@ def _evaluate_and_learn(
     workers: int | None,
     executor: str,
     say: Callable[[str], None],
+    progress: Callable[[float], None] = lambda fraction: None,
 ) -> dict[str, Any]:
-    """Stages 2 and 3 on one pool: sim-to-real units and replicate sessions."""
+    """Stages 2 and 3 on one pool: sim-to-real units and replicate sessions.
+
+    ``progress(fraction)`` hears the share of the pool's tasks finished [-].
+    """
     t = time.perf_counter()
     s2r_dir = out / "sim-to-real"
     tables = {g: s["qtables"] for g, s in studies.items()}
@@ -389,7 +411,8 @@ def _evaluate_and_learn(
         initializer=share_counters,
         initargs=(counters,),
     )
-    for i, result in results:
+    for count, (i, result) in enumerate(results, start=1):
+        progress(count / len(tasks))
         task = tasks[i]
         if isinstance(task, s2r.Unit):
             s2r.store(s2r_dir, result)

@@ -9,7 +9,7 @@ games each, and the gap (robots minus model) is summarised over the tables. The 
 played on the same setups as the benchmark.
 
 Each evaluation is one :class:`Unit`: picklable, with its own seed, so the units can be shared
-out over worker processes (:mod:`learning.pool`) in any order and give the same
+out over worker processes (:mod:`learning.train.pool`) in any order and give the same
 numbers. The physics setups of one table use the same seed, so their games see the same start
 jitter and tracker noise draws (paired comparisons).
 """
@@ -25,13 +25,13 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.claims import WITHIN
-from learning.experiments.evaluate import evaluate_table, write_evaluation
-from learning.experiments.stats import mean_interval
+from learning.experiments.judge.evaluate import evaluate_table, write_evaluation
+from learning.experiments.paper.claims import WITHIN
 from learning.qtable import load_qtable
-from sim import atomic
-from sim.backends import jittered_model
 from sim.physics.params import MUJOCO_WHEEL_SEPARATION
+from sim.registry import jittered_model
+from sim.util import atomic
+from sim.util.stats import mean_interval
 
 SETUPS: dict[str, dict[str, Any]] = {
     "kinematic": {},

@@ -1,3 +1,5 @@
-"""The runs researchers start: training, evaluation of tables,
-learning guards, sim-to-real tests and the judging of deep RL policies.
+"""The runs researchers start.
+
+Training, evaluation of tables, learning guards, sim-to-real tests and the judging of deep
+RL policies.
 """

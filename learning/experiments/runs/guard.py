@@ -1,6 +1,6 @@
 """``territory train --learn guard|both`` as an experiment: runs, benchmarks, exploitability.
 
-:func:`train_guards` runs a :class:`learning.guard_training.GuardTrainingConfig`, writes each
+:func:`train_guards` runs a :class:`learning.train.guard.GuardTrainingConfig`, writes each
 run's final tables (``guard-NN.npz``, and ``invader-NN.npz`` when both sides learn),
 the learning curves (``test_payoffs.csv``) and ``summary.json``, and returns the summary:
 
@@ -10,7 +10,7 @@ the learning curves (``test_payoffs.csv``) and ``summary.json``, and returns the
   the NE invader, the invader against the optimal guard) and the **exploitability** of each
   side and NashConv on the judging start sets, over response sets that hold the co-learned
   opponent, every analytic strategy and trained best responses
-  (:mod:`learning.experiments.exploitability`).
+  (:mod:`learning.experiments.judge.exploitability`).
 """
 
 from __future__ import annotations
@@ -22,23 +22,24 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments import outdir
-from learning.experiments.exploitability import JUDGE_SETS, exploitability
-from learning.experiments.outdir import claim
-from learning.experiments.stats import mean_interval
-from learning.guard_training import (
+from learning.experiments.infra import outdir
+from learning.experiments.infra.outdir import claim
+from learning.experiments.judge.exploitability import JUDGE_SETS, exploitability
+from learning.qtable import save_qtable
+from learning.train.config import TrainingConfig
+from learning.train.guard import (
     GuardSimulation,
     GuardTrainingConfig,
     fixed_payoff,
     guard_payoffs,
     run_guard_simulations,
 )
-from learning.qtable import save_qtable
-from learning.training import TrainingConfig, greedy_payoffs
-from sim import atomic
-from sim.policies import Pose
-from sim.rules import OUTCOME_NAMES
-from sim.validate import ConfigError
+from learning.train.invader import greedy_payoffs
+from sim.core.policies import Pose
+from sim.core.rules import OUTCOME_NAMES
+from sim.util import atomic
+from sim.util.stats import mean_interval
+from sim.util.validate import ConfigError
 
 MARKER = outdir.GUARD_TRAINING
 """The marker of a guard training run."""

@@ -9,12 +9,12 @@ greedily, with no deep RL library in it:
 - ``arena`` and ``contested``: the league's start sets (docs/rules.md §8), drawn from a stream
   no training, tuning or best-response code draws from, against the NE-based and the
   radius-aware guard, judged by the regret to the best analytic invader per start
-  (:func:`learning.experiments.regret.judged_regret`), each start's payoffs kept;
+  (:func:`learning.experiments.judge.regret.judged_regret`), each start's payoffs kept;
 - ``robots``: the test start on the robots (the physics backend, default physics), game ``k``
   drawing its start jitter and tracker noise from child ``k`` of ``robot_seed``, against the
   kinematic model with the very same start jitter (the tables' sim-to-real gap,
-  :func:`learning.experiments.evaluate.evaluate_table` with
-  :func:`sim.backends.jittered_model`): the gap is robots minus that model, game by game.
+  :func:`learning.experiments.judge.evaluate.evaluate_table` with
+  :func:`sim.registry.jittered_model`): the gap is robots minus that model, game by game.
 
 :func:`evaluate_ne` gives the NE invader's figures from the same starts and games.
 """
@@ -26,11 +26,11 @@ from typing import Any
 import numpy as np
 
 from learning.deep_policy import Network
-from learning.experiments.evaluate import evaluate_table
-from learning.experiments.league import analytic, play_league, start_set
-from learning.experiments.regret import REGRET_GUARDS, judged_regret
-from learning.experiments.stats import compact_interval, mean_interval
-from sim.backends import jittered_model
+from learning.experiments.judge.evaluate import evaluate_table
+from learning.experiments.judge.league import analytic, play_league, start_set
+from learning.experiments.judge.regret import REGRET_GUARDS, judged_regret
+from sim.registry import jittered_model
+from sim.util.stats import compact_interval, mean_interval
 
 JUDGE_SETS = ("arena", "contested")
 """The start sets a deep policy's regret is reported on."""
@@ -50,7 +50,7 @@ def evaluate(
     ``games`` keeps the first ``games`` starts of each judged set (default: all);
     ``robot_games=0`` skips the robots. Payoffs [units] (paper eq. 1).
     """
-    from learning.experiments.league import Entrant
+    from learning.experiments.judge.league import Entrant
 
     out: dict[str, Any] = {}
     entrants = analytic("invader")

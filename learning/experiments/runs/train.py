@@ -1,14 +1,14 @@
 """``territory train`` as an experiment: simulations on any executor, each stored as it ends.
 
-:func:`train` runs the simulations of a :class:`learning.training.TrainingConfig` that are not
+:func:`train` runs the simulations of a :class:`learning.train.config.TrainingConfig` that are not
 stored yet, stores each in ``run-NN/simulation.npz`` (atomically) the moment it finishes,
-and writes the outputs of :mod:`learning.experiments.training_outputs` once all are there (the
+and writes the outputs of :mod:`learning.experiments.runs.train_outputs` once all are there (the
 stored simulations are then removed: the outputs hold them). A killed run continues with
 ``resume=True``: the stored simulations are read back bit for bit, only the missing ones run,
 and the outputs equal those of a run never interrupted, whatever the executor and the number
 of workers (each simulation draws only from its own seed).
 
-Executors (:mod:`learning.experiments.executor`): ``process`` runs kinematic simulations on
+Executors (:mod:`learning.experiments.infra.executor`): ``process`` runs kinematic simulations on
 threads of this process (the compiled loop releases the GIL) and physics ones on worker
 processes; ``ray`` sends every simulation to Ray as a task.
 """
@@ -21,27 +21,25 @@ from pathlib import Path
 
 import numpy as np
 
-from learning.experiments.executor import check_executor, executor_session, run_units
-from learning.experiments.training_outputs import (
+from learning.experiments.infra.executor import check_executor, executor_session, run_units
+from learning.experiments.runs.train_outputs import (
     prepare_training_dir,
     start_training_dir,
     write_training,
 )
-from learning.training import (
-    SimulationResult,
-    TrainingConfig,
-    TrainingResult,
+from learning.train.config import SimulationResult, TrainingConfig, TrainingResult
+from learning.train.run import (
     finish_training,
     run_simulation,
     run_simulations,
     simulate_physics,
     simulation_seeds,
 )
-from sim import atomic
-from sim.config import GameConfig
-from sim.record import GameRecord
-from sim.team_game import TeamRecord
-from sim.validate import ConfigError
+from sim.core.config import GameConfig
+from sim.core.record import GameRecord
+from sim.team.game import TeamRecord
+from sim.util import atomic
+from sim.util.validate import ConfigError
 
 SIMULATION = "simulation.npz"
 """File of a finished simulation, in its ``run-NN/`` directory."""

@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments import outdir
+from learning.experiments.infra import outdir
 from learning.qtable import save_qtable
-from learning.training import TrainingConfig, TrainingResult
-from sim import atomic
-from sim.config import GameConfig
-from sim.rules import OUTCOME_NAMES
-from sim.stats import sample_sd
-from sim.validate import ConfigError, brief_differences, difference_lines
+from learning.train.config import TrainingConfig, TrainingResult
+from sim.core.config import GameConfig
+from sim.core.rules import OUTCOME_NAMES
+from sim.util import atomic
+from sim.util.stats import sample_sd
+from sim.util.validate import ConfigError, brief_differences, difference_lines
 
 MARKER = outdir.TRAINING
 _OWN_FILES = (
@@ -115,7 +115,10 @@ def write_training(
     result: TrainingResult, out: Path, game: GameConfig | None = None
 ) -> dict[str, Any]:
     """Write every output of a finished training run to ``out``; return the summary (with paths)."""
-    from sim.plotting import plot_game, plot_team_game  # matplotlib: only once there is a result
+    from sim.plotting import (  # matplotlib: only once there is a result
+        plot_game,
+        plot_team_game,
+    )
 
     game = game or GameConfig()
     cfg = result.config
@@ -171,7 +174,7 @@ def _arena_regret(result: TrainingResult, game: GameConfig) -> dict[str, Any]:
     """
     import os
 
-    from learning.experiments.regret import runs_regret
+    from learning.experiments.judge.regret import runs_regret
 
     cfg = result.config
     if not cfg.region.anywhere or cfg.teams != "1v1":

@@ -1,3 +1,4 @@
-"""TOML studies: the study file, its cells, running them and
-their outputs.
+"""TOML studies.
+
+The study file (:mod:`.spec`), its cells, running them and their outputs.
 """

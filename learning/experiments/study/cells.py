@@ -5,13 +5,14 @@ evaluation or a warm start, the Q-table's array), so a worker on another machine
 from the driver. It returns one row per game (:data:`ROW_FIELDS`), or the reason it failed;
 the driver stores rows as each cell finishes.
 
-- **frozen**: :func:`learning.experiments.evaluate.evaluate_table` plays the table greedily (paper
-7.1)
-  on the same backend an online session uses (:func:`learning.experiments.online.session_backend`:
+- **frozen**: :func:`learning.experiments.judge.evaluate.evaluate_table` plays the table
+  greedily (paper 7.1) on the same backend an online session uses
+  (:func:`learning.experiments.online.session.session_backend`:
   the physics robots, or the kinematic model with the same start jitter). Without a traction
   drop the cell is exactly ``territory evaluate --seed SEED`` on that setup.
-- **online**: :func:`learning.experiments.online.run_session` from a zero table (paper 7.2) or, with
-  ``warm_start``, from the table; its session directory is a temporary one, dropped after.
+- **online**: :func:`learning.experiments.online.session.run_session` from a zero table
+  (paper 7.2) or, with ``warm_start``, from the table; its session directory is a temporary
+  one, dropped after.
 - **traction drop** at game ``G``: games ``1 .. G-1`` on ``floor_friction``, games
   ``G .. N`` on ``drop_friction``. A frozen cell runs two evaluations (seeds ``seed`` and
   ``drop_seed``). An online cell chains two sessions: the second starts from the first's
@@ -35,17 +36,17 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments import online
-from learning.experiments.online import run_session
-from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
-from learning.experiments.study import Cell, game_config, physics_params
+from learning.experiments.online import session as online
+from learning.experiments.online.config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.online.session import run_session
+from learning.experiments.study.spec import Cell, game_config, physics_params
 from learning.qtable import Table, save_qtable
-from learning.team_training import greedy_team_games
-from sim.backend import Backend, Observation
-from sim.policies import Pose
-from sim.record import GameRecord
-from sim.team_game import TeamRecord
-from sim.validate import ConfigError
+from learning.train.team import greedy_team_games
+from sim.core.backend import Backend, Observation
+from sim.core.policies import Pose
+from sim.core.record import GameRecord
+from sim.team.game import TeamRecord
+from sim.util.validate import ConfigError
 
 ROW_FIELDS = (
     "game",

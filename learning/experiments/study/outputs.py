@@ -32,12 +32,12 @@ from typing import Any
 import numpy as np
 from scipy.stats import bootstrap
 
-from learning.experiments.online_outputs import games_to_level
-from learning.experiments.study import CONFIG_KEYS, Cell, StudySpec
-from learning.experiments.study_cells import ROW_FIELDS
-from sim import atomic
+from learning.experiments.online.outputs import games_to_level
+from learning.experiments.study.cells import ROW_FIELDS
+from learning.experiments.study.spec import CONFIG_KEYS, Cell, StudySpec
 from sim.plotting import finish_axes, new_figure, save_figure
-from sim.stats import sample_sd
+from sim.util import atomic
+from sim.util.stats import sample_sd
 
 MARKER = "study.json"
 CELLS_DIR = "cells"
@@ -58,7 +58,7 @@ TABLE_COLUMNS = (
 )
 """Columns of the tidy table: the study, the cell (its sweep, number, replicate, measurement
 and every configuration key, empty where absent or not applicable), then the game
-(:data:`learning.experiments.study_cells.ROW_FIELDS`)."""
+(:data:`learning.experiments.study.cells.ROW_FIELDS`)."""
 
 STAT_COLUMNS = ("games", "summary_games", "mean", "std", "ci_low", "ci_high", "reached")
 """Per-cell statistics: games played, games summarised (the last ``summary_last``), mean and

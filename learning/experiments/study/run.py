@@ -2,7 +2,7 @@
 
 :func:`run_study` checks the output directory, trains the sim-trained tables the study needs
 (or loads the given one), hands every unfinished cell to an executor and stores each cell's
-rows the moment it finishes (:func:`learning.experiments.study_outputs.store_cell`, atomic). An
+rows the moment it finishes (:func:`learning.experiments.study.outputs.store_cell`, atomic). An
 interrupted study run again with ``resume=True`` redoes only the cells without a stored result.
 Finally it writes the tidy table, the summaries and the figures from all stored cells.
 
@@ -31,13 +31,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from learning.experiments import study_outputs as so
-from learning.experiments.executor import check_executor, executor_session, run_units
-from learning.experiments.study import StudySpec, spec_differences
-from learning.experiments.study_cells import CellTask, run_cell
+from learning.experiments.infra.executor import check_executor, executor_session, run_units
+from learning.experiments.study import outputs as so
+from learning.experiments.study.cells import CellTask, run_cell
+from learning.experiments.study.spec import StudySpec, spec_differences
 from learning.qtable import Table, load_qtable, save_qtable
-from sim import atomic
-from sim.validate import ConfigError, brief_differences, check_int
+from sim.util import atomic
+from sim.util.validate import ConfigError, brief_differences, check_int
 
 _KEPT = "the finished cells are stored: run the study again with --resume to continue"
 
@@ -49,7 +49,7 @@ class SweepResult:
     spec: StudySpec
     out: Path
     rows: list[dict[str, Any]]
-    """The tidy table (:data:`learning.experiments.study_outputs.TABLE_COLUMNS`), finished cells
+    """The tidy table (:data:`learning.experiments.study.outputs.TABLE_COLUMNS`), finished cells
     only."""
     summary: dict[str, Any]
     """The contents of ``summary.json``."""
@@ -217,13 +217,14 @@ def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str,
     """The tables the cells play: ``{guard: table}``, or ``{"*": table}`` for a given file.
 
     With ``train`` each guard's table is trained on the kinematic model (paper Algorithm 2,
-    :func:`learning.training.run_training`) and cached in ``qtables/GUARD.npz``; with several runs
-    the median run's table is kept (:attr:`learning.training.TrainingResult.median_run`).
+    :func:`learning.train.run.run_training`) and cached in ``qtables/GUARD.npz``; with
+    several runs the median run's table is kept
+    (:attr:`learning.train.config.TrainingResult.median_run`).
     """
     if not spec.needs_table:
         return {}
     if spec.qtable_path is not None:
-        from learning.experiments.checkpoint import file_sha256
+        from learning.experiments.infra.checkpoint import file_sha256
 
         if file_sha256(spec.qtable_path) != spec.normal["qtable"]["sha256"]:
             raise ConfigError(f"qtable: {spec.qtable_path} changed since the study was read")
@@ -233,7 +234,7 @@ def prepare_tables(spec: StudySpec, out: Path, workers: int | None) -> dict[str,
 
 def _trained(spec: StudySpec, out: Path, guard: str, workers: int | None) -> Table:
     from learning.presets import preset
-    from learning.training import run_training
+    from learning.train.run import run_training
 
     train = spec.train or {}
     path = out / so.TABLES_DIR / f"{guard}.npz"

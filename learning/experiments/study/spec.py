@@ -77,11 +77,21 @@ from typing import Any
 
 import numpy as np
 
-from learning.experiments.online_outputs import LAST_N
-from learning.experiments.session_config import ONLINE_PRESETS, ONLINE_SCHEDULES
+from learning.experiments.online.config import ONLINE_PRESETS, ONLINE_SCHEDULES
+from learning.experiments.online.outputs import LAST_N
 from learning.presets import PRESETS
-from sim.config import GameConfig
-from sim.limits import (
+from sim.core.config import GameConfig
+from sim.core.policies import GUARDS
+from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
+from sim.physics.params import (
+    CALIBRATED_SEPARATION,
+    ENGINES,
+    FRICTION_RANGE,
+    WHEEL_SEPARATION_RANGE,
+)
+from sim.physics.tracker import FILTERS, MAX_FILTER_ACCELERATION, MAX_LATENCY
+from sim.team.rules import TEAM_GUARDS, parse_teams
+from sim.util.limits import (
     MAX_CELLS,
     MAX_EPOCHS,
     MAX_GAMES,
@@ -91,17 +101,7 @@ from sim.limits import (
     MAX_RUNS,
     MAX_SEED,
 )
-from sim.physics import ROBOT_CONTACT, PhysicsParams, WetPatch
-from sim.physics.params import (
-    CALIBRATED_SEPARATION,
-    ENGINES,
-    FRICTION_RANGE,
-    WHEEL_SEPARATION_RANGE,
-)
-from sim.physics.tracker import FILTERS, MAX_FILTER_ACCELERATION, MAX_LATENCY
-from sim.policies import GUARDS
-from sim.team import TEAM_GUARDS, parse_teams
-from sim.validate import (
+from sim.util.validate import (
     ConfigError,
     check_choice,
     check_int,
@@ -441,7 +441,7 @@ def _parse(data: dict[str, Any], default_name: str, root: Path, source: str) -> 
                 f"at most {MAX_CELLS} (fewer axis values or replicates)"
             )
         for values in itertools.product(*(axes[n] for n in names)):
-            params = _cell_params({**fixed, **dict(zip(names, values, strict=True))}, label)
+            params = cell_params({**fixed, **dict(zip(names, values, strict=True))}, label)
             for kind, options in sweep_measure.items():
                 _check_drop(params, options, kind, label)
                 _check_warm_learner(options, kind, table_learner, label)
@@ -613,7 +613,7 @@ def _sweeps(data: dict[str, Any]) -> list[dict[str, Any]]:
     return sweeps
 
 
-def _cell_params(given: dict[str, Any], where: str) -> dict[str, Any]:
+def cell_params(given: dict[str, Any], where: str) -> dict[str, Any]:
     """All keys of one cell, checked together (patch, drop, backend)."""
     params = {key: given.get(key, spec.default) for key, spec in CONFIG_KEYS.items()}
     if "wheel_separation" not in given:  # each engine's own calibrated drive
@@ -698,7 +698,7 @@ def _table_source(
     if "qtable" in data and "train" in data:
         raise ConfigError("give either qtable (a file) or train (settings), not both")
     if "qtable" in data:
-        from learning.experiments.checkpoint import file_sha256
+        from learning.experiments.infra.checkpoint import file_sha256
         from learning.qtable import load_qtable
 
         value = data["qtable"]

@@ -1,2 +1,4 @@
-"""Hyperparameter searches (Optuna): the search and its spaces.
+"""Hyperparameter searches (Optuna).
+
+The search (:mod:`.search`) and its named spaces (:mod:`.spaces`).
 """

@@ -2,7 +2,7 @@
 
 A *study* (Optuna's) is stored in a relational database (default: SQLite in ``OUT/tune.db``;
 any SQLAlchemy URL, so that many machines can share one) under the name of its space
-(:mod:`learning.experiments.tune_spaces`). Each *trial* samples the space's parameters with a
+(:mod:`learning.experiments.tune.spaces`). Each *trial* samples the space's parameters with a
 seeded TPE sampler and returns :func:`evaluate` on the space's tuning seeds, a payoff to
 minimise (lower is better for the invader). :func:`tune` runs trials on worker processes
 (each calls ``study.optimize`` against the same storage and dies with its parent) until the
@@ -13,7 +13,7 @@ shipped setting on held-out evaluation seeds and writes ``tune.json``, ``trials.
 Objective (:func:`evaluate`):
 
 - ``training`` spaces: for each seed, ``runs`` simulations of ``epochs`` epochs
-  (:func:`learning.training.run_simulation`, the compiled loop, against the optimal guard),
+  (:func:`learning.train.run.run_simulation`, the compiled loop, against the optimal guard),
   then every final table played greedily from ``starts`` start pairs drawn from the paper's
   training region with ``np.random.default_rng([seed, 7])`` (the same pairs for every trial);
   the value is the mean payoff over seeds x runs x starts.
@@ -52,8 +52,7 @@ from typing import TYPE_CHECKING, Any, TextIO
 
 import numpy as np
 
-from learning.experiments.stats import format_interval, mean_interval
-from learning.experiments.tune_spaces import (
+from learning.experiments.tune.spaces import (
     MAX_TRIALS,
     MAX_TUNE_SEED,
     SHIPPED_PRESET,
@@ -63,16 +62,19 @@ from learning.experiments.tune_spaces import (
 )
 from learning.facl import FACLConfig
 from learning.fuzzy import default_rule_base
-from learning.kernel import CompiledACGames
-from learning.pool import run_tasks
+from learning.kernels.pair import CompiledACGames
 from learning.presets import EVALUATION_SEEDS
-from learning.training import TrainingConfig, greedy_payoffs, run_simulation, simulation_seeds
-from sim import atomic
-from sim.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.limits import MAX_EPOCHS, MAX_RUNS
-from sim.policies import GUARD_OPTIMAL, Pose
-from sim.starts import TrainingRegion
-from sim.validate import ConfigError, check_choice, check_int, check_number
+from learning.train.config import TrainingConfig
+from learning.train.invader import greedy_payoffs
+from learning.train.pool import run_tasks
+from learning.train.run import run_simulation, simulation_seeds
+from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
+from sim.core.policies import GUARD_OPTIMAL, Pose
+from sim.core.starts import TrainingRegion
+from sim.util import atomic
+from sim.util.limits import MAX_EPOCHS, MAX_RUNS
+from sim.util.stats import format_interval, mean_interval
+from sim.util.validate import ConfigError, check_choice, check_int, check_number
 
 if TYPE_CHECKING:
     import optuna
@@ -326,7 +328,8 @@ def _process_token(pid: int) -> str | None:
     return str(pid)
 
 
-def _this_process() -> dict[str, Any]:
+def this_process() -> dict[str, Any]:
+    """The running process as a trial records it: host, pid, a token telling a reused pid apart."""
     pid = os.getpid()
     return {"host": socket.gethostname(), "pid": pid, "token": _process_token(pid)}
 
@@ -389,7 +392,7 @@ def _work(worker: _Worker) -> int:
 
     def objective(trial) -> float:
         nonlocal ran
-        trial.set_user_attr("process", _this_process())
+        trial.set_user_attr("process", this_process())
         trial.set_user_attr("worker", worker.index)
         # Trials started at once by several workers may together exceed the budget: the
         # later-numbered ones give way (a surplus trial is closed PRUNED, unplayed).

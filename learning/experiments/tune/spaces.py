@@ -14,12 +14,12 @@ from collections.abc import Callable
 from dataclasses import dataclass, replace
 from typing import Any
 
-from learning.experiments.session_config import ONLINE_AC_SCHEDULE
+from learning.experiments.online.config import ONLINE_AC_SCHEDULE
 from learning.facl import ACSchedule, FACLConfig
 from learning.fql import LearningSchedule
 from learning.presets import TUNING, preset
-from learning.training import TrainingConfig
-from sim.validate import check_choice
+from learning.train.config import TrainingConfig
+from sim.util.validate import check_choice
 
 KINDS = ("training", "online")
 """What a trial of a space runs: train-test training runs, or online learning sessions."""

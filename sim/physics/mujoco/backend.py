@@ -1,8 +1,8 @@
 """The physics backend on MuJoCo: the same two robots, rules, drive and tracker (docs/physics.md).
 
-:class:`MujocoBackend` implements :class:`sim.backend.Backend` as
+:class:`MujocoBackend` implements :class:`sim.core.backend.Backend` as
 :class:`sim.physics.PhysicsBackend` does, with ``PhysicsParams(engine="mujoco")``: the world
-(:mod:`sim.physics.mujoco_world`, built from the same URDF) is compiled once; each game resets
+(:mod:`sim.physics.mujoco.world`, built from the same URDF) is compiled once; each game resets
 it to its reference state and places the robots at their start poses (plus the start jitter),
 so a game depends only on its start, its commands and the generator: same seed, same bits.
 Each control period the wheel commands come from the same differential-drive inverse
@@ -19,22 +19,22 @@ import os
 
 import numpy as np
 
-from sim.backend import Observation
-from sim.config import GameConfig
-from sim.physics.backend import TwoRobots, _observation, _state
+from sim.core.backend import Observation
+from sim.core.config import GameConfig
+from sim.core.policies import GameState, Pose
 from sim.physics.drive import wheel_speeds
-from sim.physics.mujoco_world import base_pose, build_mujoco_world, import_mujoco
+from sim.physics.mujoco.world import base_pose, build_mujoco_world, import_mujoco
 from sim.physics.params import PhysicsParams
-from sim.physics.world import ground_height, heading_from_quaternion
-from sim.policies import GameState, Pose
-from sim.validate import ConfigError
+from sim.physics.pybullet.backend import TwoRobots, game_state_of, observation_of
+from sim.physics.pybullet.world import ground_height, heading_from_quaternion
+from sim.util.validate import ConfigError
 
 _PARK = ((1.0, 1.0, 0.0), (3.0, 1.0, 0.0))
 """Where the robots stand in the model's reference state [m, m, rad] (as PyBullet's world)."""
 
 
 class MujocoBackend(TwoRobots):
-    """Two robots in MuJoCo behind the :class:`sim.backend.Backend` interface.
+    """Two robots in MuJoCo behind the :class:`sim.core.backend.Backend` interface.
 
     ``rng`` supplies every random number (start jitter, tracker noise); ``urdf`` replaces the
     packaged robot. MuJoCo has no window here: ``gui`` is refused.
@@ -109,7 +109,7 @@ class MujocoBackend(TwoRobots):
         seen = self.tracker.sample(truth)
         if self.estimator is not None:
             seen = self.estimator.update(seen)
-        return _observation(truth, seen, contact)
+        return observation_of(truth, seen, contact)
 
     def truth(self) -> GameState:
         """The robots' true poses now [units, rad], without stepping or sampling the tracker."""
@@ -119,7 +119,7 @@ class MujocoBackend(TwoRobots):
         for k, address in enumerate(self.world.qpos):
             x, y, _, q = base_pose(self.data.qpos, address)
             out += [x, y, heading_from_quaternion(q, self._phi[k])]
-        return _state(tuple(out))
+        return game_state_of(tuple(out))
 
     def chassis(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """Each chassis' ``(angle from upright [rad], centre height [m])``, invader then guard."""

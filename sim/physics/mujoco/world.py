@@ -35,22 +35,22 @@ from types import ModuleType
 import numpy as np
 
 from robots.description import BASE_LINK, RobotDescription
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.core.config import METRES_PER_UNIT, GameConfig
 from sim.physics.params import PhysicsParams, check_patches
-from sim.physics.world import (  # the collision groups are the PyBullet world's
-    _CHASSIS,
-    _GROUND,
-    _MASKS,
-    _WALL,
-    _WHEEL,
+from sim.physics.pybullet.world import (  # the collision groups are the PyBullet world's
+    CHASSIS_GROUP,
+    COLLISION_MASKS,
     GRAVITY,
+    GROUND_GROUP,
     PATCH_THICKNESS,
+    WALL_GROUP,
     WALL_HEIGHT,
     WALL_THICKNESS,
+    WHEEL_GROUP,
     ground_height,
     quiet_output,
 )
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 MOTOR_GAIN = 1000.0
 """Velocity gain of each wheel's actuator [N m s/rad] (see the module's docstring)."""
@@ -60,7 +60,7 @@ walls keep); the chassis' is the URDF's."""
 
 # MuJoCo collides two geoms when either's type bit is in the other's affinity; PyBullet's
 # group-and-mask table is symmetric, so the same table gives the same pairs.
-_AFFINITY = _MASKS
+_AFFINITY = COLLISION_MASKS
 _FREE = "territory_free_base"
 """Name of the floating joint the loader gives the URDF's base link."""
 _WHEEL_LINKS = ("front_left_wheel", "rear_left_wheel", "front_right_wheel", "rear_right_wheel")
@@ -133,7 +133,7 @@ def build_mujoco_world(
 
     # The floor plane covers the arena and the walls' feet (MuJoCo's plane size is half sizes).
     static(mj.mjtGeom.mjGEOM_PLANE, [side, side, 0.1], [side / 2, side / 2, 0.0],
-           params.floor_friction * tyre_mu, _GROUND)  # fmt: skip
+           params.floor_friction * tyre_mu, GROUND_GROUP)  # fmt: skip
     t, h = WALL_THICKNESS, WALL_HEIGHT
     long = side + 2 * t
     for cx, cy, hx, hy in (
@@ -143,19 +143,21 @@ def build_mujoco_world(
         (side + t / 2, side / 2, t / 2, side / 2),
     ):
         static(mj.mjtGeom.mjGEOM_BOX, [hx, hy, h / 2], [cx, cy, h / 2],
-               WALL_FRICTION * robot.chassis_friction, _WALL)  # fmt: skip
+               WALL_FRICTION * robot.chassis_friction, WALL_GROUP)  # fmt: skip
     m = METRES_PER_UNIT
     for patch in params.patches:
         half = [(patch.x_max - patch.x_min) * m / 2, (patch.y_max - patch.y_min) * m / 2]
         centre = [(patch.x_min + patch.x_max) * m / 2, (patch.y_min + patch.y_max) * m / 2]
         static(mj.mjtGeom.mjGEOM_BOX, [*half, PATCH_THICKNESS / 2],
-               [*centre, PATCH_THICKNESS / 2], patch.friction * tyre_mu, _GROUND)  # fmt: skip
+               [*centre, PATCH_THICKNESS / 2], patch.friction * tyre_mu, GROUND_GROUP)  # fmt: skip
     source = _floating_urdf(robot.urdf_path)
     load = robot.total_mass / 4.0  # [kg] on one wheel
     solref = None
     if robot.tyre_stiffness > 0.0:
         solref = [-robot.tyre_stiffness / load, -robot.tyre_damping / load]
-    chassis_affinity = _AFFINITY[_CHASSIS] | (_CHASSIS if params.robot_contact == "capture" else 0)
+    chassis_affinity = _AFFINITY[CHASSIS_GROUP] | (
+        CHASSIS_GROUP if params.robot_contact == "capture" else 0
+    )
     for k, (x, y, phi) in enumerate(poses):
         with quiet_output():  # the parser warns about the wheels' shared collision names
             part = mj.MjSpec.from_string(source)
@@ -165,12 +167,12 @@ def build_mujoco_world(
         prefix = f"r{k}_"
         frame.attach_body(part.body(BASE_LINK), prefix, "")
         for geom in spec.body(prefix + BASE_LINK).geoms:
-            geom.contype, geom.conaffinity = _CHASSIS, chassis_affinity
+            geom.contype, geom.conaffinity = CHASSIS_GROUP, chassis_affinity
             geom.friction = [robot.chassis_friction * robot.chassis_friction, 0.0, 0.0]
             geom.name = f"{prefix}chassis"
         for link in _WHEEL_LINKS:
             for geom in spec.body(prefix + link).geoms:
-                geom.contype, geom.conaffinity = _WHEEL, _AFFINITY[_WHEEL]
+                geom.contype, geom.conaffinity = WHEEL_GROUP, _AFFINITY[WHEEL_GROUP]
                 geom.name = f"{prefix}{link}_tyre"
                 if solref is not None:
                     geom.solref = solref

@@ -1,6 +1,6 @@
 """The physics backend: two Husky-like robots in PyBullet (docs/rules.md §4, paper 7).
 
-:class:`PhysicsBackend` implements :class:`sim.backend.Backend`. The world is built once, from
+:class:`PhysicsBackend` implements :class:`sim.core.backend.Backend`. The world is built once, from
 scratch (``resetSimulation``), with the robots parked, and saved (``saveState``); each game
 restores that snapshot and places the robots at their start poses. A game so depends only on
 its start poses, its commands and the generator: same seed, same payoff, to the bit, whatever
@@ -26,13 +26,14 @@ import time
 
 import numpy as np
 
-from sim.backend import Observation
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.core.backend import Observation
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.policies import GameState, Pose
+from sim.core.starts import start_jitter
 from sim.physics.drive import WheelDrive
 from sim.physics.estimator import PoseFilter
 from sim.physics.params import PhysicsParams, check_patches
-from sim.physics.tracker import Tracker
-from sim.physics.world import (
+from sim.physics.pybullet.world import (
     World,
     build_world,
     ground_height,
@@ -42,9 +43,8 @@ from sim.physics.world import (
     robot_description,
     yaw_quaternion,
 )
-from sim.policies import GameState, Pose
-from sim.starts import start_jitter
-from sim.validate import ConfigError
+from sim.physics.tracker import Tracker
+from sim.util.validate import ConfigError
 
 CONTACT_MARGIN = 0.05
 """Slack added to the robots' bounding-circle distance before contact is queried [m]."""
@@ -57,7 +57,7 @@ class TwoRobots:
     """What the two-robot backends of both engines share.
 
     PyBullet's (:class:`PhysicsBackend`) and MuJoCo's
-    (:class:`sim.physics.mujoco_backend.MujocoBackend`): their checks, the robot, the tracker
+    (:class:`sim.physics.mujoco.backend.MujocoBackend`): their checks, the robot, the tracker
     and its estimator, the forward speeds, the jittered start, the first observation and
     :meth:`use_rng`. Each calls :meth:`_setup` first and keeps its own world and stepping.
     """
@@ -104,7 +104,7 @@ class TwoRobots:
         seen = self.tracker.reset(truth)
         if self.estimator is not None:
             seen = self.estimator.reset(seen)
-        return Observation(_state(truth), _state(seen), False)
+        return Observation(game_state_of(truth), game_state_of(seen), False)
 
     def use_rng(self, rng: np.random.Generator) -> None:
         """Draw the start jitter and tracker noise from ``rng`` from the next game on.
@@ -121,7 +121,7 @@ class TwoRobots:
 
 
 class PhysicsBackend(TwoRobots):
-    """Two robots in PyBullet behind the :class:`sim.backend.Backend` interface.
+    """Two robots in PyBullet behind the :class:`sim.core.backend.Backend` interface.
 
     ``rng`` supplies every random number (start jitter, tracker noise). ``gui=True`` opens
     PyBullet's window and paces the game to real time. ``urdf`` replaces the packaged robot.
@@ -219,7 +219,7 @@ class PhysicsBackend(TwoRobots):
             seen = self.estimator.update(seen)
         if self.gui:
             self._pace()
-        return _observation(truth, seen, contact)
+        return observation_of(truth, seen, contact)
 
     def truth(self) -> GameState:
         """The robots' true poses now [units, rad], without stepping or sampling the tracker."""
@@ -227,7 +227,7 @@ class PhysicsBackend(TwoRobots):
             raise RuntimeError("PhysicsBackend.truth called before reset")
         ix, iy, iphi = self._pose(self.world.invader, self._phi[0])
         gx, gy, gphi = self._pose(self.world.guard, self._phi[1])
-        return _state((ix, iy, iphi, gx, gy, gphi))
+        return game_state_of((ix, iy, iphi, gx, gy, gphi))
 
     def chassis(self) -> tuple[tuple[float, float], tuple[float, float]]:
         """Each chassis' ``(angle from upright [rad], centre height [m])``, invader then guard.
@@ -310,20 +310,20 @@ class PhysicsBackend(TwoRobots):
             time.sleep(delay)
 
 
-def _state(pose: tuple[float, ...], m: float = METRES_PER_UNIT) -> GameState:
-    # Metres to game units; headings stay in radians.
+def game_state_of(pose: tuple[float, ...], m: float = METRES_PER_UNIT) -> GameState:
+    """Both poses ``(ix, iy, iphi, gx, gy, gphi)`` [m, rad] as a state in game units."""
     ix, iy, iphi, gx, gy, gphi = pose
     return GameState(Pose(ix / m, iy / m, iphi), Pose(gx / m, gy / m, gphi))
 
 
-def _observation(
+def observation_of(
     truth: tuple[float, ...],
     seen: tuple[float, ...],
     contact: bool,
     m: float = METRES_PER_UNIT,
     new=tuple.__new__,
 ) -> Observation:
-    # _state for both, built with tuple.__new__: the NamedTuples' own __new__ is a Python
+    # game_state_of for both, built with tuple.__new__: the NamedTuples' own __new__ is a Python
     # function, and this runs every control step (1 us of the step's 10 us of Python).
     ix, iy, iphi, gx, gy, gphi = truth
     sx, sy, sphi, tx, ty, tphi = seen

@@ -1,8 +1,9 @@
 """The team game on the robots: ``N`` invaders and ``M`` guards in PyBullet (docs/rules.md §6).
 
-:class:`PhysicsTeamBackend` implements :class:`sim.team_backend.TeamBackend` as
+:class:`PhysicsTeamBackend` implements :class:`sim.team.backend.TeamBackend` as
 :class:`sim.physics.PhysicsBackend` implements the two-player interface, on the same world
-(:func:`sim.physics.world.build_team_world`: the arena, then the invaders, then the guards):
+(:func:`sim.physics.pybullet.world.build_team_world`: the arena, then the invaders, then the
+guards):
 
 - built once with the robots parked, saved (``saveState``) and restored for every game, so a
   game depends only on its starts, its commands and the generator (a restored world and a
@@ -40,13 +41,13 @@ import time
 
 import numpy as np
 
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.physics.backend import CONTACT_MARGIN
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.starts import start_jitter
 from sim.physics.drive import WheelDrive
 from sim.physics.estimator import PoseFilter
 from sim.physics.params import PhysicsParams, check_patches
-from sim.physics.tracker import Tracker
-from sim.physics.world import (
+from sim.physics.pybullet.backend import CONTACT_MARGIN
+from sim.physics.pybullet.world import (
     TeamWorld,
     build_team_world,
     ground_height,
@@ -56,10 +57,10 @@ from sim.physics.world import (
     robot_description,
     yaw_quaternion,
 )
-from sim.starts import start_jitter
-from sim.team import MAX_PLAYERS
-from sim.team_backend import TeamObservation
-from sim.validate import ConfigError
+from sim.physics.tracker import Tracker
+from sim.team.backend import TeamObservation
+from sim.team.rules import MAX_PLAYERS
+from sim.util.validate import ConfigError
 
 _ZERO = (0.0, 0.0, 0.0)
 _new = tuple.__new__  # NamedTuples' own __new__ is a Python function; this runs every step
@@ -79,7 +80,7 @@ def park_pose(k: int) -> tuple[float, float, float]:
 
 
 class PhysicsTeamBackend:
-    """``N`` invaders and ``M`` guards in PyBullet behind :class:`sim.team_backend.TeamBackend`.
+    """``N`` invaders and ``M`` guards in PyBullet behind :class:`sim.team.backend.TeamBackend`.
 
     ``teams`` is ``(N, M)``, ``1 <= N, M <= 8``. ``rng`` supplies every random number (start
     jitter, tracker noise). ``gui=True`` opens PyBullet's window and paces the game to real

@@ -19,9 +19,9 @@ from math import atan2
 from types import ModuleType
 
 from robots.description import DescriptionError, RobotDescription, load_description
-from sim.config import METRES_PER_UNIT, GameConfig
+from sim.core.config import METRES_PER_UNIT, GameConfig
 from sim.physics.params import PhysicsParams, WetPatch, check_patches
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 GRAVITY = 9.81
 """Gravitational acceleration [m/s^2]."""
@@ -36,15 +36,15 @@ INVADER_RGBA = (0.85, 0.12, 0.10, 1.0)
 GUARD_RGBA = (0.10, 0.30, 0.90, 1.0)
 """Chassis colour of the guard (blue)."""
 
-# Collision groups: wheels touch only the ground; chassis touch walls and ground, and each
-# other only under the touch rule, so the robots' contact shape is exactly the chassis box
-# (the envelope).
-_GROUND, _WALL, _CHASSIS, _WHEEL = 1, 2, 4, 8
-_MASKS = {
-    _GROUND: _CHASSIS | _WHEEL,
-    _WALL: _CHASSIS,
-    _CHASSIS: _GROUND | _WALL,
-    _WHEEL: _GROUND,
+# Collision groups, both engines': wheels touch only the ground; chassis touch walls and
+# ground, and each other only under the touch rule, so the robots' contact shape is exactly
+# the chassis box (the envelope).
+GROUND_GROUP, WALL_GROUP, CHASSIS_GROUP, WHEEL_GROUP = 1, 2, 4, 8
+COLLISION_MASKS = {
+    GROUND_GROUP: CHASSIS_GROUP | WHEEL_GROUP,
+    WALL_GROUP: CHASSIS_GROUP,
+    CHASSIS_GROUP: GROUND_GROUP | WALL_GROUP,
+    WHEEL_GROUP: GROUND_GROUP,
 }
 
 _PYBULLET: ModuleType | None = None
@@ -220,7 +220,7 @@ def build_team_world(
             visualFramePosition=[side / 2, side / 2, -0.005],
         ),
         (0.0, 0.0, 0.0),
-        _GROUND,
+        GROUND_GROUP,
     )
     pb.changeDynamics(floor, -1, lateralFriction=params.floor_friction, **cid)
     walls = (_walls(pb, client, side, visuals),)
@@ -242,7 +242,9 @@ def build_team_world(
 
 def chassis_mask(params: PhysicsParams) -> int:
     """The collision mask of a playing chassis: floor and walls, other chassis by the rule."""
-    return _MASKS[_CHASSIS] | (_CHASSIS if params.robot_contact == "capture" else 0)
+    return COLLISION_MASKS[CHASSIS_GROUP] | (
+        CHASSIS_GROUP if params.robot_contact == "capture" else 0
+    )
 
 
 def ground_height(params: PhysicsParams, pose) -> float:
@@ -263,7 +265,9 @@ def _static_body(pb, client, collision, visual, position, group) -> int:
         physicsClientId=client,
     )
     if collision >= 0:
-        pb.setCollisionFilterGroupMask(body, -1, group, _MASKS[group], physicsClientId=client)
+        pb.setCollisionFilterGroupMask(
+            body, -1, group, COLLISION_MASKS[group], physicsClientId=client
+        )
     return body
 
 
@@ -295,7 +299,7 @@ def _walls(pb, client, side: float, visuals: bool) -> int:
             rgbaColors=[[0.35, 0.35, 0.38, 1.0]] * 4,
             physicsClientId=client,
         )
-    return _static_body(pb, client, collision, look, (0.0, 0.0, h / 2), _WALL)
+    return _static_body(pb, client, collision, look, (0.0, 0.0, h / 2), WALL_GROUP)
 
 
 def _patch(pb, client, patch: WetPatch, visual) -> int:
@@ -308,7 +312,7 @@ def _patch(pb, client, patch: WetPatch, visual) -> int:
         pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client),
         visual(pb.GEOM_BOX, halfExtents=half, rgbaColor=[0.45, 0.65, 0.95, 1.0]),
         ((patch.x_min + patch.x_max) * m / 2, (patch.y_min + patch.y_max) * m / 2, half[2]),
-        _GROUND,
+        GROUND_GROUP,
     )
     pb.changeDynamics(body, -1, lateralFriction=patch.friction, physicsClientId=client)
     return body
@@ -325,7 +329,7 @@ def _territory_marker(pb, client, config: GameConfig, visual) -> int:
         rgbaColor=[0.20, 0.70, 0.25, 1.0],
     )
     return _static_body(
-        pb, client, -1, look, (config.territory_x * m, config.territory_y * m, 0.003), _GROUND
+        pb, client, -1, look, (config.territory_x * m, config.territory_y * m, 0.003), GROUND_GROUP
     )
 
 
@@ -345,10 +349,10 @@ def _robot(
     )
     # PyBullet damps every body by default; a robot on wheels has no such drag.
     pb.changeDynamics(body, -1, linearDamping=0.0, angularDamping=0.0, **cid)
-    pb.setCollisionFilterGroupMask(body, -1, _CHASSIS, chassis_mask(params), **cid)
+    pb.setCollisionFilterGroupMask(body, -1, CHASSIS_GROUP, chassis_mask(params), **cid)
     for j in range(pb.getNumJoints(body, **cid)):
         pb.changeDynamics(body, j, linearDamping=0.0, angularDamping=0.0, **cid)
-        pb.setCollisionFilterGroupMask(body, j, _WHEEL, _MASKS[_WHEEL], **cid)
+        pb.setCollisionFilterGroupMask(body, j, WHEEL_GROUP, COLLISION_MASKS[WHEEL_GROUP], **cid)
     if visuals:
         # Colour only the chassis box (visual 0 of the base), not the heading stripe on it.
         pb.changeVisualShape(body, -1, shapeIndex=0, rgbaColor=list(rgba), **cid)

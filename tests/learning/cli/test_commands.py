@@ -8,10 +8,10 @@ import pytest
 from PIL import Image
 
 from learning.cli import main
-from learning.experiments.reproduce import QUICK, run_reproduce
+from learning.experiments.paper.reproduce import QUICK, run_reproduce
 from learning.presets import preset
 from learning.qtable import QTable, save_qtable
-from learning.training import run_training
+from learning.train.run import run_training
 
 
 @pytest.fixture(scope="module")
@@ -231,9 +231,9 @@ def test_train_on_the_physics_robots(run_cli, tmp_path, capsys):
 
 
 def test_evaluation_games_are_the_same_on_any_number_of_processes(qtable):
-    from learning.experiments.evaluate import evaluate_table
+    from learning.experiments.judge.evaluate import evaluate_table
     from learning.qtable import load_qtable
-    from sim.config import GameConfig
+    from sim.core.config import GameConfig
 
     table, short = load_qtable(qtable), GameConfig(time_limit=3.0)
 
@@ -250,7 +250,7 @@ def test_evaluation_games_are_the_same_on_any_number_of_processes(qtable):
 
 @pytest.mark.parametrize("invader", ["table", "ne"])
 def test_a_short_model_evaluation_in_plain_python_plays_the_compiled_games(qtable, invader):
-    from learning.experiments.evaluate import PLAIN_GAMES, evaluate_table
+    from learning.experiments.judge.evaluate import PLAIN_GAMES, evaluate_table
     from learning.qtable import load_qtable
 
     table = load_qtable(qtable) if invader == "table" else invader

@@ -14,7 +14,7 @@ from hypothesis import strategies as st
 
 from learning.fuzzy import default_rule_base
 from learning.qtable import QTable, save_qtable
-from sim import atomic
+from sim.util import atomic
 
 ROOT = __import__("pathlib").Path(__file__).resolve().parents[3]
 
@@ -140,7 +140,7 @@ def test_output_errors_are_one_line_and_leave_nothing(run_cli, tmp_path, monkeyp
 
 def test_gym_refuses_what_is_not_an_action_or_a_setting():
     gym = pytest.importorskip("gymnasium")
-    from sim.envs import GuardingTerritoryEnv
+    from sim.envs.gymnasium import GuardingTerritoryEnv
 
     env = GuardingTerritoryEnv()
     env.reset(seed=1)
@@ -281,9 +281,9 @@ ANY_VALUE = st.one_of(
 )
 def test_fuzzed_gym_calls_work_or_raise_a_value_error(kind, action, start):
     gym = pytest.importorskip("gymnasium")
-    import sim.envs  # registers the environment
+    import sim.envs.gymnasium  # registers the environment
 
-    env = gym.make(sim.envs.ENV_ID, action=kind).unwrapped
+    env = gym.make(sim.envs.gymnasium.ENV_ID, action=kind).unwrapped
     begin = time.perf_counter()
     try:
         env.reset(seed=0, options=None if start is None else {"invader_start": start})

@@ -124,8 +124,8 @@ def test_console_script_bad_input_has_no_traceback(tmp_path):
 
 
 def test_play_teams_json_files_and_figure(tmp_path, capsys):
-    from sim.team import TeamConfig
-    from sim.team_game import play_team_game
+    from sim.team.game import play_team_game
+    from sim.team.rules import TeamConfig
 
     out = tmp_path / "team"
     args = ["play", "--teams", "2v3", "--guard", "irrational", "--out", str(out), "--json"]
@@ -150,11 +150,11 @@ def test_play_teams_json_files_and_figure(tmp_path, capsys):
 def test_play_teams_on_the_physics_robots(tmp_path, capsys):
     import numpy as np
 
-    from sim.backends import make_team_backend
-    from sim.config import GameConfig
+    from sim.core.config import GameConfig
     from sim.physics import PhysicsParams
-    from sim.team import TeamConfig
-    from sim.team_game import play_team_game
+    from sim.registry import make_team_backend
+    from sim.team.game import play_team_game
+    from sim.team.rules import TeamConfig
 
     # Short starts (about 400 steps): invader 0 is captured first, invader 1 plays on.
     starts = ["--invader-start", "10,10", "--invader-start", "14,8"]

@@ -12,7 +12,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.atomic import json_ready, json_text, write_json
+from sim.util.atomic import json_ready, json_text, write_json
 
 
 def strict(text: str):

@@ -62,7 +62,7 @@ def test_the_radius_aware_guard_team_runs(run_cli, tmp_path, table, command):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["guard"] == "optimal-r"
     # The NE line is the pairwise-NE team against the radius-aware guards, from the same starts.
-    from learning.team_training import team_benchmark
+    from learning.train.team import team_benchmark
 
     ne = team_benchmark("2v1", "optimal-r")
     assert summary["ne_payoff"] == ne.team_payoff != team_benchmark("2v1", "optimal").team_payoff
@@ -91,8 +91,8 @@ def test_team_train_then_evaluate(run_cli, tmp_path):
 
 
 def test_play_the_radius_aware_team_pair(run_cli, tmp_path):
-    from sim.team import TeamConfig
-    from sim.team_game import CompiledTeamGames
+    from sim.team.game import CompiledTeamGames
+    from sim.team.rules import TeamConfig
 
     out = tmp_path / "p"
     args = ["play", "--teams", "3v2", "--invader", "ne-r", "--guard", "optimal-r"]

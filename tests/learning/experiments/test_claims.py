@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from learning.experiments.claims import CLAIMS, Z95
+from learning.experiments.paper.claims import CLAIMS, Z95
 
 BY_KEY = {c.key: c for c in CLAIMS}
 RULES = Path(__file__).resolve().parents[3] / "docs" / "rules.md"

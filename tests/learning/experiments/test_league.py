@@ -9,12 +9,12 @@ import json
 import numpy as np
 import pytest
 
-from learning.experiments import league as lg
-from learning.guard_training import GuardTrainingConfig, run_guard_simulations, train_response
+from learning.experiments.judge import league as lg
 from learning.presets import preset
 from learning.qtable import save_qtable
-from learning.training import run_training
-from sim.starts import TrainingRegion
+from learning.train.guard import GuardTrainingConfig, run_guard_simulations, train_response
+from learning.train.run import run_training
+from sim.core.starts import TrainingRegion
 
 
 def _strict(text: str):
@@ -46,7 +46,7 @@ def test_the_arena_and_contested_sets_are_fixed():
     assert len({s.pair for s in arena}) == lg.ARENA_SIZE
     contested = lg.start_set("contested")
     assert 0 < len(contested) < len(arena) and set(contested) <= set(arena)
-    games = lg._Games(lg.GameConfig())
+    games = lg.LeagueGames(lg.GameConfig())
     ne, opt = lg.Entrant("ne", "invader", "ne"), lg.Entrant("optimal", "guard", "optimal")
     assert all(games.play(ne, opt, s, 0)[1] != "reached" for s in contested)
     teams = lg.start_set("arena", "2v1")
@@ -157,7 +157,7 @@ def test_no_training_or_best_response_draws_from_the_arena_stream(monkeypatch):
         return draw(self, rng)
 
     monkeypatch.setattr(TrainingRegion, "draw", recording)
-    from sim.starts import ARENA_REGION
+    from sim.core.starts import ARENA_REGION
 
     run_training(preset("paper", region=ARENA_REGION, runs=2, epochs=3, seed=lg.ARENA_SEED))
     both = GuardTrainingConfig(learn="both", epochs=3, runs=2, seed=lg.ARENA_SEED)
@@ -176,7 +176,7 @@ def test_a_zero_actor_critic_guard_is_judged_as_the_irrational_guard():
     # A zero actor reads heading 0 relative to the bearing to the invader: it chases, as the
     # irrational guard does, so its judged payoffs are the irrational guard's,
     # and it is never above the best analytic guard.
-    from learning.experiments.judge import judge_guards
+    from learning.experiments.judge.guards import judge_guards
     from learning.presets import guard_preset
 
     config = guard_preset("improved", invader="ne")

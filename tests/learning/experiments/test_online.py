@@ -15,19 +15,19 @@ import pytest
 from matplotlib.image import imread
 from session_files import Interrupt, interrupt_after, without_wall
 
-from learning.experiments.checkpoint import file_sha256, load_checkpoint
-from learning.experiments.online import evaluate_qtable, load_session_config, run_session
-from learning.experiments.online_outputs import CHECKPOINT, GAME_COLUMNS, OWN_FILES, session_summary
-from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.infra.checkpoint import file_sha256, load_checkpoint
+from learning.experiments.online.config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.online.outputs import CHECKPOINT, GAME_COLUMNS, OWN_FILES, session_summary
+from learning.experiments.online.session import evaluate_qtable, load_session_config, run_session
 from learning.fql import FQLInvader
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.qtable import QTable, load_qtable, save_qtable
-from sim.backend import KinematicBackend
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.game import play_game
+from sim.core.backend import KinematicBackend
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.game import play_game
+from sim.core.policies import Guard, Pose
 from sim.physics import PhysicsParams, TrackerParams, WetPatch
-from sim.policies import Guard, Pose
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 KILL_GAMES = 70  # about 4 s of kinematic games: long enough to be killed mid-session
@@ -137,8 +137,8 @@ def test_sigkill_mid_session_then_resume_gives_the_uninterrupted_result(tmp_path
     out = tmp_path / "killed"
     code = (
         "from pathlib import Path\n"
-        "from learning.experiments.online import run_session\n"
-        "from learning.experiments.session_config import SessionConfig\n"
+        "from learning.experiments.online.session import run_session\n"
+        "from learning.experiments.online.config import SessionConfig\n"
         f"run_session(SessionConfig.from_dict({cfg.to_dict()!r}), Path({str(out)!r}))\n"
     )
     proc = subprocess.Popen([sys.executable, "-c", code], cwd=ROOT)
@@ -388,8 +388,8 @@ def test_evaluating_a_fixed_table_is_greedy_repeatable_and_leaves_it_alone(small
 def test_a_warm_start_resumes_by_checksum_once_its_file_has_moved(tmp_path, small, monkeypatch):
     # Every learning window counts as worse: the table as given is put back after game 20,
     # from the checkpoint, since its file is gone by then.
-    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_MARGIN", -100.0)
-    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_SPREAD", -100.0)
+    monkeypatch.setattr("learning.experiments.online.config.FINETUNE_MARGIN", -100.0)
+    monkeypatch.setattr("learning.experiments.online.config.FINETUNE_SPREAD", -100.0)
     init = tmp_path / "init.npz"
     save_qtable(init, QTable(small.q.copy()))
     config = kinematic(games=22, qtable_init=str(init), schedule="finetune")

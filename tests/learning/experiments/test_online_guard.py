@@ -9,18 +9,18 @@ import numpy as np
 import pytest
 from session_files import Interrupt, interrupt_after, without_wall
 
-from learning.experiments.checkpoint import load_checkpoint
-from learning.experiments.online import run_session
-from learning.experiments.online_outputs import CHECKPOINT, GUARD_TABLE, QTABLE
-from learning.experiments.session_config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.infra.checkpoint import load_checkpoint
+from learning.experiments.online.config import ONLINE_PRESETS, SessionConfig
+from learning.experiments.online.outputs import CHECKPOINT, GUARD_TABLE, QTABLE
+from learning.experiments.online.session import run_session
 from learning.fuzzy import default_rule_base
 from learning.guard import FQLGuard
 from learning.qtable import QTableError, load_qtable
-from sim.backend import KinematicBackend
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.game import play_game
-from sim.policies import FixedInvader, Pose
-from sim.validate import ConfigError
+from sim.core.backend import KinematicBackend
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Pose
+from sim.util.validate import ConfigError
 
 ONLINE = ["online", "--backend", "kinematic", "--games", "2"]
 

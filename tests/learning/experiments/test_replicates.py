@@ -17,9 +17,7 @@ from matplotlib.image import imread
 from session_files import without_wall
 
 from learning.cli import main
-from learning.experiments.online import run_session
-from learning.experiments.replicates import replicate_seeds, run_replicates, session_dir
-from learning.experiments.session_config import (
+from learning.experiments.online.config import (
     FINETUNE,
     FINETUNE_MARGIN,
     FINETUNE_PROBE,
@@ -27,9 +25,11 @@ from learning.experiments.session_config import (
     SessionConfig,
     finetune_phase,
 )
-from learning.experiments.stats import mean_interval
+from learning.experiments.online.replicates import replicate_seeds, run_replicates, session_dir
+from learning.experiments.online.session import run_session
 from learning.qtable import QTable, save_qtable
-from sim.validate import ConfigError
+from sim.util.stats import mean_interval
+from sim.util.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 CONFIG = SessionConfig(backend="kinematic", games=5, seed=3)
@@ -124,8 +124,8 @@ def test_sigkill_then_resume_gives_the_uninterrupted_aggregate(three, tmp_path):
     reference = run_replicates(config, 3, tmp_path / "reference", workers=2)
     out = tmp_path / "killed"
     code = (
-        "from learning.experiments.session_config import SessionConfig\n"
-        "from learning.experiments.replicates import run_replicates\n"
+        "from learning.experiments.online.config import SessionConfig\n"
+        "from learning.experiments.online.replicates import run_replicates\n"
         f"run_replicates(SessionConfig.from_dict({config.to_dict()!r}), 3, {str(out)!r}, "
         "workers=2)\n"
     )
@@ -230,8 +230,8 @@ def test_finetune_session_probes_learns_and_falls_back_to_the_table(tmp_path, mo
     assert all(row["alpha"] == 0.0 for row in s.log[:FINETUNE_PROBE])
     assert {row["epsilon"] for row in s.log} == {0.0}
     # Force the fall-back: any learning window counts as worse.
-    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_MARGIN", -100.0)
-    monkeypatch.setattr("learning.experiments.session_config.FINETUNE_SPREAD", -100.0)
+    monkeypatch.setattr("learning.experiments.online.config.FINETUNE_MARGIN", -100.0)
+    monkeypatch.setattr("learning.experiments.online.config.FINETUNE_SPREAD", -100.0)
     s = run_session(cfg, tmp_path / "fallback")
     phases = [row["phase"] for row in s.log]
     first = FINETUNE_PROBE + FINETUNE_WINDOW

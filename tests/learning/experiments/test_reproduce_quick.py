@@ -13,7 +13,7 @@ from pathlib import Path
 
 import pytest
 
-from learning.experiments.reproduce import QUICK, run_reproduce
+from learning.experiments.paper.reproduce import QUICK, run_reproduce
 
 STORED = Path(__file__).with_name("reproduce_quick_headline.json")
 

@@ -17,19 +17,19 @@ import pytest
 from matplotlib.image import imread
 
 from learning.cli import main
-from learning.experiments import study_outputs as so
-from learning.experiments.evaluate import evaluate_table
-from learning.experiments.online import run_session
-from learning.experiments.session_config import SessionConfig
-from learning.experiments.study import CONFIG_KEYS, load_study, parse_study, physics_params
-from learning.experiments.study_cells import CheckedBackend, GameCheckError, check_record
-from learning.experiments.study_run import run_study
+from learning.experiments.judge.evaluate import evaluate_table
+from learning.experiments.online.config import SessionConfig
+from learning.experiments.online.session import run_session
+from learning.experiments.study import outputs as so
+from learning.experiments.study.cells import CheckedBackend, GameCheckError, check_record
+from learning.experiments.study.run import run_study
+from learning.experiments.study.spec import CONFIG_KEYS, load_study, parse_study, physics_params
 from learning.qtable import QTable, load_qtable, save_qtable
-from sim.backend import KinematicBackend, Observation
-from sim.config import GameConfig
-from sim.policies import GameState, Pose
-from sim.record import GameRecord
-from sim.validate import ConfigError
+from sim.core.backend import KinematicBackend, Observation
+from sim.core.config import GameConfig
+from sim.core.policies import GameState, Pose
+from sim.core.record import GameRecord
+from sim.util.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -244,7 +244,7 @@ BAD = [
 
 @pytest.mark.parametrize("changes, phrase", BAD)
 def test_bad_studies_are_refused_naming_the_key(changes, phrase):
-    from learning.experiments.study import (
+    from learning.experiments.study.spec import (
         tomllib,  # the standard library's, or tomli on Python 3.10
     )
 
@@ -342,7 +342,7 @@ def test_cells_are_the_sessions_and_evaluations_they_claim(tiny):
     assert [float(r["payoff"]) for r in table if r["cell"] == "2"] == list(session.payoffs)
     frozen = spec.cells[4]
     assert frozen.measure == "frozen" and frozen.params["guard"] == "irrational"
-    from learning.experiments.online import session_backend
+    from learning.experiments.online.session import session_backend
 
     evaluation = evaluate_table(
         load_qtable(out / "qtables" / "irrational.npz"),
@@ -593,8 +593,8 @@ def test_checked_backend_stops_a_bad_game(bad, phrase):
 
 
 def test_checked_backend_changes_nothing():
-    from sim.game import play_game
-    from sim.policies import FixedInvader, Guard
+    from sim.core.game import play_game
+    from sim.core.policies import FixedInvader, Guard
 
     config = GameConfig()
     args = (FixedInvader(config, "ne"), Guard(config, "optimal"), Pose(5, 5, 0), Pose(5, 25, 0))

@@ -6,14 +6,14 @@ import numpy as np
 import pytest
 from session_files import Interrupt, interrupt_after, without_wall
 
-from learning.experiments.online import run_session
-from learning.experiments.session_config import SessionConfig
+from learning.experiments.online.config import SessionConfig
+from learning.experiments.online.session import run_session
 from learning.fuzzy import default_rule_base
-from learning.team_kernel import CompiledTeamLearning
-from learning.team_training import team_test_starts
-from sim.config import GameConfig
-from sim.policies import GUARD_OPTIMAL
-from sim.validate import ConfigError
+from learning.kernels.team import CompiledTeamLearning
+from learning.train.team import team_test_starts
+from sim.core.config import GameConfig
+from sim.core.policies import GUARD_OPTIMAL
+from sim.util.validate import ConfigError
 
 
 @pytest.mark.parametrize("learner", ["fql", "facl"])

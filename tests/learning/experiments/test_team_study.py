@@ -5,8 +5,8 @@ import csv
 import pytest
 
 from learning.cli import main
-from learning.experiments.study import parse_study
-from sim.validate import ConfigError
+from learning.experiments.study.spec import parse_study
+from sim.util.validate import ConfigError
 
 TEAMS = """\
 name = "teams"

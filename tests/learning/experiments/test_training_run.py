@@ -10,18 +10,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from learning.experiments.replicates import run_replicates
-from learning.experiments.session_config import SessionConfig
-from learning.experiments.training_outputs import start_training_dir
-from learning.experiments.training_run import (
+from learning.experiments.online.config import SessionConfig
+from learning.experiments.online.replicates import run_replicates
+from learning.experiments.runs.train import (
     SIMULATION,
     load_simulations,
     store_simulation,
     train,
 )
+from learning.experiments.runs.train_outputs import start_training_dir
 from learning.presets import preset
-from learning.training import run_training
-from sim.validate import ConfigError
+from learning.train.run import run_training
+from sim.util.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 KINEMATIC = preset("paper", guard="optimal", runs=3, epochs=6, seed=4)

@@ -12,8 +12,8 @@ import optuna
 import pytest
 from optuna.trial import TrialState
 
-from learning.experiments.session_config import ONLINE_AC_SCHEDULE
-from learning.experiments.tune import (
+from learning.experiments.online.config import ONLINE_AC_SCHEDULE
+from learning.experiments.tune.search import (
     Budget,
     default_storage,
     evaluate,
@@ -22,7 +22,7 @@ from learning.experiments.tune import (
     start_pairs,
     tune,
 )
-from learning.experiments.tune_spaces import SPACES, online_schedule
+from learning.experiments.tune.spaces import SPACES, online_schedule
 from learning.presets import TUNING, preset
 
 TINY = {"runs": 1, "epochs": 5, "starts": 2}
@@ -154,9 +154,9 @@ def test_reap_fails_only_trials_no_live_process_will_finish(tmp_path):
         check=True,
     )
     dead_pid = int(gone.stdout)
-    from learning.experiments.tune import _this_process
+    from learning.experiments.tune.search import this_process
 
-    me = _this_process()
+    me = this_process()
     live = study.ask()
     live.set_user_attr("process", me)
     dead = study.ask()

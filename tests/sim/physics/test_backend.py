@@ -7,9 +7,10 @@ import sys
 import numpy as np
 import pytest
 
-from sim.backend import KinematicBackend
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.game import play_game
+from sim.core.backend import KinematicBackend
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
 from sim.physics import (
     DEFAULT_WHEEL_SEPARATION,
     UNCALIBRATED_WHEEL_SEPARATION,
@@ -20,8 +21,7 @@ from sim.physics import (
 from sim.physics.calibration import measure_turn
 from sim.physics.drive import wheel_speeds
 from sim.physics.tracker import TrackerParams
-from sim.policies import FixedInvader, Guard, Pose
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 C = GameConfig()
 I0, G0 = Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0)
@@ -306,7 +306,7 @@ def test_step_before_reset_is_an_error():
 
 
 def test_importing_pybullet_keeps_stdout_and_stderr_clean():
-    code = "from sim.physics.world import import_pybullet; import_pybullet(); print('ok')"
+    code = "from sim.physics.pybullet.world import import_pybullet; import_pybullet(); print('ok')"
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert done.stdout == "ok\n"
     assert "build time" not in done.stderr

@@ -8,13 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sim.backends import make_backend
-from sim.config import GameConfig
-from sim.game import play_game
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
 from sim.physics import PhysicsParams, TrackerParams
 from sim.physics.estimator import steady_gains
-from sim.policies import FixedInvader, Guard, Pose
-from sim.validate import ConfigError
+from sim.registry import make_backend
+from sim.util.validate import ConfigError
 
 DT = 0.01
 SCRIPT = Path(__file__).resolve().parents[3] / "scripts" / "measure_estimator.py"

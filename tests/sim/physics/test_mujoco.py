@@ -7,17 +7,17 @@ import sys
 import numpy as np
 import pytest
 
-from sim.backend import KinematicBackend
-from sim.backends import make_backend, make_team_backend
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.game import play_game
+from sim.core.backend import KinematicBackend
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
 from sim.physics import PhysicsBackend, PhysicsParams, WetPatch
 from sim.physics.calibration import measure_turn
 from sim.physics.engines import robots_backend
-from sim.physics.mujoco_backend import MujocoBackend
+from sim.physics.mujoco.backend import MujocoBackend
 from sim.physics.params import CALIBRATED_SEPARATION
-from sim.policies import FixedInvader, Guard, Pose
-from sim.validate import ConfigError
+from sim.registry import make_backend, make_team_backend
+from sim.util.validate import ConfigError
 
 pytestmark = pytest.mark.physics
 
@@ -126,7 +126,7 @@ def test_a_missing_mujoco_is_a_one_line_error(tmp_path):
     (tmp_path / "mujoco" / "__init__.py").write_text("raise ImportError('absent')\n")
     code = (
         "import sys; sys.path.insert(0, sys.argv[1]);"
-        "from sim.physics.mujoco_world import import_mujoco\n"
+        "from sim.physics.mujoco.world import import_mujoco\n"
         "try:\n    import_mujoco()\nexcept Exception as e:\n    print(e)"
     )
     out = subprocess.run(
@@ -145,12 +145,12 @@ def test_the_cli_plays_on_mujoco(run_cli, tmp_path):
 
 
 def test_a_study_cell_takes_the_engine_with_its_calibrated_drive():
-    from learning.experiments.study import _cell_params, physics_params
+    from learning.experiments.study.spec import cell_params, physics_params
 
-    cell = _cell_params({"engine": "mujoco"}, "cell")
+    cell = cell_params({"engine": "mujoco"}, "cell")
     assert cell["wheel_separation"] == CALIBRATED_SEPARATION["mujoco"]
     assert physics_params(cell).engine == "mujoco"
-    assert _cell_params({}, "cell")["wheel_separation"] == CALIBRATED_SEPARATION["pybullet"]
-    assert _cell_params({"engine": "mujoco", "wheel_separation": 1.0}, "c")["wheel_separation"] == 1
+    assert cell_params({}, "cell")["wheel_separation"] == CALIBRATED_SEPARATION["pybullet"]
+    assert cell_params({"engine": "mujoco", "wheel_separation": 1.0}, "c")["wheel_separation"] == 1
     with pytest.raises(ConfigError, match="pybullet only"):
-        _cell_params({"engine": "mujoco", "teams": "2v2"}, "cell")
+        cell_params({"engine": "mujoco", "teams": "2v2"}, "cell")

@@ -7,15 +7,15 @@ import sys
 import numpy as np
 import pytest
 
-from sim.backends import make_team_backend
-from sim.config import METRES_PER_UNIT, GameConfig
-from sim.game import play_game
+from sim.core.config import METRES_PER_UNIT, GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
 from sim.physics import PhysicsBackend, PhysicsParams, PhysicsTeamBackend, TrackerParams
-from sim.policies import FixedInvader, Guard, Pose
-from sim.team import TeamConfig
-from sim.team_backend import KinematicTeamBackend
-from sim.team_game import play_team_game
-from sim.validate import ConfigError
+from sim.registry import make_team_backend
+from sim.team.backend import KinematicTeamBackend
+from sim.team.game import play_team_game
+from sim.team.rules import TeamConfig
+from sim.util.validate import ConfigError
 
 C = GameConfig()
 SHORT = GameConfig(time_limit=8.0)
@@ -170,7 +170,7 @@ def test_factory_builds_both_team_backends_and_refuses_bad_input():
 
 def test_building_a_kinematic_team_backend_does_not_import_pybullet():
     code = (
-        "import sys; from sim.backends import make_team_backend; "
+        "import sys; from sim.registry import make_team_backend; "
         "make_team_backend('kinematic', None, '2v2'); print('pybullet' in sys.modules)"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sim.physics.tracker import Tracker, TrackerParams
-from sim.validate import ConfigError
+from sim.util.validate import ConfigError
 
 POSE = (1.0, 2.0, 0.5, 3.0, 4.0, -1.0)
 

@@ -4,13 +4,13 @@ import numpy as np
 import pytest
 from PIL import Image
 
-from sim.backend import KinematicBackend
-from sim.config import GameConfig
-from sim.game import play_game
+from sim.core.backend import KinematicBackend
+from sim.core.config import GameConfig
+from sim.core.game import play_game
+from sim.core.policies import FixedInvader, Guard, Pose
+from sim.core.record import GameRecord
 from sim.physics import PhysicsBackend, PhysicsParams, WetPatch
 from sim.physics.view import record_gif
-from sim.policies import FixedInvader, Guard, Pose
-from sim.record import GameRecord
 
 C = GameConfig()
 
@@ -86,8 +86,8 @@ def test_gif_of_a_team_game_draws_every_player_in_its_team_colour(tmp_path):
     from dataclasses import replace
 
     from sim.physics.view import TopDownView
-    from sim.team import TeamConfig
-    from sim.team_game import play_team_game
+    from sim.team.game import play_team_game
+    from sim.team.rules import TeamConfig
 
     def colours(rgb):
         red = (rgb[..., 0] > 150) & (rgb[..., 1] < 80) & (rgb[..., 2] < 80)
