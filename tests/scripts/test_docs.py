@@ -69,7 +69,7 @@ def test_a_marker_without_a_fenced_block_is_refused(tmp_path):
 
 # The tables printed from files alone (no games): a study's plan, a committed run's summary.
 FROM_FILES = [
-    b for b in GENERATED if "study_cells.py" in b.command or "train_sb3.py --markdown" in b.command
+    b for b in GENERATED if "--plan" in b.command or "train_sb3.py --markdown" in b.command
 ]
 
 

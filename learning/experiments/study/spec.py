@@ -370,11 +370,36 @@ class StudySpec:
         return sorted(used)
 
 
-def load_study(path: str | os.PathLike[str]) -> StudySpec:
-    """Read and check a study file; :class:`ConfigError` (naming the file) if anything is off."""
-    p = Path(path)
-    if not p.is_file():
+STUDY_FILES = Path(__file__).resolve().parent / "files"
+"""The study files shipped with the package (``territory study NAME`` runs one by name)."""
+
+
+def shipped_studies() -> dict[str, Path]:
+    """``{name: file}`` of the shipped study files, by file name without ``.toml``."""
+    return {p.stem: p for p in sorted(STUDY_FILES.glob("*.toml"))}
+
+
+def study_path(given: str | os.PathLike[str]) -> Path:
+    """The study file ``given`` names: a path to a file, or a shipped study's name."""
+    p = Path(given)
+    if p.is_file():
+        return p
+    shipped = shipped_studies()
+    if str(given) in shipped:
+        return shipped[str(given)]
+    if p.suffix == ".toml" or p.parent != Path("."):
         raise ConfigError(f"{p}: no such study file")
+    raise ConfigError(
+        f"study: a study file or a shipped study ({', '.join(shipped)}), got {str(given)!r}"
+    )
+
+
+def load_study(path: str | os.PathLike[str]) -> StudySpec:
+    """Read and check a study file, given as a path or a shipped study's name.
+
+    :class:`ConfigError` (naming the file) if anything is off.
+    """
+    p = study_path(path)
     try:
         data = tomllib.loads(p.read_text(encoding="utf-8"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as err:
@@ -792,3 +817,34 @@ __all__ = [
     "physics_params",
     "spec_differences",
 ]
+
+
+def study_plan(spec: StudySpec) -> list[tuple[str, int, list[str], int]]:
+    """Per sweep of ``spec``: ``(name, points, measures, replicates)``; its cells are the product.
+
+    Nothing runs: the cells are those ``territory study`` would run, counted by sweep.
+    """
+    by_sweep: dict[str, list[Cell]] = {}
+    for cell in spec.cells:
+        by_sweep.setdefault(cell.sweep, []).append(cell)
+    plan = []
+    for name, cells in by_sweep.items():
+        measures = sorted({c.measure for c in cells})
+        replicates = len({c.replicate for c in cells})
+        plan.append((name, len(cells) // (len(measures) * replicates), measures, replicates))
+    return plan
+
+
+def plan_markdown(specs: list[tuple[str, StudySpec]]) -> str:
+    """The cells of each ``(file name, spec)`` as a table: a row per study, its sweeps in it."""
+    lines = [
+        "| study file | cells | sweeps: points x measures x replicates |",
+        "| --- | ---: | --- |",
+    ]
+    for file, spec in specs:
+        parts = [
+            f"`{name}` {points} x {len(measures)} ({', '.join(measures)}) x {replicates}"
+            for name, points, measures, replicates in study_plan(spec)
+        ]
+        lines.append(f"| `{file}` | {len(spec.cells)} | {'; '.join(parts)} |")
+    return "\n".join(lines)
