@@ -25,4 +25,4 @@ format: $(STAMP)
 	$(BIN)/ruff check --fix .
 
 bench: $(STAMP)
-	$(BIN)/python scripts/bench_kinematic.py
+	$(BIN)/python scripts/bench/kinematic.py

@@ -1,6 +1,6 @@
 """A policy a deep RL library saved, played as the toolkit's tables are.
 
-``scripts/train_sb3.py`` trains an invader with Stable-Baselines3 (PPO or SAC) through the
+``scripts/examples/train_sb3.py`` trains an invader with Stable-Baselines3 (PPO or SAC) through the
 Gymnasium environment and saves it as ``ALGO-seedS.zip`` beside ``ALGO-seedS.json`` (its
 record: the algorithm, the ``hold`` it decided at, the budget). :func:`load_deep_policy` reads
 that pair; :meth:`DeepPolicy.greedy_invader` gives a :class:`sim.core.policies.Policy`, so a saved
@@ -203,8 +203,8 @@ def load_deep_policy(path: str | Path, field_name: str = "policy") -> DeepPolicy
         meta = json.loads(rec.read_text())
     except (OSError, ValueError):
         raise ConfigError(
-            f"{field_name}: {path} needs its record {rec.name} beside it (scripts/train_sb3.py "
-            "writes both): the algorithm and the hold it decided at"
+            f"{field_name}: {path} needs its record {rec.name} beside it "
+            "(scripts/examples/train_sb3.py writes both): the algorithm and the hold it decided at"
         ) from None
     algo, hold = meta.get("algo"), meta.get("hold")
     if algo not in DEEP_ALGOS:

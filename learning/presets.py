@@ -28,7 +28,7 @@ def _tuned_fql() -> TrainingConfig:
     # A search over decay rates, epochs, training regions, defuzzification and K (about 100
     # training runs on seed 0, the best re-run on seeds 1 and 2; `territory tune --space
     # tuned-fql` runs it again). A larger K/J moves the myopic heading the learner converges
-    # to towards the NE heading (scripts/myopic_blend.py); a larger, faster-decaying learning
+    # to towards the NE heading (scripts/search/myopic_blend.py); a larger, faster-decaying learning
     # rate and a short discount horizon settle the rules before exploration ends.
     schedule = LearningSchedule(
         alpha0=0.4, alpha_decay=0.99, gamma0=0.3, gamma_decay=0.8, epsilon0=0.3, epsilon_decay=0.99
@@ -37,7 +37,7 @@ def _tuned_fql() -> TrainingConfig:
 
 
 def _improved_arena() -> TrainingConfig:
-    # scripts/tune_arena.py: 8 schedules from the whole arena on seeds 44-46, judged by the
+    # scripts/search/tune_arena.py: 8 schedules from the whole arena on seeds 44-46, judged by the
     # regret to NE from arena starts; three times the epochs with a slower decay (0.998 a
     # game) and a larger actor step size did best.
     schedule = ACSchedule(actor_rate0=0.1, actor_decay=0.998, critic_decay=0.998, sigma_decay=0.998)
@@ -65,7 +65,7 @@ LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 
 
 def _improved_guard() -> GuardTrainingConfig:
-    # scripts/tune_guard.py: 27 schedules on seeds 41-43; the slow decay (0.999 a game for
+    # scripts/search/tune_guard.py: 27 schedules on seeds 41-43; the slow decay (0.999 a game for
     # step sizes and exploration) keeps the guard exploring while the invader's line changes.
     schedule = ACSchedule(
         actor_rate0=0.04, actor_decay=0.999, critic_decay=0.999, sigma0=0.6, sigma_decay=0.999
@@ -139,14 +139,14 @@ TUNING: dict[str, Tuning] = {
     "improved-arena": Tuning(
         (44, 45, 46),
         "training",
-        "python scripts/tune_arena.py",
+        "python scripts/search/tune_arena.py",
         "the actor-critic's epochs, decay and actor step size from the whole arena (8 "
         "schedules, one run per seed 44-46, by the regret to NE from arena starts of that seed)",
     ),
     "improved-guard": Tuning(
         (41, 42, 43),
         "training",
-        "python scripts/tune_guard.py",
+        "python scripts/search/tune_guard.py",
         "the actor-critic guard's step size, exploration and its decay (27 schedules, one "
         "run per seed 41-43, against the NE invader)",
     ),

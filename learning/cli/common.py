@@ -92,7 +92,7 @@ def add_markdown(parser: argparse.ArgumentParser) -> None:
         "--markdown",
         action="store_true",
         help="print the output as a fenced block, as docs/physics.md holds it "
-        "(scripts/check_docs.py --tables pastes it there)",
+        "(scripts/dev/check_docs.py --tables pastes it there)",
     )
 
 
@@ -113,7 +113,7 @@ def print_fenced(measure, args: argparse.Namespace) -> None:
 def timed(value: float, width: int, decimals: int = 0) -> str:
     """A measured time or rate, right-aligned in ``width``, marked ``~`` as varying run to run.
 
-    The docs' generated tables compare every other figure exactly; ``scripts/check_docs.py``
+    The docs' generated tables compare every other figure exactly; ``scripts/dev/check_docs.py``
     compares these only in their place (a machine's speed drifts, a payoff does not).
     """
     return f"~{value:.{decimals}f}".rjust(width)

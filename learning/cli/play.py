@@ -31,7 +31,7 @@ def add(p: argparse.ArgumentParser) -> None:
         "--qtable",
         type=Path,
         metavar="FILE",
-        help="table (.npz) for --invader fql, or a network saved by scripts/train_sb3.py (.zip)",
+        help="table (.npz) for --invader fql, or a deep RL network (.zip) train_sb3.py saved",
     )
     common.add_seed(
         p,

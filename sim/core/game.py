@@ -35,7 +35,7 @@ def play_game(
     steps = 0
     code = RUNNING
     # The hot loop of every physics game: plain locals, nothing allocated per step but the
-    # two logged tuples (scripts/bench_physics.py measures what it adds to the physics).
+    # two logged tuples (scripts/bench/physics.py measures what it adds to the physics).
     command_i, command_g = invader.command, guard.command
     observe_i, observe_g = invader.observe, guard.observe
     while code == RUNNING:

@@ -13,7 +13,7 @@ into a turn-rate command, exactly as every policy of the project does.
   inputs ``(theta [rad] in [0, 2 pi], d1 [units], d2 [units])`` with ``d1, d2`` clipped to
   ``[-20, 20]`` (docs/rules.md §3); or ``"state"``, both poses ``[ix, iy, iphi, gx, gy, gphi]``
   [units, rad] with headings wrapped into ``(-pi, pi]``. float64, not float32, so a learner
-  sees the very numbers the native training loop computes (``scripts/train_fql_gym.py``).
+  sees the very numbers the native training loop computes (``scripts/examples/train_fql_gym.py``).
   On the physics backend the observation is what the tracker reports, as on the robots.
   ``dtype="float32"`` gives the same observation as float32 (the type deep RL libraries
   expect; the float64 value rounded to the nearest float32).

@@ -2,8 +2,8 @@
 
 A skid-steer robot turns slower than differential-drive kinematics say, because its wheels
 must slide sideways. :func:`measure_turn` drives one robot in a circle on the arena floor and
-reports the yaw rate it settles at; ``scripts/calibrate_drive.py`` scans the wheel-separation
-multiplier with it, and the tests check the shipped default.
+reports the yaw rate it settles at; ``scripts/measure/calibrate_drive.py`` scans the
+wheel-separation multiplier with it, and the tests check the shipped default.
 """
 
 from __future__ import annotations

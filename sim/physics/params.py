@@ -35,9 +35,9 @@ WHEEL_SEPARATION_RANGE = (0.0, 10.0)
 DEFAULT_SUBSTEPS = 2
 """Physics steps per 10 ms control period (200 Hz); see docs/physics.md for the measurement."""
 DEFAULT_WHEEL_SEPARATION = 1.99
-"""Calibrated wheel-separation multiplier ``s`` [-]; see ``scripts/calibrate_drive.py``."""
+"""Calibrated wheel-separation multiplier ``s`` [-]; see ``scripts/measure/calibrate_drive.py``."""
 MUJOCO_WHEEL_SEPARATION = 2.08
-"""The multiplier ``s`` calibrated on the MuJoCo robots [-] (``scripts/calibrate_drive.py
+"""The multiplier ``s`` calibrated on the MuJoCo robots [-] (``scripts/measure/calibrate_drive.py
 --engine mujoco``); see docs/physics.md."""
 CALIBRATED_SEPARATION = {"pybullet": DEFAULT_WHEEL_SEPARATION, "mujoco": MUJOCO_WHEEL_SEPARATION}
 """Each engine's calibrated wheel-separation multiplier [-] (``PhysicsParams.for_engine``)."""

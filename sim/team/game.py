@@ -251,7 +251,7 @@ def _record(inv, status, finished, steps, p, m, trajectory) -> TeamRecord:
 
 
 def _play_on(backend: TeamBackend, team: TeamConfig, invaders: str, guards: str) -> TeamRecord:
-    # The hot loop of every team game on the robots (scripts/bench_team_physics.py): one
+    # The hot loop of every team game on the robots (scripts/bench/team_physics.py): one
     # compiled call for the players' commands, one for the rules, rows written in place.
     p = team.game.kernel()
     values = np.array(p, dtype=np.float64)

@@ -1,8 +1,8 @@
-"""The documented examples run as written and print what the docs say (scripts/check_docs.py).
+"""The documented examples run as written and print what the docs say (scripts/dev/check_docs.py).
 
 The ``quick`` and ``synopsis`` examples of README.md and docs/*.md run here, each document's
 in order in one directory (an example may use the files an earlier one wrote); the ``long``
-ones run in ``python scripts/check_docs.py`` before a release.
+ones run in ``python scripts/dev/check_docs.py`` before a release.
 """
 
 import importlib.util
@@ -12,7 +12,9 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location("check_docs", ROOT / "scripts" / "check_docs.py")
+spec = importlib.util.spec_from_file_location(
+    "check_docs", ROOT / "scripts" / "dev" / "check_docs.py"
+)
 check_docs = importlib.util.module_from_spec(spec)
 sys.modules.setdefault("check_docs", check_docs)
 spec.loader.exec_module(check_docs)
@@ -47,8 +49,8 @@ def test_the_comparison_and_the_synopsis_check_can_fail():
     assert not check_docs.matches("a\nb", "a\n")
     problems = check_docs.synopsis_problems(".venv/bin/territory play [--seeed S] [--seed S]")
     assert problems == ["--seeed: no such option of territory play"]
-    assert check_docs.synopsis_problems("scripts/finetune.py [--quick] [--fast]") == [
-        "--fast: no such option of scripts/finetune.py"
+    assert check_docs.synopsis_problems("scripts/search/finetune.py [--quick] [--fast]") == [
+        "--fast: no such option of scripts/search/finetune.py"
     ]
 
 

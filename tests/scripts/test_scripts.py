@@ -15,32 +15,33 @@ SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
 
 def load(name):
-    spec = importlib.util.spec_from_file_location(name, SCRIPTS / f"{name}.py")
+    module_name = name.replace("/", "_")
+    spec = importlib.util.spec_from_file_location(module_name, SCRIPTS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(name, module)  # a dataclass in the script looks its module up
+    sys.modules.setdefault(module_name, module)  # a dataclass in the script looks its module up
     spec.loader.exec_module(module)
     return module
 
 
 def test_bench_kinematic():
-    f = load("bench_kinematic").run(seconds=0.05)
+    f = load("bench/kinematic").run(seconds=0.05)
     assert f["compiled_steps_per_s"] > f["plain_python_steps_per_s"] > 0
 
 
 def test_bench_league():
     # A league of 6 x 6 on 4 starts: the same payoffs on one thread and two, and the plain
     # loop's games agree with the league's (both asserted inside run()).
-    f = load("bench_league").run(workers=2, sample=4, epochs=2, starts=4)
+    f = load("bench/league").run(workers=2, sample=4, epochs=2, starts=4)
     assert f["games"] == 6 * 6 * 4 and f["league_s"] > 0.0 and f["ratio"] > 1.0
 
 
 def test_bench_fql():
-    f = load("bench_fql").run(epochs=1, seconds=0.05, study=False)
+    f = load("bench/fql").run(epochs=1, seconds=0.05, study=False)
     assert f["ratio"] > 1.0
 
 
 def test_myopic_blend():
-    rows = load("myopic_blend").run(ratios=(3.0,))
+    rows = load("search/myopic_blend").run(ratios=(3.0,))
     assert rows[0][0] == 3.0
     assert rows[0][1] == pytest.approx(4.063, abs=1e-3)
 
@@ -48,7 +49,7 @@ def test_myopic_blend():
 @pytest.mark.parametrize("learning", [False, True])
 def test_bench_physics(learning):
     # run() raises if the bare replay does not repeat the game: the ratio compares one world.
-    f = load("bench_physics").run(games=1, learning=learning)
+    f = load("bench/physics").run(games=1, learning=learning)
     assert f["learning"] is learning
     assert f["rtf"] > 1.0 and f["bare_rtf"] > f["rtf"] * 0.5
     assert f["breakdown_us"]["physics (stepSimulation)"] > 0.0
@@ -58,7 +59,9 @@ def test_bench_physics(learning):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "improved"])
 def test_sim_to_real(tmp_path, name):
-    summary = load("sim_to_real").run(games=1, out=tmp_path, runs=2, epochs=3, preset_name=name)
+    summary = load("measure/sim_to_real").run(
+        games=1, out=tmp_path, runs=2, epochs=3, preset_name=name
+    )
     setups = summary["guards"]["optimal"]
     assert list(setups) == [
         "kinematic", "kinematic-jitter", "physics", "physics-uncalibrated", "physics-touch",
@@ -75,7 +78,7 @@ def test_sim_to_real(tmp_path, name):
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["paper", "improved"])
 def test_finetune(tmp_path, name):
-    results = load("finetune").run(
+    results = load("search/finetune").run(
         2, 1, 0, tmp_path, guards=("optimal",), epochs=3, online_games={"optimal": 2},
         preset_name=name,
     )  # fmt: skip
@@ -96,7 +99,7 @@ def test_the_simple_baseline_loop_plays_the_same_game(guard):
     from sim.core.config import GameConfig
     from sim.core.policies import GUARDS
 
-    bench = load("bench_simple_loop")
+    bench = load("bench/simple_loop")
     ours = run_training(TrainingConfig(guard=guard, runs=3, epochs=40, seed=3))
     p, rb = GameConfig().kernel(), default_rule_base()
     test = np.array([5.0, 5.0, 5.0, 25.0])
@@ -116,13 +119,22 @@ def test_the_simple_baseline_loop_runs_as_its_own_process():
     # registered with numba before the loop compiles (in this test session they already are).
     import subprocess
 
-    argv = [sys.executable, str(SCRIPTS / "bench_simple_loop.py"), "--runs", "1", "--epochs", "2"]
+    argv = [
+        sys.executable,
+        str(SCRIPTS / "bench" / "simple_loop.py"),
+        "--runs",
+        "1",
+        "--epochs",
+        "2",
+    ]
     done = subprocess.run(argv, capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr[-2000:]
     assert "ratio territory / simple" in done.stdout
 
 
-ALL_SCRIPTS = sorted(p.stem for p in SCRIPTS.glob("*.py"))
+ALL_SCRIPTS = sorted(
+    p.relative_to(SCRIPTS).with_suffix("").as_posix() for p in SCRIPTS.rglob("*.py")
+)
 
 
 @pytest.mark.parametrize("name", ALL_SCRIPTS)
@@ -143,20 +155,20 @@ def test_help_describes_every_option_and_runs_nothing(name, monkeypatch, capsys)
 
 def test_a_misspelled_script_option_suggests_the_closest(capsys):
     with pytest.raises(SystemExit) as exit:
-        load("finetune").main(["--sesions", "2"])
+        load("search/finetune").main(["--sesions", "2"])
     assert exit.value.code == 2
     assert "did you mean --sessions?" in capsys.readouterr().err
 
 
 def test_finetune_quick_is_small():
-    module = load("finetune")
+    module = load("search/finetune")
     assert module.QUICK["sessions"] <= 2 and module.QUICK["online"] <= 5
     args = module.build_parser().parse_args(["--quick"])
     assert args.quick and args.out is None
 
 
 def test_bench_team_physics():
-    f = load("bench_team_physics").run(rounds=1, time_limit=0.5)
+    f = load("bench/team_physics").run(rounds=1, time_limit=0.5)
     for label in ("1v1", "2v2", "3v3"):
         r = f[label]
         assert r["steps"] == 50 and r["rtf"] > 1.0 and r["bare_rtf"] > r["rtf"] * 0.5
@@ -166,7 +178,7 @@ def test_bench_team_physics():
 
 
 def test_bench_team():
-    f = load("bench_team").run(seconds=0.05, games=3, seed=1)
+    f = load("bench/team").run(seconds=0.05, games=3, seed=1)
     s = f["speed"]
     assert s["1v1_steps_per_s"] > 0 and s["2v2_steps_per_s"] > 0
     assert s["ratio_per_invader"] == pytest.approx(2 * s["ratio_per_step"])
@@ -182,7 +194,7 @@ def test_bench_team():
 
 
 def test_team_learning():
-    f = load("team_learning").run(seeds=(100, 101), epochs=1, workers=1)
+    f = load("measure/team_learning").run(seeds=(100, 101), epochs=1, workers=1)
     assert set(f) == {"2v2", "3v2"}
     for shape in f.values():
         assert shape["ne_payoff"] > 0.0 and len(shape["rows"]) == 2
@@ -191,7 +203,7 @@ def test_team_learning():
 
 
 def test_team_sim_to_real_plays_a_model_table_on_the_robots():
-    script = load("team_sim_to_real")
+    script = load("measure/team_sim_to_real")
     row = script.one_table("improved", 100, 1, 2)
     assert len(row["games"]) == 2 and row["robots"] == pytest.approx(np.mean(row["games"]))
     assert row["games"][0] != row["games"][1]  # each game its own start jitter and noise

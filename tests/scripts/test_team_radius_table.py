@@ -1,4 +1,4 @@
-"""``scripts/team_radius.py``: the radius-aware team table, and the docs hold it as it prints."""
+"""``scripts/measure/team_radius.py``: the radius-aware team table, as the docs hold it."""
 
 import importlib.util
 import sys
@@ -19,7 +19,7 @@ def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
     from sim.team.game import CompiledTeamGames
     from sim.team.rules import TeamConfig
 
-    script = _load("team_radius", ROOT / "scripts" / "team_radius.py")
+    script = _load("team_radius", ROOT / "scripts" / "measure" / "team_radius.py")
     rows = script.run()
     assert list(rows) == ["2v1", "1v2", "2v2", "3v2", "2v3", "3v3"]
     games = CompiledTeamGames()
@@ -28,9 +28,11 @@ def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
         rec = games.play(TeamConfig(shape), "ne-r", "optimal-r")
         assert row["ne-r", "optimal-r"] == (rec.team_payoff, rec.reached, rec.n_invaders)
     table = script.markdown(rows)
-    check_docs = _load("check_docs", ROOT / "scripts" / "check_docs.py")
+    check_docs = _load("check_docs", ROOT / "scripts" / "dev" / "check_docs.py")
     _, generated = check_docs.collect()
-    blocks = [b for b in generated if b.command == "python scripts/team_radius.py --markdown"]
+    blocks = [
+        b for b in generated if b.command == "python scripts/measure/team_radius.py --markdown"
+    ]
     assert {b.path.name for b in blocks} == {"usage.md", "results.md"}
     assert all(b.text == table for b in blocks)
     script.main([])

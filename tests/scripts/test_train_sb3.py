@@ -1,4 +1,4 @@
-"""scripts/train_sb3.py without Stable-Baselines3: its evaluation with a stand-in policy."""
+"""scripts/examples/train_sb3.py without Stable-Baselines3: its evaluation with a stand-in."""
 
 import importlib.util
 import sys
@@ -30,7 +30,9 @@ def state_ne(obs: np.ndarray) -> np.ndarray:
 
 
 def load():
-    spec = importlib.util.spec_from_file_location("train_sb3", SCRIPTS / "train_sb3.py")
+    spec = importlib.util.spec_from_file_location(
+        "train_sb3", SCRIPTS / "examples" / "train_sb3.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
@@ -113,7 +115,7 @@ def test_a_missing_extra_is_a_one_line_error_with_the_install(monkeypatch, capsy
         script.main(["--steps", "10", "--out", str(tmp_path / "out")])
     assert exit.value.code == 2 and not (tmp_path / "out").exists()
     assert capsys.readouterr().err.endswith(
-        "error: scripts/train_sb3.py needs the optional dependency stable-baselines3: "
+        "error: scripts/examples/train_sb3.py needs the optional dependency stable-baselines3: "
         "pip install .[deep]\n"
     )
     with pytest.raises(UsageError, match=r"pip install \.\[deep\]$"):

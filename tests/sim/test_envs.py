@@ -248,7 +248,9 @@ def test_missing_optional_dependency_names_the_extra(monkeypatch, module, hidden
 
 @pytest.mark.parametrize("name", ["paper", "improved"])
 def test_gym_training_reproduces_the_native_study(monkeypatch, name):
-    spec = importlib.util.spec_from_file_location("train_fql_gym", SCRIPTS / "train_fql_gym.py")
+    spec = importlib.util.spec_from_file_location(
+        "train_fql_gym", SCRIPTS / "examples" / "train_fql_gym.py"
+    )
     script = importlib.util.module_from_spec(spec)
     monkeypatch.setitem(sys.modules, "train_fql_gym", script)  # its dataclass looks itself up
     spec.loader.exec_module(script)

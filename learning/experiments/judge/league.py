@@ -5,7 +5,7 @@ module holds the three **start sets** (:func:`start_set`: ``test``, the paper's 
 ``arena``, :data:`ARENA_SIZE` starts anywhere in the arena from a stream of their own;
 ``contested``, the arena starts the NE invader does not reach against the optimal guard), the
 **entrants** (an analytic strategy by name, a table file of either side and either learner,
-or an invader network saved by ``scripts/train_sb3.py``: :func:`parse_entrants`), and the
+or an invader network saved by ``scripts/examples/train_sb3.py``: :func:`parse_entrants`), and the
 **league** itself (:func:`play_league`): every pair played greedily from every start, the
 payoff of each kept. Every judgement of docs/rules.md §8 is computed from those per-start
 payoffs:
@@ -195,7 +195,7 @@ def parse_entrants(text: str, side: str, teams: str = "1v1") -> list[Entrant]:
     """The entrants of ``--invaders`` / ``--guards``: names and files, comma-separated.
 
     A file is a table (``.npz``) or, among the invaders, a network saved by
-    ``scripts/train_sb3.py`` (``.zip``, its record ``.json`` beside it).
+    ``scripts/examples/train_sb3.py`` (``.zip``, its record ``.json`` beside it).
 
     Every analytic strategy of ``side`` comes first, listed or not; then the tables in the
     order given. A one-line :class:`ConfigError` names the flag for an empty list, an unknown

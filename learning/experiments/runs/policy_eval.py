@@ -1,7 +1,7 @@
 """A deep RL invader judged as the toolkit's tables are: from starts no training drew, on robots.
 
-A policy trained through the Gymnasium environment (``scripts/train_sb3.py``: PPO or SAC from
-Stable-Baselines3) is a :class:`learning.deep_policy.DeepPolicy` (or any
+A policy trained through the Gymnasium environment (``scripts/examples/train_sb3.py``: PPO or
+SAC from Stable-Baselines3) is a :class:`learning.deep_policy.DeepPolicy` (or any
 :class:`learning.deep_policy.PredictPolicy`, such as the tests' stand-in); this module plays it
 greedily, with no deep RL library in it:
 

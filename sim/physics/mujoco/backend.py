@@ -89,7 +89,7 @@ class MujocoBackend(TwoRobots):
         """Advance one control period with the turn-rate commands [rad/s]."""
         if not self._started:
             raise RuntimeError("MujocoBackend.step called before reset")
-        # The hot path (scripts/bench_physics.py --engine mujoco): a command is written to the
+        # The hot path (scripts/bench/physics.py --engine mujoco): a command is written to the
         # actuators only when it changes (the game holds a handful of them), locals throughout.
         if invader_omega != self._last[0]:
             self._command(0, self.speeds[0], invader_omega)

@@ -193,7 +193,7 @@ class PhysicsBackend(TwoRobots):
         drives = self.drives
         if drives is None:
             raise RuntimeError("PhysicsBackend.step called before reset")
-        # The hot path (scripts/bench_physics.py): locals, one PyBullet call per quantity.
+        # The hot path (scripts/bench/physics.py): locals, one PyBullet call per quantity.
         v_i, v_g = self.speeds
         drives[0].command(v_i, invader_omega)
         drives[1].command(v_g, guard_omega)

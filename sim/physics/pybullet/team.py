@@ -207,7 +207,7 @@ class PhysicsTeamBackend:
         """
         if not self._truth:
             raise RuntimeError("PhysicsTeamBackend.step called before reset")
-        # The hot path (scripts/bench_team_physics.py): Python lists and locals, one PyBullet
+        # The hot path (scripts/bench/team_physics.py): Python lists and locals, one PyBullet
         # call a quantity; the drives skip commands they already hold.
         drives = self.drives
         v_i, v_g = self.speeds

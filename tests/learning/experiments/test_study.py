@@ -650,7 +650,7 @@ set = { backend = "kinematic" }
 def test_bench_sweep_smoke():
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location("bench_sweep", ROOT / "scripts/bench_sweep.py")
+    spec = importlib.util.spec_from_file_location("bench_sweep", ROOT / "scripts/bench/sweep.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     f = module.run(cells=2, games=1, workers=(1, 2), time_limit=2.0, backend="kinematic")

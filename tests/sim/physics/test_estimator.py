@@ -17,7 +17,7 @@ from sim.registry import make_backend
 from sim.util.validate import ConfigError
 
 DT = 0.01
-SCRIPT = Path(__file__).resolve().parents[3] / "scripts" / "measure_estimator.py"
+SCRIPT = Path(__file__).resolve().parents[3] / "scripts" / "measure" / "estimator.py"
 
 
 def _measure():

@@ -7,7 +7,7 @@ in tests/test_equivalence.py). Prints control steps per second of each on one co
 ratio, then each learner's compiled steps per second (and its time per step against the
 paper's FQL), then the whole study on all cores.
 
-    python scripts/bench_fql.py [--epochs 5] [--seconds 2]
+    python scripts/bench/fql.py [--epochs 5] [--seconds 2]
 """
 
 from __future__ import annotations

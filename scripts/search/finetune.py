@@ -8,7 +8,7 @@ start the paper's protocol; with ``--preset improved`` (the actor-critic) both r
 schedule, the first warm-started from the table. Prints the last-20 level of each with its
 95 % interval over the sessions, and the reach counts.
 
-    python scripts/finetune.py [--preset paper] [--sessions 5] [--games 20] [--seed 0]
+    python scripts/search/finetune.py [--preset paper] [--sessions 5] [--games 20] [--seed 0]
                                [--out runs/finetune] [--quick]
 """
 

@@ -17,8 +17,8 @@ MuJoCo / PyBullet (the median over the pairs). Target: >= 2.
 ``--learning`` lets the invader learn during the game (the learning factors of an online
 session's first game, eq. 13) instead of playing greedily: the cost of an online game.
 
-    python scripts/bench_physics.py [--games 3] [--seed 0] [--profile] [--substeps N] [--learning]
-    python scripts/bench_physics.py --engine mujoco [--games 3]
+    python scripts/bench/physics.py [--games 3] [--seed 0] [--profile] [--substeps N] [--learning]
+    python scripts/bench/physics.py --engine mujoco [--games 3]
 """
 
 from __future__ import annotations

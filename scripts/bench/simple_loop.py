@@ -9,7 +9,7 @@ project's; its mean final payoff is printed beside the project's as a check that
 the same game. Both run the paper's study (10 runs x 400 epochs per guard) on all cores;
 printed: wall time of each, both guards, and the ratio.
 
-    python scripts/bench_simple_loop.py [--runs 10] [--epochs 400]
+    python scripts/bench/simple_loop.py [--runs 10] [--epochs 400]
 """
 
 from __future__ import annotations

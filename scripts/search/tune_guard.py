@@ -6,8 +6,8 @@ the mean final test payoff beside the optimal guard's (the guard maximises the p
 seeds are declared in ``learning.presets.TUNING["improved-guard"]``; no reported figure may
 come from them (the results script uses the held-out seeds 100-109).
 
-    python scripts/tune_guard.py            # the search the preset was chosen by
-    python scripts/tune_guard.py --quick    # two settings, 60 epochs
+    python scripts/search/tune_guard.py            # the search the preset was chosen by
+    python scripts/search/tune_guard.py --quick    # two settings, 60 epochs
 """
 
 from __future__ import annotations

@@ -20,12 +20,12 @@ start and from the 200 arena starts (or the contested ones), against every analy
    invader) played greedily on the physics robots and on the model with the robots' start
    jitter (the same draws, game for game), beside the optimal guard on the same two setups.
 
-``--markdown`` prints the tables docs/results.md holds (``scripts/check_docs.py
+``--markdown`` prints the tables docs/results.md holds (``scripts/dev/check_docs.py
 --tables`` pastes them); the figures are the same on every run (no timing in them).
 
-    python scripts/learning_guards.py              # the full figures (about 15 minutes)
-    python scripts/learning_guards.py --quick      # a smoke run: 2 seeds, short runs
-    python scripts/learning_guards.py --parts 1,3  # a subset
+    python scripts/measure/learning_guards.py              # the full figures (about 15 minutes)
+    python scripts/measure/learning_guards.py --quick      # a smoke run: 2 seeds, short runs
+    python scripts/measure/learning_guards.py --parts 1,3  # a subset
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ simple baseline is the plain per-step Python loop (:func:`sim.core.game.play_gam
 the same league's games, in this process, scaled to the league's 7,200 (each sampled game
 is checked to give the league's payoff).
 
-    python scripts/bench_league.py [--workers 2] [--sample 60]
+    python scripts/bench/league.py [--workers 2] [--sample 60]
 """
 
 from __future__ import annotations

@@ -11,7 +11,7 @@ pairwise-NE team's game from the same starts (the baseline, played in this proce
 learned teams' ratio to it. The NE team is a benchmark built from the two-player equilibrium,
 not a proven equilibrium of the team game.
 
-    python scripts/team_learning.py [--quick] [--epochs E] [--workers W]
+    python scripts/measure/team_learning.py [--quick] [--epochs E] [--workers W]
 """
 
 from __future__ import annotations

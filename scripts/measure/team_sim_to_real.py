@@ -2,7 +2,7 @@
 
 For each learner (FQL, preset paper; the actor-critic, preset improved) one 2v2 team trains a
 shared table on the kinematic model from each held-out seed (100..109, never used to tune
-anything), as ``scripts/team_learning.py`` trains them. Each final table is then played
+anything), as ``scripts/measure/team_learning.py`` trains them. Each final table is then played
 greedily by both invaders from the team's default starts against the optimal (assignment)
 guard team: once on the model (deterministic) and ``--games`` times on the robots (the
 physics team backend with the calibrated lab's start jitter and tracker noise; game ``k`` of
@@ -10,7 +10,7 @@ table ``t`` draws from child ``k`` of the table's seed). Printed per learner: th
 payoff on the model and on the robots over the tables with 95 % t intervals, the per-table
 gap (robots minus model) with its interval, and beside them the pairwise-NE team on both.
 
-    python scripts/team_sim_to_real.py [--quick] [--games 5] [--workers 2]
+    python scripts/measure/team_sim_to_real.py [--quick] [--games 5] [--workers 2]
 """
 
 from __future__ import annotations

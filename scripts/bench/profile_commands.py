@@ -7,7 +7,7 @@ baseline every command pays. ``--imports`` adds what each command's imports cost
 ``-X importtime``, the heaviest top-level packages); ``--profile NAME`` prints the functions
 of one command with the most cumulative time (cProfile, the parent process only).
 
-    python scripts/profile_commands.py [--repeats 3] [--only play] [--imports]
+    python scripts/bench/profile_commands.py [--repeats 3] [--only play] [--imports]
                                        [--profile play] [--markdown]
 
 The Q-table the evaluations play is trained first (20 epochs, not timed). Timings are marked
@@ -30,7 +30,7 @@ from pathlib import Path
 
 from learning.cli.common import positive_int, print_fenced, script_parser, timed
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 PYTHON = sys.executable
 
 

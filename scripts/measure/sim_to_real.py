@@ -6,7 +6,8 @@ Trains the two studies first (``--preset``, default the paper's; ``improved``: t
 actor-critic; 10 x 400 epochs) unless ``--train-optimal`` / ``--train-irrational`` name the
 directories of earlier ``territory train`` runs.
 
-    python scripts/sim_to_real.py [--preset paper] [--games 10] [--seed 0] [--out runs/sim-to-real]
+    python scripts/measure/sim_to_real.py [--preset paper] [--games 10] [--seed 0] \
+        [--out runs/sim-to-real]
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ start-up. ``--backend kinematic``: online sessions of ``--games`` games on the k
 (start jitter from 0 to 7 cm). Wall times include everything ``territory study`` does (checks,
 pool, storing cells, tables, figures); the runs must give identical result tables (checked).
 
-    python scripts/bench_sweep.py [--backend physics] [--cells 8] [--games 24] [--repeats 3]
+    python scripts/bench/sweep.py [--backend physics] [--cells 8] [--games 24] [--repeats 3]
 
 24 physics games a cell is about 4 s of work, the size of a frozen cell of the shipped studies
 (20 games); each worker's fixed start-up (interpreter, imports, PyBullet, numba's cache: about

@@ -7,7 +7,7 @@ after 2 s of settling: the RMS error of the raw fixes and of the estimate, for t
 [mm], one control step's move (what the eq. 12 reward differences; a step is 3.5 mm) [mm] and
 the heading [mrad]. ``tests/sim/physics/test_estimator.py`` asserts bounds on the same numbers.
 
-    python scripts/measure_estimator.py [--noise 0.02] [--seed 0]
+    python scripts/measure/estimator.py [--noise 0.02] [--seed 0]
 """
 
 from __future__ import annotations

@@ -10,7 +10,7 @@ must be refused (exit code 2) and its stderr is compared. A generated table sits
 between ``<!-- generated: COMMAND -->`` and ``<!-- end generated -->``; COMMAND prints it
 (its measured times, marked ``~``, may differ from run to run; every other figure must not).
 
-    python scripts/check_docs.py [--kind long] [--tables] [--write] [--list]
+    python scripts/dev/check_docs.py [--kind long] [--tables] [--write] [--list]
 
 Shell examples run with bash in a fresh directory holding links to the repository's
 ``.venv`` and ``scripts`` (so ``.venv/bin/territory`` and ``python scripts/...`` work as
@@ -31,7 +31,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 DOCS = (ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md")))
 KINDS = ("quick", "long", "synopsis", "file")
 MARKER = re.compile(r"^<!-- example: (\w+)(.*?) ?-->\s*$")
@@ -223,7 +223,7 @@ def synopsis_problems(code: str, commands=()) -> list[str]:
         if sub in root.commands:
             named.append(f"territory {sub}")
             known |= set(root.commands[sub]._option_string_actions)
-    for script in re.findall(r"scripts/(\w+)\.py", code):
+    for script in re.findall(r"scripts/([\w/]+)\.py", code):
         named.append(f"scripts/{script}.py")
         known |= set(_script_parser(script)._option_string_actions)
     if not named:
@@ -235,7 +235,8 @@ def synopsis_problems(code: str, commands=()) -> list[str]:
 def _script_parser(name: str) -> argparse.ArgumentParser:
     import importlib.util
 
-    spec = importlib.util.spec_from_file_location(f"_docs_{name}", ROOT / "scripts" / f"{name}.py")
+    module_name = "_docs_" + name.replace("/", "_")
+    spec = importlib.util.spec_from_file_location(module_name, ROOT / "scripts" / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)

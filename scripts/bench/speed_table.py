@@ -1,17 +1,17 @@
 """The speed table of docs/speed.md, measured now: every benchmark script run in this one process.
 
-Each row comes from a benchmark's own ``run()`` (``bench_kinematic.py``, ``bench_team.py``,
-``bench_fql.py``, ``bench_simple_loop.py``, ``bench_physics.py``, ``bench_team_physics.py``,
-``bench_league.py``)
+Each row comes from a benchmark's own ``run()`` (``bench/kinematic.py``, ``bench/team.py``,
+``bench/fql.py``, ``bench/simple_loop.py``, ``bench/physics.py``, ``bench/team_physics.py``,
+``bench/league.py``)
 and, for whole commands,
-from ``profile_commands.py`` (median of ``--repeats`` processes); then how busy the training
+from ``bench/profile_commands.py`` (median of ``--repeats`` processes); then how busy the training
 keeps both cores, and ``territory reproduce --quick`` as one process (``--full``: the whole
 reproduction too, what ``make run`` runs after its install). Every figure is printed
 beside its baseline and its target; measured times and rates are marked ``~`` (they drift with
 the machine: run it on a quiet one). ``--markdown`` prints the table as docs/speed.md holds it
-(``scripts/check_docs.py --tables --write`` pastes it there).
+(``scripts/dev/check_docs.py --tables --write`` pastes it there).
 
-    python scripts/speed_table.py [--seconds 2] [--repeats 3] [--markdown] [--full]
+    python scripts/bench/speed_table.py [--seconds 2] [--repeats 3] [--markdown] [--full]
 """
 
 from __future__ import annotations
@@ -29,12 +29,13 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from learning.cli.common import number_in, positive_int, script_parser, timed
 
-SCRIPTS = Path(__file__).resolve().parent
+SCRIPTS = Path(__file__).resolve().parents[1]
 
 
 def _script(name: str):
-    """A benchmark script of this folder as a module."""
-    spec = importlib.util.spec_from_file_location(f"_speed_{name}", SCRIPTS / f"{name}.py")
+    """A script of scripts/ (``bench/kinematic``) as a module."""
+    module_name = "_speed_" + name.replace("/", "_")
+    spec = importlib.util.spec_from_file_location(module_name, SCRIPTS / f"{name}.py")
     module = importlib.util.module_from_spec(spec)
     sys.modules[spec.name] = module
     spec.loader.exec_module(module)
@@ -48,24 +49,24 @@ def _met(ok: bool) -> str:
 def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
     """``(what, measured, target)`` of every row."""
     out = []
-    k = _script("bench_kinematic").run(seconds)
+    k = _script("bench/kinematic").run(seconds)
     out.append((
-        "compiled whole-game loop vs the plain Python runner (`bench_kinematic.py`)",
+        "compiled whole-game loop vs the plain Python runner (`bench/kinematic.py`)",
         f"{timed(k['ratio'], 0, 1)} x ({timed(k['compiled_steps_per_s'] / 1e6, 0, 2)} M vs "
         f"{timed(k['plain_python_steps_per_s'] / 1e3, 0, 1)} k steps/s)",
         "-",
     ))  # fmt: skip
-    t = _script("bench_team").speed(seconds, _script("bench_team").GameConfig())
+    t = _script("bench/team").speed(seconds, _script("bench/team").GameConfig())
     out.append((
-        "compiled 2v2 team loop: invader steps/s against the 1v1 loop's steps/s (`bench_team.py`)",
+        "compiled 2v2 team loop: invader steps/s against the 1v1 loop's steps/s (`bench/team.py`)",
         f"{timed(100 * t['ratio_per_invader'], 0, 1)} % (per control step "
         f"{timed(100 * t['ratio_per_step'], 0, 1)} %)",
         f">= 40 %: {_met(t['ratio_per_invader'] >= 0.4)}",
     ))  # fmt: skip
-    f = _script("bench_fql").run(seconds=seconds, study=False)
+    f = _script("bench/fql").run(seconds=seconds, study=False)
     ac = f["learner_steps_per_s"]
     out.append((
-        "compiled FQL learning loop vs plain Python (`bench_fql.py`)",
+        "compiled FQL learning loop vs plain Python (`bench/fql.py`)",
         f"{timed(f['ratio'], 0, 1)} x ({timed(f['compiled_steps_per_s'] / 1e6, 0, 2)} M vs "
         f"{timed(f['plain_python_steps_per_s'] / 1e3, 0, 1)} k steps/s)",
         f">= 500 x: {_met(f['ratio'] >= 500)}",
@@ -73,37 +74,37 @@ def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
     if "facl" in ac and "paper" in ac:
         cost = ac["paper"] / ac["facl"]
         out.append((
-            "actor-critic loop: time per control step against the paper FQL's (`bench_fql.py`)",
+            "actor-critic loop: time per control step against the paper FQL's (`bench/fql.py`)",
             f"{timed(cost, 0, 2)} x ({timed(ac['facl'] / 1e6, 0, 1)} M steps/s)",
             f"<= 1.5 x: {_met(cost <= 1.5)}",
         ))  # fmt: skip
-    s = _script("bench_simple_loop").run()
+    s = _script("bench/simple_loop").run()
     out.append((
         "the paper study, both guards (10 x 400 each), against a straightforward numba loop of "
-        "the same rules (`bench_simple_loop.py`)",
+        "the same rules (`bench/simple_loop.py`)",
         f"{timed(s['ours_s'], 0, 2)} s vs {timed(s['simple_s'], 0, 2)} s "
         f"({timed(s['ratio'], 0, 2)} x)",
         f"no slower: {_met(s['ratio'] <= 1.0)}",
     ))  # fmt: skip
-    p = _script("bench_physics").run(games=3)
+    p = _script("bench/physics").run(games=3)
     out.append((
-        "full physics game, one core (`bench_physics.py`): real-time factor; pipeline / bare "
+        "full physics game, one core (`bench/physics.py`): real-time factor; pipeline / bare "
         "stepping",
         f"{timed(p['rtf'], 0, 1)}; {timed(p['ratio'], 0, 3)} x",
         f">= 50: {_met(p['rtf'] >= 50)}; <= 1.25 x: {_met(p['ratio'] <= 1.25)}",
     ))  # fmt: skip
-    tp = _script("bench_team_physics").run(rounds=3)
+    tp = _script("bench/team_physics").run(rounds=3)
     out.append((
-        "team games on the robots, one core (`bench_team_physics.py`): real-time factor of "
+        "team games on the robots, one core (`bench/team_physics.py`): real-time factor of "
         "2v2; 3v3 (1v1 two-player game beside them)",
         f"{timed(tp['2v2']['rtf'], 0, 1)}; {timed(tp['3v3']['rtf'], 0, 1)} "
         f"(1v1 {timed(tp['1v1']['rtf'], 0, 1)})",
         f">= 40: {_met(tp['2v2']['rtf'] >= 40)}; >= 25: {_met(tp['3v3']['rtf'] >= 25)}",
     ))  # fmt: skip
-    lg = _script("bench_league").run()
+    lg = _script("bench/league").run()
     out.append((
         "kinematic league, 6 x 6 policies on the 200 arena starts, 7,200 games, 2 threads "
-        "(`bench_league.py`); against the plain per-step Python loop",
+        "(`bench/league.py`); against the plain per-step Python loop",
         f"{timed(lg['league_s'], 0, 2)} s ({timed(lg['ratio'], 0, 0)} x)",
         f"< 10 s: {_met(lg['league_s'] < 10.0)}",
     ))  # fmt: skip
@@ -134,7 +135,7 @@ def training_cores_row() -> tuple[str, str, str]:
 
 def reproduce_row(full: bool) -> tuple[str, str, str]:
     """``territory reproduce --quick`` (or, with ``full``, the whole reproduction), one process."""
-    pc = _script("profile_commands")
+    pc = _script("bench/profile_commands")
     with tempfile.TemporaryDirectory(prefix="territory-speed-") as tmp:
         argv = [pc.PYTHON, "-m", "learning.cli", "reproduce", "--out", str(Path(tmp) / "r")]
         wall, _ = pc.run_once(argv if full else [*argv, "--quick"])
@@ -152,8 +153,8 @@ def reproduce_row(full: bool) -> tuple[str, str, str]:
 
 
 def command_rows(repeats: int) -> list[tuple[str, str, str]]:
-    """Whole commands, each the median of ``repeats`` processes (``profile_commands.py``)."""
-    pc = _script("profile_commands")
+    """Whole commands, each the median of ``repeats`` processes (``bench/profile_commands.py``)."""
+    pc = _script("bench/profile_commands")
     with tempfile.TemporaryDirectory(prefix="territory-speed-") as tmp:
         work = Path(tmp)
         table = pc.quick_table(work)

@@ -15,7 +15,7 @@
    payoff with its 95 % t interval, the paired difference with its interval, and the
    invaders that reached.
 
-    python scripts/bench_team.py [--seconds 2] [--games 100] [--seed 0]
+    python scripts/bench/team.py [--seconds 2] [--games 100] [--seed 0]
 """
 
 from __future__ import annotations

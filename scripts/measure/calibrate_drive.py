@@ -6,8 +6,9 @@ Then searches a fine grid for the ``s`` with the smallest worst-case error at bo
 compares it with the engine's shipped default (``sim.physics.params.CALIBRATED_SEPARATION``);
 the default must bring both within 5 %.
 
-    python scripts/calibrate_drive.py [--floor-friction 0.8] [--substeps N] [--fine-step 0.01]
-    python scripts/calibrate_drive.py --engine mujoco    # the MuJoCo robots' multiplier
+    python scripts/measure/calibrate_drive.py [--floor-friction 0.8] [--substeps N] \
+        [--fine-step 0.01]
+    python scripts/measure/calibrate_drive.py --engine mujoco    # the MuJoCo robots' multiplier
 """
 
 from __future__ import annotations

@@ -9,7 +9,7 @@ plays that fixed blend policy against the optimal guard for a range of ``K / J``
 the payoffs beside the NE benchmark: the paper's K/J = 2 gives about the paper's FQL payoff,
 and K/J = 3 comes within 0.1 of NE, which is what the ``tuned-fql`` preset uses.
 
-    python scripts/myopic_blend.py
+    python scripts/search/myopic_blend.py
 """
 
 from __future__ import annotations

@@ -6,7 +6,7 @@
 4. Wheel inertia about the axle: how steadily the robot turns (Bullet's friction solver).
 5. Constraint-solver iterations: effect on games and turns, and cost.
 
-    python scripts/measure_physics.py [--part wheels|substeps|compliance|inertia|solver|all]
+    python scripts/measure/physics.py [--part wheels|substeps|compliance|inertia|solver|all]
                                       [--repeats 3]
 
 The runs have no tracker noise or start jitter (except where a table says so), so the only

@@ -22,7 +22,8 @@ critic sees the invader's heading) and adds the environment's rewards over each 
 it runs the step functions of :mod:`learning.facl` and is compared with the native loop the
 same way.
 
-    python scripts/train_fql_gym.py --epochs 400 --guard optimal --seed 0 [--preset P] [--compare]
+    python scripts/examples/train_fql_gym.py --epochs 400 --guard optimal --seed 0 \
+        [--preset P] [--compare]
 """
 
 from __future__ import annotations

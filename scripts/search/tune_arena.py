@@ -4,10 +4,10 @@ Each setting trains one actor-critic invader per seed in ``SEEDS`` against the o
 from the whole arena (``--region arena``) and measures its regret to the NE invader from
 ``--games`` arena starts of the same seed (a stream training never draws from). The seeds are
 declared in ``learning.presets.TUNING["improved-arena"]``; reported figures come from the
-held-out seeds 100-109 (``scripts/learning_guards.py``).
+held-out seeds 100-109 (``scripts/measure/learning_guards.py``).
 
-    python scripts/tune_arena.py            # the search the preset was chosen by
-    python scripts/tune_arena.py --quick    # two settings, short runs
+    python scripts/search/tune_arena.py            # the search the preset was chosen by
+    python scripts/search/tune_arena.py --quick    # two settings, short runs
 """
 
 from __future__ import annotations

@@ -19,7 +19,7 @@ into ``--out``; ``--markdown`` prints the table of a saved summary. A saved poli
 ``territory league`` entrant (``--invaders ne,OUT/ppo-seed100.zip``).
 
     pip install .[deep]
-    python scripts/train_sb3.py --seeds 100 101 102 --steps 150000 --hold 25 --jobs 2
+    python scripts/examples/train_sb3.py --seeds 100 101 102 --steps 150000 --hold 25 --jobs 2
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ def require_sb3() -> Any:
         import stable_baselines3
     except ImportError:
         raise UsageError(
-            f"scripts/train_sb3.py needs the optional dependency stable-baselines3: {INSTALL}"
+            "scripts/examples/train_sb3.py needs the optional dependency stable-baselines3: "
+            + INSTALL
         ) from None
     return stable_baselines3
 

@@ -17,8 +17,8 @@ a per-table difference is the engine alone. Parts:
    robots, played again on the MuJoCo robots: the same configurations, seeds and tables but
    the engine (and its calibrated drive), beside the reproduction's own PyBullet figures.
 
-    python scripts/sim_to_sim.py [--games 10] [--sessions 5] [--parts 1,2,3,4] [--out DIR]
-    python scripts/sim_to_sim.py --parts 5 --reproduction runs/reproduce
+    python scripts/measure/sim_to_sim.py [--games 10] [--sessions 5] [--parts 1,2,3,4] [--out DIR]
+    python scripts/measure/sim_to_sim.py --parts 5 --reproduction runs/reproduce
 """
 
 from __future__ import annotations

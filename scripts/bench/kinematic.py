@@ -3,7 +3,7 @@
 Both play the NE invader against the optimal guard from the paper's test positions (identical
 games: a test checks it). Prints control steps per second of each and their ratio.
 
-    python scripts/bench_kinematic.py [--seconds 2]
+    python scripts/bench/kinematic.py [--seconds 2]
 """
 
 from __future__ import annotations

@@ -9,9 +9,9 @@ radius-aware side (pairwise values from ``M*``, the capture radius counted) is p
 it with its gain over the baseline. The games are deterministic: no seed. The ``ne`` / ``ne-r``
 teams are benchmarks built from the two-player strategies, not proven equilibria of the team
 game. ``--markdown`` prints the table docs/usage.md and docs/results.md hold
-(``scripts/check_docs.py --tables`` pastes it there).
+(``scripts/dev/check_docs.py --tables`` pastes it there).
 
-    python scripts/team_radius.py [--markdown]
+    python scripts/measure/team_radius.py [--markdown]
 """
 
 from __future__ import annotations

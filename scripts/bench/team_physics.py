@@ -14,7 +14,7 @@ and control step; the pipeline / bare ratio (the median over the rounds) is what
 adds. Targets on one core: 2v2 >= 40, 3v3 >= 25. The machine may be shared: the load
 average is printed beside the figures.
 
-    python scripts/bench_team_physics.py [--rounds 3] [--seed 0] [--profile]
+    python scripts/bench/team_physics.py [--rounds 3] [--seed 0] [--profile]
 """
 
 from __future__ import annotations
