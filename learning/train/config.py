@@ -216,74 +216,41 @@ class TrainingResult:
         return self.config.table(replace(sim, q=sim.q.copy(), critic=critic), meta)
 
     def summary(self) -> dict[str, Any]:
-        """The headline numbers (``summary.json``)."""
-        if self.config.teams != "1v1":
-            return self._team_summary()
+        """The headline numbers (``summary.json``); a team run's count who reached instead."""
         final = self.final_payoffs
         curves = self.curves
         tail = max(1, min(50, curves.shape[1] // 4))
-        reach = np.array(self.reach_payoffs)
-        final_outcomes = [OUTCOME_NAMES[s.test_outcomes[-1]] for s in self.simulations]
-        steps = sum(s.steps for s in self.simulations)
-        return {
-            "guard": self.config.guard,
-            "backend": self.config.backend,
-            "preset": self.config.preset,
-            "learner": self.config.learner,
-            "defuzz": self.config.fql.defuzz,
-            "runs": self.config.runs,
-            "epochs": self.config.epochs,
-            "seed": self.config.seed,
-            "mean": float(final.mean()),
-            "std": sample_sd(final),
-            "final_payoffs": [float(v) for v in final],
-            "final_outcomes": final_outcomes,
-            "median_run": self.median_run,
-            "runs_reaching": int(sum(o == "reached" for o in final_outcomes)),
-            "converged_mean": float(curves[:, -tail:].mean()),
-            "converged_epochs": tail,
-            "ne_payoff": float(self.ne_payoff),
-            "gap_to_ne": float(final.mean() - self.ne_payoff),
-            "reach_test": {
+        c = self.config
+        out: dict[str, Any] = {"teams": c.teams} if c.teams != "1v1" else {}
+        out.update(guard=c.guard, backend=c.backend, preset=c.preset, learner=c.learner)
+        out.update(defuzz=c.fql.defuzz, runs=c.runs, epochs=c.epochs, seed=c.seed)
+        out.update(
+            mean=float(final.mean()), std=sample_sd(final), final_payoffs=[float(v) for v in final]
+        )
+        if c.teams != "1v1":
+            reached = [int(s.test_outcomes[-1]) for s in self.simulations]
+            out.update(final_reached=reached, reached_mean=float(np.mean(reached)))
+        else:
+            outcomes = [OUTCOME_NAMES[s.test_outcomes[-1]] for s in self.simulations]
+            out.update(final_outcomes=outcomes, runs_reaching=sum(o == "reached" for o in outcomes))
+        out.update(
+            median_run=self.median_run,
+            converged_mean=float(curves[:, -tail:].mean()),
+            converged_epochs=tail,
+            ne_payoff=float(self.ne_payoff),
+            gap_to_ne=float(final.mean() - self.ne_payoff),
+        )
+        if c.teams == "1v1":
+            reach = np.array(self.reach_payoffs)
+            out["reach_test"] = {
                 "invader_start": list(REACH_TEST_INVADER),
                 "guard": "optimal",
-                "backend": self.config.backend,
+                "backend": c.backend,
                 "payoffs": [float(v) for v in reach],
                 "reached": int(np.sum(reach <= GameConfig().territory_radius)),
                 "of": len(self.reach_payoffs),
-            },
-            "control_steps": int(steps),
-            "wall_s": float(self.wall_s),
-            **self.extra,
-        }
-
-    def _team_summary(self) -> dict[str, Any]:
-        """A team run's headline numbers: team payoffs, and how many reached, per run."""
-        final = self.final_payoffs
-        curves = self.curves
-        tail = max(1, min(50, curves.shape[1] // 4))
-        reached = [int(s.test_outcomes[-1]) for s in self.simulations]
-        return {
-            "teams": self.config.teams,
-            "guard": self.config.guard,
-            "backend": self.config.backend,
-            "preset": self.config.preset,
-            "learner": self.config.learner,
-            "defuzz": self.config.fql.defuzz,
-            "runs": self.config.runs,
-            "epochs": self.config.epochs,
-            "seed": self.config.seed,
-            "mean": float(final.mean()),
-            "std": sample_sd(final),
-            "final_payoffs": [float(v) for v in final],
-            "final_reached": reached,
-            "reached_mean": float(np.mean(reached)),
-            "median_run": self.median_run,
-            "converged_mean": float(curves[:, -tail:].mean()),
-            "converged_epochs": tail,
-            "ne_payoff": float(self.ne_payoff),
-            "gap_to_ne": float(final.mean() - self.ne_payoff),
-            "control_steps": int(sum(s.steps for s in self.simulations)),
-            "wall_s": float(self.wall_s),
-            **self.extra,
-        }
+            }
+        out.update(
+            control_steps=int(sum(s.steps for s in self.simulations)), wall_s=float(self.wall_s)
+        )
+        return {**out, **self.extra}
