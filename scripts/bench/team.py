@@ -4,7 +4,8 @@
    beside today's compiled 1v1 loop (NE vs optimal, (5, 5) vs (5, 25)), in the same process:
    control steps per second, and invader control steps per second (a 2v2 step moves two
    invaders), whose ratio to the 1v1 figure has a target of at least 40 %; the ratio of the
-   plain control steps per second is printed beside it.
+   plain control steps per second is printed beside it. And the team loop playing that very
+   1v1 game: at 90 % of the 1v1 loop's speed or more it could serve the two-player game.
 2. The team benchmark from the default starts, for 2v1, 1v2, 2v2, 3v2, 2v3, 3v3: team payoff
    (the mean of the invaders' distances to T) and how many reached, pairwise-NE and straight
    invaders against both guard teams. The NE invaders are a benchmark, not a proven
@@ -74,17 +75,26 @@ def speed(seconds: float, config: GameConfig) -> dict[str, float]:
     def play_2v2() -> int:
         return games.play_arrays(INVADER_NE, GUARD_OPTIMAL, inv0.copy(), grd0.copy())[2]
 
+    one_inv, one_grd = np.array([[5.0, 5.0, 0.0]]), np.array([[5.0, 25.0, 0.0]])
+
+    def play_team_1v1() -> int:
+        return games.play_arrays(INVADER_NE, GUARD_OPTIMAL, one_inv.copy(), one_grd.copy())[2]
+
     play_2v2()
+    play_team_1v1()
     # Alternating short rounds, the best of each: on a shared machine a burst of other work
     # then slows one round of each loop rather than one loop's whole measurement.
-    rate_1v1 = rate_2v2 = 0.0
+    rate_1v1 = rate_2v2 = rate_team_1v1 = 0.0
     n_1v1 = n_2v2 = 0
     for _ in range(ROUNDS):
         r, k = _rate(lambda: one.play(INVADER_NE, GUARD_OPTIMAL, i0, g0)[1], seconds / ROUNDS)
         rate_1v1, n_1v1 = max(rate_1v1, r), n_1v1 + k
         r, k = _rate(play_2v2, seconds / ROUNDS)
         rate_2v2, n_2v2 = max(rate_2v2, r), n_2v2 + k
+        rate_team_1v1 = max(rate_team_1v1, _rate(play_team_1v1, seconds / ROUNDS)[0])
     return {
+        "team_1v1_steps_per_s": rate_team_1v1,
+        "ratio_team_1v1": rate_team_1v1 / rate_1v1,
         "1v1_steps_per_s": rate_1v1,
         "2v2_steps_per_s": rate_2v2,
         "2v2_invader_steps_per_s": 2.0 * rate_2v2,
@@ -167,6 +177,12 @@ def main(argv: list[str] | None = None) -> None:
     print(f"  2v2 team loop, default starts: {s['2v2_steps_per_s']:>12,.0f} steps/s")
     print(
         f"  2v2, per invader             : {s['2v2_invader_steps_per_s']:>12,.0f} invader steps/s"
+    )
+    print(f"  1v1 through the team loop    : {s['team_1v1_steps_per_s']:>12,.0f} steps/s")
+    serves = "it could serve 1v1" if s["ratio_team_1v1"] >= 0.9 else "the 1v1 loop stays"
+    print(
+        f"  team loop on 1v1 / 1v1 loop  : {100 * s['ratio_team_1v1']:>11.1f} % "
+        f"(>= 90 % to replace the 1v1 loop: {serves})"
     )
     verdict = "met" if s["ratio_per_invader"] >= 0.4 else "NOT met"
     print(
