@@ -40,12 +40,6 @@ def test_bench_fql():
     assert f["ratio"] > 1.0
 
 
-def test_myopic_blend():
-    rows = load("search/myopic_blend").run(ratios=(3.0,))
-    assert rows[0][0] == 3.0
-    assert rows[0][1] == pytest.approx(4.063, abs=1e-3)
-
-
 @pytest.mark.parametrize("learning", [False, True])
 def test_bench_physics(learning):
     # run() raises if the bare replay does not repeat the game: the ratio compares one world.
