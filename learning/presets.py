@@ -28,8 +28,9 @@ def _tuned_fql() -> TrainingConfig:
     # A search over decay rates, epochs, training regions, defuzzification and K (about 100
     # training runs on seed 0, the best re-run on seeds 1 and 2; `territory tune --space
     # tuned-fql` runs it again). A larger K/J moves the myopic heading the learner converges
-    # to towards the NE heading (tests/learning/test_myopic_blend.py); a larger, faster-decaying learning
-    # rate and a short discount horizon settle the rules before exploration ends.
+    # to towards the NE heading (tests/learning/test_myopic_blend.py); a larger,
+    # faster-decaying learning rate and a short discount horizon settle the rules before
+    # exploration ends.
     schedule = LearningSchedule(
         alpha0=0.4, alpha_decay=0.99, gamma0=0.3, gamma_decay=0.8, epsilon0=0.3, epsilon_decay=0.99
     )
