@@ -115,14 +115,16 @@ class Budget:
 
 FULL = Budget()
 STAGE_SHARES = {
-    "paper vs optimal": 3.0,
-    "paper vs irrational": 3.0,
-    "the other presets": 12.0,
-    "sim-to-real and online": 55.0,
-    "beyond the paper": 25.0,
-    "report": 2.0,
+    "paper vs optimal": 0.5,
+    "paper vs irrational": 0.5,
+    "the other presets": 2.0,
+    "sim-to-real and online": 85.0,
+    "beyond the paper": 11.0,
+    "report": 1.0,
 }
-"""Each stage's share of a whole reproduction's wall time [%], measured (docs/speed.md)."""
+"""Each stage's share of a whole reproduction's wall time [%], measured on seed 100 (1,082 s
+on 2 cores: 3.6 and 3.1 s training, about 20 s the other presets and the report, 932 s the
+sim-to-real units and online sessions, 121 s beyond the paper)."""
 QUICK = Budget(
     runs=2,
     epochs=40,
