@@ -58,6 +58,7 @@ from sim.envs.gymnasium import (
     viewer,
     with_time_limit,
 )
+from sim.envs.view import DisplayError, has_display, headless_message
 from sim.physics.params import PhysicsParams
 from sim.team.match import TeamMatch
 from sim.team.rules import parse_teams
@@ -86,6 +87,8 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         "is_parallelizable": True,
     }
     possible_agents: ClassVar[list[str]] = list(ROLES)
+    _no_human: str | None = None
+    """Why ``render_mode="human"`` cannot show here (no display, or a team game), or None."""
 
     def __init__(
         self,
@@ -125,6 +128,13 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
         self.action_kind = check_choice("action", action, ACTION_KINDS)
         self.render_mode = render_mode
+        if render_mode == "human" and not has_display():
+            # Not a window here: declared modes exclude it, and asking for it fails at the first
+            # frame (PettingZoo's render_test builds the env with "human" only to read them).
+            window = "a matplotlib window" if backend == "kinematic" else "the PyBullet GUI"
+            self._no_human = headless_message(window)
+            gym_logger.warn(self._no_human)
+            render_mode = None
         self.match = Match(
             backend,
             with_time_limit(config, time_limit),
@@ -144,7 +154,12 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         }
         self.action_spaces = {a: action_space(action, action_scale) for a in ROLES}
         self.state_space = observation_space("state", self.config, dtype)
-        self.metadata = {**self.metadata, "render_fps": round(1.0 / self.config.dt)}
+        modes = list(RENDER_MODES) if has_display() else ["rgb_array"]
+        self.metadata = {
+            **self.metadata,
+            "render_modes": modes,
+            "render_fps": round(1.0 / self.config.dt),
+        }
         self._viewer = viewer(self.match, render_mode, render_size)
         self._rng: np.random.Generator | None = None
 
@@ -152,7 +167,15 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
                    render_mode, render_size) -> None:  # fmt: skip
         if backend != "kinematic":
             raise ConfigError(f"backend: teams={teams!r} runs on the kinematic model only")
-        if render_mode not in (None, "rgb_array"):
+        if render_mode == "human":
+            # Declared modes exclude it; asking for it fails at the first frame, not here
+            # (PettingZoo's render_test builds the env with "human" only to read the modes).
+            self._no_human = (
+                f"render_mode: teams={teams!r} renders rgb_array only (top-down frames, no "
+                "window), got 'human'"
+            )
+            gym_logger.warn(self._no_human)
+        elif render_mode not in (None, "rgb_array"):
             raise ConfigError(
                 f"render_mode: teams={teams!r} renders rgb_array only (top-down frames, no "
                 f"window), got {render_mode!r}"
@@ -317,6 +340,8 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         A team game: every invader (red) and guard (blue) at its true pose, the territory, as
         ``territory play --teams NvM --record`` draws them (``rgb_array`` only).
         """
+        if self._no_human is not None:
+            raise DisplayError(self._no_human)
         if self._team is not None:
             return self._team_frame()
         if self._viewer is None:

@@ -41,14 +41,19 @@ def has_display() -> bool:
     )
 
 
+def headless_message(what: str) -> str:
+    """The one line that says ``render_mode="human"`` cannot open ``what`` here."""
+    return (
+        f'render_mode="human" needs a display for {what}, and none was found '
+        '(DISPLAY and WAYLAND_DISPLAY are unset). Use render_mode="rgb_array" for '
+        "headless top-down images."
+    )
+
+
 def require_display(what: str) -> None:
     """Raise :class:`DisplayError` unless a display is available for ``what``."""
     if not has_display():
-        raise DisplayError(
-            f'render_mode="human" needs a display for {what}, and none was found '
-            '(DISPLAY and WAYLAND_DISPLAY are unset). Use render_mode="rgb_array" for '
-            "headless top-down images."
-        )
+        raise DisplayError(headless_message(what))
 
 
 class PlotWindow:

@@ -160,6 +160,19 @@ def test_gymnasium_check_env_passes_the_deep_options(observation, hold):
     assert [str(w.message) for w in caught] == []
 
 
+@pytest.mark.parametrize("observation", ["fuzzy", "state"])
+@pytest.mark.parametrize("hold", [1, 25])
+def test_stable_baselines3s_check_env_passes_the_deep_options(observation, hold):
+    checker = pytest.importorskip(
+        "stable_baselines3.common.env_checker", reason="the deep extra is not installed"
+    )
+    env = GuardingTerritoryEnv(observation=observation, hold=hold, start="random", **DEEP)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        checker.check_env(env, warn=True)
+    assert [str(w.message) for w in caught] == []
+
+
 def test_gymnasium_check_env_passes_the_deep_options_on_the_robots():
     # hold=1: check_env replays a seeded step after a reset, and a PyBullet world that has
     # played before replays a longer stretch only to about 1e-3 units.

@@ -129,8 +129,18 @@ def test_human_mode_without_a_display_fails_clearly(monkeypatch, backend, make):
     monkeypatch.delenv("DISPLAY", raising=False)
     monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
     monkeypatch.setattr(sys, "platform", "linux")
+    if make is GuardingTerritoryEnv:
+        with pytest.raises(DisplayError, match="rgb_array"):
+            make(backend=backend, render_mode="human")
+        return
+    # The parallel env declares rgb_array only and fails at the first frame, with a warning
+    # when built: PettingZoo's render_test builds every env with "human" to read its modes.
+    with pytest.warns(UserWarning, match="rgb_array"):
+        env = make(backend=backend, render_mode="human")
+    assert env.metadata["render_modes"] == ["rgb_array"]
     with pytest.raises(DisplayError, match="rgb_array"):
-        make(backend=backend, render_mode="human")
+        env.reset(seed=0)
+    env.close()
 
 
 def test_human_window_follows_a_kinematic_game(monkeypatch):

@@ -8,10 +8,11 @@ rest), ``parallel_api_test`` and ``parallel_seed_test`` the parallel env itself.
 from __future__ import annotations
 
 import pytest
-from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test
+from pettingzoo.test import api_test, parallel_api_test, parallel_seed_test, render_test
 from pettingzoo.utils import parallel_to_aec
 
 from sim.envs.pettingzoo import parallel_env
+from sim.envs.view import DisplayError
 
 SHAPES = ("1v1", "2v1", "1v2", "2v2", "3v2", "3v3")
 OPTIONS = [
@@ -29,6 +30,22 @@ def test_the_aec_and_parallel_suites_pass(teams, options):
     api_test(parallel_to_aec(parallel_env(teams=teams, **options)), num_cycles=150)
     parallel_api_test(parallel_env(teams=teams, **options), num_cycles=150)
     parallel_seed_test(lambda: parallel_env(teams=teams, **options), num_cycles=150)
+
+
+@pytest.mark.parametrize("teams", ("1v1", "2v1", "3v2"))
+def test_pettingzoos_render_test_passes_headless(teams, monkeypatch):
+    # render_test builds the env with render_mode="human" to read the declared modes, then
+    # plays a whole AEC episode in each: here rgb_array only, so it must pass with no display.
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+
+    def make(render_mode=None):
+        return parallel_to_aec(
+            parallel_env(teams=teams, render_mode=render_mode, render_size=48, time_limit=2.0)
+        )
+
+    with pytest.warns(UserWarning, match="rgb_array"):
+        render_test(make)
 
 
 def test_a_held_decision_passes_the_suites():
@@ -60,8 +77,11 @@ def test_a_team_game_renders_top_down_frames():
         env.step({a: env.action_space(a).sample() for a in env.agents})
     assert (env.render() != first).any()  # the players moved
     env.close()
-    with pytest.raises(ValueError, match="rgb_array"):
-        parallel_env(teams="3v2", render_mode="human")
+    with pytest.warns(UserWarning, match="rgb_array"):
+        human = parallel_env(teams="3v2", render_mode="human")
+    human.reset(seed=0)
+    with pytest.raises(DisplayError, match="rgb_array only"):
+        human.render()
     assert parallel_env(teams="2v2").render() is None  # no render_mode: nothing, a warning
 
 
