@@ -54,6 +54,13 @@ def test_a_held_decision_passes_the_suites():
     parallel_seed_test(lambda: parallel_env(hold=5, start="random"), num_cycles=150)
 
 
+def test_the_physics_robots_pass_the_aec_suite():
+    # The two-player env on the physics backend (teams play on the kinematic model).
+    env = parallel_to_aec(parallel_env(backend="physics", time_limit=1.0))
+    api_test(env, num_cycles=60)
+    env.close()
+
+
 def test_an_8v8_game_passes_the_aec_suite():
     api_test(parallel_to_aec(parallel_env(teams="8v8")), num_cycles=60)
 
