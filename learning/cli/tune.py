@@ -28,7 +28,9 @@ def add(p: argparse.ArgumentParser) -> None:
         choices=list(SPACES),
         required=True,
         help="what to search: tuned-fql (FQL's schedule and K), facl (the actor-critic's "
-        "training settings), facl-online (its online schedule)",
+        "training settings), facl-arena (its schedule trained from anywhere in the arena, "
+        "the improved-arena preset's; --epochs 1200 as the preset), facl-online (its online "
+        "schedule)",
     )
     p.add_argument(
         "--trials",

@@ -122,6 +122,35 @@ def _facl_shipped() -> dict[str, float]:
     }
 
 
+# -- facl-arena: the actor-critic trained from anywhere -----------------------------------------
+
+_ARENA_DECAYS = ("actor_decay", "critic_decay", "sigma_decay")
+
+
+def arena_config(params: dict[str, float]) -> TrainingConfig:
+    """The ``improved-arena`` preset with a trial's actor step size and one decay for all three.
+
+    The step sizes and the exploration decay by the same factor a game (``decay``), as the
+    preset's own search set them.
+    """
+    base = preset("improved-arena")
+    decay = float(params["decay"])
+    schedule = replace(
+        base.facl.schedule,
+        actor_rate0=float(params["actor_rate0"]),
+        **dict.fromkeys(_ARENA_DECAYS, decay),
+    )
+    return replace(base, facl=replace(base.facl, schedule=schedule))
+
+
+def _arena_shipped() -> dict[str, float]:
+    schedule = preset("improved-arena").facl.schedule
+    decays = {getattr(schedule, k) for k in _ARENA_DECAYS}
+    if len(decays) != 1:  # the space has one decay: a preset with three would not rebuild
+        raise ValueError(f"improved-arena: one decay for {', '.join(_ARENA_DECAYS)}, got {decays}")
+    return {"actor_rate0": schedule.actor_rate0, "decay": decays.pop()}
+
+
 # -- facl-online: the actor-critic's online schedule -------------------------------------------
 
 _ONLINE = ("sigma_decay", "actor_rate0", "critic_rate0")
@@ -181,6 +210,22 @@ SPACES: dict[str, Space] = {
         what="the actor-critic's initial step sizes, exploration and its decay, "
         "trace decay and discount",
     ),
+    "facl-arena": Space(
+        name="facl-arena",
+        preset="improved-arena",
+        kind="training",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.02, 0.3, log=True),
+            Param("decay", 0.99, 0.9995),
+        ),
+        seeds=TUNING["improved-arena"].seeds,
+        build=arena_config,
+        shipped=_arena_shipped,
+        what="the actor-critic's actor step size and the one decay of its step sizes and "
+        "exploration, trained and judged from starts anywhere in the arena (the training "
+        "region's stream of each tuning seed, never the league's arena set)",
+    ),
     "facl-online": Space(
         name="facl-online",
         preset="improved-online",
@@ -199,5 +244,10 @@ SPACES: dict[str, Space] = {
     ),
 }
 """The spaces of ``territory tune --space``."""
-SHIPPED_PRESET = {"tuned-fql": "tuned-fql", "facl": "improved", "facl-online": "improved (online)"}
+SHIPPED_PRESET = {
+    "tuned-fql": "tuned-fql",
+    "facl": "improved",
+    "facl-arena": "improved-arena",
+    "facl-online": "improved (online)",
+}
 """The shipped setting each space re-derives, as the outputs name it."""

@@ -24,6 +24,7 @@ from learning.experiments.tune.search import (
 )
 from learning.experiments.tune.spaces import SPACES, online_schedule
 from learning.presets import TUNING, preset
+from sim.core.starts import ARENA_REGION
 
 TINY = {"runs": 1, "epochs": 5, "starts": 2}
 
@@ -51,9 +52,22 @@ def test_spaces_hold_the_shipped_settings_and_rebuild_them():
             space.build({**shipped, p.name: p.high})
     assert SPACES["tuned-fql"].build(SPACES["tuned-fql"].shipped()) == preset("tuned-fql")
     assert SPACES["facl"].build(SPACES["facl"].shipped()) == preset("improved")
+    assert SPACES["facl-arena"].build(SPACES["facl-arena"].shipped()) == preset("improved-arena")
+    assert SPACES["facl-arena"].seeds == TUNING["improved-arena"].seeds
     assert online_schedule(SPACES["facl-online"].shipped()) == ONLINE_AC_SCHEDULE
     changed = SPACES["facl"].build({**SPACES["facl"].shipped(), "lam": 0.5})
     assert changed.facl.lam == 0.5 and changed != preset("improved")
+
+
+def test_the_arena_space_trains_and_judges_from_anywhere_never_from_the_league_set():
+    from learning.experiments.judge.league import start_set
+
+    config = SPACES["facl-arena"].build(SPACES["facl-arena"].shipped())
+    assert config.region == ARENA_REGION
+    pairs = start_pairs(44, 50, config.region)
+    assert max(i.x for i, _ in pairs) > 15 or max(i.y for i, _ in pairs) > 15  # not the paper's
+    league = {(round(s.invaders[0].x, 9), round(s.invaders[0].y, 9)) for s in start_set("arena")}
+    assert not league & {(round(i.x, 9), round(i.y, 9)) for i, _ in pairs}
 
 
 def test_start_pairs_come_from_the_training_region_and_the_seed():
@@ -66,7 +80,7 @@ def test_start_pairs_come_from_the_training_region_and_the_seed():
     assert start_pairs(12, 8) != pairs
 
 
-@pytest.mark.parametrize("name", ["tuned-fql", "facl", "facl-online"])
+@pytest.mark.parametrize("name", ["tuned-fql", "facl", "facl-arena", "facl-online"])
 def test_objective_is_deterministic(name):
     space = SPACES[name]
     budget = Budget(runs=2, epochs=20, starts=3)
