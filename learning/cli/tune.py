@@ -29,8 +29,8 @@ def add(p: argparse.ArgumentParser) -> None:
         required=True,
         help="what to search: tuned-fql (FQL's schedule and K), facl (the actor-critic's "
         "training settings), facl-arena (its schedule trained from anywhere in the arena, "
-        "the improved-arena preset's; --epochs 1200 as the preset), facl-online (its online "
-        "schedule)",
+        "the improved-arena preset's; --epochs 1200 as the preset), facl-guard (the actor-critic "
+        "guard's schedule against the NE invader), facl-online (its online schedule)",
     )
     p.add_argument(
         "--trials",

@@ -65,6 +65,13 @@ from learning.fuzzy import default_rule_base
 from learning.kernels.pair import CompiledACGames
 from learning.presets import EVALUATION_SEEDS
 from learning.train.config import TrainingConfig
+from learning.train.guard import (
+    GuardTrainingConfig,
+    fixed_payoff,
+    guard_payoffs,
+    run_guard_simulation,
+)
+from learning.train.guard import simulation_seeds as guard_simulation_seeds
 from learning.train.invader import greedy_payoffs
 from learning.train.pool import run_tasks
 from learning.train.run import run_simulation, simulation_seeds
@@ -167,6 +174,27 @@ def table_value(
     return float(np.mean(greedy_payoffs(config, tables, starts, rng, game)))
 
 
+def guard_value(
+    config: GuardTrainingConfig,
+    run: int,
+    seed: np.random.SeedSequence,
+    starts: Sequence[tuple[Pose, Pose]],
+    game: GameConfig | None = None,
+) -> float:
+    """Train guard simulation ``run`` of ``config``; its table's mean shortfall [units].
+
+    The shortfall of a start is the optimal guard's payoff against ``config.invader`` there
+    minus the learned guard's (played greedily): 0 plays as the optimal guard, negative better.
+    """
+    sim = run_guard_simulation(config, run, seed, game)
+    rng = np.random.default_rng([config.seed, TIES_STREAM, run])
+    learned = guard_payoffs(config, sim.guard, config.invader, starts, rng, game)
+    optimal = [
+        fixed_payoff(config.invader, "optimal", (i.x, i.y), (g.x, g.y), game) for i, g in starts
+    ]
+    return float(np.mean(np.asarray(optimal) - learned))
+
+
 def session_value(facl: FACLConfig, seed: int, game: GameConfig | None = None) -> float:
     """One online session of a fresh actor-critic on the model: its last games' mean [units].
 
@@ -206,6 +234,14 @@ def evaluate(
         for s in seeds:
             tasks.append(partial(session_value, setting, s, game))
         shape: tuple[int, ...] = (len(seeds),)
+    elif space.kind == "guard":
+        for s in seeds:
+            config = replace(setting, seed=s, runs=budget.runs, epochs=budget.epochs)
+            sim_seeds = guard_simulation_seeds(config)
+            pairs = start_pairs(s, budget.starts, config.region)
+            for r in range(budget.runs):
+                tasks.append(partial(guard_value, config, r, sim_seeds[r], pairs, game))
+        shape = (len(seeds), budget.runs)
     else:
         for s in seeds:
             config = replace(
@@ -692,7 +728,7 @@ def plot_history(study: optuna.Study, summary: dict[str, Any], path: Path) -> No
     finish_axes(
         ax,
         "trial",
-        "objective: mean payoff [units]",
+        f"objective: {SPACES[summary['space']].objective}",
         f"territory tune --space {summary['space']}: tuning seeds {seeds}",
     )
     save_figure(fig, path)

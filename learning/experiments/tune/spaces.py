@@ -17,12 +17,14 @@ from typing import Any
 from learning.experiments.online.config import ONLINE_AC_SCHEDULE
 from learning.facl import ACSchedule, FACLConfig
 from learning.fql import LearningSchedule
-from learning.presets import TUNING, preset
+from learning.presets import TUNING, guard_preset, preset
 from learning.train.config import TrainingConfig
+from learning.train.guard import GuardTrainingConfig
 from sim.util.validate import check_choice
 
-KINDS = ("training", "online")
-"""What a trial of a space runs: train-test training runs, or online learning sessions."""
+KINDS = ("training", "online", "guard")
+"""What a trial of a space runs: the invader's train-test training runs, online learning
+sessions, or a learning guard's training runs."""
 
 
 MAX_TRIALS = 100_000
@@ -70,6 +72,8 @@ class Space:
     """The shipped setting's values of :attr:`params`, read from the preset."""
     what: str
     """What the space searches, in a sentence."""
+    objective: str = "mean payoff [units]"
+    """What a trial's value is (minimised), for the outputs."""
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, KINDS)
@@ -151,6 +155,35 @@ def _arena_shipped() -> dict[str, float]:
     return {"actor_rate0": schedule.actor_rate0, "decay": decays.pop()}
 
 
+# -- facl-guard: the actor-critic guard's schedule ---------------------------------------------
+
+_GUARD_DECAYS = ("actor_decay", "critic_decay", "sigma_decay")
+
+
+def guard_config(params: dict[str, float]) -> GuardTrainingConfig:
+    """The ``improved`` guard preset with a trial's actor step size, exploration and decay.
+
+    The step sizes and the exploration decay by the same factor a game (``decay``), as the
+    preset's own search set them.
+    """
+    base = guard_preset("improved")
+    schedule = replace(
+        base.facl.schedule,
+        actor_rate0=float(params["actor_rate0"]),
+        sigma0=float(params["sigma0"]),
+        **dict.fromkeys(_GUARD_DECAYS, float(params["decay"])),
+    )
+    return replace(base, facl=replace(base.facl, schedule=schedule))
+
+
+def _guard_shipped() -> dict[str, float]:
+    schedule = guard_preset("improved").facl.schedule
+    decays = {getattr(schedule, k) for k in _GUARD_DECAYS}
+    if len(decays) != 1:  # the space has one decay: a preset with three would not rebuild
+        raise ValueError(f"improved guard: one decay for {', '.join(_GUARD_DECAYS)}, got {decays}")
+    return {"actor_rate0": schedule.actor_rate0, "sigma0": schedule.sigma0, "decay": decays.pop()}
+
+
 # -- facl-online: the actor-critic's online schedule -------------------------------------------
 
 _ONLINE = ("sigma_decay", "actor_rate0", "critic_rate0")
@@ -226,6 +259,23 @@ SPACES: dict[str, Space] = {
         "exploration, trained and judged from starts anywhere in the arena (the training "
         "region's stream of each tuning seed, never the league's arena set)",
     ),
+    "facl-guard": Space(
+        name="facl-guard",
+        preset="improved-guard",
+        kind="guard",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.01, 0.2, log=True),
+            Param("sigma0", 0.3, 1.0),
+            Param("decay", 0.99, 0.9999),
+        ),
+        seeds=TUNING["improved-guard"].seeds,
+        build=guard_config,
+        shipped=_guard_shipped,
+        what="the actor-critic guard's actor step size, exploration and the one decay of its "
+        "step sizes and exploration, trained against the NE invader",
+        objective="shortfall to the optimal guard [units]",
+    ),
     "facl-online": Space(
         name="facl-online",
         preset="improved-online",
@@ -248,6 +298,7 @@ SHIPPED_PRESET = {
     "tuned-fql": "tuned-fql",
     "facl": "improved",
     "facl-arena": "improved-arena",
+    "facl-guard": "improved (guard)",
     "facl-online": "improved (online)",
 }
 """The shipped setting each space re-derives, as the outputs name it."""

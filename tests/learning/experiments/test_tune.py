@@ -5,6 +5,7 @@ import json
 import os
 import subprocess
 import sys
+from dataclasses import replace
 from datetime import datetime, timedelta
 
 import numpy as np
@@ -22,8 +23,8 @@ from learning.experiments.tune.search import (
     start_pairs,
     tune,
 )
-from learning.experiments.tune.spaces import SPACES, online_schedule
-from learning.presets import TUNING, preset
+from learning.experiments.tune.spaces import SPACES, guard_config, online_schedule
+from learning.presets import TUNING, guard_preset, preset
 from sim.core.starts import ARENA_REGION
 
 TINY = {"runs": 1, "epochs": 5, "starts": 2}
@@ -54,6 +55,8 @@ def test_spaces_hold_the_shipped_settings_and_rebuild_them():
     assert SPACES["facl"].build(SPACES["facl"].shipped()) == preset("improved")
     assert SPACES["facl-arena"].build(SPACES["facl-arena"].shipped()) == preset("improved-arena")
     assert SPACES["facl-arena"].seeds == TUNING["improved-arena"].seeds
+    assert SPACES["facl-guard"].build(SPACES["facl-guard"].shipped()) == guard_preset("improved")
+    assert SPACES["facl-guard"].seeds == TUNING["improved-guard"].seeds
     assert online_schedule(SPACES["facl-online"].shipped()) == ONLINE_AC_SCHEDULE
     changed = SPACES["facl"].build({**SPACES["facl"].shipped(), "lam": 0.5})
     assert changed.facl.lam == 0.5 and changed != preset("improved")
@@ -70,6 +73,22 @@ def test_the_arena_space_trains_and_judges_from_anywhere_never_from_the_league_s
     assert not league & {(round(i.x, 9), round(i.y, 9)) for i, _ in pairs}
 
 
+def test_a_guards_value_is_its_shortfall_to_the_optimal_guard():
+    from learning.experiments.tune.search import TIES_STREAM, guard_value
+    from learning.train.guard import fixed_payoff, guard_payoffs, run_guard_simulation
+    from learning.train.guard import simulation_seeds as guard_seeds
+
+    config = replace(guard_config(SPACES["facl-guard"].shipped()), seed=41, runs=1, epochs=10)
+    pairs = start_pairs(41, 3)
+    seed = guard_seeds(config)[0]
+    value = guard_value(config, 0, seed, pairs)
+    sim = run_guard_simulation(config, 0, guard_seeds(config)[0])
+    rng = np.random.default_rng([41, TIES_STREAM, 0])
+    learned = guard_payoffs(config, sim.guard, "ne", pairs, rng)
+    optimal = [fixed_payoff("ne", "optimal", (i.x, i.y), (g.x, g.y)) for i, g in pairs]
+    assert value == pytest.approx(float(np.mean(np.subtract(optimal, learned))), abs=1e-12)
+
+
 def test_start_pairs_come_from_the_training_region_and_the_seed():
     pairs = start_pairs(11, 8)
     assert len(pairs) == 8
@@ -80,17 +99,21 @@ def test_start_pairs_come_from_the_training_region_and_the_seed():
     assert start_pairs(12, 8) != pairs
 
 
-@pytest.mark.parametrize("name", ["tuned-fql", "facl", "facl-arena", "facl-online"])
+@pytest.mark.parametrize("name", ["tuned-fql", "facl", "facl-arena", "facl-guard", "facl-online"])
 def test_objective_is_deterministic(name):
     space = SPACES[name]
-    budget = Budget(runs=2, epochs=20, starts=3)
+    # The NE invader reaches from most of the region's starts whatever the guard: a guard's
+    # value needs a start it is contested from (the 4th of seeds 41 and 42).
+    budget = Budget(runs=2, epochs=20, starts=6 if space.kind == "guard" else 3)
     params = space.shipped()
     first = evaluate(space, params, space.seeds[:2], budget)
     again = evaluate(space, params, space.seeds[:2], budget, threads=2)
     np.testing.assert_array_equal(first.values, again.values)
     expected = (2,) if space.kind == "online" else (2, budget.runs)
     assert first.values.shape == expected
-    assert np.all(np.isfinite(first.values)) and first.value > 0
+    assert np.all(np.isfinite(first.values))
+    # A payoff is positive; a guard's shortfall to the optimal guard may be of either sign.
+    assert first.value > 0 or space.kind == "guard"
     # Other parameters give another value: the objective does look at them.
     other = {p.name: p.low for p in space.params}
     assert evaluate(space, other, space.seeds[:2], budget).value != first.value
