@@ -5,19 +5,13 @@ in order in one directory (an example may use the files an earlier one wrote); t
 ones run in ``python scripts/dev/check_docs.py`` before a release.
 """
 
-import importlib.util
-import sys
 from pathlib import Path
 
 import pytest
 
+from scripts.dev import check_docs
+
 ROOT = Path(__file__).resolve().parents[2]
-spec = importlib.util.spec_from_file_location(
-    "check_docs", ROOT / "scripts" / "dev" / "check_docs.py"
-)
-check_docs = importlib.util.module_from_spec(spec)
-sys.modules.setdefault("check_docs", check_docs)
-spec.loader.exec_module(check_docs)
 
 EXAMPLES, GENERATED = check_docs.collect()
 TESTED = ("quick", "synopsis")

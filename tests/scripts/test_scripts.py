@@ -1,6 +1,6 @@
 """Every script runs end to end at a tiny budget."""
 
-import importlib.util
+import importlib
 import math
 import sys
 from pathlib import Path
@@ -15,12 +15,8 @@ SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 
 
 def load(name):
-    module_name = name.replace("/", "_")
-    spec = importlib.util.spec_from_file_location(module_name, SCRIPTS / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(module_name, module)  # a dataclass in the script looks its module up
-    spec.loader.exec_module(module)
-    return module
+    """The script ``scripts/NAME.py`` (``bench/kinematic``) as the module it is."""
+    return importlib.import_module("scripts." + name.replace("/", "."))
 
 
 def test_bench_kinematic():
@@ -127,7 +123,9 @@ def test_the_simple_baseline_loop_runs_as_its_own_process():
 
 
 ALL_SCRIPTS = sorted(
-    p.relative_to(SCRIPTS).with_suffix("").as_posix() for p in SCRIPTS.rglob("*.py")
+    p.relative_to(SCRIPTS).with_suffix("").as_posix()
+    for p in SCRIPTS.rglob("*.py")
+    if p.name != "__init__.py"
 )
 
 

@@ -1,25 +1,14 @@
 """``scripts/measure/team_radius.py``: the radius-aware team table, as the docs hold it."""
 
-import importlib.util
-import sys
-from pathlib import Path
-
-ROOT = Path(__file__).resolve().parents[2]
-
-
-def _load(name, path):
-    spec = importlib.util.spec_from_file_location(name, path)
-    module = importlib.util.module_from_spec(spec)
-    sys.modules.setdefault(name, module)
-    spec.loader.exec_module(module)
-    return module
+from scripts.dev import check_docs
+from scripts.measure import team_radius
 
 
 def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
     from sim.team.game import CompiledTeamGames
     from sim.team.rules import TeamConfig
 
-    script = _load("team_radius", ROOT / "scripts" / "measure" / "team_radius.py")
+    script = team_radius
     rows = script.run()
     assert list(rows) == ["2v1", "1v2", "2v2", "3v2", "2v3", "3v3"]
     games = CompiledTeamGames()
@@ -28,7 +17,6 @@ def test_the_table_plays_the_games_and_the_docs_hold_it(capsys):
         rec = games.play(TeamConfig(shape), "ne-r", "optimal-r")
         assert row["ne-r", "optimal-r"] == (rec.team_payoff, rec.reached, rec.n_invaders)
     table = script.markdown(rows)
-    check_docs = _load("check_docs", ROOT / "scripts" / "dev" / "check_docs.py")
     _, generated = check_docs.collect()
     blocks = [
         b for b in generated if b.command == "python scripts/measure/team_radius.py --markdown"

@@ -1,8 +1,6 @@
 """scripts/examples/train_sb3.py without Stable-Baselines3: its evaluation with a stand-in."""
 
-import importlib.util
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -16,7 +14,6 @@ from sim.core.config import GameConfig
 from sim.core.policies import FIXED_INVADERS, fixed_invader_heading
 from sim.envs.gymnasium import GuardingTerritoryEnv, unit_action
 
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 # The stand-in: a pure function of the observation (the poses), as a trained network is.
 STAND_IN = {"observation": "state", "action": "continuous", "action_scale": "unit",
             "dtype": "float32"}  # fmt: skip
@@ -30,12 +27,9 @@ def state_ne(obs: np.ndarray) -> np.ndarray:
 
 
 def load():
-    spec = importlib.util.spec_from_file_location(
-        "train_sb3", SCRIPTS / "examples" / "train_sb3.py"
-    )
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from scripts.examples import train_sb3
+
+    return train_sb3
 
 
 def test_the_ne_baseline_scores_the_league_values():

@@ -5,7 +5,6 @@ import importlib.util
 import pickle
 import sys
 import warnings
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
@@ -30,7 +29,6 @@ VARIANTS = [
 ]
 # check_env recommends a [-1, 1] action Box; the heading is in radians on purpose.
 EXPECTED = ("we recommend using a symmetric and normalized space",)
-SCRIPTS = Path(__file__).resolve().parents[2] / "scripts"
 SHORT = 2.0  # time limit of physics variants [s], to keep the checks fast
 
 
@@ -258,12 +256,8 @@ def test_missing_optional_dependency_names_the_extra(monkeypatch, module, hidden
 
 @pytest.mark.parametrize("name", ["paper", "improved"])
 def test_gym_training_reproduces_the_native_study(monkeypatch, name):
-    spec = importlib.util.spec_from_file_location(
-        "train_fql_gym", SCRIPTS / "examples" / "train_fql_gym.py"
-    )
-    script = importlib.util.module_from_spec(spec)
-    monkeypatch.setitem(sys.modules, "train_fql_gym", script)  # its dataclass looks itself up
-    spec.loader.exec_module(script)
+    from scripts.examples import train_fql_gym as script
+
     for guard in ("optimal", "irrational"):
         # The actor-critic decides every 50 steps: more epochs for it to learn something.
         epochs = 3 if name == "paper" else 6

@@ -648,10 +648,7 @@ set = { backend = "kinematic" }
 
 @pytest.mark.slow
 def test_bench_sweep_smoke():
-    import importlib.util
+    from scripts.bench import sweep
 
-    spec = importlib.util.spec_from_file_location("bench_sweep", ROOT / "scripts/bench/sweep.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    f = module.run(cells=2, games=1, workers=(1, 2), time_limit=2.0, backend="kinematic")
+    f = sweep.run(cells=2, games=1, workers=(1, 2), time_limit=2.0, backend="kinematic")
     assert f["identical_tables"] and set(f["wall_s"]) == {1, 2} and f["ratio"] > 0

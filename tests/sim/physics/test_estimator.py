@@ -1,9 +1,7 @@
 """The state estimator between the tracker and the players: it converges, it is exact when
 the fixes are, and it refuses settings it cannot use."""
 
-import importlib.util
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -17,15 +15,13 @@ from sim.registry import make_backend
 from sim.util.validate import ConfigError
 
 DT = 0.01
-SCRIPT = Path(__file__).resolve().parents[3] / "scripts" / "measure" / "estimator.py"
 
 
 def _measure():
     # The script that prints the figures the docs quote: the test bounds the same numbers.
-    spec = importlib.util.spec_from_file_location("measure_estimator", SCRIPT)
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    from scripts.measure import estimator
+
+    return estimator
 
 
 @pytest.mark.parametrize("turn_rate", [0.0, 0.5])

@@ -1,0 +1,1 @@
+"""Training through the Gymnasium environment: native FQL, Stable-Baselines3."""

@@ -1,0 +1,1 @@
+"""Measurements and calibrations behind docs/results.md and docs/physics.md."""
