@@ -64,6 +64,12 @@ def require_sb3() -> Any:
     return stable_baselines3
 
 
+def sb3_class(algo: str) -> Any:
+    """The Stable-Baselines3 class of ``algo`` (:data:`DEEP_ALGOS`)."""
+    sb3 = require_sb3()
+    return {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+
+
 class HeldInvader:
     """An invader that asks ``predict`` for a heading every ``hold`` control periods.
 
@@ -135,9 +141,8 @@ class DeepPolicy:
             if not self._model:
                 import torch
 
-                sb3 = require_sb3()
+                cls = sb3_class(self.algo)
                 torch.set_num_threads(1)
-                cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[self.algo]
                 self._model.append(cls.load(self.path, device="cpu"))
             return self._model[0].predict(obs, deterministic=True)[0]
 

@@ -33,13 +33,16 @@ from pathlib import Path
 from typing import Any
 
 from learning.cli.common import UsageError, non_negative_int, positive_int, script_parser
-from learning.deep_policy import DEEP_ENV, load_deep_policy
+from learning.deep_policy import (
+    DEEP_ALGOS,
+    DEEP_ENV,
+    INSTALL,
+    load_deep_policy,
+    record_path,
+    sb3_class,
+)
 from learning.experiments.runs import policy_eval
 from sim.util import atomic
-
-ALGOS = ("ppo", "sac")
-"""The algorithms: PPO (any action space) and SAC (continuous actions only, as here)."""
-INSTALL = "pip install .[deep]"
 
 
 def require_sb3() -> Any:
@@ -114,7 +117,7 @@ def train_one(
     import torch
     from tqdm import tqdm
 
-    sb3 = require_sb3()
+    require_sb3()
     from stable_baselines3.common.callbacks import BaseCallback
 
     torch.set_num_threads(1)
@@ -134,12 +137,12 @@ def train_one(
 
     counter = ControlSteps()
     env = make_env(hold, counter)
-    cls = {"ppo": sb3.PPO, "sac": sb3.SAC}[algo]
+    cls = sb3_class(algo)
     before = {"decisions": 0, "control_steps": 0, "wall_s": 0.0, "legs": 0}
     if resume is None:
         model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
     else:
-        earlier = json.loads((Path(resume) / f"{algo}-seed{seed}.json").read_text())
+        earlier = json.loads(record_path(policy_path(Path(resume), algo, seed)).read_text())
         before = {k: earlier.get(k, v) for k, v in before.items()}
         before["legs"] = earlier.get("legs", 1)
         model = cls.load(policy_path(Path(resume), algo, seed), env=env, device="cpu")
@@ -180,27 +183,29 @@ def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
     The record holds the training figures and, under ``evaluation``, every judged start's
     payoffs and every robot game's (the per-start rows of ``arena`` and ``contested``).
     """
-    out = Path(args["out"])
-    record_path = out / f"{args['algo']}-seed{seed}.json"
+    policy = policy_path(Path(args["out"]), args["algo"], seed)
+    record_file = record_path(policy)
     if args["evaluate_only"]:
-        record = json.loads(record_path.read_text())
-        record["policy"] = str(policy_path(out, args["algo"], seed))
+        record = json.loads(record_file.read_text())
+        record["policy"] = str(policy)
     else:
         record = train_one(
             args["algo"], seed, args["steps"], args["hold"], args["out"], position, args["resume"]
         )
         # The record names the algorithm and hold before evaluation loads the policy by it.
-        atomic.write_json(record_path, record)
+        atomic.write_json(record_file, record)
     record["evaluation"] = evaluate_saved(
         record["policy"], args["robot_games"], args["robot_seed"], args["games"]
     )
-    atomic.write_json(record_path, record)
+    atomic.write_json(record_file, record)
     return record
 
 
 def build_parser() -> argparse.ArgumentParser:
     parser = script_parser(__doc__)
-    parser.add_argument("--algo", choices=ALGOS, default="ppo", help="SB3 algorithm (defaults)")
+    parser.add_argument(
+        "--algo", choices=DEEP_ALGOS, default="ppo", help="SB3 algorithm (defaults)"
+    )
     parser.add_argument(
         "--seeds",
         type=int,

@@ -36,7 +36,7 @@ from typing import Any
 
 import numpy as np
 
-from learning.deep_policy import DeepPolicy, Network, PredictPolicy, load_deep_policy
+from learning.deep_policy import Network, load_deep_policy
 from learning.qtable import ACTable, QTable, QTableError, Table, load_qtable
 from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
@@ -183,7 +183,7 @@ def analytic(side: str) -> list[Entrant]:
 
 def table_teams(table: Table | Network) -> str:
     """The team shape a table was trained for (``1v1`` when its file does not say)."""
-    if isinstance(table, (DeepPolicy, PredictPolicy)):
+    if isinstance(table, Network):
         return "1v1"
     training = table.meta.get("training")
     if isinstance(training, dict):
@@ -280,7 +280,7 @@ class LeagueGames:
         i0, g0 = start.pair
         rng_i, rng_g = play_seeds(seed)
         it, gt = inv.table, grd.table
-        if isinstance(it, (DeepPolicy, PredictPolicy)):
+        if isinstance(it, Network):
             return _network_game(it, grd, i0, g0, rng_g, self.game)
         if gt is None:
             gcode = GUARDS[grd.strategy]  # type: ignore[index]
@@ -410,7 +410,7 @@ def _unit_key(inv: Entrant, grd: Entrant, start: Start, seed: int, params: Any) 
     h = hashlib.sha256()
     for e in (inv, grd):
         h.update(f"{e.side}:{e.strategy}".encode())
-        if isinstance(e.table, (DeepPolicy, PredictPolicy)):
+        if isinstance(e.table, Network):
             h.update(e.table.digest())
         elif e.table is not None:
             for name in ("q", "actor", "critic"):
