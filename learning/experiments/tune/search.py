@@ -174,25 +174,35 @@ def table_value(
     return float(np.mean(greedy_payoffs(config, tables, starts, rng, game)))
 
 
+def optimal_guard_payoffs(
+    invader: str, starts: Sequence[tuple[Pose, Pose]], game: GameConfig | None = None
+) -> np.ndarray:
+    """The optimal guard's payoff [units] against the fixed ``invader`` from each start."""
+    return np.array(
+        [fixed_payoff(invader, "optimal", (i.x, i.y), (g.x, g.y), game) for i, g in starts]
+    )
+
+
 def guard_value(
     config: GuardTrainingConfig,
     run: int,
     seed: np.random.SeedSequence,
     starts: Sequence[tuple[Pose, Pose]],
     game: GameConfig | None = None,
+    optimal: np.ndarray | None = None,
 ) -> float:
     """Train guard simulation ``run`` of ``config``; its table's mean shortfall [units].
 
     The shortfall of a start is the optimal guard's payoff against ``config.invader`` there
-    minus the learned guard's (played greedily): 0 plays as the optimal guard, negative better.
+    (``optimal``, :func:`optimal_guard_payoffs` of ``starts`` if not given) minus the learned
+    guard's (played greedily): 0 plays as the optimal guard, negative better.
     """
     sim = run_guard_simulation(config, run, seed, game)
     rng = np.random.default_rng([config.seed, TIES_STREAM, run])
     learned = guard_payoffs(config, sim.guard, config.invader, starts, rng, game)
-    optimal = [
-        fixed_payoff(config.invader, "optimal", (i.x, i.y), (g.x, g.y), game) for i, g in starts
-    ]
-    return float(np.mean(np.asarray(optimal) - learned))
+    if optimal is None:
+        optimal = optimal_guard_payoffs(config.invader, starts, game)
+    return float(np.mean(optimal - learned))
 
 
 def session_value(facl: FACLConfig, seed: int, game: GameConfig | None = None) -> float:
@@ -239,8 +249,10 @@ def evaluate(
             config = replace(setting, seed=s, runs=budget.runs, epochs=budget.epochs)
             sim_seeds = guard_simulation_seeds(config)
             pairs = start_pairs(s, budget.starts, config.region)
+            # The optimal guard's payoffs depend on the starts alone: once per seed.
+            optimal = optimal_guard_payoffs(config.invader, pairs, game)
             for r in range(budget.runs):
-                tasks.append(partial(guard_value, config, r, sim_seeds[r], pairs, game))
+                tasks.append(partial(guard_value, config, r, sim_seeds[r], pairs, game, optimal))
         shape = (len(seeds), budget.runs)
     else:
         for s in seeds:

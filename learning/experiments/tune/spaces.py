@@ -126,62 +126,49 @@ def _facl_shipped() -> dict[str, float]:
     }
 
 
-# -- facl-arena: the actor-critic trained from anywhere -----------------------------------------
+# -- facl-arena and facl-guard: schedules searched with one decay ------------------------------
 
-_ARENA_DECAYS = ("actor_decay", "critic_decay", "sigma_decay")
+_ONE_DECAY = ("actor_decay", "critic_decay", "sigma_decay")
+"""The decays a one-decay space sets together: the step sizes and the exploration decay by the
+same factor a game (``decay``), as the searches behind those presets set them."""
+
+
+def _one_decay_schedule(schedule: ACSchedule, params: dict[str, float]) -> ACSchedule:
+    """``schedule`` with a trial's ``decay`` for :data:`_ONE_DECAY` and its other fields."""
+    fields = {k: float(v) for k, v in params.items() if k != "decay"}
+    return replace(schedule, **fields, **dict.fromkeys(_ONE_DECAY, float(params["decay"])))
+
+
+def _one_decay_values(schedule: ACSchedule, fields: tuple[str, ...], name: str) -> dict[str, float]:
+    """The shipped ``schedule``'s values of ``fields`` and of its one ``decay``."""
+    decays = {getattr(schedule, k) for k in _ONE_DECAY}
+    if len(decays) != 1:  # the space has one decay: a preset with three would not rebuild
+        raise ValueError(f"{name}: one decay for {', '.join(_ONE_DECAY)}, got {decays}")
+    return {**{k: getattr(schedule, k) for k in fields}, "decay": decays.pop()}
 
 
 def arena_config(params: dict[str, float]) -> TrainingConfig:
-    """The ``improved-arena`` preset with a trial's actor step size and one decay for all three.
-
-    The step sizes and the exploration decay by the same factor a game (``decay``), as the
-    preset's own search set them.
-    """
+    """The ``improved-arena`` preset with a trial's actor step size and one decay."""
     base = preset("improved-arena")
-    decay = float(params["decay"])
-    schedule = replace(
-        base.facl.schedule,
-        actor_rate0=float(params["actor_rate0"]),
-        **dict.fromkeys(_ARENA_DECAYS, decay),
-    )
+    schedule = _one_decay_schedule(base.facl.schedule, params)
     return replace(base, facl=replace(base.facl, schedule=schedule))
 
 
 def _arena_shipped() -> dict[str, float]:
     schedule = preset("improved-arena").facl.schedule
-    decays = {getattr(schedule, k) for k in _ARENA_DECAYS}
-    if len(decays) != 1:  # the space has one decay: a preset with three would not rebuild
-        raise ValueError(f"improved-arena: one decay for {', '.join(_ARENA_DECAYS)}, got {decays}")
-    return {"actor_rate0": schedule.actor_rate0, "decay": decays.pop()}
-
-
-# -- facl-guard: the actor-critic guard's schedule ---------------------------------------------
-
-_GUARD_DECAYS = ("actor_decay", "critic_decay", "sigma_decay")
+    return _one_decay_values(schedule, ("actor_rate0",), "improved-arena")
 
 
 def guard_config(params: dict[str, float]) -> GuardTrainingConfig:
-    """The ``improved`` guard preset with a trial's actor step size, exploration and decay.
-
-    The step sizes and the exploration decay by the same factor a game (``decay``), as the
-    preset's own search set them.
-    """
+    """The ``improved`` guard preset with a trial's actor step size, exploration and decay."""
     base = guard_preset("improved")
-    schedule = replace(
-        base.facl.schedule,
-        actor_rate0=float(params["actor_rate0"]),
-        sigma0=float(params["sigma0"]),
-        **dict.fromkeys(_GUARD_DECAYS, float(params["decay"])),
-    )
+    schedule = _one_decay_schedule(base.facl.schedule, params)
     return replace(base, facl=replace(base.facl, schedule=schedule))
 
 
 def _guard_shipped() -> dict[str, float]:
     schedule = guard_preset("improved").facl.schedule
-    decays = {getattr(schedule, k) for k in _GUARD_DECAYS}
-    if len(decays) != 1:  # the space has one decay: a preset with three would not rebuild
-        raise ValueError(f"improved guard: one decay for {', '.join(_GUARD_DECAYS)}, got {decays}")
-    return {"actor_rate0": schedule.actor_rate0, "sigma0": schedule.sigma0, "decay": decays.pop()}
+    return _one_decay_values(schedule, ("actor_rate0", "sigma0"), "improved guard")
 
 
 # -- facl-online: the actor-critic's online schedule -------------------------------------------
