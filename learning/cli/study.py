@@ -90,7 +90,8 @@ def _run_study_file(args: argparse.Namespace) -> int:
 def _print_plan(args: argparse.Namespace) -> int:
     from learning.experiments.study.spec import load_study, plan_markdown, study_path, study_plan
 
-    specs = [(study_path(given).name, load_study(given)) for given in args.study]
+    paths = [study_path(given) for given in args.study]
+    specs = [(path.name, load_study(path)) for path in paths]
     if args.markdown:
         print(plan_markdown(specs))
         return 0
