@@ -32,6 +32,7 @@ from sim.team.backend import KinematicTeamBackend
 from sim.team.rules import (
     TeamConfig,
     constraining_guard,
+    draw_team_starts,
     nearest_invader,
     new_team_workspace,
     pair_tables,
@@ -91,6 +92,10 @@ class TeamMatch:
         """A new game from the fixed starts or from starts drawn with ``rng`` (no options used)."""
         if self.start == "fixed":
             inv, grd = (a.copy() for a in self._fixed)
+        elif self.region.anywhere:
+            # Anywhere in the arena: the start rules hold for every player (the league's draw).
+            invaders, guards = draw_team_starts(rng, self.n, self.m, self.config)
+            inv, grd = np.array(invaders).reshape(-1, 3), np.array(guards).reshape(-1, 3)
         else:
             inv, grd = self.region.draw_team(rng, self.n, self.m, self.config.capture_distance)
         self.inv, self.grd, *_ = self._backend.reset(inv, grd)
