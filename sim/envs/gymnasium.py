@@ -534,4 +534,8 @@ def _weights(k: float, j: float) -> tuple[float, float]:
 
 
 if ENV_ID not in gym.registry:
-    gym.register(id=ENV_ID, entry_point="sim.envs.gymnasium:GuardingTerritoryEnv")
+    gym.register(
+        id=ENV_ID,
+        entry_point="sim.envs.gymnasium:GuardingTerritoryEnv",
+        vector_entry_point="sim.envs.gym_vector:GuardingTerritoryVectorEnv",
+    )

@@ -34,7 +34,6 @@ and for ``1v1`` with a fixed guard the Gymnasium env); the tests hold them equal
 from __future__ import annotations
 
 import itertools
-import math
 import os
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -45,11 +44,13 @@ import numpy as np
 from sim.core.config import GameConfig
 from sim.core.inputs import HEADINGS
 from sim.core.policies import FIXED_INVADERS, GUARDS
-from sim.core.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, check_starts
+from sim.core.rules import check_starts
 from sim.core.starts import ARENA_REGION, TrainingRegion
 from sim.team.batch import (
+    DISCRETE,
+    HEADING,
+    UNIT,
     BatchWorkspace,
-    batch_observe_compiled,
     batch_start_compiled,
     batch_step_compiled,
     new_batch_workspace,
@@ -146,12 +147,17 @@ class Batch:
         """Control periods played by each game [-]."""
         self.over = np.zeros(b, dtype=np.bool_)
         self._against = np.zeros((b, n), dtype=np.int64)
-        self._head_i = np.zeros((b, n))
-        self._head_g = np.zeros((b, m))
-        self._rew_i = np.zeros((b, n))
-        self._rew_g = np.zeros((b, m))
-        self._obs = np.zeros((b, self.num_agents, self.obs_size), dtype=self.dtype)
+        a = self.num_agents
+        self._obs = np.zeros((b, a, self.obs_size), dtype=self.dtype)
         self._pay = np.zeros((b, n))
+        self._rewards = np.zeros((b, a))
+        self._terminated = np.zeros((b, a), dtype=np.bool_)
+        self._truncated = np.zeros((b, a), dtype=np.bool_)
+        self._alive = np.zeros((b, a), dtype=np.bool_)
+        self._action_kind = (
+            DISCRETE if action == "discrete" else UNIT if action_scale == "unit" else HEADING
+        )
+        self._state = observation == "state"
         self._rngs: list[np.random.Generator] = []
         self._seed_games(seed)
         if threads is not None:
@@ -162,7 +168,8 @@ class Batch:
         self._chunks = [(int(lo), int(hi)) for lo, hi in itertools.pairwise(edges)]
         self._ws: list[BatchWorkspace] = [new_batch_workspace() for _ in self._chunks]
         self._pool = ThreadPoolExecutor(self._threads) if self._threads > 1 else None
-        self._started = False
+        self.started = False
+        """Whether :meth:`reset` has run (a step before it is an error)."""
 
     # -- the episode loop -----------------------------------------------------------------
 
@@ -171,7 +178,7 @@ class Batch:
         if seed is not None:
             self._seed_games(seed)
         self.start(np.arange(self.num_envs))
-        self._started = True
+        self.started = True
         return self._obs.copy(), self._info(np.zeros(self.num_envs, dtype=np.bool_))
 
     def start(self, games: np.ndarray, options: dict[str, Any] | None = None) -> None:
@@ -180,11 +187,11 @@ class Batch:
             self.inv[b], self.grd[b] = self._draw(int(b), options)
         ws = self._ws[0].team
         batch_start_compiled(
-            self._values, np.asarray(games, dtype=np.int64), self.inv, self.grd, self.status,
-            self.finished, self.steps, self._against, self.over, ws.pairs, ws.values,
+            self._values, np.asarray(games, dtype=np.int64), self.learn_i, self.learn_g,
+            self._state, self.inv, self.grd, self.status, self.finished, self.steps,
+            self._against, self.over, self._obs, self._pay, ws.pairs, ws.values,
             ws.column_invader, ws.target, ws.assign.floats, ws.assign.ints,
         )  # fmt: skip
-        self._observe_games(games)
 
     def step(
         self, actions: np.ndarray
@@ -212,15 +219,15 @@ class Batch:
         Returns ``(observations, rewards, terminated, truncated, alive)``; the games that ended
         stay over (:attr:`over`) until :meth:`start` starts them.
         """
-        if not self._started:
+        if not self.started:
             raise RuntimeError("step: call reset() first")
-        self._headings(actions)
-        alive = self._alive()
+        actions = self._checked(actions)
         ws = self._ws
         args = (
-            self._values, self.learn_i, self.learn_g, self._invader_kind, self._guard_kind,
-            self.hold, self.weights, self.inv, self.grd, self.status, self.finished, self.steps,
-            self._against, self.over, self._head_i, self._head_g, self._rew_i, self._rew_g,
+            self.learn_i, self.learn_g, self._invader_kind, self._guard_kind, self.hold,
+            self.weights, self._action_kind, actions, self._state, self.inv, self.grd,
+            self.status, self.finished, self.steps, self._against, self.over, self._obs,
+            self._pay, self._rewards, self._terminated, self._truncated, self._alive,
         )  # fmt: skip
 
         def run(k: int) -> None:
@@ -228,18 +235,18 @@ class Batch:
             w = ws[k]
             t = w.team
             batch_step_compiled(
-                args[0], lo, hi, *args[1:], t.pairs, t.values, t.column_invader, t.target,
+                self._values, lo, hi, *args, t.pairs, t.values, t.column_invader, t.target,
                 t.assign.floats, t.assign.ints, w.heads, w.before, w.played,
             )  # fmt: skip
-            self._observe_range(lo, hi)
 
         if self._pool is None:
             run(0)
         else:
             list(self._pool.map(run, range(len(self._chunks))))
-        rewards = self._agent_rows(self._rew_i, self._rew_g)
-        terminated, truncated = self._ends()
-        return self._obs.copy(), rewards, terminated, truncated, alive
+        return (
+            self._obs.copy(), self._rewards.copy(), self._terminated.copy(),
+            self._truncated.copy(), self._alive.copy(),
+        )  # fmt: skip
 
     def close(self) -> None:
         """Stop the worker threads (idempotent)."""
@@ -247,7 +254,15 @@ class Batch:
             self._pool.shutdown()
             self._pool = None
 
+    def reseed(self, game: int, seed: int) -> None:
+        """Give game ``game`` the generator ``numpy.random.default_rng(seed)``."""
+        self._rngs[game] = np.random.default_rng(check_int("seed", seed, 0))
+
     # -- views ------------------------------------------------------------------------------
+
+    def observations(self) -> np.ndarray:
+        """Every agent's current observation ``[B, A, D]`` (a copy)."""
+        return self._obs.copy()
 
     @property
     def payoffs(self) -> np.ndarray:
@@ -295,8 +310,8 @@ class Batch:
             return np.array(invaders).reshape(-1, 3), np.array(guards).reshape(-1, 3)
         return self.region.draw_team(rng, self.n, self.m, self.config.capture_distance)
 
-    def _headings(self, actions: Any) -> None:
-        """Check the actions and turn them into the learning sides' headings [rad]."""
+    def _checked(self, actions: Any) -> np.ndarray:
+        """The actions as ``int64`` indices or ``float64`` values ``[B, A]``, or a ValueError."""
         a = np.asarray(actions)
         shape = (self.num_envs, self.num_agents)
         if self.action == "continuous" and a.shape == (*shape, 1):
@@ -308,53 +323,13 @@ class Batch:
                 raise ValueError(f"actions: discrete actions must be integers, got {a.dtype}")
             if a.size and (a.min() < 0 or a.max() >= len(HEADINGS)):
                 raise ValueError(f"actions: must be heading indices in [0, {len(HEADINGS)})")
-            heads = _HEADINGS[a]
-        else:
-            if a.dtype.kind != "f":
-                raise ValueError(f"actions: continuous actions must be floats, got {a.dtype}")
-            heads = a.astype(np.float64)
-            if not np.isfinite(heads).all():
-                raise ValueError("actions: must be finite (NaN or infinite values given)")
-            if self.action_scale == "unit":
-                heads = math.pi * heads
-        k = self.n if self.learn_i else 0
-        if self.learn_i:
-            self._head_i[:] = heads[:, :k]
-        if self.learn_g:
-            self._head_g[:] = heads[:, k:]
-
-    def _alive(self) -> np.ndarray:
-        parts = []
-        if self.learn_i:
-            parts.append((self.status == RUNNING) & ~self.over[:, None])
-        if self.learn_g:
-            parts.append(np.repeat(~self.over[:, None], self.m, axis=1))
-        return np.concatenate(parts, axis=1)
-
-    def _ends(self) -> tuple[np.ndarray, np.ndarray]:
-        parts_t, parts_u = [], []
-        if self.learn_i:
-            parts_t.append((self.status == CAPTURED) | (self.status == REACHED))
-            parts_u.append(self.status == TIMEOUT)
-        if self.learn_g:
-            timeout = (self.status == TIMEOUT).any(axis=1)
-            parts_t.append(np.repeat((self.over & ~timeout)[:, None], self.m, axis=1))
-            parts_u.append(np.repeat((self.over & timeout)[:, None], self.m, axis=1))
-        return np.concatenate(parts_t, axis=1), np.concatenate(parts_u, axis=1)
-
-    def _agent_rows(self, per_invader: np.ndarray, per_guard: np.ndarray) -> np.ndarray:
-        parts = ([per_invader] if self.learn_i else []) + ([per_guard] if self.learn_g else [])
-        return np.concatenate(parts, axis=1)
-
-    def _observe_range(self, lo: int, hi: int) -> None:
-        batch_observe_compiled(
-            self._values, lo, hi, self.learn_i, self.learn_g, self.observation == "state",
-            self.inv, self.grd, self.status, self._against, self._obs, self._pay,
-        )  # fmt: skip
-
-    def _observe_games(self, games: np.ndarray) -> None:
-        for b in games:
-            self._observe_range(int(b), int(b) + 1)
+            return a.astype(np.int64, copy=False)
+        if a.dtype.kind != "f":
+            raise ValueError(f"actions: continuous actions must be floats, got {a.dtype}")
+        a = a.astype(np.float64, copy=False)
+        if not np.isfinite(a).all():
+            raise ValueError("actions: must be finite (NaN or infinite values given)")
+        return a
 
     def _info(self, done: np.ndarray) -> dict[str, Any]:
         return {

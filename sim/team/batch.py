@@ -5,7 +5,7 @@ pose arrays (``inv``: ``float64[B, N, 3]``, ``grd``: ``float64[B, M, 3]``) with 
 outcome codes, finishing steps and step count. :func:`batch_step` advances the games
 ``lo .. hi - 1`` by one decision: the learning players' desired headings [rad] are held for
 ``hold`` control periods (fewer when the game ends first), the fixed side chooses anew every
-period, and each player's reward is summed over the periods it played. :func:`batch_observe`
+period, and each player's reward is summed over the periods it played. :func:`observe_game`
 writes every learning player's observation. Both compose the very rules of
 :mod:`sim.team.rules` in the order of :class:`sim.team.match.TeamMatch`, so game ``b`` of a
 batch gives the bits of one :class:`sim.team.match.TeamMatch` driven by the same headings.
@@ -19,15 +19,16 @@ with its own workspace (:func:`new_batch_workspace`).
 
 from __future__ import annotations
 
+import math
 from typing import NamedTuple
 
 import numpy as np
 
 from sim.core.config import kernel_params_from
 from sim.core.geometry import wrap_angle
-from sim.core.inputs import D_LIMIT, position_reward, state_inputs
+from sim.core.inputs import D_LIMIT, HEADINGS, position_reward, state_inputs
 from sim.core.policies import GUARD_IRRATIONAL, GUARD_OPTIMAL_R, INVADER_NE_R, INVADER_STRAIGHT
-from sim.core.rules import RUNNING, payoff
+from sim.core.rules import CAPTURED, REACHED, RUNNING, TIMEOUT, payoff
 from sim.team.assignment import AssignmentWorkspace
 from sim.team.rules import (
     MAX_PLAYERS,
@@ -44,6 +45,10 @@ from sim.team.rules import (
 from sim.util import jit
 from sim.util.jit import register_jitable
 
+DISCRETE, UNIT, HEADING = 0, 1, 2
+"""Action kinds of :func:`learner_headings`: a heading index, ``a`` for ``pi a``, [rad]."""
+_HEADINGS = np.array(HEADINGS)
+
 
 class BatchWorkspace(NamedTuple):
     """One thread's scratch arrays (compiled code does not allocate)."""
@@ -51,8 +56,9 @@ class BatchWorkspace(NamedTuple):
     team: TeamWorkspace
     """The pair tables and the assignment's scratch."""
     heads: np.ndarray
-    """``float64[4, 8]``: desired headings of the invaders, of the guards [rad], then their
-    turn-rate commands [rad/s]."""
+    """``float64[8, 8]``: desired headings of the invaders, of the guards [rad], their
+    turn-rate commands [rad/s], the learners' headings [rad] of invaders and guards, the
+    decision's rewards of invaders and guards."""
     before: np.ndarray
     """``float64[2, 8, 2]``: the invaders' and the guards' positions at the period's start
     [units]."""
@@ -65,7 +71,7 @@ def new_batch_workspace() -> BatchWorkspace:
     k = MAX_PLAYERS
     return BatchWorkspace(
         new_team_workspace(),
-        np.zeros((4, k)),
+        np.zeros((8, k)),
         np.zeros((2, k, 2)),
         np.zeros(k, dtype=np.bool_),
     )
@@ -210,6 +216,25 @@ def play_period(
 
 
 @register_jitable
+def learner_headings(
+    action_kind: int, actions: np.ndarray, row: int, count: int, out: np.ndarray
+) -> None:
+    """``count`` agents' desired headings [rad] from ``actions[row:row + count]`` into ``out``.
+
+    ``action_kind``: :data:`DISCRETE` (indices into the eight headings), :data:`UNIT` (``a``
+    standing for ``pi a``) or :data:`HEADING` (the heading itself).
+    """
+    for k in range(count):
+        a = actions[row + k]
+        if action_kind == DISCRETE:
+            out[k] = _HEADINGS[int(a)]
+        elif action_kind == UNIT:
+            out[k] = math.pi * float(a)
+        else:
+            out[k] = float(a)
+
+
+@register_jitable
 def batch_step(
     values: np.ndarray,
     lo: int,
@@ -220,6 +245,9 @@ def batch_step(
     guard_kind: int,
     hold: int,
     weights: np.ndarray,
+    action_kind: int,
+    actions: np.ndarray,
+    state: bool,
     inv: np.ndarray,
     grd: np.ndarray,
     status: np.ndarray,
@@ -227,10 +255,12 @@ def batch_step(
     steps: np.ndarray,
     against: np.ndarray,
     over: np.ndarray,
-    head_i: np.ndarray,
-    head_g: np.ndarray,
-    rew_i: np.ndarray,
-    rew_g: np.ndarray,
+    obs: np.ndarray,
+    pay: np.ndarray,
+    rewards: np.ndarray,
+    terminated: np.ndarray,
+    truncated: np.ndarray,
+    alive: np.ndarray,
     pairs: np.ndarray,
     assignment_values: np.ndarray,
     column_invader: np.ndarray,
@@ -243,10 +273,13 @@ def batch_step(
 ) -> None:
     """One decision of games ``lo .. hi - 1``: up to ``hold`` periods each (see the module).
 
-    ``values`` is ``np.array(KernelParams)``, ``weights`` ``(K, J)`` of eq. (12); a game with
-    ``over[b]`` set is skipped, and ``over[b]`` is set when no invader of game ``b`` plays any
-    more. ``rew_i`` / ``rew_g`` are overwritten with the decision's rewards. The arrays after
-    ``rew_g`` are a :class:`BatchWorkspace`'s, flattened: numba checks every field of a tuple
+    ``values`` is ``np.array(KernelParams)``, ``weights`` ``(K, J)`` of eq. (12), ``actions``
+    ``[B, A]`` the agents' actions (learning invaders first, then learning guards; see
+    :func:`learner_headings`). A game with ``over[b]`` set is not played; ``over[b]`` is set
+    when no invader of game ``b`` plays any more. Per agent, into ``[B, A]`` arrays: the
+    decision's reward, whether it is terminated or truncated, and whether it played
+    (``alive``); the observations go to ``obs`` (:func:`observe_game`). The arrays after
+    ``alive`` are a :class:`BatchWorkspace`'s, flattened: numba checks every field of a tuple
     argument on each call.
     """
     p = kernel_params_from(values)
@@ -256,30 +289,53 @@ def batch_step(
         heads, before, played,
     )  # fmt: skip
     n, m = inv.shape[1], grd.shape[1]
+    head_i, head_g, rew_i, rew_g = heads[4], heads[5], heads[6], heads[7]
+    n_i = n if learn_i else 0
     for b in range(lo, hi):
         for i in range(n):
-            rew_i[b, i] = 0.0
+            rew_i[i] = 0.0
         for g in range(m):
-            rew_g[b, g] = 0.0
-        if over[b]:
-            continue
-        for _ in range(hold):
-            steps[b] += 1
-            playing = play_period(
-                p, learn_i, learn_g, invader_kind, guard_kind, weights, inv[b], grd[b],
-                status[b], finished[b], steps[b], against[b], head_i[b], head_g[b], rew_i[b],
-                rew_g[b], bw,
-            )  # fmt: skip
-            if playing == 0:
-                over[b] = True
-                break
+            rew_g[g] = 0.0
+        was_over = over[b]
+        if learn_i:
+            for i in range(n):
+                alive[b, i] = not was_over and status[b, i] == RUNNING
+            learner_headings(action_kind, actions[b], 0, n, head_i)
+        if learn_g:
+            for g in range(m):
+                alive[b, n_i + g] = not was_over
+            learner_headings(action_kind, actions[b], n_i, m, head_g)
+        if not was_over:
+            for _ in range(hold):
+                steps[b] += 1
+                playing = play_period(
+                    p, learn_i, learn_g, invader_kind, guard_kind, weights, inv[b], grd[b],
+                    status[b], finished[b], steps[b], against[b], head_i, head_g, rew_i, rew_g,
+                    bw,
+                )  # fmt: skip
+                if playing == 0:
+                    over[b] = True
+                    break
+            observe_game(p, b, learn_i, learn_g, state, inv, grd, status, against, obs, pay)
+        timeout = False
+        for i in range(n):
+            timeout = timeout or status[b, i] == TIMEOUT
+        if learn_i:
+            for i in range(n):
+                rewards[b, i] = rew_i[i]
+                terminated[b, i] = status[b, i] == CAPTURED or status[b, i] == REACHED
+                truncated[b, i] = status[b, i] == TIMEOUT
+        if learn_g:
+            for g in range(m):
+                rewards[b, n_i + g] = rew_g[g]
+                terminated[b, n_i + g] = over[b] and not timeout
+                truncated[b, n_i + g] = over[b] and timeout
 
 
 @register_jitable
-def batch_observe(
-    values: np.ndarray,
-    lo: int,
-    hi: int,
+def observe_game(
+    p,
+    b: int,
     learn_i: bool,
     learn_g: bool,
     state: bool,
@@ -290,7 +346,7 @@ def batch_observe(
     obs: np.ndarray,
     pay: np.ndarray,
 ) -> None:
-    """Every learning player's observation of games ``lo .. hi - 1`` into ``obs[b]``.
+    """Every learning agent's observation of game ``b`` into ``obs[b]``.
 
     Rows of ``obs[b]``: the learning invaders, then the learning guards. ``state``: every pose,
     invaders then guards, positions clipped to the arena, headings wrapped into ``(-pi, pi]``;
@@ -299,46 +355,47 @@ def batch_observe(
     be float32 (each float64 value rounded to nearest). ``pay[b, i]`` receives invader ``i``'s
     distance to T [units].
     """
-    p = kernel_params_from(values)
     n, m = inv.shape[1], grd.shape[1]
     a = p.arena
     tx, ty = p.territory_x, p.territory_y
-    for b in range(lo, hi):
-        gi, gg = inv[b], grd[b]
+    gi, gg = inv[b], grd[b]
+    for i in range(n):
+        pay[b, i] = payoff(gi[i, 0], gi[i, 1], p)
+    rows = (n if learn_i else 0) + (m if learn_g else 0)
+    if state:
+        for row in range(rows):
+            for k in range(n + m):
+                pose = gi[k] if k < n else gg[k - n]
+                obs[b, row, 3 * k] = min(max(pose[0], 0.0), a)
+                obs[b, row, 3 * k + 1] = min(max(pose[1], 0.0), a)
+                obs[b, row, 3 * k + 2] = wrap_angle(pose[2])
+        return
+    row = 0
+    if learn_i:
         for i in range(n):
-            pay[b, i] = payoff(gi[i, 0], gi[i, 1], p)
-        rows = (n if learn_i else 0) + (m if learn_g else 0)
-        if state:
-            for row in range(rows):
-                for k in range(n + m):
-                    pose = gi[k] if k < n else gg[k - n]
-                    obs[b, row, 3 * k] = min(max(pose[0], 0.0), a)
-                    obs[b, row, 3 * k + 1] = min(max(pose[1], 0.0), a)
-                    obs[b, row, 3 * k + 2] = wrap_angle(pose[2])
-            continue
-        row = 0
-        if learn_i:
-            for i in range(n):
-                g = against[b, i]
-                t, d1, d2 = state_inputs(gi[i, 0], gi[i, 1], gg[g, 0], gg[g, 1], tx, ty, D_LIMIT)
-                obs[b, row, 0] = t
-                obs[b, row, 1] = d1
-                obs[b, row, 2] = d2
-                row += 1
-        if learn_g:
-            for g in range(m):
-                i = max(nearest_invader(g, gg, gi, n, status[b]), 0)
-                t, d1, d2 = state_inputs(gg[g, 0], gg[g, 1], gi[i, 0], gi[i, 1], tx, ty, D_LIMIT)
-                obs[b, row, 0] = t
-                obs[b, row, 1] = d1
-                obs[b, row, 2] = d2
-                row += 1
+            g = against[b, i]
+            t, d1, d2 = state_inputs(gi[i, 0], gi[i, 1], gg[g, 0], gg[g, 1], tx, ty, D_LIMIT)
+            obs[b, row, 0] = t
+            obs[b, row, 1] = d1
+            obs[b, row, 2] = d2
+            row += 1
+    if learn_g:
+        for g in range(m):
+            i = max(nearest_invader(g, gg, gi, n, status[b]), 0)
+            t, d1, d2 = state_inputs(gg[g, 0], gg[g, 1], gi[i, 0], gi[i, 1], tx, ty, D_LIMIT)
+            obs[b, row, 0] = t
+            obs[b, row, 1] = d1
+            obs[b, row, 2] = d2
+            row += 1
 
 
 @register_jitable
 def batch_start(
     values: np.ndarray,
     games: np.ndarray,
+    learn_i: bool,
+    learn_g: bool,
+    state: bool,
     inv: np.ndarray,
     grd: np.ndarray,
     status: np.ndarray,
@@ -346,6 +403,8 @@ def batch_start(
     steps: np.ndarray,
     against: np.ndarray,
     over: np.ndarray,
+    obs: np.ndarray,
+    pay: np.ndarray,
     pairs: np.ndarray,
     assignment_values: np.ndarray,
     column_invader: np.ndarray,
@@ -353,7 +412,7 @@ def batch_start(
     assign_floats: np.ndarray,
     assign_ints: np.ndarray,
 ) -> None:
-    """Start the games in ``games`` from the poses already in ``inv`` / ``grd`` (new games)."""
+    """Start the games in ``games`` from the poses already in ``inv`` / ``grd``; observe them."""
     p = kernel_params_from(values)
     ws = TeamWorkspace(pairs, assignment_values, column_invader, target,
                        AssignmentWorkspace(assign_floats, assign_ints))  # fmt: skip
@@ -367,11 +426,10 @@ def batch_start(
         steps[b] = 0
         over[b] = False
         refresh_against(inv[b], n, status[b], grd[b], m, p, ws, against[b])
+        observe_game(p, b, learn_i, learn_g, state, inv, grd, status, against, obs, pay)
 
 
 batch_step_compiled = jit.compiled(batch_step)
 """The compiled :func:`batch_step`."""
-batch_observe_compiled = jit.compiled(batch_observe)
-"""The compiled :func:`batch_observe`."""
 batch_start_compiled = jit.compiled(batch_start)
 """The compiled :func:`batch_start`."""

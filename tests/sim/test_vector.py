@@ -246,3 +246,45 @@ def test_threads_give_the_same_games():
             np.testing.assert_array_equal(x, y)
     one.close()
     two.close()
+
+
+@pytest.mark.parametrize(
+    "options",
+    [
+        {"start": "random", "action": "discrete", "hold": 1},
+        {"start": "random", "action": "continuous", "action_scale": "unit", "dtype": "float32",
+         "hold": 7, "guard": "optimal-r"},
+        {"start": "fixed", "observation": "state", "action": "continuous", "guard": "irrational",
+         "hold": 3},
+    ],
+)  # fmt: skip
+def test_make_vec_entry_point_equals_sync(options):
+    """``make_vec(vector_entry_point)`` is ``make_vec(sync)``: every output, across autoresets."""
+    import gymnasium
+
+    import sim.envs.gymnasium  # noqa: F401  (registers the env)
+
+    kwargs = {"num_envs": 4, "time_limit": 3.0, **options}
+    fast = gymnasium.make_vec("GuardingTerritory-v0", vectorization_mode="vector_entry_point",
+                              **kwargs)  # fmt: skip
+    sync = gymnasium.make_vec("GuardingTerritory-v0", vectorization_mode="sync", **kwargs)
+    assert type(fast).__name__ == "GuardingTerritoryVectorEnv"
+    assert fast.single_observation_space == sync.single_observation_space
+    assert fast.single_action_space == sync.single_action_space
+    out_f, out_s = fast.reset(seed=21), sync.reset(seed=21)
+    np.testing.assert_array_equal(out_f[0], out_s[0])
+    sync.action_space.seed(5)
+    ends = 0
+    for _ in range(400):
+        actions = sync.action_space.sample()
+        f, s = fast.step(actions), sync.step(actions)
+        for x, y in zip(f[:4], s[:4], strict=True):
+            assert x.dtype == y.dtype
+            np.testing.assert_array_equal(x, y)
+        assert f[4].keys() == s[4].keys()
+        for key in s[4]:
+            np.testing.assert_array_equal(f[4][key], s[4][key])
+        ends += int(np.sum(f[2] | f[3]))
+    assert ends >= 4
+    fast.close()
+    sync.close()
