@@ -146,6 +146,10 @@ def refresh_against(
     against: np.ndarray,
 ) -> None:
     """Every playing invader's most constraining guard (on ``P*``) into ``against[i]``."""
+    if m == 1:  # one guard constrains every invader: no tables needed
+        for i in range(n):
+            against[i] = 0
+        return
     pair_tables(inv, n, status, grd, m, p, ws)
     for i in range(n):
         if status[i] == RUNNING:

@@ -206,7 +206,7 @@ def test_gymnasium_env_equals_batch_game():
 )
 def test_bad_configuration_is_one_line_naming_the_field(kwargs, field):
     args = {"num_envs": 2, **kwargs}
-    with pytest.raises(ConfigError, match=f"^{field}: ") as err:
+    with pytest.raises(ConfigError, match=rf"^{field}: ") as err:
         make_batch(**args)
     assert "\n" not in str(err.value)
 

@@ -1,0 +1,192 @@
+"""The batched game beside VMAS: env-steps and agent-steps per second, random actions, CPU.
+
+In one process, for ``B`` = 1, 64, 1,024 and 4,096 games: VMAS's ``simple_tag`` (4 agents: 3
+adversaries, 1 good agent, 2 obstacles; torch's CPU path, ``--threads`` torch threads) and this
+project's batched 2v2 game (4 agents, both sides learning, :func:`sim.make_batch`, ``--threads``
+worker threads), each stepped with uniform random continuous actions drawn before timing. The
+rates are the best of ``--rounds`` alternating rounds of ``--seconds`` each (the machine's
+speed drifts). Then the batch against this project's single Gymnasium env stepped in Python
+(1v1 invader against the optimal guard, the same random actions): env-steps per second and the
+ratio. ``--json`` ends with one line for the 4,096-env row:
+``{"envs": 4096, "agent_steps_per_s": ..., "vmas_agent_steps_per_s": ..., "ratio": ...}``.
+Without VMAS installed (``pip install .[marl]``) its columns read ``-``.
+
+    python scripts/bench/vector.py [--seconds 2] [--rounds 3] [--threads 2] [--json]
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import time
+from collections.abc import Callable
+
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import numpy as np
+
+from learning.cli.common import positive_int, script_parser
+from sim.envs.vector import make_batch
+
+ENVS = (1, 64, 1024, 4096)
+"""Batch sizes of the table [-]."""
+AGENTS = 4
+"""Agents of both games [-]."""
+
+
+def rate(step: Callable[[int], None], seconds: float) -> float:
+    """Calls of ``step(k)`` per second over at least ``seconds`` [1/s]."""
+    step(0)  # warm up (compilation, first allocation)
+    calls = 0
+    start = time.perf_counter()
+    while True:
+        step(calls)
+        calls += 1
+        elapsed = time.perf_counter() - start
+        if elapsed >= seconds:
+            return calls / elapsed
+
+
+def project_stepper(envs: int, threads: int) -> Callable[[int], None]:
+    """One step of the 2v2 batch, both sides learning, with pre-drawn random actions."""
+    batch = make_batch(envs, teams="2v2", learn="both", starts="arena", seed=0, threads=threads)
+    batch.reset()
+    rng = np.random.default_rng(1)
+    actions = [rng.uniform(-1, 1, (envs, AGENTS)).astype(np.float32) for _ in range(8)]
+    return lambda k: batch.step(actions[k % 8])
+
+
+def vmas_stepper(envs: int, threads: int) -> Callable[[int], None] | None:
+    """One step of VMAS simple_tag with pre-drawn random actions, or None without VMAS."""
+    try:
+        import torch
+        import vmas
+    except ImportError:
+        return None
+    torch.set_num_threads(threads)
+    env = vmas.make_env("simple_tag", num_envs=envs, device="cpu", continuous_actions=True, seed=0)
+    env.reset()
+    assert len(env.agents) == AGENTS
+    actions = [[env.get_random_action(agent) for agent in env.agents] for _ in range(8)]
+
+    def step(k: int) -> None:
+        with torch.no_grad():
+            env.step(actions[k % 8])
+
+    return step
+
+
+def single_env_stepper() -> Callable[[int], None]:
+    """One step of the Gymnasium env in Python (1v1, optimal guard), reset when it ends."""
+    from sim.envs.gymnasium import GuardingTerritoryEnv
+
+    env = GuardingTerritoryEnv(
+        action="continuous", action_scale="unit", dtype="float32", start="random"
+    )
+    env.reset(seed=0)
+    rng = np.random.default_rng(1)
+    actions = rng.uniform(-1, 1, (1024, 1)).astype(np.float32)
+
+    def step(k: int) -> None:
+        _, _, terminated, truncated, _ = env.step(actions[k % 1024])
+        if terminated or truncated:
+            env.reset()
+
+    return step
+
+
+def run(
+    envs: tuple[int, ...] = ENVS, seconds: float = 2.0, rounds: int = 3, threads: int = 2
+) -> dict:
+    """Every figure of the benchmark (see the module docstring)."""
+    rows = []
+    for b in envs:
+        ours, theirs = project_stepper(b, threads), vmas_stepper(b, threads)
+        best_ours = best_theirs = 0.0
+        for _ in range(rounds):
+            best_ours = max(best_ours, rate(ours, seconds) * b)
+            if theirs is not None:
+                best_theirs = max(best_theirs, rate(theirs, seconds) * b)
+        rows.append(
+            {
+                "envs": b,
+                "env_steps_per_s": best_ours,
+                "agent_steps_per_s": AGENTS * best_ours,
+                "vmas_env_steps_per_s": best_theirs or None,
+                "vmas_agent_steps_per_s": AGENTS * best_theirs or None,
+                "ratio": best_ours / best_theirs if best_theirs else None,
+            }
+        )
+    single = max(rate(single_env_stepper(), seconds) for _ in range(rounds))
+    batch_1v1 = 0.0
+    largest = max(envs)
+    stepper = one_v_one_stepper(largest, threads)
+    for _ in range(rounds):
+        batch_1v1 = max(batch_1v1, rate(stepper, seconds) * largest)
+    return {
+        "rows": rows,
+        "single_env_steps_per_s": single,
+        "batch_1v1_envs": largest,
+        "batch_1v1_env_steps_per_s": batch_1v1,
+        "batch_vs_single": batch_1v1 / single,
+        "threads": threads,
+        "load_average": os.getloadavg()[0],
+    }
+
+
+def one_v_one_stepper(envs: int, threads: int) -> Callable[[int], None]:
+    """One step of the 1v1 batch (invader learning, optimal guard), random unit actions."""
+    batch = make_batch(envs, learn="invader", guard="optimal", seed=0, threads=threads)
+    batch.reset()
+    rng = np.random.default_rng(1)
+    actions = [rng.uniform(-1, 1, (envs, 1)).astype(np.float32) for _ in range(8)]
+    return lambda k: batch.step(actions[k % 8])
+
+
+def _fmt(value: float | None, scale: float = 1e3, unit: str = "k") -> str:
+    return "-" if value is None else f"{value / scale:,.1f} {unit}"
+
+
+def table(figures: dict) -> str:
+    """The side-by-side table as aligned text."""
+    head = (
+        f"{'envs':>6}  {'ours env-steps/s':>17}  {'ours agent-steps/s':>19}  "
+        f"{'VMAS env-steps/s':>17}  {'VMAS agent-steps/s':>19}  {'ratio':>7}"
+    )
+    lines = [head, "-" * len(head)]
+    for r in figures["rows"]:
+        ratio = "-" if r["ratio"] is None else f"{r['ratio']:.1f}x"
+        lines.append(
+            f"{r['envs']:>6}  {_fmt(r['env_steps_per_s']):>17}  "
+            f"{_fmt(r['agent_steps_per_s']):>19}  {_fmt(r['vmas_env_steps_per_s']):>17}  "
+            f"{_fmt(r['vmas_agent_steps_per_s']):>19}  {ratio:>7}"
+        )
+    lines.append(
+        f"single Gymnasium env in Python (1v1): {figures['single_env_steps_per_s']:,.0f} "
+        f"env-steps/s; the 1v1 batch of {figures['batch_1v1_envs']:,}: "
+        f"{figures['batch_1v1_env_steps_per_s']:,.0f} env-steps/s, "
+        f"{figures['batch_vs_single']:.0f}x"
+    )
+    lines.append(
+        f"threads: {figures['threads']}; load average at the end: {figures['load_average']:.2f}"
+    )
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = script_parser(__doc__)
+    parser.add_argument("--seconds", type=float, default=2.0, help="per round and rate [s]")
+    parser.add_argument("--rounds", type=positive_int, default=3, help="alternating rounds")
+    parser.add_argument("--threads", type=positive_int, default=2, help="threads of each side")
+    parser.add_argument("--json", action="store_true", help="end with the 4,096-env JSON line")
+    args = parser.parse_args(argv)
+    figures = run(seconds=args.seconds, rounds=args.rounds, threads=args.threads)
+    print(table(figures))
+    if args.json:
+        last = figures["rows"][-1]
+        keys = ("envs", "agent_steps_per_s", "vmas_agent_steps_per_s", "ratio")
+        print(json.dumps({k: last[k] for k in keys}))
+
+
+if __name__ == "__main__":
+    main()
