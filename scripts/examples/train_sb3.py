@@ -1,14 +1,16 @@
 """Deep RL beside the fuzzy learners: Stable-Baselines3's PPO (or SAC) trains an invader through
-the Gymnasium environment on the kinematic model; each policy is then judged as the tables
+the batched game on the kinematic model; each policy is then judged as the tables
 are (:mod:`learning.experiments.runs.policy_eval`): from the paper's test start against every
 analytic guard, by its regret on the league's ``arena`` and ``contested`` sets (a stream no
 training draws from), and on the robots against the model with the robots' start jitter.
 
-The environment is ``GuardingTerritory-v0`` with the options deep RL libraries expect
+The games are ``GuardingTerritory-v0``'s with the options deep RL libraries expect
 (``action="continuous", action_scale="unit", dtype="float32"``: a float32 ``Box(-1, 1)`` for
 the heading ``pi a``, float32 observations ``(theta, d1, d2)``), each decision held ``--hold``
-control periods (the rewards summed), random starts from the paper's training region, the
-optimal guard. ``--steps`` is the budget in decisions (SB3's ``total_timesteps``); the
+control periods (the rewards summed), random starts from the paper's training region (or the
+whole arena, ``--region arena``), the optimal guard; ``--envs`` of them are stepped at once
+through the batched game (:class:`sim.envs.sb3.BatchVecEnv`, one compiled call a step).
+``--steps`` is the budget in decisions (SB3's ``total_timesteps``); the
 algorithm's settings are SB3's defaults (no tuning), on the CPU with one torch thread per
 process, ``--jobs`` seeds at a time. Each trained policy is saved (``OUT/ALGO-seedS.zip``, with
 ``OUT/ALGO-seedS.json``: its training figures and its evaluation, every judged start's payoffs
@@ -19,7 +21,7 @@ into ``--out``; ``--markdown`` prints the table of a saved summary. A saved poli
 ``territory league`` entrant (``--invaders ne,OUT/ppo-seed100.zip``).
 
     pip install .[deep]
-    python scripts/examples/train_sb3.py --seeds 100 101 102 --steps 150000 --hold 25 --jobs 2
+    python scripts/examples/train_sb3.py --seeds 100 101 102 --steps 150000 --hold 25 --envs 16
 """
 
 from __future__ import annotations
@@ -44,6 +46,9 @@ from learning.deep_policy import (
 from learning.experiments.runs import policy_eval
 from sim.util import atomic
 
+ENVS = 16
+"""Games stepped at once by default [-]."""
+
 
 def require_sb3() -> Any:
     """The ``stable_baselines3`` module, or a one-line :class:`UsageError` with the install."""
@@ -57,42 +62,19 @@ def require_sb3() -> Any:
     return stable_baselines3
 
 
-class ControlSteps:
-    """Counts the control periods an environment plays (``info["steps"]`` between resets)."""
+def make_env(hold: int, envs: int = ENVS, region: str = "paper", seed: int = 0):
+    """The training games: ``envs`` at once through the batch, random starts, optimal guard.
 
-    def __init__(self) -> None:
-        self.total = 0
-        self._game = 0
+    ``region``: ``paper`` (the paper's training region) or ``arena``; the games are seeded
+    ``10000 seed + b`` (apart from every other policy's), the deep options of ``DEEP_ENV``.
+    """
+    from sim.envs.sb3 import BatchVecEnv
+    from sim.envs.vector import make_batch
 
-    def reset(self) -> None:
-        self._game = 0
-
-    def step(self, info: dict[str, Any]) -> None:
-        self.total += info["steps"] - self._game
-        self._game = info["steps"]
-
-
-def make_env(hold: int, counter: ControlSteps | None = None):
-    """The training environment: random training-region starts, optimal guard, deep options."""
-    import gymnasium as gym
-
-    from sim.envs.gymnasium import GuardingTerritoryEnv
-
-    env = GuardingTerritoryEnv(start="random", hold=hold, **DEEP_ENV)
-    if counter is None:
-        return env
-
-    class Counted(gym.Wrapper):
-        def reset(self, **kwargs):
-            counter.reset()
-            return self.env.reset(**kwargs)
-
-        def step(self, action):
-            result = self.env.step(action)
-            counter.step(result[4])
-            return result
-
-    return Counted(env)
+    starts = {"paper": "training", "arena": "arena"}[region]
+    batch = make_batch(envs, learn="invader", guard="optimal", starts=starts, hold=hold,
+                       seed=10_000 * seed, threads=1, **DEEP_ENV)  # fmt: skip
+    return BatchVecEnv(batch)
 
 
 def policy_path(out: Path, algo: str, seed: int) -> Path:
@@ -107,8 +89,12 @@ def train_one(
     out: str,
     position: int = 0,
     resume: str | None = None,
+    envs: int = ENVS,
+    region: str = "paper",
 ) -> dict[str, Any]:
-    """Train one policy with SB3's defaults; save it atomically; its training figures.
+    """Train one policy with SB3's defaults on ``envs`` games at once; save it atomically.
+
+    Returns its training figures.
 
     ``resume``: the directory of an earlier run whose policy of this seed trains ``steps``
     decisions more (a further leg: the environment starts a new game, the generators are
@@ -135,8 +121,7 @@ def train_one(
         def _on_training_end(self) -> None:
             self.bar.close()
 
-    counter = ControlSteps()
-    env = make_env(hold, counter)
+    env = make_env(hold, envs, region, seed)
     cls = sb3_class(algo)
     before = {"decisions": 0, "control_steps": 0, "wall_s": 0.0, "legs": 0}
     if resume is None:
@@ -147,6 +132,8 @@ def train_one(
         before["legs"] = earlier.get("legs", 1)
         model = cls.load(policy_path(Path(resume), algo, seed), env=env, device="cpu")
         model.set_random_seed(seed + 10_000 * before["legs"])
+    # SB3 seeds the games seed + b; these are apart from every other policy's.
+    env.seed(10_000 * seed + 1_000 * before["legs"])
     t0 = time.perf_counter()
     model.learn(total_timesteps=steps, callback=Bar(), reset_num_timesteps=resume is None)
     wall = time.perf_counter() - t0
@@ -160,7 +147,9 @@ def train_one(
         "budget": steps,
         "decisions": int(model.num_timesteps),
         "hold": hold,
-        "control_steps": before["control_steps"] + counter.total,
+        "control_steps": before["control_steps"] + env.control_steps,
+        "envs": envs,
+        "region": region,
         "wall_s": before["wall_s"] + wall,
         "legs": before["legs"] + 1,
         "resumed_from": resume,
@@ -190,8 +179,9 @@ def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
         record["policy"] = str(policy)
     else:
         record = train_one(
-            args["algo"], seed, args["steps"], args["hold"], args["out"], position, args["resume"]
-        )
+            args["algo"], seed, args["steps"], args["hold"], args["out"], position,
+            args["resume"], args["envs"], args["region"],
+        )  # fmt: skip
         # The record names the algorithm and hold before evaluation loads the policy by it.
         atomic.write_json(record_file, record)
     record["evaluation"] = evaluate_saved(
@@ -224,6 +214,18 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_int,
         default=25,
         help="control periods (10 ms) each decision is held",
+    )
+    parser.add_argument(
+        "--envs",
+        type=positive_int,
+        default=ENVS,
+        help="games stepped at once (the batched game, one compiled call a step)",
+    )
+    parser.add_argument(
+        "--region",
+        choices=("paper", "arena"),
+        default="paper",
+        help="training starts: the paper's region or anywhere in the arena",
     )
     parser.add_argument(
         "--jobs",

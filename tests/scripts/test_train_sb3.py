@@ -88,18 +88,16 @@ def test_robot_games_are_judged_against_the_model_with_their_jitter():
 
 
 def test_the_control_step_counter_adds_up_every_game():
-    script = load()
-    counter = script.ControlSteps()
-    env = script.make_env(25, counter)
-    env.reset(seed=0)
+    pytest.importorskip("stable_baselines3")
+    env = load().make_env(25, envs=2, region="arena", seed=0)
+    env.reset()
     played, ends = 0, 0
     for _ in range(120):
-        _, _, terminated, truncated, info = env.step(np.array([0.5], np.float32))
-        if terminated or truncated:
-            played += info["steps"]
+        _, _, done, infos = env.step(np.full((2, 1), 0.5, np.float32))
+        for b in np.flatnonzero(done):
+            played += infos[b]["steps"]
             ends += 1
-            env.reset()
-    assert ends >= 1 and counter.total == played + env.unwrapped.match.steps
+    assert ends >= 1 and env.control_steps == played + int(env.batch.steps.sum())
 
 
 def test_a_missing_extra_is_a_one_line_error_with_the_install(monkeypatch, capsys, tmp_path):
