@@ -1,13 +1,14 @@
 """``GuardingTerritory-v0`` as one Gymnasium ``VectorEnv``: ``B`` invaders in one compiled call.
 
 ``gymnasium.make_vec("GuardingTerritory-v0", num_envs=B, vectorization_mode="vector_entry_point",
-**options)`` gives :class:`GuardingTerritoryVectorEnv`, the batched game of
-:mod:`sim.envs.vector` behind Gymnasium's vector API. It takes the options of
+**options)`` (:func:`make_vector_env`) gives :class:`GuardingTerritoryVectorEnv`, the batched
+game of :mod:`sim.envs.vector` behind Gymnasium's vector API. It takes the options of
 :class:`sim.envs.gymnasium.GuardingTerritoryEnv` (kinematic model, no rendering) and equals
 ``vectorization_mode="sync"`` with the same options, step for step: the same observations,
 rewards, terminations, truncations and infos, across automatic resets (Gymnasium's default
 ``NEXT_STEP`` mode: the step after an episode ends starts the next one, its reward 0), with
-Gymnasium's seeding (``reset(seed=S)`` seeds env ``i`` with ``S + i``).
+Gymnasium's seeding (``reset(seed=S)`` seeds env ``i`` with ``S + i``). With
+``backend="physics"`` it gives the robots, one worker process per game.
 """
 
 from __future__ import annotations
@@ -34,13 +35,15 @@ from sim.envs.gymnasium import (
 )
 from sim.envs.vector import Batch
 from sim.physics.params import PhysicsParams
-from sim.util.validate import ConfigError, check_choice, optional_module
+from sim.util.validate import ConfigError, check_choice, check_int, optional_module
 
 gym = optional_module("gymnasium", "sim.envs.gym_vector", "gym")
 batch_space = optional_module("gymnasium.vector.utils", "sim.envs.gym_vector", "gym").batch_space
 AutoresetMode = optional_module("gymnasium.vector", "sim.envs.gym_vector", "gym").AutoresetMode
 
 _OUTCOMES = np.array(OUTCOME_NAMES, dtype=object)
+MAX_WORKERS = 64
+"""Most worker processes of the robots' vector env [-]."""
 
 
 class GuardingTerritoryVectorEnv(gym.vector.VectorEnv):
@@ -80,13 +83,16 @@ class GuardingTerritoryVectorEnv(gym.vector.VectorEnv):
         render_size: int = 360,
         threads: int | None = None,
     ) -> None:
-        if backend != "kinematic" or physics is not None or robot_contact is not None:
+        if backend != "kinematic":
             raise ConfigError(
-                "backend: the vector entry point plays the kinematic model; for the robots use "
-                "vectorization_mode='async' (one process per env)"
+                "backend: GuardingTerritoryVectorEnv plays the kinematic model; "
+                "make_vector_env (the vector entry point) puts the robots in worker processes"
             )
         if render_mode is not None:
             raise ConfigError(f"render_mode: the vector env does not render, got {render_mode!r}")
+        for name, value in (("physics", physics), ("robot_contact", robot_contact)):
+            if value is not None:  # the single env's refusal, word for word
+                raise ConfigError(f"{name}: only with backend='physics'")
         del render_size
         config = with_time_limit(config, time_limit)
         check_choice("guard", guard, tuple(GUARDS))
@@ -180,3 +186,26 @@ class GuardingTerritoryVectorEnv(gym.vector.VectorEnv):
 
     def close_extras(self, **kwargs: Any) -> None:
         self.batch.close()
+
+
+def make_vector_env(num_envs: int, **options: Any) -> gym.vector.VectorEnv:
+    """The vector entry point of ``GuardingTerritory-v0``.
+
+    The kinematic model: :class:`GuardingTerritoryVectorEnv`, every game in one compiled call.
+    ``backend="physics"``: the robots, one worker process per game
+    (:class:`gymnasium.vector.AsyncVectorEnv` over the single env with the same options, each
+    worker on its own PyBullet world), so a deep learner trains on the robots as on the model.
+    """
+    if options.get("backend", "kinematic") != "physics":
+        return GuardingTerritoryVectorEnv(num_envs, **options)
+    from sim.envs.gymnasium import GuardingTerritoryEnv
+
+    options.pop("threads", None)
+    if options.get("render_mode") is not None:
+        raise ConfigError("render_mode: the robots' vector env does not render; use one env")
+
+    def make() -> GuardingTerritoryEnv:
+        return GuardingTerritoryEnv(**options)
+
+    count = check_int("num_envs", num_envs, 1, MAX_WORKERS)
+    return gym.vector.AsyncVectorEnv([make] * count, context="spawn")

@@ -537,5 +537,5 @@ if ENV_ID not in gym.registry:
     gym.register(
         id=ENV_ID,
         entry_point="sim.envs.gymnasium:GuardingTerritoryEnv",
-        vector_entry_point="sim.envs.gym_vector:GuardingTerritoryVectorEnv",
+        vector_entry_point="sim.envs.gym_vector:make_vector_env",
     )

@@ -288,3 +288,29 @@ def test_make_vec_entry_point_equals_sync(options):
     assert ends >= 4
     fast.close()
     sync.close()
+
+
+def test_sim_exports_make_batch():
+    import sim
+
+    assert sim.make_batch is make_batch
+    with pytest.raises(AttributeError):
+        sim.no_such_name  # noqa: B018
+
+
+@pytest.mark.physics
+def test_the_vector_entry_point_puts_the_robots_in_workers():
+    import gymnasium
+
+    import sim.envs.gymnasium  # noqa: F401  (registers the env)
+
+    envs = gymnasium.make_vec("GuardingTerritory-v0", num_envs=2, backend="physics",
+                              vectorization_mode="vector_entry_point", start="random")  # fmt: skip
+    try:
+        assert isinstance(envs, gymnasium.vector.AsyncVectorEnv)
+        obs, _ = envs.reset(seed=3)
+        assert obs.shape == (2, 3) and not np.array_equal(obs[0], obs[1])
+        _, rewards, _, _, info = envs.step(np.array([3, 3]))
+        assert rewards.shape == (2,) and set(info["outcome"]) <= {"running", "captured"}
+    finally:
+        envs.close()
