@@ -7,11 +7,12 @@ worker threads), each stepped with uniform random continuous actions drawn befor
 rates are the best of ``--rounds`` alternating rounds of ``--seconds`` each (the machine's
 speed drifts). Then the batch against this project's single Gymnasium env stepped in Python
 (1v1 invader against the optimal guard, the same random actions): env-steps per second and the
-ratio. ``--json`` ends with one line for the 4,096-env row:
+ratio; and the robots' vector env (the physics backend, one worker process per game) with two
+workers beside one. ``--json`` ends with one line for the 4,096-env row:
 ``{"envs": 4096, "agent_steps_per_s": ..., "vmas_agent_steps_per_s": ..., "ratio": ...}``.
 Without VMAS installed (``pip install .[marl]``) its columns read ``-``.
 
-    python scripts/bench/vector.py [--seconds 2] [--rounds 3] [--threads 2] [--json]
+    python scripts/bench/vector.py [--seconds 2] [--rounds 3] [--threads 2] [--json] [--no-robots]
 """
 
 from __future__ import annotations
@@ -95,8 +96,32 @@ def single_env_stepper() -> Callable[[int], None]:
     return step
 
 
+def physics_rate(workers: int, seconds: float) -> float:
+    """Env-steps per second of the robots' vector env with ``workers`` worker processes."""
+    import gymnasium
+
+    import sim.envs.gymnasium  # noqa: F401  (registers the env)
+
+    envs = gymnasium.make_vec(
+        "GuardingTerritory-v0", num_envs=workers, vectorization_mode="vector_entry_point",
+        backend="physics", start="random", action="continuous", action_scale="unit",
+        dtype="float32",
+    )  # fmt: skip
+    envs.reset(seed=0)
+    envs.action_space.seed(0)
+    actions = [envs.action_space.sample() for _ in range(8)]
+    try:
+        return rate(lambda k: envs.step(actions[k % 8]), seconds) * workers
+    finally:
+        envs.close()
+
+
 def run(
-    envs: tuple[int, ...] = ENVS, seconds: float = 2.0, rounds: int = 3, threads: int = 2
+    envs: tuple[int, ...] = ENVS,
+    seconds: float = 2.0,
+    rounds: int = 3,
+    threads: int = 2,
+    physics: bool = True,
 ) -> dict:
     """Every figure of the benchmark (see the module docstring)."""
     rows = []
@@ -123,7 +148,13 @@ def run(
     stepper = one_v_one_stepper(largest, threads)
     for _ in range(rounds):
         batch_1v1 = max(batch_1v1, rate(stepper, seconds) * largest)
+    robots = {}
+    if physics:
+        for workers in (1, 2):
+            robots[workers] = max(physics_rate(workers, seconds) for _ in range(rounds))
     return {
+        "robots_env_steps_per_s": {str(k): v for k, v in robots.items()},
+        "robots_two_over_one": robots[2] / robots[1] if robots else None,
         "rows": rows,
         "single_env_steps_per_s": single,
         "batch_1v1_envs": largest,
@@ -167,6 +198,12 @@ def table(figures: dict) -> str:
         f"{figures['batch_1v1_env_steps_per_s']:,.0f} env-steps/s, "
         f"{figures['batch_vs_single']:.0f}x"
     )
+    robots = figures["robots_env_steps_per_s"]
+    if robots:
+        lines.append(
+            f"the robots' vector env: 1 worker {robots['1']:,.0f} env-steps/s, 2 workers "
+            f"{robots['2']:,.0f} env-steps/s, {figures['robots_two_over_one']:.2f}x"
+        )
     lines.append(
         f"threads: {figures['threads']}; load average at the end: {figures['load_average']:.2f}"
     )
@@ -179,8 +216,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--rounds", type=positive_int, default=3, help="alternating rounds")
     parser.add_argument("--threads", type=positive_int, default=2, help="threads of each side")
     parser.add_argument("--json", action="store_true", help="end with the 4,096-env JSON line")
+    parser.add_argument("--no-robots", action="store_true", help="skip the robots' vector env")
     args = parser.parse_args(argv)
-    figures = run(seconds=args.seconds, rounds=args.rounds, threads=args.threads)
+    figures = run(
+        seconds=args.seconds, rounds=args.rounds, threads=args.threads, physics=not args.no_robots
+    )
     print(table(figures))
     if args.json:
         last = figures["rows"][-1]

@@ -202,3 +202,11 @@ def test_team_sim_to_real_plays_a_model_table_on_the_robots():
     assert script.one_table("improved", 100, 1, 2) == row  # the seed fixes every draw
     ne = script.ne_team(1, 100)
     assert ne["model"] == pytest.approx(3.865, abs=5e-4) and len(ne["robots"]) == 1
+
+
+def test_bench_vector():
+    bench = load("bench/vector")
+    f = bench.run(envs=(1, 8), seconds=0.05, rounds=1, threads=1, physics=False)
+    assert [r["envs"] for r in f["rows"]] == [1, 8]
+    assert all(r["agent_steps_per_s"] == 4 * r["env_steps_per_s"] > 0 for r in f["rows"])
+    assert f["batch_vs_single"] > 0 and "ratio" in bench.table(f)
