@@ -55,7 +55,13 @@ from sim.team.batch import (
     batch_step_compiled,
     new_batch_workspace,
 )
-from sim.team.rules import TeamConfig, draw_team_starts, parse_teams, team_kind
+from sim.team.rules import (
+    TeamConfig,
+    check_team_starts,
+    draw_team_starts,
+    parse_teams,
+    team_kind,
+)
 from sim.util.validate import ConfigError, check_choice, check_int, check_number
 
 LEARN = ("invader", "guard", "both")
@@ -185,6 +191,34 @@ class Batch:
         """Start new games ``games`` (indices) from their own generators' next starts."""
         for b in games:
             self.inv[b], self.grd[b] = self._draw(int(b), options)
+        self._start_compiled(games)
+
+    def place(self, games: Sequence[int], invaders: Sequence, guards: Sequence) -> None:
+        """Start games ``games`` from the given poses, not from their generators.
+
+        ``invaders[k]`` / ``guards[k]``: the ``N`` / ``M`` poses ``(x, y, phi)`` [units, rad] of
+        game ``games[k]``, checked by the start rules (a one-line error names the game). Before
+        :meth:`reset`, ``games`` must hold every game.
+        """
+        idx = np.asarray(games, dtype=np.int64).reshape(-1)
+        if len(invaders) != idx.size or len(guards) != idx.size:
+            raise ConfigError(f"place: needs one start per game ({idx.size})")
+        if idx.size and (idx.min() < 0 or idx.max() >= self.num_envs):
+            raise ConfigError(f"games: indices must be in [0, {self.num_envs})")
+        if not self.started and set(idx.tolist()) != set(range(self.num_envs)):
+            raise ConfigError("games: before reset(), place must start every game")
+        poses = []
+        for k, (inv, grd) in enumerate(zip(invaders, guards, strict=True)):
+            names = (f"invaders[{k}]", f"guards[{k}]")
+            team = check_team_starts(self.config, self.teams, tuple(inv), tuple(grd), names)
+            poses.append(team)
+        for b, (inv, grd) in zip(idx, poses, strict=True):
+            self.inv[b] = np.array(inv, dtype=np.float64).reshape(-1, 3)
+            self.grd[b] = np.array(grd, dtype=np.float64).reshape(-1, 3)
+        self._start_compiled(idx)
+        self.started = True
+
+    def _start_compiled(self, games: np.ndarray) -> None:
         ws = self._ws[0].team
         batch_start_compiled(
             self._values, np.asarray(games, dtype=np.int64), self.learn_i, self.learn_g,

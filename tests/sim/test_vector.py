@@ -314,3 +314,18 @@ def test_the_vector_entry_point_puts_the_robots_in_workers():
         assert rewards.shape == (2,) and set(info["outcome"]) <= {"running", "captured"}
     finally:
         envs.close()
+
+
+def test_place_starts_games_from_given_poses_and_checks_them():
+    batch = make_batch(2, teams="2v2", seed=0)
+    inv = [((5.0, 5.0, 0.0), (8.0, 5.0, 0.0))] * 2
+    grd = [((5.0, 25.0, 0.0), (20.0, 25.0, 0.0))] * 2
+    with pytest.raises(ConfigError, match="before reset"):
+        batch.place([0], inv[:1], grd[:1])
+    batch.place([0, 1], inv, grd)
+    np.testing.assert_array_equal(batch.inv[1], np.array(inv[1]))
+    assert batch.started and (batch.steps == 0).all()
+    far = [((5.0, 5.0, 0.0), (5.0, 25.5, 0.0))]  # invader 1 within capture distance of guard 0
+    with pytest.raises(ConfigError, match=r"invaders\[0\]"):
+        batch.place([1], far, grd[:1])
+    batch.close()
