@@ -91,3 +91,22 @@ def test_bad_actions_are_refused_and_nothing_moves():
         env.step(td)
     np.testing.assert_array_equal(env.batch.inv, before)
     env.close()
+
+
+def test_benchmarl_tasks_build_the_batch_with_their_defaults():
+    pytest.importorskip("benchmarl")
+    from sim.envs.benchmarl import GuardingTerritoryTask
+    from sim.util.validate import ConfigError
+
+    task = GuardingTerritoryTask.GUARDS_2V2.get_task()
+    env = task.get_env_fun(num_envs=3, continuous_actions=False, seed=4, device="cpu")()
+    assert task.group_map(env) == {"guards": ["guard_0", "guard_1"]}
+    assert env.batch.invader == "ne" and env.batch.hold == 25 and env.batch.action == "discrete"
+    assert task.max_steps(env) == -(-env.batch.config.max_steps // 25)
+    assert list(task.action_spec(env).keys()) == ["guards"]
+    check_env_specs(env, seed=0)
+    env.close()
+    other = GuardingTerritoryTask.INVADERS_2V2.get_task(config={"hold": 5, "teams": "3v2"})
+    assert other.config["hold"] == 5 and other.config["guard"] == "optimal"
+    with pytest.raises(ConfigError, match="config: unknown key 'speed'"):
+        GuardingTerritoryTask.BOTH_2V2.get_task(config={"speed": 2})
