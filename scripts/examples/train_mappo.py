@@ -135,8 +135,12 @@ def judge(act: Any, side: str, hold: int, games: int | None) -> dict[str, Any]:
 
 def train_one(args: dict[str, Any], seed: int) -> dict[str, Any]:
     """Train and judge one seed (a worker's task); its record is written as it ends."""
+    import warnings
+
     import torch
 
+    # BenchMARL 1.5 builds TorchRL's SyncDataCollector, which TorchRL 0.11 marks deprecated.
+    warnings.filterwarnings("ignore", "SyncDataCollector has been deprecated", DeprecationWarning)
     torch.set_num_threads(1)
     task, out = args["task"], Path(args["out"])
     _, side = TASKS[task]
