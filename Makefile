@@ -6,9 +6,12 @@ STAMP := $(VENV)/.installed
 
 .PHONY: run test lint format bench
 
+# The deep and marl extras (torch's CPU wheel, Stable-Baselines3, TorchRL, BenchMARL, VMAS) are
+# in, so the adapters' tests run too: on a fresh machine they add about 66 s to the 79 s of the
+# test extra alone (measured with --no-cache-dir).
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
-	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test]'
+	$(BIN)/pip install --quiet --disable-pip-version-check -e '.[test,deep,marl]'
 	touch $(STAMP)
 
 run: $(STAMP)
