@@ -11,7 +11,9 @@ control periods (the rewards summed), random starts from the paper's training re
 whole arena, ``--region arena``), the optimal guard; ``--envs`` of them are stepped at once
 through the batched game (:class:`sim.envs.sb3.BatchVecEnv`, one compiled call a step).
 ``--steps`` is the budget in decisions (SB3's ``total_timesteps``); the
-algorithm's settings are SB3's defaults (no tuning), on the CPU with one torch thread per
+algorithm's settings are SB3's defaults (no tuning) but PPO's rollout, ``--rollout`` decisions
+over all the games (SB3's 2,048 of one env by default: the games change how fast a rollout is
+collected, not how often PPO learns), on the CPU with one torch thread per
 process, ``--jobs`` seeds at a time. Each trained policy is saved (``OUT/ALGO-seedS.zip``, with
 ``OUT/ALGO-seedS.json``: its training figures and its evaluation, every judged start's payoffs
 among them); ``OUT/ALGO-summary.json`` holds every record and the NE invader's figures from
@@ -48,6 +50,8 @@ from sim.util import atomic
 
 ENVS = 16
 """Games stepped at once by default [-]."""
+ROLLOUT = 2048
+"""PPO's decisions per update over all games: SB3's ``n_steps`` default for one env [-]."""
 
 
 def require_sb3() -> Any:
@@ -91,10 +95,13 @@ def train_one(
     resume: str | None = None,
     envs: int = ENVS,
     region: str = "paper",
+    rollout: int = ROLLOUT,
 ) -> dict[str, Any]:
     """Train one policy with SB3's defaults on ``envs`` games at once; save it atomically.
 
-    Returns its training figures.
+    Returns its training figures. PPO collects ``rollout`` decisions per update over all the
+    games (``n_steps = rollout // envs`` each), so that ``envs`` changes how fast it collects
+    them, not how often it learns.
 
     ``resume``: the directory of an earlier run whose policy of this seed trains ``steps``
     decisions more (a further leg: the environment starts a new game, the generators are
@@ -124,8 +131,9 @@ def train_one(
     env = make_env(hold, envs, region, seed)
     cls = sb3_class(algo)
     before = {"decisions": 0, "control_steps": 0, "wall_s": 0.0, "legs": 0}
+    kwargs = {"n_steps": max(1, rollout // envs)} if algo == "ppo" else {}
     if resume is None:
-        model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0)
+        model = cls("MlpPolicy", env, seed=seed, device="cpu", verbose=0, **kwargs)
     else:
         earlier = json.loads(record_path(policy_path(Path(resume), algo, seed)).read_text())
         before = {k: earlier.get(k, v) for k, v in before.items()}
@@ -149,6 +157,7 @@ def train_one(
         "hold": hold,
         "control_steps": before["control_steps"] + env.control_steps,
         "envs": envs,
+        "rollout": kwargs.get("n_steps", 1) * envs,
         "region": region,
         "wall_s": before["wall_s"] + wall,
         "legs": before["legs"] + 1,
@@ -180,7 +189,7 @@ def run_seed(args: dict[str, Any], seed: int, position: int) -> dict[str, Any]:
     else:
         record = train_one(
             args["algo"], seed, args["steps"], args["hold"], args["out"], position,
-            args["resume"], args["envs"], args["region"],
+            args["resume"], args["envs"], args["region"], args["rollout"],
         )  # fmt: skip
         # The record names the algorithm and hold before evaluation loads the policy by it.
         atomic.write_json(record_file, record)
@@ -220,6 +229,12 @@ def build_parser() -> argparse.ArgumentParser:
         type=positive_int,
         default=ENVS,
         help="games stepped at once (the batched game, one compiled call a step)",
+    )
+    parser.add_argument(
+        "--rollout",
+        type=positive_int,
+        default=ROLLOUT,
+        help="PPO: decisions per update over all games (n_steps = rollout // envs)",
     )
     parser.add_argument(
         "--region",

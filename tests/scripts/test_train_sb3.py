@@ -150,3 +150,11 @@ def test_the_report_prints_per_seed_and_mean_lines():
     assert "test payoff vs optimal         : 4.000 +- 0.000 (n=2)   (NE invader 3.976)" in text
     assert "contested (124) vs optimal-r: payoff 4.500 +- 0.000 (n=2), regret 0.400" in text
     assert "beats every analytic on 25.0 +- 0.0 (n=2) %" in text
+
+
+def test_ppo_learns_every_rollout_of_decisions_whatever_the_games(tmp_path):
+    pytest.importorskip("stable_baselines3")
+    record = load().train_one("ppo", 3, 128, 25, str(tmp_path), envs=4, rollout=64)
+    # 128 decisions over 4 games, 64 a rollout (16 per game): two updates, as one game's 64.
+    assert record["rollout"] == 64 and record["decisions"] == 128
+    assert (tmp_path / "ppo-seed3.zip").is_file()
