@@ -17,6 +17,7 @@ Without VMAS installed (``pip install .[marl]``) its columns read ``-``.
 
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import time
@@ -210,14 +211,18 @@ def table(figures: dict) -> str:
     return "\n".join(lines)
 
 
-def main(argv: list[str] | None = None) -> None:
+def build_parser() -> argparse.ArgumentParser:
     parser = script_parser(__doc__)
     parser.add_argument("--seconds", type=float, default=2.0, help="per round and rate [s]")
     parser.add_argument("--rounds", type=positive_int, default=3, help="alternating rounds")
     parser.add_argument("--threads", type=positive_int, default=2, help="threads of each side")
     parser.add_argument("--json", action="store_true", help="end with the 4,096-env JSON line")
     parser.add_argument("--no-robots", action="store_true", help="skip the robots' vector env")
-    args = parser.parse_args(argv)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> None:
+    args = build_parser().parse_args(argv)
     figures = run(
         seconds=args.seconds, rounds=args.rounds, threads=args.threads, physics=not args.no_robots
     )
