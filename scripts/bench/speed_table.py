@@ -2,7 +2,7 @@
 
 Each row comes from a benchmark's own ``run()`` (``bench/kinematic.py``, ``bench/team.py``,
 ``bench/fql.py``, ``bench/simple_loop.py``, ``bench/physics.py``, ``bench/team_physics.py``,
-``bench/league.py``)
+``bench/league.py``, ``bench/vector.py``)
 and, for whole commands,
 from ``bench/profile_commands.py`` (median of ``--repeats`` processes); then how busy the training
 keeps both cores, and ``territory reproduce --quick`` as one process (``--full``: the whole
@@ -107,6 +107,32 @@ def rows(seconds: float, repeats: int) -> list[tuple[str, str, str]]:
         "(`bench/league.py`); against the plain per-step Python loop",
         f"{timed(lg['league_s'], 0, 2)} s ({timed(lg['ratio'], 0, 0)} x)",
         f"< 10 s: {_met(lg['league_s'] < 10.0)}",
+    ))  # fmt: skip
+    v = _script("bench/vector").run(seconds=seconds, rounds=2, threads=2)
+    big = v["rows"][-1]
+    vmas = big["vmas_agent_steps_per_s"]
+    beside = (
+        "" if vmas is None else f" vs {timed(vmas / 1e6, 0, 3)} M ({timed(big['ratio'], 0, 1)} x)"
+    )
+    batch_1v1 = timed(v["batch_1v1_env_steps_per_s"] / 1e6, 0, 2)
+    out.append((
+        f"batched 2v2 game, {big['envs']:,} games, random actions, 2 threads, beside VMAS "
+        "simple_tag in the same process (`bench/vector.py`)",
+        f"{timed(big['agent_steps_per_s'] / 1e6, 0, 2)} M agent-steps/s{beside}",
+        f">= 50 x: {_met(big['ratio'] is not None and big['ratio'] >= 50)}; >= 5 M: "
+        f"{_met(big['agent_steps_per_s'] >= 5e6)}",
+    ))  # fmt: skip
+    out.append((
+        f"batched 1v1 game ({v['batch_1v1_envs']:,} games) vs the single Gymnasium env stepped "
+        "in Python (`bench/vector.py`)",
+        f"{timed(v['batch_vs_single'], 0, 0)} x ({batch_1v1} M vs "
+        f"{timed(v['single_env_steps_per_s'] / 1e3, 0, 1)} k env-steps/s)",
+        f">= 200 x: {_met(v['batch_vs_single'] >= 200)}",
+    ))  # fmt: skip
+    out.append((
+        "the robots' vector env: 2 worker processes against 1 (`bench/vector.py`)",
+        f"{timed(v['robots_two_over_one'], 0, 2)} x",
+        f">= 1.8 x: {_met(v['robots_two_over_one'] >= 1.8)}",
     ))  # fmt: skip
     out.append(training_cores_row())
     out += command_rows(repeats)
