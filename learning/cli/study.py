@@ -26,8 +26,8 @@ def add(p: argparse.ArgumentParser) -> None:
         "study",
         nargs="+",
         metavar="FILE.toml|NAME",
-        help="the study file, or a shipped study by name (drive, finetune, noise, "
-        "traction, traction_engines); several only with --plan",
+        help="the study file, or a shipped study by name (drive, finetune, "
+        "finetune_improved, noise, traction, traction_engines); several only with --plan",
     )
     p.add_argument(
         "--plan",

@@ -43,8 +43,8 @@ def test_the_comparison_and_the_synopsis_check_can_fail():
     assert not check_docs.matches("a\nb", "a\n")
     problems = check_docs.synopsis_problems(".venv/bin/territory play [--seeed S] [--seed S]")
     assert problems == ["--seeed: no such option of territory play"]
-    assert check_docs.synopsis_problems("scripts/search/finetune.py [--quick] [--fast]") == [
-        "--fast: no such option of scripts/search/finetune.py"
+    assert check_docs.synopsis_problems("scripts/search/tune_guard.py [--quick] [--fast]") == [
+        "--fast: no such option of scripts/search/tune_guard.py"
     ]
 
 

@@ -65,22 +65,6 @@ def test_sim_to_real(tmp_path, name):
     assert len((tmp_path / "tables.csv").read_text().splitlines()) == 1 + 2 * 6 * 3
 
 
-@pytest.mark.slow
-@pytest.mark.parametrize("name", ["paper", "improved"])
-def test_finetune(tmp_path, name):
-    results = load("search/finetune").run(
-        2, 1, 0, tmp_path, guards=("optimal",), epochs=3, online_games={"optimal": 2},
-        preset_name=name,
-    )  # fmt: skip
-    assert len(results) == 3
-    row = results[("default robots", "optimal")]
-    tuned = "finetune" if name == "paper" else "paper"
-    assert row["finetune"]["schedule"] == tuned and row["zero"]["schedule"] == "paper"
-    learner = "fql" if name == "paper" else "facl"
-    assert row["finetune"]["learner"] == learner == row["zero"]["learner"]
-    assert row["finetune"]["level"]["n"] == 2
-
-
 @pytest.mark.parametrize("guard", ["optimal", "irrational"])
 def test_the_simple_baseline_loop_plays_the_same_game(guard):
     import numpy as np
@@ -147,16 +131,9 @@ def test_help_describes_every_option_and_runs_nothing(name, monkeypatch, capsys)
 
 def test_a_misspelled_script_option_suggests_the_closest(capsys):
     with pytest.raises(SystemExit) as exit:
-        load("search/finetune").main(["--sesions", "2"])
+        load("bench/vector").main(["--secons", "2"])
     assert exit.value.code == 2
-    assert "did you mean --sessions?" in capsys.readouterr().err
-
-
-def test_finetune_quick_is_small():
-    module = load("search/finetune")
-    assert module.QUICK["sessions"] <= 2 and module.QUICK["online"] <= 5
-    args = module.build_parser().parse_args(["--quick"])
-    assert args.quick and args.out is None
+    assert "did you mean --seconds?" in capsys.readouterr().err
 
 
 def test_bench_team_physics():

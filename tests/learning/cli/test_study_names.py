@@ -7,7 +7,8 @@ from learning.experiments.study.spec import load_study, shipped_studies, study_p
 
 def test_the_shipped_studies_load_by_name_and_ship_with_the_package():
     names = shipped_studies()
-    assert sorted(names) == ["drive", "finetune", "noise", "traction", "traction_engines"]
+    shipped = ["drive", "finetune", "finetune_improved", "noise", "traction", "traction_engines"]
+    assert sorted(names) == shipped
     for name, path in names.items():
         assert study_path(name) == path
         assert load_study(name).cells  # every one checks and expands
@@ -27,7 +28,8 @@ def test_a_file_path_still_runs_and_an_unknown_name_lists_the_shipped_ones(run_c
     code, out, _ = run_cli(["study", str(study_path("noise")), "--plan"])
     assert code == 0 and out.startswith("study noise (noise.toml): 72 cells")
     code, _, err = run_cli(["study", "tracton", "--plan"])
-    assert code == 2 and "drive, finetune, noise, traction, traction_engines" in err
+    shipped = "drive, finetune, finetune_improved, noise, traction, traction_engines"
+    assert code == 2 and shipped in err
     assert "tracton" in err and len(err.strip().splitlines()) == 1
 
 
