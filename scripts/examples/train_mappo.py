@@ -119,18 +119,20 @@ def judge(act: Any, side: str, hold: int, games: int | None) -> dict[str, Any]:
         per: dict[str, Any] = {}
         for o in opponents:
             r = regret(league, side, "mappo", o)
-            i, g = ("mappo", o) if side == "invader" else (o, "mappo")
-            bench = (benchmark, o) if side == "invader" else (o, benchmark)
-            row = league.payoffs[league.index("invader", i), league.index("guard", g)]
-            ref = league.payoffs[league.index("invader", bench[0]), league.index("guard", bench[1])]
             per[o] = {
-                "payoff": float(np.mean(row)),
+                "payoff": r["mean_payoff"],
                 "regret": r["to_best_analytic"],
-                "benchmark_payoff": float(np.mean(ref)),
-                "payoffs": [float(x) for x in row],
+                "benchmark_payoff": float(np.mean(_payoffs(league, side, benchmark, o))),
+                "payoffs": [float(x) for x in _payoffs(league, side, "mappo", o)],
             }
         figures[name] = {"starts": len(starts), "opponents": per}
     return figures
+
+
+def _payoffs(league: Any, side: str, me: str, opponent: str) -> np.ndarray:
+    """The payoffs of entrant ``me`` of ``side`` against ``opponent``, per start [units]."""
+    inv, grd = (me, opponent) if side == "invader" else (opponent, me)
+    return league.payoffs[league.index("invader", inv), league.index("guard", grd)]
 
 
 def train_one(args: dict[str, Any], seed: int) -> dict[str, Any]:
@@ -241,7 +243,7 @@ def main(argv: list[str] | None = None) -> None:
     side = TASKS[args.task][1]
     atomic.write_json(
         args.out / f"mappo-{args.task}-summary.json",
-        {"runs": [{k: v for k, v in r.items()} for r in records]},
+        {"runs": records},
     )
     print(
         f"MAPPO (BenchMARL defaults, {args.epochs} epochs), {TEAMS} {args.task} learn, "

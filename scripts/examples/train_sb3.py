@@ -157,7 +157,7 @@ def train_one(
         "hold": hold,
         "control_steps": before["control_steps"] + env.control_steps,
         "envs": envs,
-        "rollout": kwargs.get("n_steps", 1) * envs,
+        "rollout": kwargs["n_steps"] * envs if kwargs else None,  # PPO's only
         "region": region,
         "wall_s": before["wall_s"] + wall,
         "legs": before["legs"] + 1,

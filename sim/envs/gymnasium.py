@@ -104,15 +104,21 @@ RENDER_MODES = ("rgb_array", "human")
 # -- observations and actions ----------------------------------------------------------------
 
 
-def observation_space(kind: str, config: GameConfig, dtype: str = "float64") -> spaces.Box:
-    """The Box of an observation kind (the same for both roles), of ``dtype``."""
+def observation_space(
+    kind: str, config: GameConfig, dtype: str = "float64", players: int = 2
+) -> spaces.Box:
+    """The Box of an observation kind (the same for every role), of ``dtype``.
+
+    ``state`` holds the poses of ``players`` players (2 in the two-player game, ``N + M`` in a
+    team game).
+    """
     if check_choice("observation", kind, OBSERVATIONS) == "fuzzy":
         low = np.array([0.0, -D_LIMIT, -D_LIMIT])
         high = np.array([2.0 * math.pi, D_LIMIT, D_LIMIT])
     else:
         a, pi = config.arena, math.pi
-        low = np.array([0.0, 0.0, -pi, 0.0, 0.0, -pi])
-        high = np.array([a, a, pi, a, a, pi])
+        low = np.tile([0.0, 0.0, -pi], players)
+        high = np.tile([a, a, pi], players)
     kind_of = np.dtype(check_choice("dtype", dtype, DTYPES)).type
     return spaces.Box(low.astype(kind_of), high.astype(kind_of), dtype=kind_of)
 

@@ -192,13 +192,7 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
         n, m = self._team.n, self._team.m
         self.possible_agents = [f"invader_{i}" for i in range(n)] + [f"guard_{g}" for g in range(m)]
         self.agents = []
-        a, pi = config.arena, np.pi
-        kind_of = np.dtype(self.dtype).type
-        state = spaces.Box(
-            np.tile([0.0, 0.0, -pi], n + m).astype(kind_of),
-            np.tile([a, a, pi], n + m).astype(kind_of),
-            dtype=kind_of,
-        )
+        state = observation_space("state", config, self.dtype, players=n + m)
         fuzzy = observation_space("fuzzy", config, self.dtype)
         obs = state if self.observation_kind == "state" else fuzzy
         self.observation_spaces = {

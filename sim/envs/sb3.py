@@ -17,8 +17,8 @@ from typing import Any
 
 import numpy as np
 
-from sim.core.inputs import D_LIMIT
 from sim.core.rules import OUTCOME_NAMES
+from sim.envs.gymnasium import observation_space
 from sim.envs.vector import Batch
 from sim.util.validate import ConfigError, optional_module
 
@@ -36,15 +36,8 @@ class BatchVecEnv(VecEnv):
                 f"{batch.num_agents} ({', '.join(batch.agents)})"
             )
         self.batch = batch
-        kind = batch.dtype.type
-        if batch.observation == "state":
-            a, pi = batch.config.arena, np.pi
-            low = np.tile([0.0, 0.0, -pi], batch.n + batch.m)
-            high = np.tile([a, a, pi], batch.n + batch.m)
-        else:
-            low = np.array([0.0, -D_LIMIT, -D_LIMIT])
-            high = np.array([2 * np.pi, D_LIMIT, D_LIMIT])
-        observation_space = spaces.Box(low.astype(kind), high.astype(kind), dtype=kind)
+        players = batch.n + batch.m
+        space = observation_space(batch.observation, batch.config, batch.dtype.name, players)
         if batch.action == "discrete":
             action_space = spaces.Discrete(8)
         elif batch.action_scale == "unit":
@@ -52,7 +45,7 @@ class BatchVecEnv(VecEnv):
         else:
             action_space = spaces.Box(-np.pi, np.pi, shape=(1,), dtype=np.float64)
         self.render_mode = None  # the batch does not render
-        super().__init__(batch.num_envs, observation_space, action_space)
+        super().__init__(batch.num_envs, space, action_space)
         self._actions: np.ndarray | None = None
         self._last_steps = np.zeros(batch.num_envs, dtype=np.int64)
         self.control_steps = 0

@@ -62,9 +62,8 @@ class GuardingTerritoryTorchEnv(EnvBase):
             g: slice(int(lo), int(hi))
             for g, lo, hi in zip(self.group_map, edges[:-1], edges[1:], strict=True)
         }
-        self._done = np.zeros((batch.num_envs, batch.num_agents), dtype=np.bool_)
-        self._terminated = self._done.copy()
-        self._truncated = self._done.copy()
+        self._terminated = np.zeros((batch.num_envs, batch.num_agents), dtype=np.bool_)
+        self._truncated = self._terminated.copy()
         self._make_specs()
 
     def _make_specs(self) -> None:
@@ -111,8 +110,8 @@ class GuardingTerritoryTorchEnv(EnvBase):
             games = np.arange(self.batch.num_envs)
         elif games.size:
             self.batch.start(games)
-        for flags in (self._done, self._terminated, self._truncated):
-            flags[games] = False
+        self._terminated[games] = False
+        self._truncated[games] = False
         return self._output(self.batch.observations(), None)
 
     def _step(self, td: Any) -> Any:
@@ -120,7 +119,6 @@ class GuardingTerritoryTorchEnv(EnvBase):
         obs, rewards, terminated, truncated, _ = self.batch.advance(np.concatenate(parts, axis=1))
         self._terminated |= terminated
         self._truncated |= truncated
-        self._done = self._terminated | self._truncated
         return self._output(obs, rewards)
 
     def _set_seed(self, seed: int | None) -> None:
@@ -158,6 +156,7 @@ class GuardingTerritoryTorchEnv(EnvBase):
         b = self.batch.num_envs
         over = self.batch.over.copy()
         timed_out = over & self._truncated.any(axis=1)
+        done = self._terminated | self._truncated
         source: dict[str, Any] = {
             "done": torch.from_numpy(over.reshape(b, 1)),
             "terminated": torch.from_numpy((over & ~timed_out).reshape(b, 1)),
@@ -170,9 +169,7 @@ class GuardingTerritoryTorchEnv(EnvBase):
                 fields["reward"] = torch.from_numpy(
                     rewards[:, part].astype(np.float32).reshape(b, k, 1)
                 )
-            for key, flags in zip(
-                _ENDS, (self._done, self._terminated, self._truncated), strict=True
-            ):
+            for key, flags in zip(_ENDS, (done, self._terminated, self._truncated), strict=True):
                 fields[key] = torch.from_numpy(flags[:, part].copy().reshape(b, k, 1))
             source[group] = tensordict.TensorDict(fields, batch_size=(b, k), device=self.device)
         return tensordict.TensorDict(source, batch_size=(b,), device=self.device)

@@ -207,7 +207,7 @@ class Batch:
             raise ConfigError(f"games: indices must be in [0, {self.num_envs})")
         if not self.started and set(idx.tolist()) != set(range(self.num_envs)):
             raise ConfigError("games: before reset(), place must start every game")
-        poses = []
+        poses = []  # every start checked before any game moves: a bad one leaves all as they were
         for k, (inv, grd) in enumerate(zip(invaders, guards, strict=True)):
             names = (f"invaders[{k}]", f"guards[{k}]")
             team = check_team_starts(self.config, self.teams, tuple(inv), tuple(grd), names)
