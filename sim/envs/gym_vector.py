@@ -13,12 +13,10 @@ Gymnasium's seeding (``reset(seed=S)`` seeds env ``i`` with ``S + i``). With
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, ClassVar
 
 import numpy as np
 
-from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.core.policies import GUARDS
 from sim.core.rules import OUTCOME_NAMES, check_starts
 from sim.core.starts import TrainingRegion
@@ -31,10 +29,10 @@ from sim.envs.gymnasium import (
     check_action_scale,
     check_hold,
     observation_space,
+    single_env_options,
     with_time_limit,
 )
 from sim.envs.vector import Batch
-from sim.physics.params import PhysicsParams
 from sim.util.validate import ConfigError, check_choice, check_int, optional_module
 
 gym = optional_module("gymnasium", "sim.envs.gym_vector", "gym")
@@ -58,64 +56,43 @@ class GuardingTerritoryVectorEnv(gym.vector.VectorEnv):
         "render_modes": [],
     }
 
-    def __init__(
-        self,
-        num_envs: int,
-        *,
-        backend: str = "kinematic",
-        guard: str = "optimal",
-        observation: str = "fuzzy",
-        action: str = "discrete",
-        action_scale: str = "heading",
-        dtype: str = "float64",
-        hold: int = 1,
-        start: str = "fixed",
-        invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
-        guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
-        region: TrainingRegion | None = None,
-        reward_k: float = 2.0,
-        reward_j: float = 1.0,
-        config: GameConfig | None = None,
-        time_limit: float | None = None,
-        physics: PhysicsParams | None = None,
-        robot_contact: str | None = None,
-        render_mode: str | None = None,
-        render_size: int = 360,
-        threads: int | None = None,
-    ) -> None:
-        if backend != "kinematic":
+    def __init__(self, num_envs: int, *, threads: int | None = None, **options: Any) -> None:
+        o = single_env_options(options)
+        if o["backend"] != "kinematic":
             raise ConfigError(
                 "backend: GuardingTerritoryVectorEnv plays the kinematic model; "
                 "make_vector_env (the vector entry point) puts the robots in worker processes"
             )
-        if render_mode is not None:
-            raise ConfigError(f"render_mode: the vector env does not render, got {render_mode!r}")
-        for name, value in (("physics", physics), ("robot_contact", robot_contact)):
-            if value is not None:  # the single env's refusal, word for word
+        if o["render_mode"] is not None:
+            raise ConfigError(
+                f"render_mode: the vector env does not render, got {o['render_mode']!r}"
+            )
+        for name in ("physics", "robot_contact"):
+            if o[name] is not None:  # the single env's refusal, word for word
                 raise ConfigError(f"{name}: only with backend='physics'")
-        del render_size
-        config = with_time_limit(config, time_limit)
-        check_choice("guard", guard, tuple(GUARDS))
-        check_choice("observation", observation, OBSERVATIONS)
-        check_choice("action", action, ACTION_KINDS)
-        check_action_scale(action, action_scale)
-        check_choice("dtype", dtype, DTYPES)
-        check_hold(hold, config)
-        self.start_kind = check_choice("start", start, STARTS)
-        starts = check_starts(config, invader_start, guard_start)
+        config = with_time_limit(o["config"], o["time_limit"])
+        guard = check_choice("guard", o["guard"], tuple(GUARDS))
+        observation = check_choice("observation", o["observation"], OBSERVATIONS)
+        action = check_choice("action", o["action"], ACTION_KINDS)
+        action_scale = check_action_scale(action, o["action_scale"])
+        dtype = check_choice("dtype", o["dtype"], DTYPES)
+        hold = check_hold(o["hold"], config)
+        self.start_kind = check_choice("start", o["start"], STARTS)
+        starts = check_starts(config, o["invader_start"], o["guard_start"])
+        region = o["region"]
         self.batch = Batch(
             num_envs,
             learn="invader",
             guard=guard,
-            region=(region or TrainingRegion()) if start == "random" else None,
+            region=(region or TrainingRegion()) if self.start_kind == "random" else None,
             fixed_starts=(np.array([starts[0]]), np.array([starts[1]])),
             action=action,
             action_scale=action_scale,
             observation=observation,
             dtype=dtype,
             hold=hold,
-            reward_k=reward_k,
-            reward_j=reward_j,
+            reward_k=o["reward_k"],
+            reward_j=o["reward_j"],
             config=config,
             threads=threads,
         )
@@ -201,6 +178,7 @@ def make_vector_env(num_envs: int, **options: Any) -> gym.vector.VectorEnv:
     from sim.envs.gymnasium import GuardingTerritoryEnv
 
     options.pop("threads", None)
+    single_env_options(options)  # an unknown name fails here, not in a worker
     if options.get("render_mode") is not None:
         raise ConfigError("render_mode: the robots' vector env does not render; use one env")
 

@@ -51,6 +51,7 @@ without any RL library in it.
 
 from __future__ import annotations
 
+import inspect
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
@@ -525,6 +526,19 @@ class GuardingTerritoryEnv(gym.Env):
 def as_dtype(obs: np.ndarray, dtype: str) -> np.ndarray:
     """``obs`` (float64) as an observation of ``dtype``: itself, or rounded to float32."""
     return obs if dtype == "float64" else obs.astype(np.float32)
+
+
+def single_env_options(options: Mapping[str, Any]) -> dict[str, Any]:
+    """``options`` as :class:`GuardingTerritoryEnv` takes them, every keyword with its default.
+
+    Envs that take the single env's options (the vector env) read them here, so each keyword
+    is declared once; a name the single env does not take is a :class:`ConfigError`.
+    """
+    params = inspect.signature(GuardingTerritoryEnv.__init__).parameters
+    unknown = sorted(set(options) - set(params) - {"self"})
+    if unknown:
+        raise ConfigError(f"{unknown[0]}: not an option of {ENV_ID}")
+    return {name: options.get(name, p.default) for name, p in params.items() if name != "self"}
 
 
 def with_time_limit(config: GameConfig | None, time_limit: float | None) -> GameConfig:

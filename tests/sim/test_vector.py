@@ -316,6 +316,14 @@ def test_the_vector_entry_point_puts_the_robots_in_workers():
         envs.close()
 
 
+@pytest.mark.parametrize("backend", ["kinematic", "physics"])
+def test_the_vector_entry_point_refuses_a_name_the_single_env_does_not_take(backend):
+    from sim.envs.gym_vector import make_vector_env
+
+    with pytest.raises(ConfigError, match=r"^gaurd: not an option of GuardingTerritory-v0$"):
+        make_vector_env(2, backend=backend, gaurd="optimal")
+
+
 def test_place_starts_games_from_given_poses_and_checks_them():
     batch = make_batch(2, teams="2v2", seed=0)
     inv = [((5.0, 5.0, 0.0), (8.0, 5.0, 0.0))] * 2
