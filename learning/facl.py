@@ -313,6 +313,7 @@ def after_step(
     critic: np.ndarray,
     f: ACFactors,
     ws: ACWorkspace,
+    sign: float,
     ix0: float,
     iy0: float,
     gx0: float,
@@ -324,8 +325,12 @@ def after_step(
     done: bool,
     p: KernelParams,
 ) -> None:
-    """Add one step's eq. (12) reward to the pending decision; settle it when the game ended."""
-    ws.state[SLOT_REWARD] += position_reward(
+    """Add one step's reward to the pending decision; settle it when the game ended.
+
+    ``sign`` 1 pays the invader's eq. (12) reward, -1 the guard's (its negation, docs/rules.md
+    §7), so one learner serves both sides.
+    """
+    ws.state[SLOT_REWARD] += sign * position_reward(
         ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, p.territory_x, p.territory_y, f.reward_k, f.reward_j
     )
     if done and ws.state[SLOT_PENDING] != 0.0:
@@ -404,6 +409,6 @@ class ACInvader:
             return
         (i0, g0), (i1, g1) = state, next_state
         self._after(
-            self.actor, self.critic, self.factors, self._ws,
+            self.actor, self.critic, self.factors, self._ws, 1.0,
             i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, done, self._p,
         )  # fmt: skip

@@ -20,14 +20,12 @@ import numpy as np
 
 from learning.facl import (
     SLOT_HEADING,
-    SLOT_PENDING,
-    SLOT_REWARD,
     ACFactors,
+    after_step,
     decide,
     is_learning,
     new_ac_workspace,
     reset_ac_workspace,
-    temporal_difference,
 )
 from learning.fql import (
     DRAW_BLOCK,
@@ -42,7 +40,7 @@ from learning.fql import (
 from learning.fuzzy import RuleBase
 from sim.core.config import GameConfig, KernelParams
 from sim.core.geometry import heading_to
-from sim.core.inputs import guard_position_reward
+from sim.core.inputs import position_reward
 from sim.core.kinematics import steer
 from sim.core.policies import GameState
 from sim.util.jit import register_jitable
@@ -90,26 +88,6 @@ def guard_fql_act(
 
 
 @register_jitable
-def guard_fql_learn(
-    q: np.ndarray,
-    rb: RuleBase,
-    f: StepFactors,
-    ws,
-    n: int,
-    q_taken: float,
-    r: float,
-    ix: float,
-    iy: float,
-    gx: float,
-    gy: float,
-    done: bool,
-    p: KernelParams,
-) -> int:
-    """:func:`learning.fql.fql_learn` on the guard's inputs of the new state ``(ix, ..., gy)``."""
-    return fql_learn(q, rb, f, ws, n, q_taken, r, gx, gy, ix, iy, done, p)
-
-
-@register_jitable
 def guard_decide(
     actor: np.ndarray,
     critic: np.ndarray,
@@ -140,31 +118,6 @@ def guard_heading_now(ws, relative: bool, ix: float, iy: float, gx: float, gy: f
     The frame moves with the invader between decisions, so a zero actor chases every step.
     """
     return ws.state[SLOT_HEADING] + frame_offset(relative, ix, iy, gx, gy)
-
-
-@register_jitable
-def guard_after_step(
-    actor: np.ndarray,
-    critic: np.ndarray,
-    f: ACFactors,
-    ws,
-    ix0: float,
-    iy0: float,
-    gx0: float,
-    gy0: float,
-    ix1: float,
-    iy1: float,
-    gx1: float,
-    gy1: float,
-    done: bool,
-    p: KernelParams,
-) -> None:
-    """Add one step's guard reward to the pending decision; settle it when the game ended."""
-    ws.state[SLOT_REWARD] += guard_position_reward(
-        ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, p.territory_x, p.territory_y, f.reward_k, f.reward_j
-    )
-    if done and ws.state[SLOT_PENDING] != 0.0:
-        temporal_difference(actor, critic, f, ws, 0.0)
 
 
 class FQLGuard:
@@ -214,13 +167,13 @@ class FQLGuard:
             return
         (i0, g0), (i1, g1) = state, next_state
         p, f = self._p, self.factors
-        r = guard_position_reward(
+        r = -position_reward(
             i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, p.territory_x, p.territory_y,
             f.reward_k, f.reward_j,
         )  # fmt: skip
-        guard_fql_learn(
+        fql_learn(  # on the guard's inputs: the players exchanged
             self.q, self.rule_base, f, self._ws, self._n, self._q_taken, r,
-            i1.x, i1.y, g1.x, g1.y, done, p,
+            g1.x, g1.y, i1.x, i1.y, done, p,
         )  # fmt: skip
 
 
@@ -273,7 +226,7 @@ class ACGuard:
         if not self._learning:
             return
         (i0, g0), (i1, g1) = state, next_state
-        guard_after_step(
-            self.actor, self.critic, self.factors, self._ws,
+        after_step(
+            self.actor, self.critic, self.factors, self._ws, -1.0,
             i0.x, i0.y, g0.x, g0.y, i1.x, i1.y, g1.x, g1.y, done, self._p,
         )  # fmt: skip

@@ -38,15 +38,13 @@ from learning.fql import (
 )
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.guard import (
-    guard_after_step,
     guard_decide,
     guard_fql_act,
-    guard_fql_learn,
     guard_heading_now,
 )
 from learning.kernels.common import ac_floats, fql_floats, move_both, record_pose
 from sim.core.config import GameConfig, KernelParams
-from sim.core.inputs import guard_position_reward, position_reward
+from sim.core.inputs import position_reward
 from sim.core.policies import INVADER_FQL, Pose, fixed_invader_heading, pose_array
 from sim.core.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
 from sim.core.rules import RUNNING, outcome_after_step, payoff
@@ -121,10 +119,11 @@ def play_fql_pair_kernel(
             fired_i = fql_learn(q_i, rb, f_i, ws_i, n_i, qt_i, r, nix, niy, ngx, ngy, done, p)
             adopt_next(ws_i, fired_i)
         if learn_g:
-            r = guard_position_reward(
+            r = -position_reward(
                 ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f_g.reward_k, f_g.reward_j
             )
-            fired_g = guard_fql_learn(q_g, rb, f_g, ws_g, n_g, qt_g, r, nix, niy, ngx, ngy, done, p)
+            # the guard's inputs are the invader's with the players exchanged
+            fired_g = fql_learn(q_g, rb, f_g, ws_g, n_g, qt_g, r, ngx, ngy, nix, niy, done, p)
             adopt_next(ws_g, fired_g)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:
@@ -187,10 +186,12 @@ def play_facl_pair_kernel(
         code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         done = code != RUNNING
         if learn_i:
-            after_step(actor_i, critic_i, f_i, ws_i, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p)
+            after_step(
+                actor_i, critic_i, f_i, ws_i, 1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
+            )
         if learn_g:
-            guard_after_step(
-                actor_g, critic_g, f_g, ws_g, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
+            after_step(
+                actor_g, critic_g, f_g, ws_g, -1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
             )
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:

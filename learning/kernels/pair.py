@@ -84,8 +84,9 @@ def play_game_kernel(
             n, desired, q_taken = fql_act(q, rb, f, ix, iy, gx, gy, p, ws, fired)
         else:
             desired = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
-        nix, niy, niphi, ngx, ngy, ngphi = _move_players(
-            p, guard_kind, desired, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
+        desired_g = guard_heading(guard_kind, ix, iy, gx, gy, p)
+        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+            p, desired, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
         code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
@@ -99,30 +100,6 @@ def play_game_kernel(
         if record:
             record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
-
-
-@register_jitable
-def _move_players(
-    p: KernelParams,
-    guard_kind: int,
-    desired: float,
-    ix: float,
-    iy: float,
-    iphi: float,
-    gx: float,
-    gy: float,
-    gphi: float,
-    trajectory: np.ndarray,
-    step: int,
-    record: bool,
-) -> tuple[float, float, float, float, float, float]:
-    """Steer the invader to ``desired`` [rad] and the guard by its policy; one Euler step each.
-
-    Records both turn rates in row ``step`` when ``record``; returns the new poses
-    ``(ix, iy, iphi, gx, gy, gphi)`` [units, rad] (:func:`.common.move_both`).
-    """
-    desired_g = guard_heading(guard_kind, ix, iy, gx, gy, p)
-    return move_both(p, desired, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, step, record)
 
 
 play_game_compiled = jit.compiled(play_game_kernel)
@@ -228,13 +205,16 @@ def play_facl_kernel(
     while code == RUNNING:
         if steps % f.hold == 0:
             desired = decide(actor, critic, rb, f, ix, iy, iphi, gx, gy, p, ws, rng, learning)
-        nix, niy, niphi, ngx, ngy, ngphi = _move_players(
-            p, guard_kind, desired, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
+        desired_g = guard_heading(guard_kind, ix, iy, gx, gy, p)
+        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+            p, desired, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
         code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         if learning:
-            after_step(actor, critic, f, ws, ix, iy, gx, gy, nix, niy, ngx, ngy, code != RUNNING, p)
+            after_step(
+                actor, critic, f, ws, 1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, code != RUNNING, p
+            )
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
         if record:
             record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)

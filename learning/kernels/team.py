@@ -360,7 +360,7 @@ def team_facl_learn(
             continue
         g = tw.guard_of[i]
         after_step(
-            actor, critic, f, ac_view(tw, i),
+            actor, critic, f, ac_view(tw, i), 1.0,
             b[0, i, 0], b[0, i, 1], b[1, g, 0], b[1, g, 1],
             inv[i, 0], inv[i, 1], grd[g, 0], grd[g, 1], status[i] != RUNNING, p,
         )  # fmt: skip

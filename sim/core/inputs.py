@@ -91,32 +91,7 @@ def guard_reward(
     """``r_G = K (d_IT(t+1) - d_IT(t)) + J (d_IG(t) - d_IG(t+1))``; distances [units].
 
     The guard is paid for the invader moving away from the territory and for closing in on
-    the invader (docs/rules.md §7).
+    the invader (docs/rules.md §7): the negation of :func:`reward`, so the learners pay a guard
+    ``-position_reward(...)``.
     """
     return k * (d_it1 - d_it0) + j * (d_ig0 - d_ig1)
-
-
-@register_jitable
-def guard_position_reward(
-    ix0: float,
-    iy0: float,
-    gx0: float,
-    gy0: float,
-    ix1: float,
-    iy1: float,
-    gx1: float,
-    gy1: float,
-    tx: float,
-    ty: float,
-    k: float,
-    j: float,
-) -> float:
-    """:func:`guard_reward` of a step, from positions [units] (as :func:`position_reward`)."""
-    return guard_reward(
-        distance(ix0, iy0, tx, ty),
-        distance(ix1, iy1, tx, ty),
-        distance(ix0, iy0, gx0, gy0),
-        distance(ix1, iy1, gx1, gy1),
-        k,
-        j,
-    )

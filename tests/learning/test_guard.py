@@ -14,7 +14,7 @@ from learning.kernels.pair import CompiledGames
 from sim.core.backend import KinematicBackend
 from sim.core.config import GameConfig
 from sim.core.game import play_game
-from sim.core.inputs import guard_inputs, guard_position_reward
+from sim.core.inputs import guard_inputs, position_reward
 from sim.core.policies import FIXED_INVADERS, GUARD_IRRATIONAL, INVADER_NE, FixedInvader, Pose
 
 C = GameConfig()
@@ -37,10 +37,10 @@ def test_guard_inputs_by_hand():
 
 def test_guard_reward_by_hand():
     # d_IT 10 -> 9 (the invader closes in: -2), d_IG 5 -> sqrt(17) (the guard closes in).
-    r = guard_position_reward(10.0, 15.0, 10.0, 20.0, 11.0, 15.0, 10.0, 19.0, 20.0, 15.0, 2.0, 1.0)
+    r = -position_reward(10.0, 15.0, 10.0, 20.0, 11.0, 15.0, 10.0, 19.0, 20.0, 15.0, 2.0, 1.0)
     assert r == pytest.approx(2.0 * (9.0 - 10.0) + (5.0 - math.sqrt(17.0)))
     # The invader pushed away and the guard still: K times the distance gained.
-    r = guard_position_reward(10.0, 15.0, 0.0, 0.0, 9.0, 15.0, 0.0, 0.0, 20.0, 15.0, 2.0, 1.0)
+    r = -position_reward(10.0, 15.0, 0.0, 0.0, 9.0, 15.0, 0.0, 0.0, 20.0, 15.0, 2.0, 1.0)
     assert r == pytest.approx(2.0 + 1.0 * (math.hypot(10, 15) - math.hypot(9, 15)))
 
 
