@@ -116,22 +116,14 @@ def test_play_train_evaluate_and_online_figures_fit(run_cli, tmp_path, saved):
     assert_fit(saved, 6)
 
 
-STUDY = """\
-name = "a study whose name is long enough to make the title of its figures wrap"
-seed = 4
-replicates = 2
-train = { epochs = 5 }
-
-[base]
-backend = "kinematic"
-
-[measure]
-frozen = { games = 2 }
-online = { games = 3 }
-
-[axes]
-guard = ["optimal", "irrational"]
-"""
+STUDY = (
+    (Path(__file__).parent / "experiments" / "tiny_study.toml")
+    .read_text()
+    .replace(
+        'name = "tiny"',
+        'name = "a study whose name is long enough to make the title of its figures wrap"',
+    )
+)
 
 
 def test_study_figures_fit(tmp_path, saved):

@@ -136,6 +136,11 @@ class Claim:
         }
 
 
+def _count_of(section: dict[str, Any], count: str, of: str) -> dict[str, Any]:
+    """A share claim's measurement: ``count`` of ``of`` from one section of the report."""
+    return {"count": section[count], "of": section[of]}
+
+
 def _s2r(report: dict[str, Any], guard: str) -> dict[str, Any]:
     return report["sim_to_real"]["guards"][guard]
 
@@ -168,10 +173,7 @@ CLAIMS: tuple[Claim, ...] = (
         "reach test: the final tables from invader (7, 7) vs the optimal guard",
         "10 / 10 reach",
         "at least 90 % of the tables reach (one in ten may miss)",
-        lambda r: {
-            "count": r["studies"]["optimal"]["reach_test"]["reached"],
-            "of": r["studies"]["optimal"]["reach_test"]["of"],
-        },
+        lambda r: _count_of(r["studies"]["optimal"]["reach_test"], "reached", "of"),
         share_at_least(0.9),
     ),
     Claim(
@@ -179,10 +181,7 @@ CLAIMS: tuple[Claim, ...] = (
         "FQL vs irrational guard converges to reaching",
         "converges to reaching (<= 2)",
         "at least 90 % of the tables end training reaching (final test payoff <= 2)",
-        lambda r: {
-            "count": r["studies"]["irrational"]["runs_reaching"],
-            "of": r["studies"]["irrational"]["runs"],
-        },
+        lambda r: _count_of(r["studies"]["irrational"], "runs_reaching", "runs"),
         share_at_least(0.9),
     ),
     Claim(
@@ -199,10 +198,7 @@ CLAIMS: tuple[Claim, ...] = (
         "the median table on the robots vs irrational guard",
         "always reached (< 2)",
         "every game reached",
-        lambda r: {
-            "count": _s2r(r, "irrational")["physics"]["median_table"]["reached"],
-            "of": _s2r(r, "irrational")["physics"]["median_table"]["games"],
-        },
+        lambda r: _count_of(_s2r(r, "irrational")["physics"]["median_table"], "reached", "games"),
         share_at_least(1.0),
     ),
     Claim(
@@ -219,10 +215,9 @@ CLAIMS: tuple[Claim, ...] = (
         "online from a zero table vs irrational guard on the robots, 50 games",
         "> 10 reached in a row by the end",
         "at least half of the sessions end on more than 10 reached games in a row",
-        lambda r: {
-            "count": r["online"]["robots-irrational"]["sessions_ending_on_a_streak_over_10"],
-            "of": r["online"]["robots-irrational"]["replicates"],
-        },
+        lambda r: _count_of(
+            r["online"]["robots-irrational"], "sessions_ending_on_a_streak_over_10", "replicates"
+        ),
         share_at_least(0.5),
     ),
     Claim(

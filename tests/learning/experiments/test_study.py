@@ -33,22 +33,7 @@ from sim.util.validate import ConfigError
 
 ROOT = Path(__file__).resolve().parents[3]
 
-TINY = """\
-name = "tiny"
-seed = 4
-replicates = 2
-train = { epochs = 20 }
-
-[base]
-backend = "kinematic"
-
-[measure]
-frozen = { games = 3 }
-online = { games = 6 }
-
-[axes]
-guard = ["optimal", "irrational"]
-"""
+TINY = (Path(__file__).parent / "tiny_study.toml").read_text()
 """8 kinematic cells: 2 guards x (frozen, online) x 2 replicates, about a second each."""
 
 PHYSICS = """\
