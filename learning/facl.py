@@ -356,12 +356,14 @@ def check_ac_tables(actor: np.ndarray, critic: np.ndarray, rule_base: RuleBase) 
         )
 
 
-class ACInvader:
-    """The actor-critic invader as a per-step policy for :func:`sim.core.game.play_game`.
+class ACPolicy:
+    """What every actor-critic invader policy holds: its tables, factors, generator, constants.
 
-    It learns when ``factors`` has a step size, updating ``actor`` and ``critic`` in place;
-    its exploration draws from ``rng``. ``compiled=False`` runs the plain Python form of the
-    same functions (the equivalence test's reference).
+    ``actor`` and ``critic`` are updated in place when ``factors`` has a step size; the
+    exploration draws from ``rng``; the kernel constants come from ``config``.
+
+    ``compiled=False`` runs the plain Python form of the same functions (the equivalence
+    test's reference). A subclass builds its workspaces in :meth:`_setup`.
     """
 
     name = "facl"
@@ -377,12 +379,20 @@ class ACInvader:
         compiled: bool = True,
     ) -> None:
         check_ac_tables(actor, critic, rule_base)
-        self.actor = actor
-        self.critic = critic
-        self.rule_base = rule_base
-        self.factors = factors
-        self.rng = rng
+        self.actor, self.critic, self.rule_base = actor, critic, rule_base
+        self.factors, self.rng = factors, rng
         self._p = config.kernel()
+        self._setup(compiled)
+
+    def _setup(self, compiled: bool) -> None:
+        raise NotImplementedError
+
+
+class ACInvader(ACPolicy):
+    """The actor-critic invader as a per-step policy for :func:`sim.core.game.play_game`."""
+
+    def _setup(self, compiled: bool) -> None:
+        factors, rule_base, critic = self.factors, self.rule_base, self.critic
         self._ws = new_ac_workspace(rule_base.n_rules, critic.shape[1])
         self._learning = bool(is_learning(factors))
         self._decide = decide_compiled.dispatcher if compiled else decide

@@ -450,12 +450,15 @@ invader_command_compiled = jit.compiled(invader_command)
 invader_learn_compiled = jit.compiled(invader_learn)
 
 
-class FQLInvader:
-    """The learning invader as a per-step policy for :func:`sim.core.game.play_game`.
+class FQLPolicy:
+    """What every FQL invader policy holds: its Q-table, factors, generator and constants.
 
-    It learns in :meth:`observe` when ``factors.alpha > 0``, updating ``q`` in place, and
-    draws every random number from ``rng``. ``compiled=False`` runs the plain Python form of
-    the same functions (the benchmark baseline and the equivalence test's reference).
+    ``q`` (float64, rules x actions) is updated in place when ``factors.alpha > 0``; every
+    exploration draw comes from ``rng``; the kernel constants come from ``config``.
+
+    ``compiled=False`` runs the plain Python form of the same functions (the benchmark
+    baseline and the equivalence test's reference). A subclass builds its workspaces in
+    :meth:`_setup`.
     """
 
     name = "fql"
@@ -474,10 +477,22 @@ class FQLInvader:
                 f"qtable: expected float64 shape ({rule_base.n_rules}, {rule_base.n_actions}), "
                 f"got {q.dtype} {q.shape}"
             )
-        self.q = q
-        self.rule_base = rule_base
-        self.factors = factors
-        self.rng = rng
+        self.q, self.rule_base, self.factors, self.rng = q, rule_base, factors, rng
+        self._p = config.kernel()
+        self._setup(config, compiled)
+
+    def _setup(self, config: GameConfig, compiled: bool) -> None:
+        raise NotImplementedError
+
+
+class FQLInvader(FQLPolicy):
+    """The learning invader as a per-step policy for :func:`sim.core.game.play_game`.
+
+    It learns in :meth:`observe` when ``factors.alpha > 0`` (see :class:`FQLPolicy`).
+    """
+
+    def _setup(self, config: GameConfig, compiled: bool) -> None:
+        q, rule_base, factors = self.q, self.rule_base, self.factors
         self._ints, self._floats = workspace_buffers()
         self._ws = workspace_views(self._ints, self._floats)
         self._compiled = compiled
@@ -486,7 +501,6 @@ class FQLInvader:
         if compiled:
             self._command = invader_command_compiled.dispatcher
             self._learn = invader_learn_compiled.dispatcher
-        self._p = config.kernel()
         # Everything but the poses, as the flat arrays the step functions take.
         self._fixed = (q, pack_constants(rule_base, factors, config), self._ints, self._floats)
         self._n = 0

@@ -35,9 +35,9 @@ import numpy as np
 from learning.facl import (
     SLOT_HEADING,
     ACFactors,
+    ACPolicy,
     ACWorkspace,
     after_step,
-    check_ac_tables,
     decide,
     is_learning,
     reset_ac_workspace,
@@ -45,6 +45,7 @@ from learning.facl import (
 from learning.fql import (
     DRAW_BLOCK,
     DRAWS_PER_STEP,
+    FQLPolicy,
     StepFactors,
     Workspace,
     adopt_next,
@@ -562,27 +563,14 @@ team_facl_act_compiled = jit.compiled(team_facl_act)
 team_facl_learn_compiled = jit.compiled(team_facl_learn)
 
 
-class TeamFQL:
+class TeamFQL(FQLPolicy):
     """FQL invaders sharing ``q``: a per-step policy for :func:`play_team_learning_game`.
 
-    ``compiled=False`` runs the plain Python form of the same functions (the equivalence
-    test's reference); it learns when ``factors.alpha > 0``, drawing from ``rng``.
+    It learns when ``factors.alpha > 0`` (see :class:`learning.fql.FQLPolicy`).
     """
 
-    name = "fql"
-
-    def __init__(
-        self,
-        q: np.ndarray,
-        rule_base: RuleBase,
-        factors: StepFactors,
-        config: GameConfig,
-        rng: np.random.Generator,
-        compiled: bool = True,
-    ) -> None:
-        self.q, self.rule_base, self.rng = q, rule_base, rng
-        self.factors = fql_floats(factors)
-        self._p = config.kernel()
+    def _setup(self, config: GameConfig, compiled: bool) -> None:
+        self.factors = fql_floats(self.factors)
         self._ws = new_team_workspace()
         self._tw = new_team_fql_workspace()
         self._act = team_fql_act_compiled if compiled else team_fql_act
@@ -607,27 +595,13 @@ class TeamFQL:
                         len(grd), self._p, self._ws, self._tw)  # fmt: skip
 
 
-class TeamACL:
-    """A team of actor-critic invaders sharing ``actor`` and ``critic`` (see :class:`TeamFQL`)."""
+class TeamACL(ACPolicy):
+    """A team of actor-critic invaders sharing ``actor`` and ``critic`` (see ``ACPolicy``)."""
 
-    name = "facl"
-
-    def __init__(
-        self,
-        actor: np.ndarray,
-        critic: np.ndarray,
-        rule_base: RuleBase,
-        factors: ACFactors,
-        config: GameConfig,
-        rng: np.random.Generator,
-        compiled: bool = True,
-    ) -> None:
-        check_ac_tables(actor, critic, rule_base)
-        self.actor, self.critic, self.rule_base, self.rng = actor, critic, rule_base, rng
-        self.factors = ac_floats(factors)
-        self._p = config.kernel()
+    def _setup(self, compiled: bool) -> None:
+        self.factors = ac_floats(self.factors)
         self._ws = new_team_workspace()
-        self._tw = new_team_ac_workspace(rule_base.n_rules, critic.shape[1])
+        self._tw = new_team_ac_workspace(self.rule_base.n_rules, self.critic.shape[1])
         self._act = team_facl_act_compiled if compiled else team_facl_act
         self._learn = team_facl_learn_compiled if compiled else team_facl_learn
         self.learning = bool(is_learning(self.factors))
