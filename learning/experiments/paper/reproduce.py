@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import math
 import os
+import textwrap
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, replace
@@ -491,14 +492,43 @@ LEGEND = (
 )
 
 
+HEADLINE_COLUMNS = ("result", "paper", "model", "robots", "robots, touch rule")
+"""The headline's columns: the paper's figure, the model's, the robots' under either rule."""
+
+
+@dataclass(frozen=True)
+class HeadlineTopic:
+    """One topic of the headline: its title, its rows and the figures it sits beside."""
+
+    title: str
+    rows: list[dict[str, str]]
+    figures: tuple[str, ...] = ()
+    """Paths of the figures in the report's directory, as report.md links them."""
+
+
 def headline(report: dict[str, Any]) -> list[dict[str, str]]:
     """The paper-vs-project table: paper, model, robots (centre rule), robots (touch rule)."""
+    return [row for topic in headline_topics(report) for row in topic.rows]
+
+
+def headline_topics(report: dict[str, Any]) -> list[HeadlineTopic]:
+    """The headline's rows by topic, in the headline's order (report.md: a table a topic)."""
     so, si = report["studies"]["optimal"], report["studies"]["irrational"]
     st = report["sim_to_real"]
     go, gi = st["guards"]["optimal"], st["guards"]["irrational"]
     ne = st["ne"]["optimal"]
     on = report["online"]
     rows: list[tuple[str, str, str, str, str]] = []
+    starts: list[tuple[str, tuple[str, ...], int]] = []
+
+    def topic(title: str, *figures: str) -> None:
+        starts.append((title, figures, len(rows)))
+
+    topic(
+        "The paper's results: training on the model (6), the tables on the robots (7.1)",
+        "learning-curves.png",
+        "sim-to-real/gaps.png",
+    )
 
     def ne_cell(setup: str) -> str:
         e = ne[setup]
@@ -591,6 +621,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             reached(median(gi["physics-touch"])),
         )
     )
+    topic("Online learning on the robots (7.2)", "online-comparison.png")
     o = on["robots-optimal"]
     rows.append(
         (
@@ -647,6 +678,7 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             "-",
         )
     )
+    topic("The other learners: the tuned FQL schedule, the actor-critic", "online-learners.png")
     rows.extend(_learner_rows(report))
     o = on["improved-robots-optimal"]
     rows.append(
@@ -680,11 +712,23 @@ def headline(report: dict[str, Any]) -> list[dict[str, str]]:
             "-",
         )
     )
+    topic("Sim-to-sim: the MuJoCo robots beside the PyBullet ones")
     rows.extend(_sim_to_sim_rows(st))
     if "beyond" in report:
+        topic(
+            "Beyond the paper: the radius-aware pair, learning guards, both sides, regret",
+            "beyond/guard-improved-ne/learning_curves.png",
+            "beyond/guard-both/learning_curves.png",
+        )
         rows.extend(beyond_rows(report["beyond"]))
-    cols = ("result", "paper", "model", "robots", "robots, touch rule")
-    return [dict(zip(cols, row, strict=True)) for row in rows]
+    ends = [start for _, _, start in starts[1:]] + [len(rows)]
+    return [
+        HeadlineTopic(
+            title, [dict(zip(HEADLINE_COLUMNS, row, strict=True)) for row in rows[a:b]], figures
+        )
+        for (title, figures, a), b in zip(starts, ends, strict=True)
+        if b > a
+    ]
 
 
 def _sim_to_sim_rows(st: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
@@ -764,8 +808,12 @@ def render_markdown(report: dict[str, Any]) -> str:
         "units; the chassis pass through each other); *touch rule*: the chassis collide and a "
         "touch also counts as capture.",
         "",
-        _table(report["headline"], tuple(report["headline"][0])),
-        "",
+    ]
+    for topic in headline_topics(report):
+        lines += [f"### {topic.title}", "", narrow_table(topic.rows, HEADLINE_COLUMNS), ""]
+        lines += [f"![{f.removesuffix('.png')}]({f})" for f in topic.figures]
+        lines += [""] if topic.figures else []
+    lines += [
         "## What the simulation reproduces",
         "",
         "Every result of the paper, then the premises of its lab experiments, each judged by "
@@ -781,12 +829,6 @@ def render_markdown(report: dict[str, Any]) -> str:
         ),
         "",
         _seed_note(report),
-        "",
-        "![online learning, every world](online-comparison.png)",
-        "",
-        "![learning curves of every preset](learning-curves.png)",
-        "",
-        "![online learning on the robots, both learners](online-learners.png)",
         "",
         "## Kinematic training (paper 6)",
         "",
@@ -943,6 +985,58 @@ def _payoffs(session: Path) -> list[float]:
 
     with open(session / "games.csv", newline="") as fh:
         return [float(row["payoff"]) for row in csv.DictReader(fh)]
+
+
+REPORT_WIDTH = 100
+"""Widest line of a table in report.md [characters]."""
+
+
+def narrow_table(
+    rows: list[dict[str, str]], columns: tuple[str, ...], width: int = REPORT_WIDTH
+) -> str:
+    """A Markdown table of ``rows`` no line of which is wider than ``width`` characters.
+
+    Columns that hold only ``-`` are left out; a cell too long for its column's share of the
+    width goes on in the rows below it (the other cells empty), each of its ``; `` parts on a
+    line of its own, so a row reads down its cells.
+    """
+    columns = tuple(c for c in columns if any(str(r[c]) != "-" for r in rows))
+    room = width - (3 * len(columns) + 1)  # "| " before each cell, " |" after the last
+    share = {c: len(c) for c in columns}  # the header stays on one line
+    need = {c: max(len(str(r[c])) for r in rows) - len(c) for c in columns}
+    left = [c for c in columns if need[c] > 0]
+    spare = room - sum(share.values())
+    while left and spare > 0:  # a column that needs little takes it; the rest share the room
+        fair = spare // len(left)
+        fits = [c for c in left if need[c] <= fair]
+        for c in fits or left:
+            share[c] += need[c] if fits else fair
+            spare -= need[c] if fits else fair
+        left = [c for c in left if c not in fits] if fits else []
+
+    def lines_of(cells: dict[str, str]) -> list[str]:
+        wrapped = {c: _wrap(str(cells[c]), share[c]) for c in columns}
+        depth = max(len(w) for w in wrapped.values())
+        return [
+            "| " + " | ".join(w[k] if k < len(w) else "" for w in wrapped.values()) + " |"
+            for k in range(depth)
+        ]
+
+    head = ["| " + " | ".join(columns) + " |"]
+    rule = "| " + " | ".join("---" for _ in columns) + " |"
+    return "\n".join([*head, rule, *(line for r in rows for line in lines_of(r))])
+
+
+def _wrap(text: str, width: int) -> list[str]:
+    """``text`` in lines of at most ``width`` characters, a new line at each ``; `` part."""
+    parts = text.split("; ")
+    ends = [";"] * (len(parts) - 1) + [""]
+    lines = [
+        line
+        for part, end in zip(parts, ends, strict=True)
+        for line in textwrap.wrap(part + end, width, break_on_hyphens=False)
+    ]
+    return lines or [""]
 
 
 def _table(rows: list[dict[str, str]], columns: tuple[str, ...]) -> str:

@@ -13,7 +13,12 @@ from pathlib import Path
 
 import pytest
 
-from learning.experiments.paper.reproduce import QUICK, run_reproduce
+from learning.experiments.paper.reproduce import (
+    QUICK,
+    REPORT_WIDTH,
+    headline_topics,
+    run_reproduce,
+)
 
 STORED = Path(__file__).with_name("reproduce_quick_headline.json")
 
@@ -27,3 +32,11 @@ def test_the_quick_reproduction_prints_the_stored_headline(tmp_path):
     assert [r["result"] for r in rows] == [r["result"] for r in stored["headline"]]
     differ = [(new, old) for new, old in zip(rows, stored["headline"], strict=True) if new != old]
     assert not differ, differ
+    # report.md: the headline as one table a topic, each line of them at most 100 wide, each
+    # topic's figures written.
+    out = tmp_path / "r"
+    top = (out / "report.md").read_text().split("## What the simulation reproduces")[0]
+    assert top.count("\n### ") == len(headline_topics(report)) >= 4
+    assert max(len(line) for line in top.splitlines() if line.startswith("|")) <= REPORT_WIDTH
+    for topic in headline_topics(report):
+        assert all((out / f).is_file() for f in topic.figures), topic.figures
