@@ -163,7 +163,12 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     text = (tmp_path / "r" / "report.md").read_text()
     assert "| result | paper | model | robots | robots, touch rule |" in text
     assert "| check | paper | value | interval | tolerance | holds |" in text
-    assert "median table vs optimal guard, 1 games" in text
+    # report.md wraps a long headline cell down its column: the first column, read down,
+    # holds each result whole.
+    down = " ".join(
+        line.split(" | ")[0].removeprefix("| ") for line in text.splitlines() if line[:2] == "| "
+    )
+    assert "median table vs optimal guard, 1 games" in down
     assert "payoff_curve.png" in text and "sim-to-real/gaps.png" in text
     for name in ("robots-optimal", "model-irrational", "touch-optimal", "finetune-optimal"):
         assert (tmp_path / "r" / f"online-{name}" / "summary.json").is_file()
