@@ -14,7 +14,8 @@ from learning.kernels.pair import CompiledGames
 from sim.core.backend import KinematicBackend
 from sim.core.config import GameConfig
 from sim.core.game import play_game
-from sim.core.inputs import guard_inputs, position_reward
+from sim.core.geometry import distance
+from sim.core.inputs import guard_inputs, guard_reward, position_reward
 from sim.core.policies import FIXED_INVADERS, GUARD_IRRATIONAL, INVADER_NE, FixedInvader, Pose
 
 C = GameConfig()
@@ -42,6 +43,22 @@ def test_guard_reward_by_hand():
     # The invader pushed away and the guard still: K times the distance gained.
     r = -position_reward(10.0, 15.0, 0.0, 0.0, 9.0, 15.0, 0.0, 0.0, 20.0, 15.0, 2.0, 1.0)
     assert r == pytest.approx(2.0 + 1.0 * (math.hypot(10, 15) - math.hypot(9, 15)))
+
+
+def test_the_guard_is_paid_the_invaders_reward_negated_bit_for_bit():
+    # The learners pay a guard -position_reward(...): the guard's own formula to the last bit
+    # (IEEE subtraction is sign-symmetric), so one after_step serves both sides.
+    rng = np.random.default_rng(0)
+    for ix0, iy0, gx0, gy0, dx, dy, ex, ey, k, j in rng.uniform(0, 30, (2000, 10)):
+        ix1, iy1, gx1, gy1 = ix0 + dx / 30, iy0 + dy / 30, gx0 + ex / 30, gy0 + ey / 30
+        d = (
+            distance(ix0, iy0, 20.0, 15.0),
+            distance(ix1, iy1, 20.0, 15.0),
+            distance(ix0, iy0, gx0, gy0),
+            distance(ix1, iy1, gx1, gy1),
+        )
+        negated = -position_reward(ix0, iy0, gx0, gy0, ix1, iy1, gx1, gy1, 20.0, 15.0, k, j)
+        assert negated == guard_reward(*d, k, j)
 
 
 def test_a_zero_actor_guard_is_the_irrational_guard():
