@@ -38,9 +38,10 @@ def _tuned_fql() -> TrainingConfig:
 
 
 def _improved_arena() -> TrainingConfig:
-    # scripts/search/tune_arena.py: 8 schedules from the whole arena on seeds 44-46, judged by the
-    # regret to NE from arena starts; three times the epochs with a slower decay (0.998 a
-    # game) and a larger actor step size did best.
+    # territory tune --space facl-arena --grid --runs 1 --starts 100: 8 schedules from the
+    # whole arena on seeds 44-46, judged from 100 arena starts of each seed (the order of their
+    # regret to NE); three times the epochs with a slower decay (0.998 a game) and a larger
+    # actor step size did best.
     schedule = ACSchedule(actor_rate0=0.1, actor_decay=0.998, critic_decay=0.998, sigma_decay=0.998)
     return TrainingConfig(
         preset="improved-arena",
@@ -66,8 +67,9 @@ LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 
 
 def _improved_guard() -> GuardTrainingConfig:
-    # scripts/search/tune_guard.py: 27 schedules on seeds 41-43; the slow decay (0.999 a game for
-    # step sizes and exploration) keeps the guard exploring while the invader's line changes.
+    # territory tune --space facl-guard --grid --runs 1: 27 schedules on seeds 41-43; the slow
+    # decay (0.999 a game for step sizes and exploration) keeps the guard exploring while the
+    # invader's line changes.
     schedule = ACSchedule(
         actor_rate0=0.04, actor_decay=0.999, critic_decay=0.999, sigma0=0.6, sigma_decay=0.999
     )
@@ -140,14 +142,14 @@ TUNING: dict[str, Tuning] = {
     "improved-arena": Tuning(
         (44, 45, 46),
         "training",
-        "python scripts/search/tune_arena.py",
+        "territory tune --space facl-arena --grid --runs 1 --starts 100",
         "the actor-critic's epochs, decay and actor step size from the whole arena (8 "
         "schedules, one run per seed 44-46, by the regret to NE from arena starts of that seed)",
     ),
     "improved-guard": Tuning(
         (41, 42, 43),
         "training",
-        "python scripts/search/tune_guard.py",
+        "territory tune --space facl-guard --grid --runs 1",
         "the actor-critic guard's step size, exploration and its decay (27 schedules, one "
         "run per seed 41-43, against the NE invader)",
     ),

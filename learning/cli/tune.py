@@ -13,7 +13,8 @@ DESCRIPTION = (
     "Search a preset's settings with a seeded TPE sampler (Optuna): every trial trains on the "
     "model on the preset's tuning seeds and scores its tables greedily from start pairs of the "
     "training region (facl-online: 100 online games a seed). The study lives in --storage and "
-    "continues with --resume; the best trial is then re-run beside the shipped preset on "
+    "continues with --resume; --grid plays the grid that chose the shipped setting instead "
+    "(facl-arena, facl-guard). The best trial is then re-run beside the shipped preset on "
     "evaluation seeds 100-102. Writes tune.json, trials.csv and history.png to --out."
 )
 
@@ -35,9 +36,14 @@ def add(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "--trials",
         type=common.positive_int,
-        default=40,
         metavar="N",
         help=f"COMPLETE trials the study must hold, in [1, {MAX_TRIALS}] (default: 40)",
+    )
+    p.add_argument(
+        "--grid",
+        action="store_true",
+        help="play the grid that chose the shipped setting instead of sampling, each point "
+        "once (facl-arena: 8 schedules, each with its own epochs; facl-guard: 27)",
     )
     p.add_argument(
         "--timeout",
@@ -93,6 +99,7 @@ def _run_tune(args: argparse.Namespace) -> int:
         runs=args.runs,
         epochs=args.epochs,
         starts=args.starts,
+        grid=args.grid,
     )
     if args.json:
         common.print_json(summary)

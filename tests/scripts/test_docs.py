@@ -43,9 +43,9 @@ def test_the_comparison_and_the_synopsis_check_can_fail():
     assert not check_docs.matches("a\nb", "a\n")
     problems = check_docs.synopsis_problems(".venv/bin/territory play [--seeed S] [--seed S]")
     assert problems == ["--seeed: no such option of territory play"]
-    assert check_docs.synopsis_problems("scripts/search/tune_guard.py [--quick] [--fast]") == [
-        "--fast: no such option of scripts/search/tune_guard.py"
-    ]
+    assert check_docs.synopsis_problems(
+        "scripts/measure/learning_guards.py [--quick] [--fast]"
+    ) == ["--fast: no such option of scripts/measure/learning_guards.py"]
 
 
 def test_generated_tables_differ_only_in_their_timings():

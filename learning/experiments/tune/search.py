@@ -77,7 +77,7 @@ from learning.train.pool import run_tasks
 from learning.train.run import run_simulation, simulation_seeds
 from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.core.policies import GUARD_OPTIMAL, Pose
-from sim.core.starts import TrainingRegion
+from sim.core.starts import ARENA_REGION, TrainingRegion
 from sim.util import atomic
 from sim.util.limits import MAX_EPOCHS, MAX_RUNS
 from sim.util.stats import format_interval, mean_interval
@@ -104,6 +104,8 @@ TIES_STREAM = 8
 """Second word of the seed breaking a table's ties: ``default_rng([seed, 8, run])``."""
 ONLINE_STREAM = 9
 """Second word of the seed of an online session's exploration: ``default_rng([seed, 9])``."""
+DEFAULT_TRIALS = 40
+"""COMPLETE trials a sampler's study holds unless told [-]."""
 FILES = {"summary": "tune.json", "trials": "trials.csv", "history": "history.png"}
 """What :func:`tune` writes in ``out``."""
 
@@ -118,6 +120,9 @@ class Budget:
     """Epochs per simulation [-]."""
     starts: int = 8
     """Start pairs each final table is played from [-]."""
+    grid: bool = False
+    """The trials are the space's grid points (``--grid``), each with its own epochs where it
+    has them."""
 
     def __post_init__(self) -> None:
         check_int("--runs", self.runs, 1, MAX_RUNS)
@@ -153,8 +158,15 @@ def start_pairs(
 ) -> list[tuple[Pose, Pose]]:
     """The ``count`` (invader, guard) start pairs a tuning seed's tables are played from.
 
-    Drawn from the paper's training region with ``np.random.default_rng([seed, 7])``.
+    Drawn from the paper's training region with ``np.random.default_rng([seed, 7])``. From the
+    whole arena (``region`` the arena's), a seed's starts are those every search from the arena
+    plays (:func:`learning.experiments.judge.regret.arena_starts`: one stream of arena search
+    starts, never the league's set).
     """
+    if region == ARENA_REGION:
+        from learning.experiments.judge.regret import arena_starts
+
+        return arena_starts(seed, count)
     rng = np.random.default_rng([seed, STARTS_STREAM])
     region = region or TrainingRegion()
     return [region.draw(rng) for _ in range(count)]
@@ -238,6 +250,9 @@ def evaluate(
     does not depend on their number.
     """
     budget = budget or Budget()
+    epochs = space.grid_epochs(params) if budget.grid else None
+    if epochs is not None:
+        budget = replace(budget, epochs=epochs)
     setting = space.build(params)
     tasks: list[Callable[[], float]] = []
     if space.kind == "online":
@@ -422,6 +437,60 @@ class _Worker:
     deadline: float | None
     """``time.time()`` after which no new trial starts (None: no limit) [s]."""
     threads: int
+    stride: int = 1
+    """Workers sharing a grid: this one plays points ``index, index + stride, ...``."""
+
+
+def _work_grid(worker: _Worker) -> int:
+    """Play this worker's share of the space's grid points not yet in the study; how many.
+
+    Each point is evaluated here and stored as a finished trial (Optuna's queue of enqueued
+    trials can hand one point to two processes on SQLite; a fixed share cannot).
+    """
+    import optuna
+    from optuna.distributions import FloatDistribution
+    from optuna.trial import FrozenTrial, TrialState
+
+    optuna.logging.set_verbosity(optuna.logging.WARNING)
+    space = SPACES[worker.space]
+    study = optuna.load_study(study_name=space.name, storage=open_storage(worker.storage))
+    dists = {p.name: FloatDistribution(p.low, p.high, log=p.log) for p in space.params}
+    played = {
+        tuple(t.params[n] for n in space.names)
+        for t in study.get_trials(deepcopy=False, states=(TrialState.COMPLETE,))
+    }
+    ran = 0
+    for k in range(worker.index, len(space.grid), worker.stride):
+        point = {n: float(space.grid[k][n]) for n in space.names}
+        if tuple(point.values()) in played:
+            continue
+        if worker.deadline is not None and time.time() > worker.deadline:
+            break
+        began = datetime.now()
+        value = evaluate(space, point, space.seeds, worker.budget, worker.threads).value
+        study.add_trial(
+            FrozenTrial(
+                number=0,  # the storage numbers it
+                state=TrialState.COMPLETE,
+                value=value,
+                datetime_start=began,
+                datetime_complete=datetime.now(),
+                params=point,
+                distributions=dists,
+                user_attrs={"process": this_process(), "worker": worker.index, "grid_point": k},
+                system_attrs={},
+                intermediate_values={},
+                trial_id=0,
+            )
+        )
+        ran += 1
+        took = (datetime.now() - began).total_seconds()
+        sys.stderr.write(
+            f"tune {space.name}: grid point {k} = {value:.4f} in {took:.1f} s "
+            f"(worker {worker.index})\n"
+        )
+        sys.stderr.flush()
+    return ran
 
 
 def _work(worker: _Worker) -> int:
@@ -495,7 +564,7 @@ def prepare_tune(
     space: str,
     out: str | Path,
     *,
-    trials: int = 40,
+    trials: int | None = None,
     storage: str | None = None,
     resume: bool = False,
     runs: int | None = None,
@@ -503,6 +572,7 @@ def prepare_tune(
     starts: int | None = None,
     seed: int = 0,
     timeout: float | None = None,
+    grid: bool = False,
 ) -> tuple[Space, str, Budget]:
     """Check a search's settings before anything is written: ``(space, storage URL, budget)``.
 
@@ -512,7 +582,14 @@ def prepare_tune(
     """
     check_choice("--space", space, SPACES)
     chosen = SPACES[space]
-    check_int("--trials", trials, 1, MAX_TRIALS)
+    if trials is not None:
+        check_int("--trials", trials, 1, MAX_TRIALS)
+    if grid and not chosen.grid:
+        raise ConfigError(
+            f"--grid: --space {space} has no grid (its setting was chosen by the sampler's search)"
+        )
+    if grid and trials is not None:
+        raise ConfigError(f"--trials: --grid plays the grid's {len(chosen.grid)} points")
     check_int("--seed", seed, 0, MAX_TUNE_SEED)
     if timeout is not None:
         check_number("--timeout", timeout, 0.0, low_open=True)
@@ -539,7 +616,7 @@ def prepare_tune(
             )
             flag = "--out" if held else "--storage"
             raise ConfigError(f"{flag}: {where}; continue it with --resume, or give another {flag}")
-        return chosen, url, Budget(**{k: v for k, v in given.items() if v is not None})
+        return chosen, url, Budget(**{k: v for k, v in given.items() if v is not None}, grid=grid)
     if not exists:
         raise ConfigError(
             f"--resume: {shown_storage(url)} holds no study {chosen.name!r}; nothing to resume"
@@ -547,7 +624,9 @@ def prepare_tune(
     import optuna
 
     stored = optuna.load_study(study_name=chosen.name, storage=open_storage(url)).user_attrs
-    stored_budget = stored.get("budget", asdict(Budget()))
+    stored_budget = {**asdict(Budget()), **stored.get("budget", {})}
+    if grid and not stored_budget["grid"]:
+        raise ConfigError(f"--grid: the study {chosen.name!r} was run by the sampler, not the grid")
     for name, value in given.items():
         if value is not None and value != stored_budget[name]:
             raise ConfigError(
@@ -561,7 +640,7 @@ def tune(
     space: str,
     out: str | Path,
     *,
-    trials: int = 40,
+    trials: int | None = None,
     timeout: float | None = None,
     workers: int | None = None,
     seed: int = 0,
@@ -570,11 +649,13 @@ def tune(
     runs: int | None = None,
     epochs: int | None = None,
     starts: int | None = None,
+    grid: bool = False,
     log: TextIO | None = None,
 ) -> dict[str, Any]:
     """Run (or continue) the search ``space`` into ``out``; returns what ``tune.json`` holds.
 
-    ``trials``: COMPLETE trials the study must hold; ``timeout`` [s]: no trial starts after
+    ``trials``: COMPLETE trials the study must hold (default 40; with ``grid``, the space's
+    grid points, each played once, instead of the sampler's); ``timeout`` [s]: no trial starts after
     it; ``workers``: processes running trials at once (default: all cores); ``seed``: the TPE
     sampler's (worker ``i``: ``seed + i``); ``storage``: an SQLAlchemy URL (default
     ``sqlite:///OUT/tune.db``); ``runs``, ``epochs``, ``starts``: the budget of a trial
@@ -597,7 +678,9 @@ def tune(
         starts=starts,
         seed=seed,
         timeout=timeout,
+        grid=grid,
     )
+    trials = len(chosen.grid) if budget.grid else (trials or DEFAULT_TRIALS)
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     cores = os.cpu_count() or 1
@@ -621,10 +704,12 @@ def tune(
                 f"{n} worker{'s' if n > 1 else ''}\n"
             )
             tasks = [
-                _Worker(url, chosen.name, budget, trials, seed + i, i, deadline, max(1, cores // n))
+                _Worker(
+                    url, chosen.name, budget, trials, seed + i, i, deadline, max(1, cores // n), n
+                )
                 for i in range(n)
             ]
-            for _ in run_tasks(_work, tasks, n):
+            for _ in run_tasks(_work_grid if budget.grid else _work, tasks, n):
                 pass
         summary = _finish(study, chosen, url, budget, trials, seed, n, cores, log)
         summary["wall_s"] = time.time() - started
@@ -684,7 +769,11 @@ def _finish(study, space, url, budget, trials, seed, workers, cores, log) -> dic
             # start pairs, so the pair differs only by the parameters.
             "difference": _paired(best_eval, cached["evaluation"]),
         },
-        "sampler": {"name": "TPESampler", "seed": seed, "worker_seeds": "seed + worker index"},
+        "sampler": (
+            {"name": "grid", "points": len(space.grid)}
+            if budget.grid
+            else {"name": "TPESampler", "seed": seed, "worker_seeds": "seed + worker index"}
+        ),
         "workers": workers,
         "trials_wall_s": float(sum(durations)),
         "files": dict(FILES),
@@ -703,16 +792,25 @@ def _budget_dict(space: Space, budget: Budget) -> dict[str, Any]:
 
 
 def trials_csv(study: optuna.Study, space: Space) -> str:
-    """``trials.csv``: number, state, value, every parameter, duration [s] of every trial."""
+    """``trials.csv``: number, state, value, every parameter, duration [s] of every trial.
+
+    A grid whose points carry their own epochs adds an ``epochs`` column after the parameters.
+    """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    writer.writerow(["number", "state", "value", *space.names, "duration_s"])
+    own_epochs = study.user_attrs.get("budget", {}).get("grid", False) and any(
+        "epochs" in point for point in space.grid
+    )
+    extra = ["epochs"] if own_epochs else []
+    writer.writerow(["number", "state", "value", *space.names, *extra, "duration_s"])
     for t in study.get_trials(deepcopy=False):
         took = ""
         if t.datetime_complete is not None and t.datetime_start is not None:
             took = f"{(t.datetime_complete - t.datetime_start).total_seconds():.3f}"
         value = "" if t.value is None else repr(float(t.value))
         row = [repr(float(t.params[n])) if n in t.params else "" for n in space.names]
+        if own_epochs:
+            row.append(str(space.grid_epochs(t.params) or "") if t.params else "")
         writer.writerow([t.number, t.state.name, value, *row, took])
     return buf.getvalue()
 
@@ -759,7 +857,9 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
     if summary["kind"] == "online":
         budget = f"{b['games']} online games a seed, the last {b['last']} scored"
     else:
-        budget = f"{b['runs']} runs x {b['epochs']} epochs a seed, {b['starts']} starts a table"
+        own = b.get("grid") and any("epochs" in pt for pt in SPACES[summary["space"]].grid)
+        epochs = "a grid point's epochs" if own else f"{b['epochs']} epochs"
+        budget = f"{b['runs']} runs x {epochs} a seed, {b['starts']} starts a table"
     seeds = ", ".join(str(s) for s in summary["tuning_seeds"])
     best, shipped = summary["best"], summary["shipped"]
     lines = [

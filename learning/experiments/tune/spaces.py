@@ -74,9 +74,27 @@ class Space:
     """What the space searches, in a sentence."""
     objective: str = "mean payoff [units]"
     """What a trial's value is (minimised), for the outputs."""
+    grid: tuple[dict[str, float], ...] = ()
+    """The points of the grid search that chose the shipped setting (``territory tune --grid``
+    plays each once, in this order); a point's ``epochs``, where it has one, is its trial's
+    epochs. Empty: the setting was chosen by the sampler's search."""
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, KINDS)
+        for point in self.grid:  # a point off the space could not be a trial of it
+            params = {p.name: p for p in self.params}
+            if set(point) - {"epochs"} != set(params):
+                raise ValueError(f"{self.name}: grid point {point} does not name {self.names}")
+            off = [n for n, p in params.items() if not p.contains(point[n])]
+            if off:
+                raise ValueError(f"{self.name}: grid point {point} outside the range of {off}")
+
+    def grid_epochs(self, params: dict[str, float]) -> int | None:
+        """The epochs of the grid point ``params`` names, if that point carries its own."""
+        for point in self.grid:
+            if "epochs" in point and all(point[n] == params[n] for n in self.names):
+                return int(point["epochs"])
+        return None
 
     @property
     def names(self) -> tuple[str, ...]:
@@ -242,6 +260,13 @@ SPACES: dict[str, Space] = {
         seeds=TUNING["improved-arena"].seeds,
         build=arena_config,
         shipped=_arena_shipped,
+        # The search that chose improved-arena: longer training with a slower decay, each at
+        # two actor step sizes (8 schedules).
+        grid=tuple(
+            {"actor_rate0": actor, "decay": decay, "epochs": epochs}
+            for epochs, decay in ((400, 0.995), (1200, 0.998), (2000, 0.999), (2000, 0.9995))
+            for actor in (0.04, 0.1)
+        ),
         what="the actor-critic's actor step size and the one decay of its step sizes and "
         "exploration, trained and judged from starts anywhere in the arena (the training "
         "region's stream of each tuning seed, never the league's arena set)",
@@ -259,6 +284,13 @@ SPACES: dict[str, Space] = {
         seeds=TUNING["improved-guard"].seeds,
         build=guard_config,
         shipped=_guard_shipped,
+        # The search that chose the improved guard: 27 schedules.
+        grid=tuple(
+            {"actor_rate0": actor, "sigma0": sigma0, "decay": decay}
+            for actor in (0.02, 0.04, 0.1)
+            for sigma0 in (0.3, 0.6, 1.0)
+            for decay in (0.995, 0.999, 0.9995)
+        ),
         what="the actor-critic guard's actor step size, exploration and the one decay of its "
         "step sizes and exploration, trained against the NE invader",
         objective="shortfall to the optimal guard [units]",

@@ -171,7 +171,7 @@ def test_resume_fails_a_trial_left_running_and_completes_the_study(tmp_path):
     assert sum(s == TrialState.COMPLETE for s in states.values()) == 4
     assert TrialState.RUNNING not in states.values()
     assert summary["trials_complete"] == 4 and summary["trials_failed"] == 1
-    assert summary["budget"] == {**TINY}  # the stored budget, not the defaults
+    assert summary["budget"] == {**TINY, "grid": False}  # the stored budget, not the defaults
     rows = _rows(tmp_path)
     assert [r["state"] for r in rows].count("FAIL") == 1
     assert [r["state"] for r in rows].count("COMPLETE") == 4
@@ -248,8 +248,43 @@ def test_cli_runs_a_study_and_prints_both_evaluation_lines(run_cli, tmp_path):
     assert code == 0, stderr
     summary = json.loads(stdout)
     assert summary["trials_complete"] == 3
-    assert summary["budget"] == {"runs": 1, "epochs": 5, "starts": 2}
+    assert summary["budget"] == {"runs": 1, "epochs": 5, "starts": 2, "grid": False}
     assert json.loads((out / "tune.json").read_text())["best"] == summary["best"]
+
+
+def test_the_grids_that_chose_a_preset_hold_it():
+    arena, guard = SPACES["facl-arena"], SPACES["facl-guard"]
+    assert len(arena.grid) == 8 and len(guard.grid) == 27
+    assert not SPACES["facl"].grid and not SPACES["tuned-fql"].grid
+    for space in (arena, guard):
+        shipped = space.shipped()
+        assert sum(all(pt[n] == shipped[n] for n in space.names) for pt in space.grid) == 1
+    # improved-arena's point carries the preset's own epochs.
+    assert arena.grid_epochs(arena.shipped()) == preset("improved-arena").epochs == 1200
+    assert guard.grid_epochs(guard.shipped()) is None
+
+
+def test_a_grid_point_with_its_own_epochs_trains_that_long():
+    point = {"actor_rate0": 0.1, "decay": 0.998}
+    space = replace(SPACES["facl-arena"], grid=({**point, "epochs": 3},))
+    seeds = space.seeds[:1]
+    own = evaluate(space, point, seeds, Budget(runs=1, epochs=5, starts=2, grid=True))
+    assert own.value == evaluate(space, point, seeds, Budget(runs=1, epochs=3, starts=2)).value
+    assert own.value != evaluate(space, point, seeds, Budget(runs=1, epochs=5, starts=2)).value
+    with pytest.raises(ValueError, match="outside the range"):
+        replace(space, grid=({"actor_rate0": 0.9, "decay": 0.998},))
+
+
+def test_a_grid_study_plays_every_point_once(tmp_path):
+    space = SPACES["facl-guard"]
+    summary = tune("facl-guard", tmp_path, grid=True, workers=2, runs=1, epochs=2, starts=2)
+    rows = _rows(tmp_path)
+    assert summary["trials_complete"] == len(rows) == 27
+    assert summary["sampler"] == {"name": "grid", "points": 27}
+    played = sorted(tuple(float(r[n]) for n in space.names) for r in rows)
+    assert played == sorted(tuple(pt[n] for n in space.names) for pt in space.grid)
+    best = min(rows, key=lambda r: float(r["value"]))
+    assert summary["best"]["tuning_value"] == float(best["value"])
 
 
 @pytest.mark.parametrize(
@@ -268,6 +303,8 @@ def test_cli_runs_a_study_and_prints_both_evaluation_lines(run_cli, tmp_path):
         (["--seed", str(2**40)], "--seed"),
         (["--resume"], "--resume"),
         (["--space", "facl-online", "--runs", "2"], "--runs"),
+        (["--grid"], "--grid"),
+        (["--space", "facl-guard", "--grid", "--trials", "3"], "--trials"),
     ],
 )
 def test_bad_input_is_refused_in_one_line(run_cli, tmp_path, extra, names):
