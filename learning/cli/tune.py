@@ -83,24 +83,15 @@ def add(p: argparse.ArgumentParser) -> None:
     p.set_defaults(handler=_run_tune)
 
 
+TUNE_OPTIONS = tuple("trials timeout workers seed storage resume runs epochs starts grid".split())
+"""The options passed on to :func:`learning.experiments.tune.search.tune` by name."""
+
+
 def _run_tune(args: argparse.Namespace) -> int:
     from learning.experiments.tune.search import summary_lines, tune
 
     out = args.out or Path(f"runs/tune-{args.space}")
-    summary = tune(
-        args.space,
-        out,
-        trials=args.trials,
-        timeout=args.timeout,
-        workers=args.workers,
-        seed=args.seed,
-        storage=args.storage,
-        resume=args.resume,
-        runs=args.runs,
-        epochs=args.epochs,
-        starts=args.starts,
-        grid=args.grid,
-    )
+    summary = tune(args.space, out, **{name: getattr(args, name) for name in TUNE_OPTIONS})
     if args.json:
         common.print_json(summary)
     else:
