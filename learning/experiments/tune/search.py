@@ -15,8 +15,9 @@ Objective (:func:`evaluate`):
 - ``training`` spaces: for each seed, ``runs`` simulations of ``epochs`` epochs
   (:func:`learning.train.run.run_simulation`, the compiled loop, against the optimal guard),
   then every final table played greedily from ``starts`` start pairs drawn from the paper's
-  training region with ``np.random.default_rng([seed, 7])`` (the same pairs for every trial);
-  the value is the mean payoff over seeds x runs x starts.
+  training region with ``np.random.default_rng([seed, 7])`` (the same pairs for every trial;
+  from the whole arena, the seed's arena search starts: :func:`start_pairs`); the value is the
+  mean payoff over seeds x runs x starts.
 - ``online`` spaces: for each seed, a fresh actor-critic plays :data:`ONLINE_GAMES` learning
   games from invader (5, 5) vs guard (5, 25), game ``k`` with the schedule's factors at ``k``,
   on the compiled model; the value is the mean of the last :data:`ONLINE_TAIL` payoffs,
@@ -798,9 +799,7 @@ def trials_csv(study: optuna.Study, space: Space) -> str:
     """
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
-    own_epochs = study.user_attrs.get("budget", {}).get("grid", False) and any(
-        "epochs" in point for point in space.grid
-    )
+    own_epochs = study.user_attrs.get("budget", {}).get("grid", False) and space.grid_has_epochs
     extra = ["epochs"] if own_epochs else []
     writer.writerow(["number", "state", "value", *space.names, *extra, "duration_s"])
     for t in study.get_trials(deepcopy=False):
@@ -857,7 +856,7 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
     if summary["kind"] == "online":
         budget = f"{b['games']} online games a seed, the last {b['last']} scored"
     else:
-        own = b.get("grid") and any("epochs" in pt for pt in SPACES[summary["space"]].grid)
+        own = b.get("grid") and SPACES[summary["space"]].grid_has_epochs
         epochs = "a grid point's epochs" if own else f"{b['epochs']} epochs"
         budget = f"{b['runs']} runs x {epochs} a seed, {b['starts']} starts a table"
     seeds = ", ".join(str(s) for s in summary["tuning_seeds"])

@@ -81,13 +81,18 @@ class Space:
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, KINDS)
+        params = {p.name: p for p in self.params}
         for point in self.grid:  # a point off the space could not be a trial of it
-            params = {p.name: p for p in self.params}
             if set(point) - {"epochs"} != set(params):
                 raise ValueError(f"{self.name}: grid point {point} does not name {self.names}")
             off = [n for n, p in params.items() if not p.contains(point[n])]
             if off:
                 raise ValueError(f"{self.name}: grid point {point} outside the range of {off}")
+
+    @property
+    def grid_has_epochs(self) -> bool:
+        """Whether some grid point carries its own epochs."""
+        return any("epochs" in point for point in self.grid)
 
     def grid_epochs(self, params: dict[str, float]) -> int | None:
         """The epochs of the grid point ``params`` names, if that point carries its own."""
@@ -268,8 +273,8 @@ SPACES: dict[str, Space] = {
             for actor in (0.04, 0.1)
         ),
         what="the actor-critic's actor step size and the one decay of its step sizes and "
-        "exploration, trained and judged from starts anywhere in the arena (the training "
-        "region's stream of each tuning seed, never the league's arena set)",
+        "exploration, trained and judged from starts anywhere in the arena (each tuning seed's "
+        "arena search starts, never the league's arena set)",
     ),
     "facl-guard": Space(
         name="facl-guard",
