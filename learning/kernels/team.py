@@ -199,10 +199,9 @@ def reset_team_ac(tw: TeamACWorkspace) -> None:
 
 
 @register_jitable
-def _remember(
-    inv: np.ndarray, n: int, status: np.ndarray, grd: np.ndarray, m: int, before, was
-) -> None:
+def _remember(inv: np.ndarray, status: np.ndarray, grd: np.ndarray, before, was) -> None:
     """Keep the poses at ``t`` and who plays the step (the learners' rewards need them)."""
+    n, m = inv.shape[0], grd.shape[0]
     for i in range(n):
         was[i] = 1 if status[i] == RUNNING else 0
         for k in range(3):
@@ -221,10 +220,8 @@ def team_fql_act(
     rb: RuleBase,
     f: StepFactors,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p: KernelParams,
     ws: TeamWorkspace,
     tw: TeamFQLWorkspace,
@@ -237,8 +234,9 @@ def team_fql_act(
     :func:`learning.fql.fql_act` against it, topping the team's uniforms up before each.
     Remembers the poses and who plays for :func:`team_fql_learn`.
     """
-    pair_tables(inv, n, status, grd, m, p, ws)
-    _remember(inv, n, status, grd, m, tw.before, tw.was_playing)
+    n, m = inv.shape[0], grd.shape[0]
+    pair_tables(inv, status, grd, p, ws)
+    _remember(inv, status, grd, tw.before, tw.was_playing)
     for i in range(n):
         if status[i] != RUNNING:
             continue
@@ -261,10 +259,8 @@ def team_fql_learn(
     rb: RuleBase,
     f: StepFactors,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p: KernelParams,
     ws: TeamWorkspace,
     tw: TeamFQLWorkspace,
@@ -276,7 +272,8 @@ def team_fql_learn(
     next state against its most constraining guard there (0 once it has finished), whose
     firing rules its next choice then reuses.
     """
-    pair_tables(inv, n, status, grd, m, p, ws)
+    n, m = inv.shape[0], grd.shape[0]
+    pair_tables(inv, status, grd, p, ws)
     tx, ty = p.territory_x, p.territory_y
     b = tw.before
     for i in range(n):
@@ -305,10 +302,8 @@ def team_facl_act(
     rb: RuleBase,
     f: ACFactors,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p: KernelParams,
     ws: TeamWorkspace,
     tw: TeamACWorkspace,
@@ -323,8 +318,9 @@ def team_facl_act(
     exploration from ``rng``; in between it holds its heading. The reward of every step is
     taken against the step's most constraining guard (:func:`team_facl_learn`).
     """
-    pair_tables(inv, n, status, grd, m, p, ws)
-    _remember(inv, n, status, grd, m, tw.before, tw.was_playing)
+    n, m = inv.shape[0], grd.shape[0]
+    pair_tables(inv, status, grd, p, ws)
+    _remember(inv, status, grd, tw.before, tw.was_playing)
     learning = is_learning(f)
     for i in range(n):
         if status[i] != RUNNING:
@@ -344,7 +340,6 @@ def team_facl_learn(
     critic: np.ndarray,
     f: ACFactors,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
     p: KernelParams,
@@ -355,6 +350,7 @@ def team_facl_learn(
     ``inv`` / ``grd`` are the poses at ``t + 1``; an invader that has just finished settles
     its pending decision (:func:`learning.facl.after_step`).
     """
+    n = inv.shape[0]
     b = tw.before
     for i in range(n):
         if tw.was_playing[i] == 0:
@@ -412,16 +408,16 @@ def team_fql_kernel(
     steps = 0
     playing = n
     while playing > 0:
-        team_fql_act(q, rb, f, inv, n, status, grd, m, p, ws, tw, rng, head_i)
+        team_fql_act(q, rb, f, inv, status, grd, p, ws, tw, rng, head_i)
         # The learners' tables hold P*; an optimal-r guard team fills its own (of M*).
-        guard_team_headings(guard_kind, False, inv, n, status, grd, m, p, ws, head_g)
-        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        guard_team_headings(guard_kind, False, inv, status, grd, p, ws, head_g)
+        move_team(inv, status, grd, head_i, head_g, p, w_i, w_g)
         if record:
             _record_commands(trajectory, steps, n, m, w_i, w_g)
         steps += 1
-        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        playing = update_outcomes(inv, status, finished, grd, steps, p)
         if learning:
-            team_fql_learn(q, rb, f, inv, n, status, grd, m, p, ws, tw)
+            team_fql_learn(q, rb, f, inv, status, grd, p, ws, tw)
         if record:
             record_state(trajectory, steps, inv, n, grd, m)
     return steps
@@ -460,16 +456,16 @@ def team_facl_kernel(
     steps = 0
     playing = n
     while playing > 0:
-        team_facl_act(actor, critic, rb, f, inv, n, status, grd, m, p, ws, tw, rng, steps, head_i)
+        team_facl_act(actor, critic, rb, f, inv, status, grd, p, ws, tw, rng, steps, head_i)
         # The learners' tables hold P*; an optimal-r guard team fills its own (of M*).
-        guard_team_headings(guard_kind, False, inv, n, status, grd, m, p, ws, head_g)
-        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        guard_team_headings(guard_kind, False, inv, status, grd, p, ws, head_g)
+        move_team(inv, status, grd, head_i, head_g, p, w_i, w_g)
         if record:
             _record_commands(trajectory, steps, n, m, w_i, w_g)
         steps += 1
-        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        playing = update_outcomes(inv, status, finished, grd, steps, p)
         if learning:
-            team_facl_learn(actor, critic, f, inv, n, status, grd, p, tw)
+            team_facl_learn(actor, critic, f, inv, status, grd, p, tw)
         if record:
             record_state(trajectory, steps, inv, n, grd, m)
     return steps
@@ -585,14 +581,14 @@ class TeamFQL(FQLPolicy):
         self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray, step: int, out: np.ndarray
     ) -> None:
         """Desired headings [rad] of the invaders still playing at control step ``step``."""
-        self._act(self.q, self.rule_base, self.factors, inv, len(inv), status, grd, len(grd),
-                  self._p, self._ws, self._tw, self.rng, out)  # fmt: skip
+        self._act(self.q, self.rule_base, self.factors, inv, status, grd, self._p, self._ws,
+                  self._tw, self.rng, out)  # fmt: skip
 
     def observe(self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray) -> None:
         """Learn from the step just played (poses at ``t + 1``, outcomes after it)."""
         if self.learning:
-            self._learn(self.q, self.rule_base, self.factors, inv, len(inv), status, grd,
-                        len(grd), self._p, self._ws, self._tw)  # fmt: skip
+            self._learn(self.q, self.rule_base, self.factors, inv, status, grd, self._p,
+                        self._ws, self._tw)  # fmt: skip
 
 
 class TeamACL(ACPolicy):
@@ -614,14 +610,14 @@ class TeamACL(ACPolicy):
         self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray, step: int, out: np.ndarray
     ) -> None:
         """Held headings [rad] of the invaders still playing at control step ``step``."""
-        self._act(self.actor, self.critic, self.rule_base, self.factors, inv, len(inv), status,
-                  grd, len(grd), self._p, self._ws, self._tw, self.rng, step, out)  # fmt: skip
+        self._act(self.actor, self.critic, self.rule_base, self.factors, inv, status, grd,
+                  self._p, self._ws, self._tw, self.rng, step, out)  # fmt: skip
 
     def observe(self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray) -> None:
         """Add the step just played to each invader's decision (poses at ``t + 1``)."""
         if self.learning:
-            self._learn(self.actor, self.critic, self.factors, inv, len(inv), status, grd,
-                        self._p, self._tw)  # fmt: skip
+            self._learn(self.actor, self.critic, self.factors, inv, status, grd, self._p,
+                        self._tw)  # fmt: skip
 
 
 def play_team_learning_game(
@@ -651,11 +647,11 @@ def play_team_learning_game(
     while playing > 0:
         learners.headings(seen_inv, status, seen_grd, steps, head_i)
         guards.headings(seen_inv, status, seen_grd, head_g)
-        steer_team(seen_inv, n, status, seen_grd, m, head_i, head_g, p, w_i, w_g)
+        steer_team(seen_inv, status, seen_grd, head_i, head_g, p, w_i, w_g)
         inv, grd, seen_inv, seen_grd, _ = backend.step(w_i, w_g, status == RUNNING)
         rows[-1][3 * (n + m) :] = np.concatenate([w_i, w_g])
         steps += 1
-        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        playing = update_outcomes(inv, status, finished, grd, steps, p)
         learners.observe(seen_inv, status, seen_grd)
         rows.append(np.concatenate([inv.ravel(), grd.ravel(), np.full(n + m, math.nan)]))
     return _team_record(inv, status, finished, steps, p, m, np.array(rows))

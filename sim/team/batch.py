@@ -110,10 +110,8 @@ def fixed_headings(
     invader_kind: int,
     guard_kind: int,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p,
     ws: TeamWorkspace,
     head_i: np.ndarray,
@@ -124,33 +122,33 @@ def fixed_headings(
     Each fixed team fills the pair tables of its own kind (``P*``, or ``M*`` for ``ne-r`` /
     ``optimal-r``); ``straight`` invaders and ``irrational`` guards need none.
     """
+    m = grd.shape[0]
     if not learn_i:
         if invader_kind != INVADER_STRAIGHT:
-            pair_tables(inv, n, status, grd, m, p, ws, invader_kind == INVADER_NE_R)
-        invader_headings(invader_kind, inv, n, status, m, p, ws, head_i)
+            pair_tables(inv, status, grd, p, ws, invader_kind == INVADER_NE_R)
+        invader_headings(invader_kind, inv, status, m, p, ws, head_i)
     if not learn_g:
         if guard_kind != GUARD_IRRATIONAL:
-            pair_tables(inv, n, status, grd, m, p, ws, guard_kind == GUARD_OPTIMAL_R)
-        guard_headings(guard_kind, inv, n, status, grd, m, ws, head_g)
+            pair_tables(inv, status, grd, p, ws, guard_kind == GUARD_OPTIMAL_R)
+        guard_headings(guard_kind, inv, status, grd, ws, head_g)
 
 
 @register_jitable
 def refresh_against(
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p,
     ws: TeamWorkspace,
     against: np.ndarray,
 ) -> None:
     """Every playing invader's most constraining guard (on ``P*``) into ``against[i]``."""
+    n, m = inv.shape[0], grd.shape[0]
     if m == 1:  # one guard constrains every invader: no tables needed
         for i in range(n):
             against[i] = 0
         return
-    pair_tables(inv, n, status, grd, m, p, ws)
+    pair_tables(inv, status, grd, p, ws)
     for i in range(n):
         if status[i] == RUNNING:
             against[i] = constraining_guard(i, m, ws)
@@ -190,7 +188,7 @@ def play_period(
     if learn_g:
         for g in range(m):
             hg[g] = head_g[g]
-    fixed_headings(learn_i, learn_g, invader_kind, guard_kind, inv, n, status, grd, m, p, ws,
+    fixed_headings(learn_i, learn_g, invader_kind, guard_kind, inv, status, grd, p, ws,
                    hi, hg)  # fmt: skip
     for i in range(n):
         bw.played[i] = status[i] == RUNNING
@@ -199,8 +197,8 @@ def play_period(
     for g in range(m):
         bw.before[1, g, 0] = grd[g, 0]
         bw.before[1, g, 1] = grd[g, 1]
-    move_team(inv, n, status, grd, m, hi, hg, p, w_i, w_g)
-    playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+    move_team(inv, status, grd, hi, hg, p, w_i, w_g)
+    playing = update_outcomes(inv, status, finished, grd, steps, p)
     r = w_i  # the commands are spent: the rewards of this period go here, w_g is scratch
     for i in range(n):
         r[i] = 0.0
@@ -215,7 +213,7 @@ def play_period(
     guard_r = -mean_played(r, bw.played, n, w_g)
     for g in range(m):
         rew_g[g] += guard_r
-    refresh_against(inv, n, status, grd, m, p, ws, against)
+    refresh_against(inv, status, grd, p, ws, against)
     return playing
 
 
@@ -420,7 +418,7 @@ def batch_start(
     p = kernel_params_from(values)
     ws = TeamWorkspace(pairs, assignment_values, column_invader, target,
                        AssignmentWorkspace(assign_floats, assign_ints))  # fmt: skip
-    n, m = inv.shape[1], grd.shape[1]
+    n = inv.shape[1]
     for k in range(games.shape[0]):
         b = games[k]
         for i in range(n):
@@ -429,7 +427,7 @@ def batch_start(
             against[b, i] = 0
         steps[b] = 0
         over[b] = False
-        refresh_against(inv[b], n, status[b], grd[b], m, p, ws, against[b])
+        refresh_against(inv[b], status[b], grd[b], p, ws, against[b])
         observe_game(p, b, learn_i, learn_g, state, inv, grd, status, against, obs, pay)
 
 

@@ -167,9 +167,8 @@ class TeamInvaders:
         self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray, out: np.ndarray
     ) -> None:
         """Desired headings [rad] of the invaders still playing, into ``out``."""
-        n, m = len(inv), len(grd)
-        pair_tables(inv, n, status, grd, m, self._p, self._ws, self.kind == INVADER_NE_R)
-        invader_headings(self.kind, inv, n, status, m, self._p, self._ws, out)
+        pair_tables(inv, status, grd, self._p, self._ws, self.kind == INVADER_NE_R)
+        invader_headings(self.kind, inv, status, len(grd), self._p, self._ws, out)
 
 
 class TeamGuards:
@@ -189,9 +188,8 @@ class TeamGuards:
         self, inv: np.ndarray, status: np.ndarray, grd: np.ndarray, out: np.ndarray
     ) -> None:
         """Desired headings [rad] of every guard, into ``out``."""
-        n, m = len(inv), len(grd)
-        pair_tables(inv, n, status, grd, m, self._p, self._ws, self.kind == GUARD_OPTIMAL_R)
-        guard_headings(self.kind, inv, n, status, grd, m, self._ws, out)
+        pair_tables(inv, status, grd, self._p, self._ws, self.kind == GUARD_OPTIMAL_R)
+        guard_headings(self.kind, inv, status, grd, self._ws, out)
 
 
 def play_team_game(
@@ -229,10 +227,10 @@ def play_team_game(
     while playing > 0:
         invader_team.headings(inv, status, grd, head_i)
         guard_team.headings(inv, status, grd, head_g)
-        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        move_team(inv, status, grd, head_i, head_g, p, w_i, w_g)
         rows[-1][3 * (n + m) :] = np.concatenate([w_i, w_g])
         steps += 1
-        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        playing = update_outcomes(inv, status, finished, grd, steps, p)
         rows.append(np.concatenate([inv.ravel(), grd.ravel(), np.full(n + m, math.nan)]))
     return _record(inv, status, finished, steps, p, m, np.array(rows))
 
@@ -316,9 +314,8 @@ def team_commands(
         pairs, assignment_values, column_invader, target,
         AssignmentWorkspace(assign_floats, assign_ints),
     )  # fmt: skip
-    n, m = inv.shape[0], grd.shape[0]
-    team_headings(invader_kind, guard_kind, inv, n, status, grd, m, p, ws, heads[0], heads[1])
-    steer_team(inv, n, status, grd, m, heads[0], heads[1], p, heads[2], heads[3])
+    team_headings(invader_kind, guard_kind, inv, status, grd, p, ws, heads[0], heads[1])
+    steer_team(inv, status, grd, heads[0], heads[1], p, heads[2], heads[3])
 
 
 team_commands_compiled = jit.compiled(team_commands)
@@ -337,8 +334,7 @@ def team_rules(
 ) -> int:
     """:func:`sim.team.rules.update_outcomes` on a backend's true poses and contacts (compiled)."""
     p = kernel_params_from(values)
-    n, m = inv.shape[0], grd.shape[0]
-    return update_outcomes(inv, n, status, finished, grd, m, steps, p, contact)
+    return update_outcomes(inv, status, finished, grd, steps, p, contact)
 
 
 team_rules_compiled = jit.compiled(team_rules)
@@ -378,8 +374,8 @@ def team_game_kernel(
     steps = 0
     playing = n
     while playing > 0:
-        team_headings(invader_kind, guard_kind, inv, n, status, grd, m, p, ws, head_i, head_g)
-        move_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        team_headings(invader_kind, guard_kind, inv, status, grd, p, ws, head_i, head_g)
+        move_team(inv, status, grd, head_i, head_g, p, w_i, w_g)
         if record:
             base = 3 * (n + m)
             for i in range(n):
@@ -387,7 +383,7 @@ def team_game_kernel(
             for g in range(m):
                 trajectory[steps, base + n + g] = w_g[g]
         steps += 1
-        playing = update_outcomes(inv, n, status, finished, grd, m, steps, p)
+        playing = update_outcomes(inv, status, finished, grd, steps, p)
         if record:
             record_state(trajectory, steps, inv, n, grd, m)
     return steps

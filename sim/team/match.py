@@ -120,7 +120,7 @@ class TeamMatch:
         playing = self.status == RUNNING
         self.inv, self.grd, *_ = self._backend.step(w_i, w_g, playing)
         self.steps += 1
-        update_outcomes(self.inv, self.n, self.status, self.finished, self.grd, self.m,
+        update_outcomes(self.inv, self.status, self.finished, self.grd,
                         self.steps, p)  # fmt: skip
         k, j = self.weights
         rewards = np.zeros(self.n)
@@ -135,7 +135,7 @@ class TeamMatch:
         return rewards
 
     def _tables(self) -> None:
-        pair_tables(self.inv, self.n, self.status, self.grd, self.m, self._p, self._ws)
+        pair_tables(self.inv, self.status, self.grd, self._p, self._ws)
         for i in range(self.n):
             if self.status[i] == RUNNING:
                 self._against[i] = constraining_guard(i, self.m, self._ws)

@@ -272,10 +272,8 @@ def new_team_workspace() -> TeamWorkspace:
 @register_jitable
 def pair_tables(
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p,
     ws: TeamWorkspace,
     radius_aware: bool = False,
@@ -287,6 +285,7 @@ def pair_tables(
     ``radius_aware``: ``M*`` of §2 in place of ``P*`` (the capture radius counts), for the
     radius-aware teams. ``p`` is a :class:`sim.core.config.KernelParams`.
     """
+    n, m = inv.shape[0], grd.shape[0]
     k = p.guard_speed / p.invader_speed
     r = p.capture_distance
     tx, ty = p.territory_x, p.territory_y
@@ -321,7 +320,6 @@ def constraining_guard(i: int, m: int, ws: TeamWorkspace) -> int:
 def invader_headings(
     kind: int,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     m: int,
     p,
@@ -334,6 +332,7 @@ def invader_headings(
     the pairwise Nash-equilibrium benchmark; ``ne-r`` the same on tables of ``M*``
     (:func:`pair_tables` with ``radius_aware``); ``straight``: towards the territory centre.
     """
+    n = inv.shape[0]
     for i in range(n):
         if status[i] != RUNNING:
             continue
@@ -410,10 +409,8 @@ def nearest_invader(g: int, grd: np.ndarray, inv: np.ndarray, n: int, status: np
 def guard_headings(
     kind: int,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     ws: TeamWorkspace,
     out: np.ndarray,
 ) -> None:
@@ -423,6 +420,7 @@ def guard_headings(
     (needs the tables); ``optimal-r`` the same on tables of ``M*`` (:func:`pair_tables` with
     ``radius_aware``); ``irrational``: towards the nearest invader still playing.
     """
+    n, m = inv.shape[0], grd.shape[0]
     if kind == GUARD_IRRATIONAL:
         for g in range(m):
             i = nearest_invader(g, grd, inv, n, status)
@@ -440,10 +438,8 @@ def guard_team_headings(
     kind: int,
     radius_tables: bool,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p,
     ws: TeamWorkspace,
     out: np.ndarray,
@@ -455,8 +451,8 @@ def guard_team_headings(
     """
     radius_aware = kind == GUARD_OPTIMAL_R
     if kind != GUARD_IRRATIONAL and radius_aware != radius_tables:
-        pair_tables(inv, n, status, grd, m, p, ws, radius_aware)
-    guard_headings(kind, inv, n, status, grd, m, ws, out)
+        pair_tables(inv, status, grd, p, ws, radius_aware)
+    guard_headings(kind, inv, status, grd, ws, out)
 
 
 @register_jitable
@@ -464,10 +460,8 @@ def team_headings(
     invader_kind: int,
     guard_kind: int,
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     p,
     ws: TeamWorkspace,
     head_i: np.ndarray,
@@ -479,21 +473,20 @@ def team_headings(
     ``ne-r`` / ``optimal-r``), twice otherwise; ``straight`` invaders use none, so the tables are
     then filled as the guards use them.
     """
+    m = grd.shape[0]
     radius_tables = invader_kind == INVADER_NE_R
     if invader_kind == INVADER_STRAIGHT:
         radius_tables = guard_kind == GUARD_OPTIMAL_R
-    pair_tables(inv, n, status, grd, m, p, ws, radius_tables)
-    invader_headings(invader_kind, inv, n, status, m, p, ws, head_i)
-    guard_team_headings(guard_kind, radius_tables, inv, n, status, grd, m, p, ws, head_g)
+    pair_tables(inv, status, grd, p, ws, radius_tables)
+    invader_headings(invader_kind, inv, status, m, p, ws, head_i)
+    guard_team_headings(guard_kind, radius_tables, inv, status, grd, p, ws, head_g)
 
 
 @register_jitable
 def steer_team(
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     head_i: np.ndarray,
     head_g: np.ndarray,
     p,
@@ -505,6 +498,7 @@ def steer_team(
     Into ``w_i`` / ``w_g`` (NaN for an invader that has finished), from the headings of
     ``inv`` / ``grd``.
     """
+    n, m = inv.shape[0], grd.shape[0]
     for i in range(n):
         if status[i] == RUNNING:
             w_i[i] = steer(head_i[i], inv[i, 2], p.max_turn_rate, p.dt)
@@ -517,10 +511,8 @@ def steer_team(
 @register_jitable
 def move_team(
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     grd: np.ndarray,
-    m: int,
     head_i: np.ndarray,
     head_g: np.ndarray,
     p,
@@ -532,7 +524,8 @@ def move_team(
     The turn-rate commands [rad/s] go to ``w_i`` / ``w_g`` (NaN for an invader that has
     finished: it no longer moves). Every command is taken from the same state (§1).
     """
-    steer_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+    n, m = inv.shape[0], grd.shape[0]
+    steer_team(inv, status, grd, head_i, head_g, p, w_i, w_g)
     for i in range(n):
         if status[i] == RUNNING:
             x, y, phi = euler_step(
@@ -573,11 +566,9 @@ def invader_outcome(
 @register_jitable
 def update_outcomes(
     inv: np.ndarray,
-    n: int,
     status: np.ndarray,
     finished: np.ndarray,
     grd: np.ndarray,
-    m: int,
     steps: int,
     p,
     contact: np.ndarray | None = None,
@@ -590,6 +581,7 @@ def update_outcomes(
     marks the invaders whose bodies touch a guard's: a capture, under the robots' touch rule.
     ``None`` (the kinematic model, the compiled loop): no bodies, no touch.
     """
+    n, m = inv.shape[0], grd.shape[0]
     playing = 0
     for i in range(n):
         if status[i] != RUNNING:

@@ -111,7 +111,7 @@ def test_pairwise_value_is_zero_when_the_invader_reaches_first():
     inv, grd = _arrays([(17.0, 15.0, 0.0), (5.0, 5.0, 0.0)], [(5.0, 25.0, 0.0)])
     ws = new_team_workspace()
     status = np.zeros(2, dtype=np.int64)
-    pair_tables(inv, 2, status, grd, 1, P, ws)
+    pair_tables(inv, status, grd, P, ws)
     assert ws.pairs[0, 0, 0] == 0.0
     assert (ws.pairs[2, 0, 0], ws.pairs[3, 0, 0]) == (20.0, 15.0)
     # The paper's pair by hand: C = (k^2 A - B) / (k^2 - 1), R = k |A - B| / (k^2 - 1).
@@ -138,13 +138,13 @@ def test_assignment_covers_every_invader_and_ties_go_to_the_nearest_guards():
     inv, grd = _arrays([(17.0, 15.0, 0.0)], [(5.0, 25.0, 0.0), (25.0, 5.0, 0.0), (0.5, 0.5, 0)])
     ws = new_team_workspace()
     status = np.zeros(1, dtype=np.int64)
-    pair_tables(inv, 1, status, grd, 3, P, ws)
+    pair_tables(inv, status, grd, P, ws)
     assign_guards(1, status, 3, ws)
     assert list(ws.target[:3]) == [0, 0, 0]
     # 3v2 with a finished invader: the two guards share the two still playing.
     inv, grd = _arrays([(5, 5, 0), (25, 28, 0), (5, 28, 0)], [(5, 25, 0), (25, 25, 0)])
     status = np.array([RUNNING, CAPTURED, RUNNING])
-    pair_tables(inv, 3, status, grd, 2, P, ws)
+    pair_tables(inv, status, grd, P, ws)
     assign_guards(3, status, 2, ws)
     assert sorted(ws.target[:2]) == [0, 2]
     assert ws.target[0] == 2  # the guard at (5, 25) is 3 from I_2
@@ -158,9 +158,9 @@ def test_termination_per_invader_capture_before_reaching_and_timeout():
     assert invader_outcome(0, inv, grd, 1, 1, P) == REACHED
     status = np.array([RUNNING, RUNNING, RUNNING])
     finished = np.zeros(3, dtype=np.int64)
-    assert update_outcomes(inv, 3, status, finished, grd, 1, 7, P) == 1
+    assert update_outcomes(inv, status, finished, grd, 7, P) == 1
     assert list(status) == [REACHED, CAPTURED, RUNNING] and list(finished) == [7, 7, 0]
-    assert update_outcomes(inv, 3, status, finished, grd, 1, P.max_steps, P) == 0
+    assert update_outcomes(inv, status, finished, grd, P.max_steps, P) == 0
     assert status[2] == TIMEOUT and finished[2] == P.max_steps
 
 
@@ -170,13 +170,13 @@ def test_a_body_contact_is_a_capture_and_only_for_invaders_still_playing():
     status = np.array([RUNNING, RUNNING, CAPTURED, RUNNING])
     finished = np.array([0, 0, 3, 0])
     touch = np.array([True, True, True, False])  # far from the guard, yet touching it
-    assert update_outcomes(inv, 4, status, finished, grd, 1, 9, P, touch) == 1
+    assert update_outcomes(inv, status, finished, grd, 9, P, touch) == 1
     # A touch beats reaching (capture first); a finished invader keeps its outcome and step.
     assert list(status) == [CAPTURED, CAPTURED, CAPTURED, RUNNING]
     assert list(finished) == [9, 9, 3, 0]
     status[:] = RUNNING
     no_touch = np.zeros(4, dtype=bool)
-    assert update_outcomes(inv, 4, status, finished, grd, 1, 9, P, no_touch) == 3
+    assert update_outcomes(inv, status, finished, grd, 9, P, no_touch) == 3
     assert status[0] == REACHED
 
 

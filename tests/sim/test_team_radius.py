@@ -104,7 +104,7 @@ def test_compiled_commands_equal_the_per_step_players_radius_aware(shape):
         TeamInvaders(C, invaders).headings(inv, status, grd, head_i)
         TeamGuards(C, guards).headings(inv, status, grd, head_g)
         w_i, w_g = np.zeros(n), np.zeros(m)
-        steer_team(inv, n, status, grd, m, head_i, head_g, p, w_i, w_g)
+        steer_team(inv, status, grd, head_i, head_g, p, w_i, w_g)
         ws = new_team_workspace()
         heads = np.zeros((4, 8))
         team_commands_compiled(

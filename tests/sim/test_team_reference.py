@@ -212,7 +212,7 @@ def test_the_radius_aware_pairwise_values_and_assignment_agree():
         star, value = pair_points(inv, grd, live, radius=True)
         _, paper_value = pair_points(inv, grd, live, radius=False)
         gap = {(g, i): norm(grd[g, :2] - inv[i, :2]) for g in range(m) for i in live}
-        pair_tables(inv, n, status, grd, m, p, ws, True)
+        pair_tables(inv, status, grd, p, ws, True)
         for g, i in star:
             assert ws.pairs[0, g, i] == pytest.approx(value[g, i], rel=0.0, abs=1e-9)
             assert ws.pairs[1, g, i] == pytest.approx(gap[g, i], rel=0.0, abs=1e-12)

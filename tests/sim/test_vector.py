@@ -45,13 +45,13 @@ def fixed_heading(env, role: str, k: int, kind: str) -> float:
     if role == "guard":
         code = TEAM_GUARDS[kind]
         if kind != "irrational":
-            pair_tables(team.inv, team.n, team.status, team.grd, team.m, p, ws, kind == "optimal-r")
-        guard_headings(code, team.inv, team.n, team.status, team.grd, team.m, ws, out)
+            pair_tables(team.inv, team.status, team.grd, p, ws, kind == "optimal-r")
+        guard_headings(code, team.inv, team.status, team.grd, ws, out)
     else:
         code = TEAM_INVADERS[kind]
         if kind != "straight":
-            pair_tables(team.inv, team.n, team.status, team.grd, team.m, p, ws, kind == "ne-r")
-        invader_headings(code, team.inv, team.n, team.status, team.m, p, ws, out)
+            pair_tables(team.inv, team.status, team.grd, p, ws, kind == "ne-r")
+        invader_headings(code, team.inv, team.status, team.m, p, ws, out)
     return float(out[k])
 
 
