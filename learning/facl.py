@@ -24,10 +24,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
+from learning.fql import ExponentialDecay
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
 from sim.core.config import GameConfig, KernelParams
 from sim.core.inputs import position_reward, state_inputs
@@ -78,8 +79,17 @@ class ACFactors(NamedTuple):
 
 
 @dataclass(frozen=True)
-class ACSchedule:
-    """Exponential decay of step sizes and exploration over epochs (or games) ``j``."""
+class ACSchedule(ExponentialDecay):
+    """Exponential decay of step sizes and exploration over epochs (or games) ``j``.
+
+    :meth:`at` gives ``(actor_rate, critic_rate, sigma)``.
+    """
+
+    DECAYS: ClassVar[tuple[tuple[str, str, float], ...]] = (
+        ("actor_rate0", "actor_decay", 1.0),
+        ("critic_rate0", "critic_decay", 1.0),
+        ("sigma0", "sigma_decay", math.pi),
+    )
 
     actor_rate0: float = 0.04
     """Initial actor step size [-]."""
@@ -93,21 +103,6 @@ class ACSchedule:
     """Initial exploration standard deviation [rad]."""
     sigma_decay: float = 0.995
     """Per-epoch decay of the exploration, in (0, 1] [-]."""
-
-    def __post_init__(self) -> None:
-        for name in ("actor_rate0", "critic_rate0"):
-            check_number(name, getattr(self, name), 0.0, 1.0)
-        check_number("sigma0", self.sigma0, 0.0, math.pi)
-        for name in ("actor_decay", "critic_decay", "sigma_decay"):
-            check_number(name, getattr(self, name), 0.0, 1.0, low_open=True)
-
-    def at(self, j: int) -> tuple[float, float, float]:
-        """``(actor_rate, critic_rate, sigma)`` at epoch (or game) ``j = 0, 1, ...``."""
-        return (
-            self.actor_rate0 * self.actor_decay**j,
-            self.critic_rate0 * self.critic_decay**j,
-            self.sigma0 * self.sigma_decay**j,
-        )
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 
@@ -47,9 +47,38 @@ class StepFactors(NamedTuple):
     """:data:`ARITHMETIC` or :data:`CIRCULAR`."""
 
 
+class ExponentialDecay:
+    """Factors that decay exponentially over epochs ``j``: ``x_j = x0 * decay**j`` (eq. 13).
+
+    A frozen dataclass built on it lists its factors in :attr:`DECAYS`, each as the name of
+    its initial value, the name of its per-epoch decay (in (0, 1]) and the initial value's
+    upper bound; :meth:`at` gives them in that order.
+    """
+
+    DECAYS: ClassVar[tuple[tuple[str, str, float], ...]] = ()
+
+    def __post_init__(self) -> None:
+        for start, _, high in self.DECAYS:
+            check_number(start, getattr(self, start), 0.0, high)
+        for _, decay, _ in self.DECAYS:
+            check_number(decay, getattr(self, decay), 0.0, 1.0, low_open=True)
+
+    def at(self, j: int) -> tuple[float, ...]:
+        """The factors at epoch (or game) ``j = 0, 1, ...``, in :attr:`DECAYS`' order."""
+        return tuple(
+            getattr(self, start) * getattr(self, decay) ** j for start, decay, _ in self.DECAYS
+        )
+
+
 @dataclass(frozen=True)
-class LearningSchedule:
+class LearningSchedule(ExponentialDecay):
     """Exponential decay of the learning factors over epochs ``j`` (paper eq. 13)."""
+
+    DECAYS: ClassVar[tuple[tuple[str, str, float], ...]] = (
+        ("alpha0", "alpha_decay", 1.0),
+        ("gamma0", "gamma_decay", 1.0),
+        ("epsilon0", "epsilon_decay", 1.0),
+    )
 
     alpha0: float = 0.1
     """Initial learning rate [-]."""
@@ -63,20 +92,6 @@ class LearningSchedule:
     """Initial exploration rate [-]."""
     epsilon_decay: float = 0.95
     """Per-epoch decay of the exploration rate, in (0, 1] [-]."""
-
-    def __post_init__(self) -> None:
-        for name in ("alpha0", "gamma0", "epsilon0"):
-            check_number(name, getattr(self, name), 0.0, 1.0)
-        for name in ("alpha_decay", "gamma_decay", "epsilon_decay"):
-            check_number(name, getattr(self, name), 0.0, 1.0, low_open=True)
-
-    def at(self, j: int) -> tuple[float, float, float]:
-        """``(alpha, gamma, epsilon)`` at epoch (or game) ``j = 0, 1, ...``."""
-        return (
-            self.alpha0 * self.alpha_decay**j,
-            self.gamma0 * self.gamma_decay**j,
-            self.epsilon0 * self.epsilon_decay**j,
-        )
 
 
 @dataclass(frozen=True)

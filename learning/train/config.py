@@ -40,6 +40,26 @@ REACH_TEST_SEED = 0
 """Seed of the reach test's tie-breaking: the same as ``territory play``'s default."""
 
 
+def check_budget(runs: int, epochs: int, seed: int) -> None:
+    """A run's ``runs`` and ``epochs`` (from 1 to their caps) and its ``seed`` (0 to the cap)."""
+    check_int("runs", runs, 1, MAX_RUNS)
+    check_int("epochs", epochs, 1, MAX_EPOCHS)
+    check_int("seed", seed, 0, MAX_SEED)
+
+
+def learner_label(learner: str) -> str:
+    """A learner's name in titles and summaries: ``FQL`` or ``actor-critic``."""
+    return "FQL" if learner == "fql" else "actor-critic"
+
+
+def learner_factors(
+    learner: str, fql: FQLConfig, facl: FACLConfig, j: int | None
+) -> StepFactors | ACFactors:
+    """The factors of training epoch ``j`` of ``learner``'s settings; ``None``: a test game's."""
+    chosen = fql if learner == "fql" else facl
+    return chosen.greedy() if j is None else chosen.factors(j)
+
+
 @dataclass
 class SimulationResult:
     """One simulation: its learning curve, its final table and two recorded test games."""
@@ -111,22 +131,20 @@ class TrainingConfig:
             object.__setattr__(self, "physics", PhysicsParams())
         if self.backend == "kinematic" and self.physics is not None:
             raise ConfigError("physics: only with backend='physics'")
-        for name in ("runs", "epochs"):
-            check_int(name, getattr(self, name), 1, MAX_RUNS if name == "runs" else MAX_EPOCHS)
-        check_int("seed", self.seed, 0, MAX_SEED)
+        check_budget(self.runs, self.epochs, self.seed)
 
     @property
     def label(self) -> str:
         """The learner's name in titles and summaries: ``FQL`` or ``actor-critic``."""
-        return "FQL" if self.learner == "fql" else "actor-critic"
+        return learner_label(self.learner)
 
     def factors(self, j: int) -> StepFactors | ACFactors:
         """The learner's factors of training epoch ``j``."""
-        return self.fql.factors(j) if self.learner == "fql" else self.facl.factors(j)
+        return learner_factors(self.learner, self.fql, self.facl, j)
 
     def greedy(self) -> StepFactors | ACFactors:
         """The learner's factors of a test game (no learning, no exploring)."""
-        return self.fql.greedy() if self.learner == "fql" else self.facl.greedy()
+        return learner_factors(self.learner, self.fql, self.facl, None)
 
     def new_tables(self, rb: RuleBase) -> tuple[np.ndarray, ...]:
         """A simulation's starting tables: ``(q,)`` zero for FQL, ``(actor, critic)`` else."""

@@ -27,13 +27,12 @@ from learning.guard import FRAMES
 from learning.kernels.guard import LEARNING_INVADER, PairGames
 from learning.kernels.pair import CompiledGames
 from learning.qtable import ACTable, QTable, Table
-from learning.train.config import LEARNERS
+from learning.train.config import LEARNERS, check_budget, learner_factors, learner_label
 from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
 from sim.core.record import GameRecord
 from sim.core.starts import TrainingRegion
-from sim.util.limits import MAX_EPOCHS, MAX_RUNS, MAX_SEED
-from sim.util.validate import check_choice, check_int
+from sim.util.validate import check_choice
 
 LEARN = ("guard", "both")
 """Who learns in a guard training run: the guard against a fixed invader, or both sides."""
@@ -92,32 +91,28 @@ class GuardTrainingConfig:
         check_choice("invader", self.invader, FIXED_INVADERS)
         check_choice("learner", self.learner, LEARNERS)
         check_choice("frame", self.frame, FRAMES)
-        for name in ("runs", "epochs"):
-            check_int(name, getattr(self, name), 1, MAX_RUNS if name == "runs" else MAX_EPOCHS)
-        check_int("seed", self.seed, 0, MAX_SEED)
+        check_budget(self.runs, self.epochs, self.seed)
 
     @property
     def label(self) -> str:
         """``FQL`` or ``actor-critic``."""
-        return "FQL" if self.learner == "fql" else "actor-critic"
+        return learner_label(self.learner)
 
-    def guard_factors(self, j: int) -> StepFactors | ACFactors:
-        """The guard's factors of training epoch ``j``."""
-        return self.fql.factors(j) if self.learner == "fql" else self.facl.factors(j)
+    def guard_factors(self, j: int | None) -> StepFactors | ACFactors:
+        """The guard's factors of training epoch ``j`` (``None``: of a test game)."""
+        return learner_factors(self.learner, self.fql, self.facl, j)
 
     def guard_greedy(self) -> StepFactors | ACFactors:
         """The guard's factors of a test game."""
-        return self.fql.greedy() if self.learner == "fql" else self.facl.greedy()
+        return self.guard_factors(None)
 
-    def invader_factors(self, j: int) -> StepFactors | ACFactors:
-        """The learning invader's factors of training epoch ``j``."""
-        if self.learner == "fql":
-            return self.invader_fql.factors(j)
-        return self.invader_facl.factors(j)
+    def invader_factors(self, j: int | None) -> StepFactors | ACFactors:
+        """The learning invader's factors of training epoch ``j`` (``None``: of a test game)."""
+        return learner_factors(self.learner, self.invader_fql, self.invader_facl, j)
 
     def invader_greedy(self) -> StepFactors | ACFactors:
         """The learning invader's factors of a test game."""
-        return self.invader_fql.greedy() if self.learner == "fql" else self.invader_facl.greedy()
+        return self.invader_factors(None)
 
     def new_guard_tables(self, rb: RuleBase) -> tuple[np.ndarray, ...]:
         """Fresh guard tables: ``(q,)`` zero, or the actor-critic's ``(actor, critic)``."""
