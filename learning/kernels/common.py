@@ -14,11 +14,12 @@ from learning.facl import ACFactors
 from learning.fql import StepFactors
 from sim.core.config import KernelParams
 from sim.core.kinematics import euler_step, steer
+from sim.core.rules import outcome_after_step
 from sim.util.jit import register_jitable
 
 
 @register_jitable
-def move_both(
+def play_step(
     p: KernelParams,
     desired_i: float,
     desired_g: float,
@@ -31,20 +32,25 @@ def move_both(
     trajectory: np.ndarray,
     step: int,
     record: bool,
-) -> tuple[float, float, float, float, float, float]:
-    """Steer both players to their desired headings [rad]; one Euler step each.
+) -> tuple[float, float, float, float, float, float, int]:
+    """Control step ``step -> step + 1`` of a 1v1 game: move both players, judge the new poses.
 
-    Records both turn rates [rad/s] in row ``step`` when ``record``; returns the new poses
-    ``(ix, iy, iphi, gx, gy, gphi)`` [units, rad]. Every game loop moves the players this way.
+    Both players steer to their desired headings [rad] and take one Euler step each (every
+    game loop moves them this way). When ``record``, both turn rates [rad/s] go to row
+    ``step`` of ``trajectory`` and the new poses to row ``step + 1``. Returns ``(ix, iy,
+    iphi, gx, gy, gphi, outcome code)`` after the step [units, rad] (the rules of
+    :func:`sim.core.rules.outcome_after_step`; no bodies, no touch).
     """
     w_i = steer(desired_i, iphi, p.max_turn_rate, p.dt)
     w_g = steer(desired_g, gphi, p.max_turn_rate, p.dt)
+    nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
+    ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
     if record:
         trajectory[step, 6] = w_i
         trajectory[step, 7] = w_g
-    nix, niy, niphi = euler_step(ix, iy, iphi, p.invader_speed, w_i, p.dt, p.arena)
-    ngx, ngy, ngphi = euler_step(gx, gy, gphi, p.guard_speed, w_g, p.dt, p.arena)
-    return nix, niy, niphi, ngx, ngy, ngphi
+        record_pose(trajectory, step + 1, nix, niy, niphi, ngx, ngy, ngphi)
+    code = outcome_after_step(nix, niy, ngx, ngy, step + 1, False, p)
+    return nix, niy, niphi, ngx, ngy, ngphi, code
 
 
 @register_jitable

@@ -42,12 +42,12 @@ from learning.guard import (
     guard_fql_act,
     guard_heading_now,
 )
-from learning.kernels.common import ac_floats, fql_floats, move_both, record_pose
+from learning.kernels.common import ac_floats, fql_floats, play_step, record_pose
 from sim.core.config import GameConfig, KernelParams
 from sim.core.inputs import position_reward
 from sim.core.policies import INVADER_FQL, Pose, fixed_invader_heading, pose_array
 from sim.core.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
-from sim.core.rules import RUNNING, outcome_after_step, payoff
+from sim.core.rules import RUNNING, payoff
 from sim.util import jit
 from sim.util.jit import register_jitable
 
@@ -106,11 +106,10 @@ def play_fql_pair_kernel(
         n_g, desired_g, qt_g = guard_fql_act(
             q_g, rb, f_g, ix, iy, gx, gy, p, ws_g, fired_g, relative
         )
-        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+        nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
-        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         done = code != RUNNING
         if learn_i:
             r = position_reward(
@@ -126,8 +125,6 @@ def play_fql_pair_kernel(
             fired_g = fql_learn(q_g, rb, f_g, ws_g, n_g, qt_g, r, ngx, ngy, nix, niy, done, p)
             adopt_next(ws_g, fired_g)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
-        if record:
-            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -179,11 +176,10 @@ def play_facl_pair_kernel(
         if steps % f_g.hold == 0:
             guard_decide(actor_g, critic_g, rb, f_g, ix, iy, gx, gy, gphi, p, ws_g, rng_g, learn_g)
         desired_g = guard_heading_now(ws_g, relative, ix, iy, gx, gy)
-        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+        nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
-        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         done = code != RUNNING
         if learn_i:
             after_step(
@@ -194,8 +190,6 @@ def play_facl_pair_kernel(
                 actor_g, critic_g, f_g, ws_g, -1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
             )
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
-        if record:
-            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -248,11 +242,10 @@ def play_mixed_pair_kernel(
                     actor, critic, rb, f_ac, ix, iy, iphi, gx, gy, p, ws_ac, rng_ac, False
                 )
             _, desired_g, _ = guard_fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1, relative)
-        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+        nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, no_trajectory, steps, False
         )
         steps += 1
-        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
     return code, steps, payoff(ix, iy, p)
 

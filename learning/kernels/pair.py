@@ -32,12 +32,12 @@ from learning.fql import (
     top_up,
 )
 from learning.fuzzy import RuleBase, default_rule_base
-from learning.kernels.common import ac_floats, fql_floats, move_both, record_pose
+from learning.kernels.common import ac_floats, fql_floats, play_step, record_pose
 from sim.core.config import GameConfig, KernelParams
 from sim.core.inputs import position_reward
 from sim.core.policies import INVADER_FQL, Pose, fixed_invader_heading, guard_heading, pose_array
 from sim.core.record import TRAJECTORY_COLUMNS, GameRecord, record_from_buffer
-from sim.core.rules import RUNNING, outcome_after_step, payoff
+from sim.core.rules import RUNNING, payoff
 from sim.util import jit
 from sim.util.jit import register_jitable
 
@@ -85,11 +85,10 @@ def play_game_kernel(
         else:
             desired = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
         desired_g = guard_heading(guard_kind, ix, iy, gx, gy, p)
-        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+        nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
-        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         if learning:
             tx, ty = p.territory_x, p.territory_y
             r = position_reward(ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f.reward_k, f.reward_j)
@@ -97,8 +96,6 @@ def play_game_kernel(
             # The new state's firing rules are the next step's: no second fuzzification.
             adopt_next(ws, fired)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
-        if record:
-            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
@@ -206,18 +203,15 @@ def play_facl_kernel(
         if steps % f.hold == 0:
             desired = decide(actor, critic, rb, f, ix, iy, iphi, gx, gy, p, ws, rng, learning)
         desired_g = guard_heading(guard_kind, ix, iy, gx, gy, p)
-        nix, niy, niphi, ngx, ngy, ngphi = move_both(
+        nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
         steps += 1
-        code = outcome_after_step(nix, niy, ngx, ngy, steps, False, p)
         if learning:
             after_step(
                 actor, critic, f, ws, 1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, code != RUNNING, p
             )
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
-        if record:
-            record_pose(trajectory, steps, ix, iy, iphi, gx, gy, gphi)
     return code, steps, payoff(ix, iy, p)
 
 
