@@ -50,6 +50,7 @@ from sim.team.batch import (
     DISCRETE,
     HEADING,
     UNIT,
+    BatchGames,
     BatchWorkspace,
     batch_start_compiled,
     batch_step_compiled,
@@ -156,6 +157,8 @@ class Batch:
         a = self.num_agents
         self._obs = np.zeros((b, a, self.obs_size), dtype=self.dtype)
         self._pay = np.zeros((b, n))
+        self._batch = BatchGames(self.inv, self.grd, self.status, self.finished, self.steps,
+                                 self._against, self.over, self._obs, self._pay)  # fmt: skip
         self._rewards = np.zeros((b, a))
         self._terminated = np.zeros((b, a), dtype=np.bool_)
         self._truncated = np.zeros((b, a), dtype=np.bool_)
@@ -222,9 +225,8 @@ class Batch:
         ws = self._ws[0].team
         batch_start_compiled(
             self._values, np.asarray(games, dtype=np.int64), self.learn_i, self.learn_g,
-            self._state, self.inv, self.grd, self.status, self.finished, self.steps,
-            self._against, self.over, self._obs, self._pay, ws.pairs, ws.values,
-            ws.column_invader, ws.target, ws.assign.floats, ws.assign.ints,
+            self._state, self._batch, ws.pairs, ws.values, ws.column_invader, ws.target,
+            ws.assign.floats, ws.assign.ints,
         )  # fmt: skip
 
     def step(
@@ -259,9 +261,8 @@ class Batch:
         ws = self._ws
         args = (
             self.learn_i, self.learn_g, self._invader_kind, self._guard_kind, self.hold,
-            self.weights, self._action_kind, actions, self._state, self.inv, self.grd,
-            self.status, self.finished, self.steps, self._against, self.over, self._obs,
-            self._pay, self._rewards, self._terminated, self._truncated, self._alive,
+            self.weights, self._action_kind, actions, self._state, self._batch, self._rewards,
+            self._terminated, self._truncated, self._alive,
         )  # fmt: skip
 
         def run(k: int) -> None:

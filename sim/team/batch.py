@@ -50,6 +50,29 @@ DISCRETE, UNIT, HEADING = 0, 1, 2
 _HEADINGS = np.array(HEADINGS)
 
 
+class BatchGames(NamedTuple):
+    """The state of ``B`` games of ``N`` invaders and ``M`` guards, in stacked arrays."""
+
+    inv: np.ndarray
+    """``float64[B, N, 3]``: the invaders' poses (x, y [units], phi [rad])."""
+    grd: np.ndarray
+    """``float64[B, M, 3]``: the guards' poses."""
+    status: np.ndarray
+    """``int64[B, N]``: each invader's outcome code, ``RUNNING`` while it plays."""
+    finished: np.ndarray
+    """``int64[B, N]``: the control period each invader finished at [-]."""
+    steps: np.ndarray
+    """``int64[B]``: control periods each game has played [-]."""
+    against: np.ndarray
+    """``int64[B, N]``: each invader's most constraining guard (its observation's guard)."""
+    over: np.ndarray
+    """``bool[B]``: whether no invader of the game plays any more."""
+    obs: np.ndarray
+    """``[B, A, D]``: every learning agent's observation (float64 or float32)."""
+    pay: np.ndarray
+    """``float64[B, N]``: each invader's distance to T [units]."""
+
+
 class BatchWorkspace(NamedTuple):
     """One thread's scratch arrays (compiled code does not allocate)."""
 
@@ -250,15 +273,7 @@ def batch_step(
     action_kind: int,
     actions: np.ndarray,
     state: bool,
-    inv: np.ndarray,
-    grd: np.ndarray,
-    status: np.ndarray,
-    finished: np.ndarray,
-    steps: np.ndarray,
-    against: np.ndarray,
-    over: np.ndarray,
-    obs: np.ndarray,
-    pay: np.ndarray,
+    batch: BatchGames,
     rewards: np.ndarray,
     terminated: np.ndarray,
     truncated: np.ndarray,
@@ -280,7 +295,7 @@ def batch_step(
     :func:`learner_headings`). A game with ``over[b]`` set is not played; ``over[b]`` is set
     when no invader of game ``b`` plays any more. Per agent, into ``[B, A]`` arrays: the
     decision's reward, whether it is terminated or truncated, and whether it played
-    (``alive``); the observations go to ``obs`` (:func:`observe_game`). The arrays after
+    (``alive``); the observations go to ``batch.obs`` (:func:`observe_game`). The arrays after
     ``alive`` are a :class:`BatchWorkspace`'s, flattened: numba checks every field of a tuple
     argument on each call.
     """
@@ -290,6 +305,7 @@ def batch_step(
                       AssignmentWorkspace(assign_floats, assign_ints)),
         heads, before, played,
     )  # fmt: skip
+    inv, grd, status, finished, steps, against, over = batch[:7]
     n, m = inv.shape[1], grd.shape[1]
     head_i, head_g, rew_i, rew_g = heads[4], heads[5], heads[6], heads[7]
     n_i = n if learn_i else 0
@@ -318,7 +334,7 @@ def batch_step(
                 if playing == 0:
                     over[b] = True
                     break
-            observe_game(p, b, learn_i, learn_g, state, inv, grd, status, against, obs, pay)
+            observe_game(p, b, learn_i, learn_g, state, batch)
         timeout = False
         for i in range(n):
             timeout = timeout or status[b, i] == TIMEOUT
@@ -341,22 +357,19 @@ def observe_game(
     learn_i: bool,
     learn_g: bool,
     state: bool,
-    inv: np.ndarray,
-    grd: np.ndarray,
-    status: np.ndarray,
-    against: np.ndarray,
-    obs: np.ndarray,
-    pay: np.ndarray,
+    batch: BatchGames,
 ) -> None:
-    """Every learning agent's observation of game ``b`` into ``obs[b]``.
+    """Every learning agent's observation of game ``b`` into ``batch.obs[b]``.
 
     Rows of ``obs[b]``: the learning invaders, then the learning guards. ``state``: every pose,
     invaders then guards, positions clipped to the arena, headings wrapped into ``(-pi, pi]``;
     otherwise the fuzzy ``(theta, d1, d2)``: an invader's against the guard in ``against``, a
     guard's against the nearest invader still playing (invader 0 once none plays). ``obs`` may
-    be float32 (each float64 value rounded to nearest). ``pay[b, i]`` receives invader ``i``'s
-    distance to T [units].
+    be float32 (each float64 value rounded to nearest). ``batch.pay[b, i]`` receives invader
+    ``i``'s distance to T [units].
     """
+    inv, grd, status, against = batch.inv, batch.grd, batch.status, batch.against
+    obs, pay = batch.obs, batch.pay
     n, m = inv.shape[1], grd.shape[1]
     a = p.arena
     tx, ty = p.territory_x, p.territory_y
@@ -398,15 +411,7 @@ def batch_start(
     learn_i: bool,
     learn_g: bool,
     state: bool,
-    inv: np.ndarray,
-    grd: np.ndarray,
-    status: np.ndarray,
-    finished: np.ndarray,
-    steps: np.ndarray,
-    against: np.ndarray,
-    over: np.ndarray,
-    obs: np.ndarray,
-    pay: np.ndarray,
+    batch: BatchGames,
     pairs: np.ndarray,
     assignment_values: np.ndarray,
     column_invader: np.ndarray,
@@ -418,6 +423,7 @@ def batch_start(
     p = kernel_params_from(values)
     ws = TeamWorkspace(pairs, assignment_values, column_invader, target,
                        AssignmentWorkspace(assign_floats, assign_ints))  # fmt: skip
+    inv, grd, status, finished, steps, against, over = batch[:7]
     n = inv.shape[1]
     for k in range(games.shape[0]):
         b = games[k]
@@ -428,7 +434,7 @@ def batch_start(
         steps[b] = 0
         over[b] = False
         refresh_against(inv[b], status[b], grd[b], p, ws, against[b])
-        observe_game(p, b, learn_i, learn_g, state, inv, grd, status, against, obs, pay)
+        observe_game(p, b, learn_i, learn_g, state, batch)
 
 
 batch_step_compiled = jit.compiled(batch_step)
