@@ -16,26 +16,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from learning.facl import (
-    ACFactors,
-    ACWorkspace,
-    after_step,
-    decide,
-    is_learning,
-    new_ac_workspace,
-    reset_ac_workspace,
-)
-from learning.fql import (
-    DRAW_BLOCK,
-    DRAWS_PER_STEP,
-    StepFactors,
-    Workspace,
-    adopt_next,
-    fql_act,
-    fql_learn,
-    new_workspace,
-    top_up,
-)
+from learning import facl, fql
 from learning.fuzzy import RuleBase, default_rule_base
 from learning.guard import (
     guard_decide,
@@ -63,13 +44,13 @@ def play_fql_pair_kernel(
     start: np.ndarray,
     rb: RuleBase,
     q_i: np.ndarray,
-    f_i: StepFactors,
+    f_i: fql.StepFactors,
     rng_i,
-    ws_i: Workspace,
+    ws_i: fql.Workspace,
     q_g: np.ndarray,
-    f_g: StepFactors,
+    f_g: fql.StepFactors,
     rng_g,
-    ws_g: Workspace,
+    ws_g: fql.Workspace,
     trajectory: np.ndarray,
 ) -> tuple[int, int, float]:
     """One game of the FQL guard (``q_g``) against a fixed or the FQL invader (``q_i``).
@@ -84,8 +65,8 @@ def play_fql_pair_kernel(
     fql_i = invader_kind == LEARNING_INVADER
     learn_i = fql_i and f_i.alpha > 0.0
     learn_g = f_g.alpha > 0.0
-    ws_i.cursor[0] = DRAW_BLOCK
-    ws_g.cursor[0] = DRAW_BLOCK
+    ws_i.cursor[0] = fql.DRAW_BLOCK
+    ws_g.cursor[0] = fql.DRAW_BLOCK
     n_i = n_g = 0
     fired_i = fired_g = -1
     qt_i = qt_g = 0.0
@@ -96,13 +77,13 @@ def play_fql_pair_kernel(
     tx, ty = p.territory_x, p.territory_y
     while code == RUNNING:
         if fql_i:
-            if DRAW_BLOCK - ws_i.cursor[0] < DRAWS_PER_STEP:
-                top_up(rng_i, ws_i)
-            n_i, desired_i, qt_i = fql_act(q_i, rb, f_i, ix, iy, gx, gy, p, ws_i, fired_i)
+            if fql.DRAW_BLOCK - ws_i.cursor[0] < fql.DRAWS_PER_STEP:
+                fql.top_up(rng_i, ws_i)
+            n_i, desired_i, qt_i = fql.fql_act(q_i, rb, f_i, ix, iy, gx, gy, p, ws_i, fired_i)
         else:
             desired_i = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
-        if DRAW_BLOCK - ws_g.cursor[0] < DRAWS_PER_STEP:
-            top_up(rng_g, ws_g)
+        if fql.DRAW_BLOCK - ws_g.cursor[0] < fql.DRAWS_PER_STEP:
+            fql.top_up(rng_g, ws_g)
         n_g, desired_g, qt_g = guard_fql_act(
             q_g, rb, f_g, ix, iy, gx, gy, p, ws_g, fired_g, relative
         )
@@ -115,15 +96,15 @@ def play_fql_pair_kernel(
             r = position_reward(
                 ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f_i.reward_k, f_i.reward_j
             )
-            fired_i = fql_learn(q_i, rb, f_i, ws_i, n_i, qt_i, r, nix, niy, ngx, ngy, done, p)
-            adopt_next(ws_i, fired_i)
+            fired_i = fql.fql_learn(q_i, rb, f_i, ws_i, n_i, qt_i, r, nix, niy, ngx, ngy, done, p)
+            fql.adopt_next(ws_i, fired_i)
         if learn_g:
             r = -position_reward(
                 ix, iy, gx, gy, nix, niy, ngx, ngy, tx, ty, f_g.reward_k, f_g.reward_j
             )
             # the guard's inputs are the invader's with the players exchanged
-            fired_g = fql_learn(q_g, rb, f_g, ws_g, n_g, qt_g, r, ngx, ngy, nix, niy, done, p)
-            adopt_next(ws_g, fired_g)
+            fired_g = fql.fql_learn(q_g, rb, f_g, ws_g, n_g, qt_g, r, ngx, ngy, nix, niy, done, p)
+            fql.adopt_next(ws_g, fired_g)
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
     return code, steps, payoff(ix, iy, p)
 
@@ -137,14 +118,14 @@ def play_facl_pair_kernel(
     rb: RuleBase,
     actor_i: np.ndarray,
     critic_i: np.ndarray,
-    f_i: ACFactors,
+    f_i: facl.ACFactors,
     rng_i,
-    ws_i: ACWorkspace,
+    ws_i: facl.ACWorkspace,
     actor_g: np.ndarray,
     critic_g: np.ndarray,
-    f_g: ACFactors,
+    f_g: facl.ACFactors,
     rng_g,
-    ws_g: ACWorkspace,
+    ws_g: facl.ACWorkspace,
     trajectory: np.ndarray,
 ) -> tuple[int, int, float]:
     """One game of the actor-critic guard against a fixed or the actor-critic invader.
@@ -156,10 +137,10 @@ def play_facl_pair_kernel(
     gx, gy, gphi = start[3], start[4], start[5]
     record = trajectory.shape[0] > 0
     ac_i = invader_kind == LEARNING_INVADER
-    learn_i = ac_i and is_learning(f_i)
-    learn_g = is_learning(f_g)
-    reset_ac_workspace(ws_i)
-    reset_ac_workspace(ws_g)
+    learn_i = ac_i and facl.is_learning(f_i)
+    learn_g = facl.is_learning(f_g)
+    facl.reset_ac_workspace(ws_i)
+    facl.reset_ac_workspace(ws_g)
     desired_i = 0.0
     if record:
         record_pose(trajectory, 0, ix, iy, iphi, gx, gy, gphi)
@@ -168,7 +149,7 @@ def play_facl_pair_kernel(
     while code == RUNNING:
         if ac_i:
             if steps % f_i.hold == 0:
-                desired_i = decide(
+                desired_i = facl.decide(
                     actor_i, critic_i, rb, f_i, ix, iy, iphi, gx, gy, p, ws_i, rng_i, learn_i
                 )
         else:
@@ -182,11 +163,11 @@ def play_facl_pair_kernel(
         steps += 1
         done = code != RUNNING
         if learn_i:
-            after_step(
+            facl.after_step(
                 actor_i, critic_i, f_i, ws_i, 1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
             )
         if learn_g:
-            after_step(
+            facl.after_step(
                 actor_g, critic_g, f_g, ws_g, -1.0, ix, iy, gx, gy, nix, niy, ngx, ngy, done, p
             )
         ix, iy, iphi, gx, gy, gphi = nix, niy, niphi, ngx, ngy, ngphi
@@ -201,14 +182,14 @@ def play_mixed_pair_kernel(
     start: np.ndarray,
     rb: RuleBase,
     q: np.ndarray,
-    f_q: StepFactors,
+    f_q: fql.StepFactors,
     rng_q,
-    ws_q: Workspace,
+    ws_q: fql.Workspace,
     actor: np.ndarray,
     critic: np.ndarray,
-    f_ac: ACFactors,
+    f_ac: facl.ACFactors,
     rng_ac,
-    ws_ac: ACWorkspace,
+    ws_ac: facl.ACWorkspace,
     no_trajectory: np.ndarray,
 ) -> tuple[int, int, float]:
     """One greedy game of an FQL table against an actor-critic one, of either side.
@@ -223,22 +204,22 @@ def play_mixed_pair_kernel(
     """
     ix, iy, iphi = start[0], start[1], start[2]
     gx, gy, gphi = start[3], start[4], start[5]
-    ws_q.cursor[0] = DRAW_BLOCK
-    reset_ac_workspace(ws_ac)
+    ws_q.cursor[0] = fql.DRAW_BLOCK
+    facl.reset_ac_workspace(ws_ac)
     desired_i = 0.0
     steps = 0
     code = RUNNING
     while code == RUNNING:
-        if DRAW_BLOCK - ws_q.cursor[0] < DRAWS_PER_STEP:
-            top_up(rng_q, ws_q)
+        if fql.DRAW_BLOCK - ws_q.cursor[0] < fql.DRAWS_PER_STEP:
+            fql.top_up(rng_q, ws_q)
         if invader_fql:
-            _, desired_i, _ = fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1)
+            _, desired_i, _ = fql.fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1)
             if steps % f_ac.hold == 0:
                 guard_decide(actor, critic, rb, f_ac, ix, iy, gx, gy, gphi, p, ws_ac, rng_ac, False)
             desired_g = guard_heading_now(ws_ac, relative, ix, iy, gx, gy)
         else:
             if steps % f_ac.hold == 0:
-                desired_i = decide(
+                desired_i = facl.decide(
                     actor, critic, rb, f_ac, ix, iy, iphi, gx, gy, p, ws_ac, rng_ac, False
                 )
             _, desired_g, _ = guard_fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1, relative)
@@ -268,8 +249,8 @@ class MixedPairGames:
         self.config = config or GameConfig()
         self.rule_base = default_rule_base()
         self._p = self.config.kernel()
-        self._ws_q = new_workspace()
-        self._ws_ac = new_ac_workspace(self.rule_base.n_rules, heading_sets)
+        self._ws_q = fql.new_workspace()
+        self._ws_ac = facl.new_ac_workspace(self.rule_base.n_rules, heading_sets)
         self._no_trajectory = np.zeros((0, len(TRAJECTORY_COLUMNS)))
 
     def play(
@@ -277,18 +258,18 @@ class MixedPairGames:
         invader_fql: bool,
         invader_start: Pose,
         guard_start: Pose,
-        fql: tuple[np.ndarray, StepFactors, np.random.Generator],
-        facl: tuple[np.ndarray, np.ndarray, ACFactors, np.random.Generator],
+        fql_player: tuple[np.ndarray, fql.StepFactors, np.random.Generator],
+        ac_player: tuple[np.ndarray, np.ndarray, facl.ACFactors, np.random.Generator],
         relative: bool = True,
     ) -> tuple[int, int, float]:
         """One game: ``(outcome code, steps, payoff [units])``.
 
-        ``fql``: the FQL side's table, greedy factors and generator; ``facl``: the
+        ``fql_player``: the FQL side's table, greedy factors and generator; ``ac_player``: the
         actor-critic side's actor, critic, greedy factors and generator; ``relative``: the
         guard's heading frame.
         """
-        q, f_q, rng_q = fql
-        actor, critic, f_ac, rng_ac = facl
+        q, f_q, rng_q = fql_player
+        actor, critic, f_ac, rng_ac = ac_player
         if actor.shape != (self.rule_base.n_rules,) or critic.size != self._ws_ac.trace_v.size:
             raise ValueError(
                 f"actor-critic tables: shapes {actor.shape}, {critic.shape} do not fit "
@@ -325,11 +306,11 @@ class PairGames:
         self._trajectory = np.zeros((self._p.max_steps + 1, len(TRAJECTORY_COLUMNS)))
         self._unused_rng = np.random.default_rng(0)
         if learner == "fql":
-            self._ws_g, self._ws_i = new_workspace(), new_workspace()
+            self._ws_g, self._ws_i = fql.new_workspace(), fql.new_workspace()
             self._unused = (np.zeros((n, self.rule_base.n_actions)),)
         else:
-            self._ws_g = new_ac_workspace(n, heading_sets[0])
-            self._ws_i = new_ac_workspace(n, heading_sets[1])
+            self._ws_g = facl.new_ac_workspace(n, heading_sets[0])
+            self._ws_i = facl.new_ac_workspace(n, heading_sets[1])
             self._unused = (np.zeros(n), np.zeros((n, heading_sets[1])))
 
     def play(
@@ -338,10 +319,10 @@ class PairGames:
         invader_start: Pose,
         guard_start: Pose,
         guard_tables: tuple[np.ndarray, ...],
-        guard_factors: StepFactors | ACFactors,
+        guard_factors: fql.StepFactors | facl.ACFactors,
         guard_rng: np.random.Generator,
         invader_tables: tuple[np.ndarray, ...] | None = None,
-        invader_factors: StepFactors | ACFactors | None = None,
+        invader_factors: fql.StepFactors | facl.ACFactors | None = None,
         invader_rng: np.random.Generator | None = None,
         relative: bool = True,
         record: bool = False,
@@ -361,7 +342,7 @@ class PairGames:
         trajectory = self._trajectory if record else self._no_trajectory
         start = pose_array(invader_start, guard_start)
         if self.learner == "fql":
-            f_i = invader_factors or StepFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0)
+            f_i = invader_factors or fql.StepFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0)
             code, steps, value = play_fql_pair_compiled(
                 self._p, int(invader), bool(relative), start, self.rule_base,
                 tables_i[0], fql_floats(f_i), rng_i, self._ws_i,
@@ -371,7 +352,7 @@ class PairGames:
             self._check_ac(guard_tables, self._ws_g, "guard")
             if invader == LEARNING_INVADER:
                 self._check_ac(tables_i, self._ws_i, "invader")
-            f_i = invader_factors or ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1)
+            f_i = invader_factors or facl.ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1)
             code, steps, value = play_facl_pair_compiled(
                 self._p, int(invader), bool(relative), start, self.rule_base,
                 tables_i[0], tables_i[1], ac_floats(f_i), rng_i, self._ws_i,
@@ -383,7 +364,7 @@ class PairGames:
         )
         return int(code), int(steps), float(value), rec
 
-    def _check_ac(self, tables, ws: ACWorkspace, side: str) -> None:
+    def _check_ac(self, tables, ws: facl.ACWorkspace, side: str) -> None:
         # Compiled code does not check bounds: the traces must fit the critic exactly.
         actor, critic = tables
         if actor.shape != (self.rule_base.n_rules,) or critic.size != ws.trace_v.size:
