@@ -31,7 +31,7 @@ import numpy as np
 from learning.fql import ExponentialDecay
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
 from sim.core.config import GameConfig, KernelParams
-from sim.core.inputs import position_reward, state_inputs
+from sim.core.inputs import INPUT_KINDS, aimed_inputs, position_reward
 from sim.core.kinematics import steer
 from sim.core.policies import GameState
 from sim.util import jit
@@ -76,6 +76,8 @@ class ACFactors(NamedTuple):
     """J of eq. (12) [-]."""
     hold: int
     """Control steps each decision is held [-]."""
+    inputs: int
+    """A code of :data:`sim.core.inputs.INPUT_KINDS`: what the angle input looks at."""
 
 
 @dataclass(frozen=True)
@@ -125,8 +127,13 @@ class FACLConfig:
     """K of eq. (12) [-]."""
     reward_j: float = 1.0
     """J of eq. (12) [-]."""
+    inputs: str = "territory"
+    """What the angle input looks at: ``territory`` (the paper's line of sight to T),
+    ``interception`` (to ``P*``) or ``radius-aware`` (to ``M*``); see
+    :data:`sim.core.inputs.INPUT_KINDS`."""
 
     def __post_init__(self) -> None:
+        check_choice("inputs", self.inputs, INPUT_KINDS)
         check_number("gamma", self.gamma, 0.0, 1.0)
         check_number("lam", self.lam, 0.0, 1.0)
         check_int("hold", self.hold, 1, MAX_HOLD)
@@ -139,14 +146,16 @@ class FACLConfig:
         """Factors of training game ``j``."""
         actor, critic, sigma = self.schedule.at(j)
         return ACFactors(
-            actor, critic, sigma, self.gamma, self.lam, self.reward_k, self.reward_j, self.hold
-        )
+            actor, critic, sigma, self.gamma, self.lam, self.reward_k, self.reward_j, self.hold,
+            INPUT_KINDS.index(self.inputs),
+        )  # fmt: skip
 
     def greedy(self) -> ACFactors:
         """Factors of a test game: no learning, no exploring, the same held decisions."""
         return ACFactors(
-            0.0, 0.0, 0.0, self.gamma, self.lam, self.reward_k, self.reward_j, self.hold
-        )
+            0.0, 0.0, 0.0, self.gamma, self.lam, self.reward_k, self.reward_j, self.hold,
+            INPUT_KINDS.index(self.inputs),
+        )  # fmt: skip
 
     def new_tables(self, rb: RuleBase) -> tuple[np.ndarray, np.ndarray]:
         """A fresh ``(actor [rad], critic)``: the actor from :attr:`init`, the critic zero."""
@@ -270,7 +279,7 @@ def decide(
     When learning, first settles the pending decision with ``V`` of this state, then decays
     the traces and adds this decision's. Draws one normal from ``rng`` when ``f.sigma > 0``.
     """
-    theta, d1, d2 = state_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, rb.d_centres[-1])
+    theta, d1, d2 = aimed_inputs(f.inputs, ix, iy, gx, gy, p, rb.d_centres[-1])
     n = fire_rules(theta, d1, d2, rb, ws.idx, ws.w)
     heading = 0.0
     for k in range(n):

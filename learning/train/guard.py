@@ -32,7 +32,7 @@ from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConf
 from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
 from sim.core.record import GameRecord
 from sim.core.starts import TrainingRegion
-from sim.util.validate import check_choice
+from sim.util.validate import ConfigError, check_choice
 
 LEARN = ("guard", "both")
 """Who learns in a guard training run: the guard against a fixed invader, or both sides."""
@@ -92,6 +92,8 @@ class GuardTrainingConfig:
         check_choice("learner", self.learner, LEARNERS)
         check_choice("frame", self.frame, FRAMES)
         check_budget(self.runs, self.epochs, self.seed)
+        if self.facl.inputs != "territory":
+            raise ConfigError("facl.inputs: the guard learns on its own inputs (territory only)")
 
     @property
     def label(self) -> str:

@@ -9,7 +9,9 @@ import pytest
 from learning.facl import (
     ACInvader,
     FACLConfig,
+    decide,
     heading_memberships,
+    new_ac_workspace,
 )
 from learning.fuzzy import default_rule_base
 from learning.kernels.pair import CompiledACGames
@@ -119,7 +121,14 @@ def test_the_improved_preset_is_the_actor_critic():
 
 @pytest.mark.parametrize(
     "field, value",
-    [("hold", 0), ("lam", 1.5), ("gamma", -0.1), ("heading_sets", 0), ("init", "up")],
+    [
+        ("hold", 0),
+        ("lam", 1.5),
+        ("gamma", -0.1),
+        ("heading_sets", 0),
+        ("init", "up"),
+        ("inputs", "guard"),
+    ],
 )
 def test_bad_settings_are_refused(field, value):
     with pytest.raises(ConfigError, match=field):
@@ -209,3 +218,40 @@ def test_the_compiled_player_refuses_tables_that_do_not_fit_its_workspace():
     with pytest.raises(ValueError, match="do not fit"):
         games.play(0, Pose(5.0, 5.0, 0.0), Pose(5.0, 25.0, 0.0), actor, critic,
                    FACLConfig().greedy(), np.random.default_rng(0))  # fmt: skip
+
+
+@pytest.mark.parametrize(
+    ("inputs", "invader"),
+    [("territory", "straight"), ("interception", "ne"), ("radius-aware", "ne-r")],
+)
+def test_the_angle_input_looks_at_its_point_and_a_line_of_sight_actor_plays_its_strategy(
+    inputs, invader
+):
+    # An actor whose every rule heads at its angle set's centre outputs the angle input itself
+    # (triangular sets interpolate a linear function exactly): on each kind of input, that is
+    # the analytic invader steering to the same point.
+    from sim.core.inputs import INPUT_KINDS, aimed_inputs, state_inputs
+    from sim.core.policies import FIXED_INVADERS, fixed_invader_heading
+
+    config = FACLConfig(inputs=inputs)
+    actor, critic = config.new_tables(RB)
+    f = config.greedy()
+    assert f.inputs == INPUT_KINDS.index(inputs)
+    p = GameConfig().kernel()
+    ws = new_ac_workspace(RB.n_rules, config.heading_sets)
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        ix, iy, gx, gy = rng.uniform(1.0, 49.0, 4)
+        heading = decide(actor, critic, RB, f, ix, iy, 0.0, gx, gy, p, ws, rng, False)
+        expected = fixed_invader_heading(FIXED_INVADERS[invader], ix, iy, gx, gy, p)
+        assert abs(math.remainder(heading - expected, 2 * math.pi)) < 1e-9
+        theta, d1, d2 = aimed_inputs(f.inputs, ix, iy, gx, gy, p, 20.0)
+        assert (d1, d2) == state_inputs(ix, iy, gx, gy, 0.0, 0.0, 20.0)[1:]
+        assert 0.0 <= theta < 2 * math.pi
+
+
+def test_the_guard_learns_on_its_own_inputs_only():
+    from learning.train.guard import GuardTrainingConfig
+
+    with pytest.raises(ConfigError, match=r"facl\.inputs"):
+        GuardTrainingConfig(learner="facl", facl=FACLConfig(inputs="radius-aware"))
