@@ -8,7 +8,9 @@ rates are the best of ``--rounds`` alternating rounds of ``--seconds`` each (the
 speed drifts). Then the batch against this project's single Gymnasium env stepped in Python
 (1v1 invader against the optimal guard, the same random actions): env-steps per second and the
 ratio; and the robots' vector env (the physics backend, one worker process per game) with two
-workers beside one. ``--json`` ends with one line for the 4,096-env row:
+workers beside one; and, on one core, the 2v2 batch's time per env-step beside the
+floating-point work of one env-step alone (:func:`arithmetic_floor`: how near its arithmetic
+the loop runs). ``--json`` ends with one line for the 4,096-env row:
 ``{"envs": 4096, "agent_steps_per_s": ..., "vmas_agent_steps_per_s": ..., "ratio": ...}``.
 Without VMAS installed (``pip install .[marl]``) its columns read ``-``.
 
@@ -19,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import time
 from collections.abc import Callable
@@ -123,6 +126,7 @@ def run(
     rounds: int = 3,
     threads: int = 2,
     physics: bool = True,
+    floor_reps: int = 1_000_000,
 ) -> dict:
     """Every figure of the benchmark (see the module docstring)."""
     rows = []
@@ -149,6 +153,9 @@ def run(
     stepper = one_v_one_stepper(largest, threads)
     for _ in range(rounds):
         batch_1v1 = max(batch_1v1, rate(stepper, seconds) * largest)
+    one_core = project_stepper(largest, 1)
+    per_step_ns = 1e9 / (max(rate(one_core, seconds) for _ in range(rounds)) * largest)
+    independent, chained = arithmetic_floor(floor_reps)
     robots = {}
     if physics:
         for workers in (1, 2):
@@ -161,6 +168,8 @@ def run(
         "batch_1v1_envs": largest,
         "batch_1v1_env_steps_per_s": batch_1v1,
         "batch_vs_single": batch_1v1 / single,
+        "batch_2v2_ns_per_env_step_one_core": per_step_ns,
+        "arithmetic_ns_per_env_step": {"independent": independent, "chained": chained},
         "threads": threads,
         "load_average": os.getloadavg()[0],
     }
@@ -173,6 +182,48 @@ def one_v_one_stepper(envs: int, threads: int) -> Callable[[int], None]:
     rng = np.random.default_rng(1)
     actions = [rng.uniform(-1, 1, (envs, 1)).astype(np.float32) for _ in range(8)]
     return lambda k: batch.step(actions[k % 8])
+
+
+def arithmetic_floor(reps: int = 1_000_000) -> tuple[float, float]:
+    """The floating-point work of one 2v2 env-step alone, on one core [ns]: best of 5.
+
+    One env-step of the batch (both sides learning, ``hold=1``) evaluates 8 sines and cosines
+    (four Euler steps), 4 ``atan2`` (four observations), 36 square roots (the rules' distances,
+    both rewards, four ``P*`` pair entries, the guards' nearest invaders) and about 18
+    divisions (the pair tables). Returns ``(independent, chained)``: the same operations on
+    varied data with no dependence between them (the processor overlaps them: a floor no loop
+    can beat), and as one dependent chain (no overlap).
+    """
+    import numba
+
+    def body(x: np.ndarray, reps: int, chain: float) -> float:
+        acc = 0.0
+        for r in range(reps):
+            b = x[r % x.shape[0]]
+            s = 0.0
+            for k in range(4):
+                s += math.cos(b[k] + s * chain) + math.sin(b[k + 4] + s * chain)
+            for k in range(4):
+                s += math.atan2(b[k] + s * chain, b[k + 8])
+            for k in range(36):
+                s += math.sqrt(b[k % 12] * b[k % 12] + b[(k + 3) % 12] + s * chain)
+            for k in range(18):
+                s += b[k % 12] / (b[(k + 5) % 12] + 1.0 + s * chain)
+            acc += s
+        return acc
+
+    kernel = numba.njit(body)
+    x = np.random.default_rng(0).uniform(1.0, 30.0, (4096, 12))
+    floors = []
+    for chain in (0.0, 1e-30):  # 0: no dependence between operations; else one chain
+        kernel(x, 10, chain)
+        best = math.inf
+        for _ in range(5):
+            start = time.perf_counter()
+            kernel(x, reps, chain)
+            best = min(best, (time.perf_counter() - start) / reps)
+        floors.append(best * 1e9)
+    return floors[0], floors[1]
 
 
 def _fmt(value: float | None, scale: float = 1e3, unit: str = "k") -> str:
@@ -198,6 +249,12 @@ def table(figures: dict) -> str:
         f"env-steps/s; the 1v1 batch of {figures['batch_1v1_envs']:,}: "
         f"{figures['batch_1v1_env_steps_per_s']:,.0f} env-steps/s, "
         f"{figures['batch_vs_single']:.0f}x"
+    )
+    floor = figures["arithmetic_ns_per_env_step"]
+    lines.append(
+        f"one core, the 2v2 batch of {figures['batch_1v1_envs']:,}: "
+        f"{figures['batch_2v2_ns_per_env_step_one_core']:,.0f} ns an env-step; its arithmetic "
+        f"alone: {floor['independent']:,.0f} ns overlapped, {floor['chained']:,.0f} ns chained"
     )
     robots = figures["robots_env_steps_per_s"]
     if robots:

@@ -183,7 +183,9 @@ def test_team_sim_to_real_plays_a_model_table_on_the_robots():
 
 def test_bench_vector():
     bench = load("bench/vector")
-    f = bench.run(envs=(1, 8), seconds=0.05, rounds=1, threads=1, physics=False)
+    f = bench.run(envs=(1, 8), seconds=0.05, rounds=1, threads=1, physics=False, floor_reps=1000)
     assert [r["envs"] for r in f["rows"]] == [1, 8]
     assert all(r["agent_steps_per_s"] == 4 * r["env_steps_per_s"] > 0 for r in f["rows"])
     assert f["batch_vs_single"] > 0 and "ratio" in bench.table(f)
+    assert f["batch_2v2_ns_per_env_step_one_core"] > 0
+    assert min(f["arithmetic_ns_per_env_step"].values()) > 0 and "chained" in bench.table(f)
