@@ -196,31 +196,40 @@ def arithmetic_floor(reps: int = 1_000_000) -> tuple[float, float]:
     """
     import numba
 
-    def body(x: np.ndarray, reps: int, chain: float) -> float:
-        acc = 0.0
-        for r in range(reps):
-            b = x[r % x.shape[0]]
-            s = 0.0
-            for k in range(4):
-                s += math.cos(b[k] + s * chain) + math.sin(b[k + 4] + s * chain)
-            for k in range(4):
-                s += math.atan2(b[k] + s * chain, b[k + 8])
-            for k in range(36):
-                s += math.sqrt(b[k % 12] * b[k % 12] + b[(k + 3) % 12] + s * chain)
-            for k in range(18):
-                s += b[k % 12] / (b[(k + 5) % 12] + 1.0 + s * chain)
-            acc += s
-        return acc
+    def build(chained: bool):
+        # ``chained`` is frozen into the compiled loop, so the branch below goes at compile time
+        # and the independent variant carries no dependence on ``s``.
+        def body(x: np.ndarray, reps: int) -> float:
+            acc = 0.0
+            for r in range(reps):
+                b = x[r % x.shape[0]]
+                s = 0.0
+                for k in range(4):
+                    d = s * 1e-30 if chained else 0.0
+                    s += math.cos(b[k] + d) + math.sin(b[k + 4] + d)
+                for k in range(4):
+                    d = s * 1e-30 if chained else 0.0
+                    s += math.atan2(b[k] + d, b[k + 8])
+                for k in range(36):
+                    d = s * 1e-30 if chained else 0.0
+                    s += math.sqrt(b[k % 12] * b[k % 12] + b[(k + 3) % 12] + d)
+                for k in range(18):
+                    d = s * 1e-30 if chained else 0.0
+                    s += b[k % 12] / (b[(k + 5) % 12] + 1.0 + d)
+                acc += s
+            return acc
 
-    kernel = numba.njit(body)
+        return numba.njit(body)
+
     x = np.random.default_rng(0).uniform(1.0, 30.0, (4096, 12))
     floors = []
-    for chain in (0.0, 1e-30):  # 0: no dependence between operations; else one chain
-        kernel(x, 10, chain)
+    for chained in (False, True):
+        kernel = build(chained)
+        kernel(x, 10)
         best = math.inf
         for _ in range(5):
             start = time.perf_counter()
-            kernel(x, reps, chain)
+            kernel(x, reps)
             best = min(best, (time.perf_counter() - start) / reps)
         floors.append(best * 1e9)
     return floors[0], floors[1]
