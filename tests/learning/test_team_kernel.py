@@ -70,14 +70,15 @@ def test_3v2_fql_per_step_form_is_the_compiled_loop(guard, monkeypatch):
         calls.append(args[-2])  # done
         return real(*args)
 
-    # The plain form looks fql_learn up at each call: count the updates it makes.
-    monkeypatch.setattr(team_kernel, "fql_learn", counted)
     f = FQLConfig().factors(0)
     q1, q2 = np.zeros((RB.n_rules, RB.n_actions)), np.zeros((RB.n_rules, RB.n_actions))
     code = GUARD_OPTIMAL if guard == "optimal" else GUARD_IRRATIONAL
     compiled = CompiledTeamLearning(RB).play(
         code, INV, GRD, (q1,), f, np.random.default_rng(1), True
     )
+    # The plain form looks fql_learn up at each call: count the updates it makes. (Patched
+    # only now: a build compiled while it is patched would find a Python function there.)
+    monkeypatch.setattr(team_kernel, "fql_learn", counted)
     plain = _per_step(TeamFQL(q2, RB, f, game, np.random.default_rng(1), compiled=False), guard)
     assert plain.outcomes == compiled.outcomes and plain.payoffs == compiled.payoffs
     assert plain.invader_steps == compiled.invader_steps
