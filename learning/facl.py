@@ -28,7 +28,7 @@ from typing import ClassVar, NamedTuple
 
 import numpy as np
 
-from learning.fql import ExponentialDecay
+from learning.fql import DEFUZZ, ExponentialDecay, defuzzify
 from learning.fuzzy import MAX_FIRING, RuleBase, fire_rules
 from sim.core.config import GameConfig, KernelParams
 from sim.core.inputs import INPUT_KINDS, aimed_inputs, position_reward
@@ -78,6 +78,8 @@ class ACFactors(NamedTuple):
     """Control steps each decision is held [-]."""
     inputs: int
     """A code of :data:`sim.core.inputs.INPUT_KINDS`: what the angle input looks at."""
+    defuzz: int
+    """:data:`learning.fql.ARITHMETIC` (``U = sum phi_l a_l``) or :data:`learning.fql.CIRCULAR`."""
 
 
 @dataclass(frozen=True)
@@ -131,9 +133,13 @@ class FACLConfig:
     """What the angle input looks at: ``territory`` (the paper's line of sight to T),
     ``interception`` (to ``P*``) or ``radius-aware`` (to ``M*``); see
     :data:`sim.core.inputs.INPUT_KINDS`."""
+    defuzz: str = "arithmetic"
+    """The actor's output: ``arithmetic``, ``U = sum phi_l a_l``, or ``circular``, the heading of
+    ``sum phi_l (cos a_l, sin a_l)``: a rule's heading then counts modulo ``2 pi``."""
 
     def __post_init__(self) -> None:
         check_choice("inputs", self.inputs, INPUT_KINDS)
+        check_choice("defuzz", self.defuzz, DEFUZZ)
         check_number("gamma", self.gamma, 0.0, 1.0)
         check_number("lam", self.lam, 0.0, 1.0)
         check_int("hold", self.hold, 1, MAX_HOLD)
@@ -147,14 +153,14 @@ class FACLConfig:
         actor, critic, sigma = self.schedule.at(j)
         return ACFactors(
             actor, critic, sigma, self.gamma, self.lam, self.reward_k, self.reward_j, self.hold,
-            INPUT_KINDS.index(self.inputs),
+            INPUT_KINDS.index(self.inputs), DEFUZZ[self.defuzz],
         )  # fmt: skip
 
     def greedy(self) -> ACFactors:
         """Factors of a test game: no learning, no exploring, the same held decisions."""
         return ACFactors(
             0.0, 0.0, 0.0, self.gamma, self.lam, self.reward_k, self.reward_j, self.hold,
-            INPUT_KINDS.index(self.inputs),
+            INPUT_KINDS.index(self.inputs), DEFUZZ[self.defuzz],
         )  # fmt: skip
 
     def new_tables(self, rb: RuleBase) -> tuple[np.ndarray, np.ndarray]:
@@ -281,9 +287,7 @@ def decide(
     """
     theta, d1, d2 = aimed_inputs(f.inputs, ix, iy, gx, gy, p, rb.d_centres[-1])
     n = fire_rules(theta, d1, d2, rb, ws.idx, ws.w)
-    heading = 0.0
-    for k in range(n):
-        heading += ws.w[k] * actor[ws.idx[k]]
+    heading = defuzzify(ws.w, ws.idx, n, actor, f.defuzz)
     explore = f.sigma * rng.standard_normal() if f.sigma > 0.0 else 0.0
     if learning:
         heading_sets = critic.shape[1]
@@ -291,9 +295,7 @@ def decide(
         if ws.state[SLOT_PENDING] != 0.0:
             temporal_difference(actor, critic, f, ws, critic_value(critic, ws, n, m))
             # The actor moved: this decision's heading is the updated actor's.
-            heading = 0.0
-            for k in range(n):
-                heading += ws.w[k] * actor[ws.idx[k]]
+            heading = defuzzify(ws.w, ws.idx, n, actor, f.defuzz)
         decay = f.gamma * f.lam
         for i in range(ws.trace_v.shape[0]):
             ws.trace_v[i] *= decay

@@ -82,4 +82,4 @@ def fql_floats(f: StepFactors) -> StepFactors:
 
 def ac_floats(f: ACFactors) -> ACFactors:
     """``f`` with every float field a float (see :func:`fql_floats`)."""
-    return ACFactors(*(float(v) for v in f[:-2]), int(f.hold), int(f.inputs))
+    return ACFactors(*(float(v) for v in f[:-3]), int(f.hold), int(f.inputs), int(f.defuzz))

@@ -352,7 +352,7 @@ class PairGames:
             self._check_ac(guard_tables, self._ws_g, "guard")
             if invader == LEARNING_INVADER:
                 self._check_ac(tables_i, self._ws_i, "invader")
-            f_i = invader_factors or facl.ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1, 0)
+            f_i = invader_factors or facl.ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1, 0, 0)
             code, steps, value = play_facl_pair_compiled(
                 self._p, int(invader), bool(relative), start, self.rule_base,
                 tables_i[0], tables_i[1], ac_floats(f_i), rng_i, self._ws_i,

@@ -94,6 +94,8 @@ class GuardTrainingConfig:
         check_budget(self.runs, self.epochs, self.seed)
         if self.facl.inputs != "territory":
             raise ConfigError("facl.inputs: the guard learns on its own inputs (territory only)")
+        if self.facl.defuzz != "arithmetic":
+            raise ConfigError("facl.defuzz: the guard's actor is arithmetic only")
 
     @property
     def label(self) -> str:

@@ -128,6 +128,7 @@ def test_the_improved_preset_is_the_actor_critic():
         ("heading_sets", 0),
         ("init", "up"),
         ("inputs", "guard"),
+        ("defuzz", "median"),
     ],
 )
 def test_bad_settings_are_refused(field, value):
@@ -220,20 +221,22 @@ def test_the_compiled_player_refuses_tables_that_do_not_fit_its_workspace():
                    FACLConfig().greedy(), np.random.default_rng(0))  # fmt: skip
 
 
+@pytest.mark.parametrize(("defuzz", "tolerance"), [("arithmetic", 1e-9), ("circular", 0.01)])
 @pytest.mark.parametrize(
     ("inputs", "invader"),
     [("territory", "straight"), ("interception", "ne"), ("radius-aware", "ne-r")],
 )
 def test_the_angle_input_looks_at_its_point_and_a_line_of_sight_actor_plays_its_strategy(
-    inputs, invader
+    inputs, invader, defuzz, tolerance
 ):
     # An actor whose every rule heads at its angle set's centre outputs the angle input itself
-    # (triangular sets interpolate a linear function exactly): on each kind of input, that is
-    # the analytic invader steering to the same point.
+    # (triangular sets interpolate a linear function exactly; the circular mean of unit vectors
+    # pi / 4 apart within 0.008 rad): on each kind of input, that is the analytic invader
+    # steering to the same point.
     from sim.core.inputs import INPUT_KINDS, aimed_inputs, state_inputs
     from sim.core.policies import FIXED_INVADERS, fixed_invader_heading
 
-    config = FACLConfig(inputs=inputs)
+    config = FACLConfig(inputs=inputs, defuzz=defuzz)
     actor, critic = config.new_tables(RB)
     f = config.greedy()
     assert f.inputs == INPUT_KINDS.index(inputs)
@@ -244,14 +247,38 @@ def test_the_angle_input_looks_at_its_point_and_a_line_of_sight_actor_plays_its_
         ix, iy, gx, gy = rng.uniform(1.0, 49.0, 4)
         heading = decide(actor, critic, RB, f, ix, iy, 0.0, gx, gy, p, ws, rng, False)
         expected = fixed_invader_heading(FIXED_INVADERS[invader], ix, iy, gx, gy, p)
-        assert abs(math.remainder(heading - expected, 2 * math.pi)) < 1e-9
+        assert abs(math.remainder(heading - expected, 2 * math.pi)) < tolerance
         theta, d1, d2 = aimed_inputs(f.inputs, ix, iy, gx, gy, p, 20.0)
         assert (d1, d2) == state_inputs(ix, iy, gx, gy, 0.0, 0.0, 20.0)[1:]
         assert 0.0 <= theta < 2 * math.pi
 
 
-def test_the_guard_learns_on_its_own_inputs_only():
+def test_a_zero_actor_heads_east_on_any_inputs_and_output():
+    # The start that is no analytic strategy: every rule at heading 0.
+    from sim.core.inputs import INPUT_KINDS
+
+    p = GameConfig().kernel()
+    rng = np.random.default_rng(1)
+    for inputs in INPUT_KINDS:
+        for defuzz in ("arithmetic", "circular"):
+            config = FACLConfig(inputs=inputs, defuzz=defuzz, init="zero")
+            actor, critic = config.new_tables(RB)
+            ws = new_ac_workspace(RB.n_rules, config.heading_sets)
+            for _ in range(20):
+                ix, iy, gx, gy = rng.uniform(1.0, 49.0, 4)
+                f = config.greedy()
+                assert decide(actor, critic, RB, f, ix, iy, 0.0, gx, gy, p, ws, rng, False) == 0.0
+
+
+@pytest.mark.parametrize(
+    "facl, phrase",
+    [
+        (FACLConfig(inputs="radius-aware"), "facl.inputs"),
+        (FACLConfig(defuzz="circular"), "facl.defuzz"),
+    ],
+)
+def test_the_guard_learns_on_its_own_inputs_and_arithmetic_actor_only(facl, phrase):
     from learning.train.guard import GuardTrainingConfig
 
-    with pytest.raises(ConfigError, match=r"facl\.inputs"):
-        GuardTrainingConfig(learner="facl", facl=FACLConfig(inputs="radius-aware"))
+    with pytest.raises(ConfigError, match=phrase.replace(".", r"\.")):
+        GuardTrainingConfig(learner="facl", facl=facl)
