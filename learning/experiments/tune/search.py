@@ -732,11 +732,14 @@ def _finish(study, space, url, budget, trials, seed, workers, cores, log) -> dic
     shipped = space.shipped()
     eval_seeds = EVALUATION_SEEDS[:EVALUATION_COUNT]
     log.write(f"tune {space.name}: re-running the best trial and the shipped setting\n")
+    # The shipped setting's figures are kept with the study, under the whole setting they were
+    # measured on: a preset changed since (its epochs, say) is measured again on --resume.
+    setting = repr(space.build(shipped))
     cached = study.user_attrs.get("shipped")
-    if cached is None:
+    if cached is None or cached.get("setting") != setting:
         shipped_tuning = evaluate(space, shipped, space.seeds, budget, cores).value
         shipped_eval = evaluate(space, shipped, eval_seeds, budget, cores).summary()
-        cached = {"tuning_value": shipped_tuning, "evaluation": shipped_eval}
+        cached = {"tuning_value": shipped_tuning, "evaluation": shipped_eval, "setting": setting}
         study.set_user_attr("shipped", cached)
     best_eval = evaluate(space, best.params, eval_seeds, budget, cores).summary()
     durations = [

@@ -181,6 +181,17 @@ def test_resume_fails_a_trial_left_running_and_completes_the_study(tmp_path):
     assert again["best"] == summary["best"] and again["evaluation"] == summary["evaluation"]
 
 
+def test_resume_measures_a_shipped_setting_changed_since_again(tmp_path, monkeypatch):
+    first = tune("facl", tmp_path, trials=1, workers=1, **TINY)
+    space = SPACES["facl"]
+    changed = {**space.shipped(), "actor_rate0": 0.3, "sigma0": 0.9}
+    monkeypatch.setitem(SPACES, "facl", replace(space, shipped=lambda: changed))
+    again = tune("facl", tmp_path, trials=1, workers=1, resume=True)
+    assert again["shipped"]["params"] == changed
+    assert again["shipped"]["tuning_value"] != first["shipped"]["tuning_value"]
+    assert again["best"] == first["best"]
+
+
 def test_reap_fails_only_trials_no_live_process_will_finish(tmp_path):
     tune("tuned-fql", tmp_path, trials=1, workers=1, **TINY)
     study = _study(tmp_path, "tuned-fql")
