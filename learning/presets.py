@@ -52,16 +52,36 @@ def _improved_arena() -> TrainingConfig:
     )
 
 
+def _anywhere() -> TrainingConfig:
+    # territory tune --space facl-anywhere --grid --runs 1 --starts 100: the actor-critic from
+    # a zero actor (every rule heading 0: no analytic strategy) on inputs that look at M*, its
+    # output the circular mean (from a zero actor the rules learn headings on both sides of pi,
+    # and their arithmetic mean points nowhere); 8 schedules on seeds 47-49 (a probe on seed 71
+    # chose the inputs, the output and the start). The larger exploration and 10,000 epochs at
+    # a decay of 0.9997 a game did best.
+    schedule = ACSchedule(
+        actor_rate0=0.3, actor_decay=0.9997, critic_decay=0.9997, sigma0=1.0, sigma_decay=0.9997
+    )
+    facl = replace(
+        FACLConfig(), schedule=schedule, inputs="radius-aware", defuzz="circular", init="zero"
+    )
+    return TrainingConfig(
+        preset="anywhere", learner="facl", epochs=10000, facl=facl, region=ARENA_REGION
+    )
+
+
 PRESETS: dict[str, Callable[[], TrainingConfig]] = {
     "paper": lambda: TrainingConfig(preset="paper"),
     "tuned-fql": _tuned_fql,
     # The actor-critic's defaults are its tuned settings (learning.facl).
     "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
     "improved-arena": _improved_arena,
+    "anywhere": _anywhere,
 }
 """Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
 found; ``improved`` the actor-critic, the closest to NE; ``improved-arena`` the actor-critic
-trained from anywhere in the arena (docs/rules.md §7)."""
+trained from anywhere in the arena (docs/rules.md §7); ``anywhere`` the actor-critic
+from a zero actor on inputs aimed at ``M*`` (docs/rules.md §3b), trained from the arena."""
 LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 """The preset that holds each learner's default settings."""
 
@@ -145,6 +165,14 @@ TUNING: dict[str, Tuning] = {
         "territory tune --space facl-arena --grid --runs 1 --starts 100",
         "the actor-critic's epochs, decay and actor step size from the whole arena (8 "
         "schedules, one run per seed 44-46, by the regret to NE from arena starts of that seed)",
+    ),
+    "anywhere": Tuning(
+        (47, 48, 49, 71),
+        "training",
+        "territory tune --space facl-anywhere --grid --runs 1 --starts 100",
+        "the aimed-input actor-critic's step size, exploration, epochs and decay (8 schedules, "
+        "one run per seed 47-49, by the mean payoff from arena starts of that seed); a probe on "
+        "seed 71 chose its inputs, output and zero start",
     ),
     "improved-guard": Tuning(
         (41, 42, 43),

@@ -11,7 +11,7 @@ start and from the 200 arena starts (or the contested ones), against every analy
 2. the regret to the best analytic invader per start on ``contested`` and ``arena`` (vs
    ``optimal`` and ``optimal-r``; to NE alone beside it) of the actor-critic and the paper's
    FQL invader, each trained on the paper's region and on the whole arena (and the
-   ``improved-arena`` preset); the straight invader is the simple baseline;
+   ``improved-arena`` and ``anywhere`` presets); the straight invader is the simple baseline;
 3. both sides learning (each learner): the co-learned payoff, how many co-learned test games
    ended in a capture, and per run the exploitability of each side and NashConv on ``test``
    and ``arena`` (responses: the co-learned opponent, every analytic strategy, 3 trained best
@@ -63,6 +63,7 @@ REGRET_ROWS = (
     ("improved", "paper"),
     ("improved", "arena"),
     ("improved-arena", "arena"),
+    ("anywhere", "arena"),
 )
 """Part 2: (invader preset, training region)."""
 
@@ -107,7 +108,7 @@ def regrets(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any]]:
         tables = []
         for seed in seeds:
             over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
-            if region != "paper" and name != "improved-arena":
+            if preset(name).region != REGIONS[region]:  # not the preset's own region
                 over["region"] = REGIONS[region]
             if epochs is not None:
                 over["epochs"] = epochs

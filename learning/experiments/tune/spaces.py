@@ -182,6 +182,18 @@ def _arena_shipped() -> dict[str, float]:
     return _one_decay_values(schedule, ("actor_rate0",), "improved-arena")
 
 
+def anywhere_config(params: dict[str, float]) -> TrainingConfig:
+    """The ``anywhere`` preset with a trial's actor step size, exploration and one decay."""
+    base = preset("anywhere")
+    schedule = _one_decay_schedule(base.facl.schedule, params)
+    return replace(base, facl=replace(base.facl, schedule=schedule))
+
+
+def _anywhere_shipped() -> dict[str, float]:
+    schedule = preset("anywhere").facl.schedule
+    return _one_decay_values(schedule, ("actor_rate0", "sigma0"), "anywhere")
+
+
 def guard_config(params: dict[str, float]) -> GuardTrainingConfig:
     """The ``improved`` guard preset with a trial's actor step size, exploration and decay."""
     base = guard_preset("improved")
@@ -276,6 +288,31 @@ SPACES: dict[str, Space] = {
         "exploration, trained and judged from starts anywhere in the arena (each tuning seed's "
         "arena search starts, never the league's arena set)",
     ),
+    "facl-anywhere": Space(
+        name="facl-anywhere",
+        preset="anywhere",
+        kind="training",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.05, 1.0, log=True),
+            Param("sigma0", 0.3, 1.5),
+            Param("decay", 0.999, 0.99995),
+        ),
+        seeds=TUNING["anywhere"].seeds[:3],
+        build=anywhere_config,
+        shipped=_anywhere_shipped,
+        # The search that chose anywhere: two lengths of training, each with its decay, at two
+        # actor step sizes and two explorations (8 schedules).
+        grid=tuple(
+            {"actor_rate0": actor, "sigma0": sigma0, "decay": decay, "epochs": epochs}
+            for epochs, decay in ((10000, 0.9997), (30000, 0.9999))
+            for actor in (0.3, 0.5)
+            for sigma0 in (0.8, 1.0)
+        ),
+        what="the aimed-input actor-critic's actor step size, exploration and the one decay of "
+        "its step sizes and exploration, from a zero actor, trained and judged from starts "
+        "anywhere in the arena (each tuning seed's arena search starts)",
+    ),
     "facl-guard": Space(
         name="facl-guard",
         preset="improved-guard",
@@ -322,6 +359,7 @@ SHIPPED_PRESET = {
     "tuned-fql": "tuned-fql",
     "facl": "improved",
     "facl-arena": "improved-arena",
+    "facl-anywhere": "anywhere",
     "facl-guard": "improved (guard)",
     "facl-online": "improved (online)",
 }

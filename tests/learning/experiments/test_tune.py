@@ -55,6 +55,9 @@ def test_spaces_hold_the_shipped_settings_and_rebuild_them():
     assert SPACES["facl"].build(SPACES["facl"].shipped()) == preset("improved")
     assert SPACES["facl-arena"].build(SPACES["facl-arena"].shipped()) == preset("improved-arena")
     assert SPACES["facl-arena"].seeds == TUNING["improved-arena"].seeds
+    anywhere = SPACES["facl-anywhere"]
+    assert anywhere.build(anywhere.shipped()) == preset("anywhere")
+    assert anywhere.seeds == TUNING["anywhere"].seeds[:3]
     assert SPACES["facl-guard"].build(SPACES["facl-guard"].shipped()) == guard_preset("improved")
     assert SPACES["facl-guard"].seeds == TUNING["improved-guard"].seeds
     assert online_schedule(SPACES["facl-online"].shipped()) == ONLINE_AC_SCHEDULE
