@@ -19,7 +19,6 @@ from learning.facl import ACSchedule, FACLConfig
 from learning.fql import LearningSchedule
 from learning.presets import TUNING, guard_preset, preset
 from learning.train.config import TrainingConfig
-from learning.train.guard import GuardTrainingConfig
 from sim.util.validate import check_choice
 
 KINDS = ("training", "online", "guard")
@@ -149,7 +148,7 @@ def _facl_shipped() -> dict[str, float]:
     }
 
 
-# -- facl-arena and facl-guard: schedules searched with one decay ------------------------------
+# -- facl-arena, facl-anywhere, facl-guard: schedules searched with one decay -----------------
 
 _ONE_DECAY = ("actor_decay", "critic_decay", "sigma_decay")
 """The decays a one-decay space sets together: the step sizes and the exploration decay by the
@@ -170,40 +169,35 @@ def _one_decay_values(schedule: ACSchedule, fields: tuple[str, ...], name: str) 
     return {**{k: getattr(schedule, k) for k in fields}, "decay": decays.pop()}
 
 
-def arena_config(params: dict[str, float]) -> TrainingConfig:
-    """The ``improved-arena`` preset with a trial's actor step size and one decay."""
-    base = preset("improved-arena")
-    schedule = _one_decay_schedule(base.facl.schedule, params)
-    return replace(base, facl=replace(base.facl, schedule=schedule))
+@dataclass(frozen=True)
+class OneDecay:
+    """A preset whose actor-critic schedule a space searches with one decay (:data:`_ONE_DECAY`)."""
+
+    base: Callable[[], Any]
+    """The preset (a training or a guard training configuration)."""
+    fields: tuple[str, ...]
+    """The schedule's fields searched beside the decay."""
+    name: str
+    """The preset's name in errors."""
+
+    def build(self, params: dict[str, float]) -> Any:
+        """The preset with a trial's :attr:`fields` and one decay."""
+        base = self.base()
+        schedule = _one_decay_schedule(base.facl.schedule, params)
+        return replace(base, facl=replace(base.facl, schedule=schedule))
+
+    def shipped(self) -> dict[str, float]:
+        """The preset's own values of :attr:`fields` and of its one decay."""
+        return _one_decay_values(self.base().facl.schedule, self.fields, self.name)
 
 
-def _arena_shipped() -> dict[str, float]:
-    schedule = preset("improved-arena").facl.schedule
-    return _one_decay_values(schedule, ("actor_rate0",), "improved-arena")
-
-
-def anywhere_config(params: dict[str, float]) -> TrainingConfig:
-    """The ``anywhere`` preset with a trial's actor step size, exploration and one decay."""
-    base = preset("anywhere")
-    schedule = _one_decay_schedule(base.facl.schedule, params)
-    return replace(base, facl=replace(base.facl, schedule=schedule))
-
-
-def _anywhere_shipped() -> dict[str, float]:
-    schedule = preset("anywhere").facl.schedule
-    return _one_decay_values(schedule, ("actor_rate0", "sigma0"), "anywhere")
-
-
-def guard_config(params: dict[str, float]) -> GuardTrainingConfig:
-    """The ``improved`` guard preset with a trial's actor step size, exploration and decay."""
-    base = guard_preset("improved")
-    schedule = _one_decay_schedule(base.facl.schedule, params)
-    return replace(base, facl=replace(base.facl, schedule=schedule))
-
-
-def _guard_shipped() -> dict[str, float]:
-    schedule = guard_preset("improved").facl.schedule
-    return _one_decay_values(schedule, ("actor_rate0", "sigma0"), "improved guard")
+ARENA = OneDecay(lambda: preset("improved-arena"), ("actor_rate0",), "improved-arena")
+"""``improved-arena``: its actor step size and one decay."""
+ANYWHERE = OneDecay(lambda: preset("anywhere"), ("actor_rate0", "sigma0"), "anywhere")
+"""``anywhere``: its actor step size, exploration and one decay."""
+GUARD = OneDecay(lambda: guard_preset("improved"), ("actor_rate0", "sigma0"), "improved guard")
+"""The ``improved`` guard: its actor step size, exploration and one decay."""
+guard_config = GUARD.build
 
 
 # -- facl-online: the actor-critic's online schedule -------------------------------------------
@@ -275,8 +269,8 @@ SPACES: dict[str, Space] = {
             Param("decay", 0.99, 0.9995),
         ),
         seeds=TUNING["improved-arena"].seeds,
-        build=arena_config,
-        shipped=_arena_shipped,
+        build=ARENA.build,
+        shipped=ARENA.shipped,
         # The search that chose improved-arena: longer training with a slower decay, each at
         # two actor step sizes (8 schedules).
         grid=tuple(
@@ -299,8 +293,8 @@ SPACES: dict[str, Space] = {
             Param("decay", 0.999, 0.99995),
         ),
         seeds=TUNING["anywhere"].seeds[:3],
-        build=anywhere_config,
-        shipped=_anywhere_shipped,
+        build=ANYWHERE.build,
+        shipped=ANYWHERE.shipped,
         # The search that chose anywhere: two lengths of training, each with its decay, at two
         # actor step sizes and two explorations (8 schedules).
         grid=tuple(
@@ -324,8 +318,8 @@ SPACES: dict[str, Space] = {
             Param("decay", 0.99, 0.9999),
         ),
         seeds=TUNING["improved-guard"].seeds,
-        build=guard_config,
-        shipped=_guard_shipped,
+        build=GUARD.build,
+        shipped=GUARD.shipped,
         # The search that chose the improved guard: 27 schedules.
         grid=tuple(
             {"actor_rate0": actor, "sigma0": sigma0, "decay": decay}
