@@ -528,16 +528,17 @@ def as_dtype(obs: np.ndarray, dtype: str) -> np.ndarray:
     return obs if dtype == "float64" else obs.astype(np.float32)
 
 
-def single_env_options(options: Mapping[str, Any]) -> dict[str, Any]:
+def single_env_options(options: Mapping[str, Any], env: str = ENV_ID) -> dict[str, Any]:
     """``options`` as :class:`GuardingTerritoryEnv` takes them, every keyword with its default.
 
-    Envs that take the single env's options (the vector env) read them here, so each keyword
-    is declared once; a name the single env does not take is a :class:`ConfigError`.
+    Envs that take the single env's options (the vector env, the PettingZoo env) read them
+    here, so each keyword is declared once; a name the single env does not take is a
+    :class:`ConfigError` naming ``env``.
     """
     params = inspect.signature(GuardingTerritoryEnv.__init__).parameters
     unknown = sorted(set(options) - set(params) - {"self"})
     if unknown:
-        raise ConfigError(f"{unknown[0]}: not an option of {ENV_ID}")
+        raise ConfigError(f"{unknown[0]}: not an option of {env}")
     return {name: options.get(name, p.default) for name, p in params.items() if name != "self"}
 
 

@@ -33,13 +33,11 @@ unchanged.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from types import SimpleNamespace
 from typing import Any, ClassVar
 
 import numpy as np
 
-from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
-from sim.core.starts import TrainingRegion
 from sim.envs.gymnasium import (
     ACTION_KINDS,
     DTYPES,
@@ -55,11 +53,11 @@ from sim.envs.gymnasium import (
     heading_of,
     observation_space,
     observe,
+    single_env_options,
     viewer,
     with_time_limit,
 )
 from sim.envs.view import DisplayError, has_display, headless_message
-from sim.physics.params import PhysicsParams
 from sim.team.match import TeamMatch
 from sim.team.rules import parse_teams
 from sim.util.validate import ConfigError, check_choice, optional_module
@@ -76,8 +74,9 @@ PZ_NAME = "guarding_territory_v0"
 class GuardingTerritoryParallelEnv(ParallelEnv):
     """Invader and guard as the two agents of a ``ParallelEnv`` (see the module docstring).
 
-    Keyword arguments as :class:`sim.envs.gymnasium.GuardingTerritoryEnv`, without ``guard``
-    (the guard is an agent here).
+    Keyword arguments as :class:`sim.envs.gymnasium.GuardingTerritoryEnv` (read through
+    :func:`sim.envs.gymnasium.single_env_options`: each is declared there once), without
+    ``guard`` (the guard is an agent here), and ``teams``.
     """
 
     metadata: ClassVar[dict[str, Any]] = {
@@ -90,77 +89,58 @@ class GuardingTerritoryParallelEnv(ParallelEnv):
     _no_human: str | None = None
     """Why ``render_mode="human"`` cannot show here (no display, or a team game), or None."""
 
-    def __init__(
-        self,
-        *,
-        backend: str = "kinematic",
-        observation: str = "fuzzy",
-        action: str = "discrete",
-        action_scale: str = "heading",
-        dtype: str = "float64",
-        hold: int = 1,
-        start: str = "fixed",
-        invader_start: Sequence[float] = (*DEFAULT_INVADER_START, 0.0),
-        guard_start: Sequence[float] = (*DEFAULT_GUARD_START, 0.0),
-        region: TrainingRegion | None = None,
-        reward_k: float = 2.0,
-        reward_j: float = 1.0,
-        config: GameConfig | None = None,
-        time_limit: float | None = None,
-        physics: PhysicsParams | None = None,
-        robot_contact: str | None = None,
-        render_mode: str | None = None,
-        render_size: int = 360,
-        teams: str = "1v1",
-    ) -> None:
+    def __init__(self, *, teams: str = "1v1", **options: Any) -> None:
+        if "guard" in options:
+            raise ConfigError("guard: the guard is an agent of this env, not a fixed strategy")
+        o = SimpleNamespace(**single_env_options(options, PZ_NAME))
         parse_teams(teams)
         self._team: TeamMatch | None = None
-        self.action_scale = check_action_scale(action, action_scale)
-        self.dtype = check_choice("dtype", dtype, DTYPES)
-        self.hold = check_hold(hold, with_time_limit(config, time_limit))
+        self.action_scale = check_action_scale(o.action, o.action_scale)
+        self.dtype = check_choice("dtype", o.dtype, DTYPES)
+        self.hold = check_hold(o.hold, with_time_limit(o.config, o.time_limit))
         if teams != "1v1":
-            if hold != 1:
-                raise ConfigError(f"hold: teams={teams!r} plays hold=1 only, got {hold!r}")
-            self._init_team(teams, backend, observation, action, start, region,
-                            (reward_k, reward_j), with_time_limit(config, time_limit),
-                            render_mode, render_size)  # fmt: skip
+            if o.hold != 1:
+                raise ConfigError(f"hold: teams={teams!r} plays hold=1 only, got {o.hold!r}")
+            self._init_team(teams, o.backend, o.observation, o.action, o.start, o.region,
+                            (o.reward_k, o.reward_j), with_time_limit(o.config, o.time_limit),
+                            o.render_mode, o.render_size)  # fmt: skip
             return
-        self.observation_kind = check_choice("observation", observation, OBSERVATIONS)
-        self.action_kind = check_choice("action", action, ACTION_KINDS)
-        self.render_mode = render_mode
-        if render_mode == "human" and not has_display():
+        self.observation_kind = check_choice("observation", o.observation, OBSERVATIONS)
+        self.action_kind = check_choice("action", o.action, ACTION_KINDS)
+        self.render_mode = o.render_mode
+        if o.render_mode == "human" and not has_display():
             # Not a window here: declared modes exclude it, and asking for it fails at the first
             # frame (PettingZoo's render_test builds the env with "human" only to read them).
-            window = "a matplotlib window" if backend == "kinematic" else "the PyBullet GUI"
+            window = "a matplotlib window" if o.backend == "kinematic" else "the PyBullet GUI"
             self._no_human = headless_message(window)
             gym_logger.warn(self._no_human)
-            render_mode = None
+            o.render_mode = None
         self.match = Match(
-            backend,
-            with_time_limit(config, time_limit),
-            physics=physics,
-            robot_contact=robot_contact,
-            gui=gui_wanted(backend, render_mode),
-            region=region,
-            invader_start=invader_start,
-            guard_start=guard_start,
-            start=start,
-            weights=(reward_k, reward_j),
+            o.backend,
+            with_time_limit(o.config, o.time_limit),
+            physics=o.physics,
+            robot_contact=o.robot_contact,
+            gui=gui_wanted(o.backend, o.render_mode),
+            region=o.region,
+            invader_start=o.invader_start,
+            guard_start=o.guard_start,
+            start=o.start,
+            weights=(o.reward_k, o.reward_j),
         )
         self.config = self.match.config
         self.agents: list[str] = []
         self.observation_spaces = {
-            a: observation_space(observation, self.config, dtype) for a in ROLES
+            a: observation_space(o.observation, self.config, o.dtype) for a in ROLES
         }
-        self.action_spaces = {a: action_space(action, action_scale) for a in ROLES}
-        self.state_space = observation_space("state", self.config, dtype)
+        self.action_spaces = {a: action_space(o.action, o.action_scale) for a in ROLES}
+        self.state_space = observation_space("state", self.config, o.dtype)
         modes = list(RENDER_MODES) if has_display() else ["rgb_array"]
         self.metadata = {
             **self.metadata,
             "render_modes": modes,
             "render_fps": round(1.0 / self.config.dt),
         }
-        self._viewer = viewer(self.match, render_mode, render_size)
+        self._viewer = viewer(self.match, o.render_mode, o.render_size)
         self._rng: np.random.Generator | None = None
 
     def _init_team(self, teams, backend, observation, action, start, region, weights, config,

@@ -20,6 +20,7 @@ from sim.envs.gymnasium import ENV_ID, GuardingTerritoryEnv
 from sim.envs.pettingzoo import GuardingTerritoryParallelEnv, parallel_env
 from sim.envs.view import DisplayError
 from sim.physics import PhysicsParams
+from sim.util.validate import ConfigError
 
 VARIANTS = [
     (backend, obs, act)
@@ -311,3 +312,16 @@ def test_robot_contact_is_a_parameter_of_both_environments():
         GuardingTerritoryEnv(robot_contact="capture")  # kinematic: there are no bodies
     with pytest.raises(ValueError, match="robot_contact: must be one of pass, capture"):
         GuardingTerritoryEnv(backend="physics", robot_contact="touch")
+
+
+@pytest.mark.parametrize(
+    ("options", "phrase"),
+    [({"gaurd": "optimal"}, "gaurd: not an option of guarding_territory_v0"),
+     ({"guard": "optimal"}, "guard: the guard is an agent"), ({"hold": 0}, "hold")],
+)  # fmt: skip
+def test_the_parallel_env_takes_the_single_envs_options_by_name(options, phrase):
+    with pytest.raises(ConfigError, match=phrase):
+        parallel_env(**options)
+    env = parallel_env(observation="state", action="continuous", hold=5, reward_k=3.0)
+    assert (env.hold, env.observation_kind, env.action_kind) == (5, "state", "continuous")
+    assert env.match.weights == (3.0, 1.0)
