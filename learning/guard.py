@@ -39,29 +39,49 @@ from learning.fql import (
 )
 from learning.fuzzy import RuleBase
 from sim.core.config import GameConfig, KernelParams
-from sim.core.geometry import heading_to
+from sim.core.geometry import heading_to, radius_aware_point
 from sim.core.inputs import position_reward
 from sim.core.kinematics import steer
 from sim.core.policies import GameState
 from sim.util.jit import register_jitable
 from sim.util.validate import check_choice
 
-FRAMES: dict[str, bool] = {"relative": True, "global": False}
-"""How a guard's action is read: relative to its bearing to the invader, or global."""
+FRAME_GLOBAL, FRAME_RELATIVE, FRAME_RADIUS_AWARE = 0, 1, 2
+"""Codes of :data:`FRAMES`."""
+FRAMES: dict[str, int] = {
+    "relative": FRAME_RELATIVE,
+    "global": FRAME_GLOBAL,
+    "radius-aware": FRAME_RADIUS_AWARE,
+}
+"""How a guard's action is read: relative to its bearing to the invader (a zero actor is the
+irrational guard), a global heading, or relative to its bearing to ``M*`` of the pair (a zero
+actor is the ``optimal-r`` guard: an analytic prior)."""
 ROLES = ("invader", "guard")
 """The sides a table file can play."""
 
 
-def check_frame(frame: str) -> bool:
-    """``True`` for the relative frame; a :class:`~sim.util.validate.ConfigError` for a bad name."""
+def check_frame(frame: str) -> int:
+    """The code of ``frame``; a :class:`~sim.util.validate.ConfigError` for a bad name."""
     check_choice("frame", frame, FRAMES)
     return FRAMES[frame]
 
 
 @register_jitable
-def frame_offset(relative: bool, ix: float, iy: float, gx: float, gy: float) -> float:
-    """The angle [rad] a guard's action is added to: its bearing to the invader, or 0."""
-    return heading_to(gx, gy, ix, iy) if relative else 0.0
+def frame_offset(frame: int, ix: float, iy: float, gx: float, gy: float, p: KernelParams) -> float:
+    """The angle [rad] a guard's action is added to, by ``frame``.
+
+    Its bearing to the invader, 0, or its bearing to ``M*`` of the invader at ``(ix, iy)``
+    against it (with ``p``'s speeds and capture radius).
+    """
+    if frame == FRAME_RELATIVE:
+        return heading_to(gx, gy, ix, iy)
+    if frame == FRAME_RADIUS_AWARE:
+        k = p.guard_speed / p.invader_speed
+        mx, my = radius_aware_point(
+            ix, iy, gx, gy, k, p.capture_distance, p.territory_x, p.territory_y
+        )
+        return heading_to(gx, gy, mx, my)
+    return 0.0
 
 
 @register_jitable
@@ -76,7 +96,7 @@ def guard_fql_act(
     p: KernelParams,
     ws,
     fired: int,
-    relative: bool,
+    frame: int,
 ) -> tuple[int, float, float]:
     """The FQL guard's step: ``(n firing, desired global heading [rad], Q(x_t))``.
 
@@ -84,7 +104,7 @@ def guard_fql_act(
     is then turned from the guard's frame into a global heading.
     """
     n, u, q_taken = fql_act(q, rb, f, gx, gy, ix, iy, p, ws, fired)
-    return n, u + frame_offset(relative, ix, iy, gx, gy), q_taken
+    return n, u + frame_offset(frame, ix, iy, gx, gy, p), q_taken
 
 
 @register_jitable
@@ -112,12 +132,14 @@ def guard_decide(
 
 
 @register_jitable
-def guard_heading_now(ws, relative: bool, ix: float, iy: float, gx: float, gy: float) -> float:
+def guard_heading_now(
+    ws, frame: int, ix: float, iy: float, gx: float, gy: float, p: KernelParams
+) -> float:
     """The actor-critic guard's desired global heading [rad]: the held action in its frame.
 
     The frame moves with the invader between decisions, so a zero actor chases every step.
     """
-    return ws.state[SLOT_HEADING] + frame_offset(relative, ix, iy, gx, gy)
+    return ws.state[SLOT_HEADING] + frame_offset(frame, ix, iy, gx, gy, p)
 
 
 class FQLGuard:
@@ -141,7 +163,7 @@ class FQLGuard:
         if q.shape != (rule_base.n_rules, rule_base.n_actions):
             raise ValueError(f"qtable: shape {q.shape} does not fit the rule base")
         self.q, self.rule_base, self.factors, self.rng = q, rule_base, factors, rng
-        self._relative = check_frame(frame)
+        self._frame = check_frame(frame)
         self._ws = workspace_views(*workspace_buffers())
         self._p = config.kernel()
         self._n = 0
@@ -158,7 +180,7 @@ class FQLGuard:
         p = self._p
         self._n, heading, self._q_taken = guard_fql_act(
             self.q, self.rule_base, self.factors, i.x, i.y, g.x, g.y, p, self._ws, -1,
-            self._relative,
+            self._frame,
         )  # fmt: skip
         return steer(heading, g.phi, p.max_turn_rate, p.dt)
 
@@ -200,7 +222,7 @@ class ACGuard:
             raise ValueError(f"actor-critic tables: shapes {actor.shape}, {critic.shape}")
         self.actor, self.critic, self.rule_base = actor, critic, rule_base
         self.factors, self.rng = factors, rng
-        self._relative = check_frame(frame)
+        self._frame = check_frame(frame)
         self._p = config.kernel()
         self._ws = new_ac_workspace(rule_base.n_rules, critic.shape[1])
         self._learning = bool(is_learning(factors))
@@ -219,7 +241,7 @@ class ACGuard:
                 self._ws, self.rng, self._learning,
             )  # fmt: skip
         self._step += 1
-        heading = guard_heading_now(self._ws, self._relative, i.x, i.y, g.x, g.y)
+        heading = guard_heading_now(self._ws, self._frame, i.x, i.y, g.x, g.y, p)
         return steer(heading, g.phi, p.max_turn_rate, p.dt)
 
     def observe(self, state: GameState, next_state: GameState, done: bool) -> None:

@@ -513,7 +513,8 @@ def add_frame(p: argparse.ArgumentParser) -> None:
         "--frame",
         choices=list(FRAMES),
         help="a learning guard's actions: headings relative to its bearing to the invader "
-        "(default; a zero actor is the irrational guard) or global headings",
+        "(default; a zero actor is the irrational guard), global headings, or relative to "
+        "its bearing to M* (radius-aware: a zero actor is the optimal-r guard, a prior)",
     )
 
 

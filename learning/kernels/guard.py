@@ -18,11 +18,7 @@ import numpy as np
 
 from learning import facl, fql
 from learning.fuzzy import RuleBase, default_rule_base
-from learning.guard import (
-    guard_decide,
-    guard_fql_act,
-    guard_heading_now,
-)
+from learning.guard import FRAME_RELATIVE, guard_decide, guard_fql_act, guard_heading_now
 from learning.kernels.common import ac_floats, fql_floats, play_step, record_pose
 from sim.core.config import GameConfig, KernelParams
 from sim.core.inputs import position_reward
@@ -40,7 +36,7 @@ LEARNING_INVADER = INVADER_FQL
 def play_fql_pair_kernel(
     p: KernelParams,
     invader_kind: int,
-    relative: bool,
+    frame: int,
     start: np.ndarray,
     rb: RuleBase,
     q_i: np.ndarray,
@@ -84,9 +80,7 @@ def play_fql_pair_kernel(
             desired_i = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
         if fql.DRAW_BLOCK - ws_g.cursor[0] < fql.DRAWS_PER_STEP:
             fql.top_up(rng_g, ws_g)
-        n_g, desired_g, qt_g = guard_fql_act(
-            q_g, rb, f_g, ix, iy, gx, gy, p, ws_g, fired_g, relative
-        )
+        n_g, desired_g, qt_g = guard_fql_act(q_g, rb, f_g, ix, iy, gx, gy, p, ws_g, fired_g, frame)
         nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
@@ -113,7 +107,7 @@ def play_fql_pair_kernel(
 def play_facl_pair_kernel(
     p: KernelParams,
     invader_kind: int,
-    relative: bool,
+    frame: int,
     start: np.ndarray,
     rb: RuleBase,
     actor_i: np.ndarray,
@@ -156,7 +150,7 @@ def play_facl_pair_kernel(
             desired_i = fixed_invader_heading(invader_kind, ix, iy, gx, gy, p)
         if steps % f_g.hold == 0:
             guard_decide(actor_g, critic_g, rb, f_g, ix, iy, gx, gy, gphi, p, ws_g, rng_g, learn_g)
-        desired_g = guard_heading_now(ws_g, relative, ix, iy, gx, gy)
+        desired_g = guard_heading_now(ws_g, frame, ix, iy, gx, gy, p)
         nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, trajectory, steps, record
         )
@@ -178,7 +172,7 @@ def play_facl_pair_kernel(
 def play_mixed_pair_kernel(
     p: KernelParams,
     invader_fql: bool,
-    relative: bool,
+    frame: int,
     start: np.ndarray,
     rb: RuleBase,
     q: np.ndarray,
@@ -216,13 +210,13 @@ def play_mixed_pair_kernel(
             _, desired_i, _ = fql.fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1)
             if steps % f_ac.hold == 0:
                 guard_decide(actor, critic, rb, f_ac, ix, iy, gx, gy, gphi, p, ws_ac, rng_ac, False)
-            desired_g = guard_heading_now(ws_ac, relative, ix, iy, gx, gy)
+            desired_g = guard_heading_now(ws_ac, frame, ix, iy, gx, gy, p)
         else:
             if steps % f_ac.hold == 0:
                 desired_i = facl.decide(
                     actor, critic, rb, f_ac, ix, iy, iphi, gx, gy, p, ws_ac, rng_ac, False
                 )
-            _, desired_g, _ = guard_fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1, relative)
+            _, desired_g, _ = guard_fql_act(q, rb, f_q, ix, iy, gx, gy, p, ws_q, -1, frame)
         nix, niy, niphi, ngx, ngy, ngphi, code = play_step(
             p, desired_i, desired_g, ix, iy, iphi, gx, gy, gphi, no_trajectory, steps, False
         )
@@ -260,12 +254,12 @@ class MixedPairGames:
         guard_start: Pose,
         fql_player: tuple[np.ndarray, fql.StepFactors, np.random.Generator],
         ac_player: tuple[np.ndarray, np.ndarray, facl.ACFactors, np.random.Generator],
-        relative: bool = True,
+        frame: int = FRAME_RELATIVE,
     ) -> tuple[int, int, float]:
         """One game: ``(outcome code, steps, payoff [units])``.
 
         ``fql_player``: the FQL side's table, greedy factors and generator; ``ac_player``: the
-        actor-critic side's actor, critic, greedy factors and generator; ``relative``: the
+        actor-critic side's actor, critic, greedy factors and generator; ``frame``: the
         guard's heading frame.
         """
         q, f_q, rng_q = fql_player
@@ -276,7 +270,7 @@ class MixedPairGames:
                 "this player's workspace"
             )
         code, steps, value = play_mixed_pair_compiled(
-            self._p, bool(invader_fql), bool(relative), pose_array(invader_start, guard_start),
+            self._p, bool(invader_fql), int(frame), pose_array(invader_start, guard_start),
             self.rule_base, q, fql_floats(f_q), rng_q, self._ws_q, actor, critic,
             ac_floats(f_ac), rng_ac, self._ws_ac, self._no_trajectory,
         )  # fmt: skip
@@ -324,7 +318,7 @@ class PairGames:
         invader_tables: tuple[np.ndarray, ...] | None = None,
         invader_factors: fql.StepFactors | facl.ACFactors | None = None,
         invader_rng: np.random.Generator | None = None,
-        relative: bool = True,
+        frame: int = FRAME_RELATIVE,
         record: bool = False,
     ) -> tuple[int, int, float, GameRecord | None]:
         """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``.
@@ -344,7 +338,7 @@ class PairGames:
         if self.learner == "fql":
             f_i = invader_factors or fql.StepFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0)
             code, steps, value = play_fql_pair_compiled(
-                self._p, int(invader), bool(relative), start, self.rule_base,
+                self._p, int(invader), int(frame), start, self.rule_base,
                 tables_i[0], fql_floats(f_i), rng_i, self._ws_i,
                 guard_tables[0], fql_floats(guard_factors), guard_rng, self._ws_g, trajectory,
             )  # fmt: skip
@@ -354,7 +348,7 @@ class PairGames:
                 self._check_ac(tables_i, self._ws_i, "invader")
             f_i = invader_factors or facl.ACFactors(0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1, 0, 0)
             code, steps, value = play_facl_pair_compiled(
-                self._p, int(invader), bool(relative), start, self.rule_base,
+                self._p, int(invader), int(frame), start, self.rule_base,
                 tables_i[0], tables_i[1], ac_floats(f_i), rng_i, self._ws_i,
                 guard_tables[0], guard_tables[1], ac_floats(guard_factors), guard_rng,
                 self._ws_g, trajectory,

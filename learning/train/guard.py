@@ -213,7 +213,7 @@ def run_guard_simulation(
     both = config.learn == "both"
     invader = config.new_invader_tables(rb) if both else None
     kind = LEARNING_INVADER if both else FIXED_INVADERS[config.invader]
-    relative = FRAMES[config.frame]
+    frame = FRAMES[config.frame]
     test_i, test_g = Pose(*config.test_invader, 0.0), Pose(*config.test_guard, 0.0)
     greedy_g = config.guard_greedy()
     greedy_i = config.invader_greedy() if both else None
@@ -226,11 +226,11 @@ def run_guard_simulation(
         f_i = config.invader_factors(j) if both else None
         steps += games.play(
             kind, start_i, start_g, guard, config.guard_factors(j), rng_g,
-            invader, f_i, rng_i, relative,
+            invader, f_i, rng_i, frame,
         )[1]  # fmt: skip
         keep = j == config.epochs - 1
         code, n, value, rec = games.play(
-            kind, test_i, test_g, guard, greedy_g, rng_g, invader, greedy_i, rng_i, relative, keep
+            kind, test_i, test_g, guard, greedy_g, rng_g, invader, greedy_i, rng_i, frame, keep
         )
         steps += n
         payoffs[j], outcomes[j] = value, code
@@ -288,10 +288,10 @@ def guard_payoffs(
     games = config.games(game)
     copies = tuple(t.copy() for t in guard)
     kind = FIXED_INVADERS[invader]
-    relative = FRAMES[config.frame]
+    frame = FRAMES[config.frame]
     greedy = config.guard_greedy()
     return np.array(
-        [games.play(kind, i, g, copies, greedy, rng, relative=relative)[2] for i, g in starts]
+        [games.play(kind, i, g, copies, greedy, rng, frame=frame)[2] for i, g in starts]
     )
 
 
@@ -313,7 +313,7 @@ def train_response(
     rng_g, rng_i = simulation_streams(seed)
     rb = default_rule_base()
     games = config.games(game)
-    relative = FRAMES[config.frame]
+    frame = FRAMES[config.frame]
     region = region or config.region
     frozen = tuple(t.copy() for t in frozen)
     if side == "guard":
@@ -326,6 +326,6 @@ def train_response(
         f_g = greedy_g if side == "guard" else config.guard_factors(j)
         f_i = config.invader_factors(j) if side == "guard" else greedy_i
         games.play(
-            LEARNING_INVADER, start_i, start_g, guard, f_g, rng_g, invader, f_i, rng_i, relative
+            LEARNING_INVADER, start_i, start_g, guard, f_g, rng_g, invader, f_i, rng_i, frame
         )
     return invader if side == "guard" else guard

@@ -8,7 +8,7 @@ import pytest
 from learning.facl import ACInvader, FACLConfig
 from learning.fql import FQLConfig, FQLInvader
 from learning.fuzzy import default_rule_base
-from learning.guard import ACGuard, FQLGuard
+from learning.guard import FRAMES, ACGuard, FQLGuard
 from learning.kernels.guard import LEARNING_INVADER, PairGames
 from learning.kernels.pair import CompiledGames
 from sim.core.backend import KinematicBackend
@@ -16,7 +16,14 @@ from sim.core.config import GameConfig
 from sim.core.game import play_game
 from sim.core.geometry import distance
 from sim.core.inputs import guard_inputs, guard_reward, position_reward
-from sim.core.policies import FIXED_INVADERS, GUARD_IRRATIONAL, INVADER_NE, FixedInvader, Pose
+from sim.core.policies import (
+    FIXED_INVADERS,
+    GUARD_IRRATIONAL,
+    GUARDS,
+    INVADER_NE,
+    FixedInvader,
+    Pose,
+)
 
 C = GameConfig()
 RB = default_rule_base()
@@ -71,15 +78,33 @@ def test_a_zero_actor_guard_is_the_irrational_guard():
     assert rec == ref
 
 
+@pytest.mark.parametrize("invader", ["ne", "ne-r", "straight"])
+def test_a_zero_actor_in_the_radius_aware_frame_is_the_optimal_r_guard(invader):
+    # The prior of the radius-aware frame: a zero actor heads for M* every step, so its game
+    # is the optimal-r guard's to the last bit, compiled and per step.
+    facl = FACLConfig(init="zero")
+    actor, critic = facl.new_tables(RB)
+    games = PairGames("facl", (facl.heading_sets, facl.heading_sets), C)
+    kind = FIXED_INVADERS[invader]
+    *_, rec = games.play(
+        kind, I0, G0, (actor, critic), facl.greedy(), np.random.default_rng(0),
+        frame=FRAMES["radius-aware"], record=True,
+    )  # fmt: skip
+    ref = CompiledGames(C).record(kind, GUARDS["optimal-r"], I0, G0)
+    assert rec == ref
+    guard = ACGuard(actor, critic, RB, facl.greedy(), C, np.random.default_rng(0), "radius-aware")
+    assert play_game(KinematicBackend(C), FixedInvader(C, invader), guard, I0, G0) == ref
+
+
 @pytest.mark.parametrize("frame", ["relative", "global"])
 def test_fql_guard_compiled_equals_per_step(frame):
     f = FQLConfig().factors(0)
     q_fast, q_plain = np.zeros((225, 8)), np.zeros((225, 8))
     games = PairGames("fql", config=C)
-    relative = frame == "relative"
+    code = FRAMES[frame]
     *_, fast = games.play(
         FIXED_INVADERS["ne"], I0, G0, (q_fast,), f, np.random.default_rng(5),
-        relative=relative, record=True,
+        frame=code, record=True,
     )  # fmt: skip
     guard = FQLGuard(q_plain, RB, f, C, np.random.default_rng(5), frame)
     plain = play_game(KinematicBackend(C), FixedInvader(C, "ne"), guard, I0, G0)

@@ -300,13 +300,13 @@ class LeagueGames:
                     gcode, i0, g0, it.actor.copy(), it.critic.copy(), it.facl.greedy(), rng_i
                 )
             return float(value), OUTCOME_NAMES[code]
-        relative = FRAMES[gt.meta.get("frame", "relative")]
+        frame = FRAMES[gt.meta.get("frame", "relative")]
         g_tables, g_greedy, g_hs = _arrays(gt)
         if it is None:
             key = ("pair", gt.learner, g_hs, 8)
             games = self._get(key, lambda: PairGames(gt.learner, (g_hs, 8), self.game))
             code, _, value, _ = games.play(
-                FIXED_INVADERS[inv.strategy], i0, g0, g_tables, g_greedy, rng_g, relative=relative
+                FIXED_INVADERS[inv.strategy], i0, g0, g_tables, g_greedy, rng_g, frame=frame
             )
             return float(value), OUTCOME_NAMES[code]
         i_tables, i_greedy, i_hs = _arrays(it)
@@ -315,7 +315,7 @@ class LeagueGames:
             games = self._get(key, lambda: PairGames(gt.learner, (g_hs, i_hs), self.game))
             code, _, value, _ = games.play(
                 LEARNING_INVADER, i0, g0, g_tables, g_greedy, rng_g,
-                i_tables, i_greedy, rng_i, relative,
+                i_tables, i_greedy, rng_i, frame,
             )  # fmt: skip
             return float(value), OUTCOME_NAMES[code]
         from learning.kernels.guard import MixedPairGames
@@ -328,7 +328,7 @@ class LeagueGames:
             isinstance(it, QTable), i0, g0,
             (fql_t.q.copy(), fql_t.greedy_factors(), fql_rng),
             (ac_t.actor.copy(), ac_t.critic.copy(), ac_t.facl.greedy(), ac_rng),
-            relative,
+            frame,
         )  # fmt: skip
         return float(value), OUTCOME_NAMES[code]
 

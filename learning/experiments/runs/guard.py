@@ -54,6 +54,10 @@ def prior(learner: str, frame: str) -> str:
     """What a fresh guard of ``learner`` does before it learns, in ``frame``."""
     if frame == "relative":
         return PRIOR[learner]
+    if frame == "radius-aware":
+        if learner == "facl":
+            return "zero actor = the optimal-r guard (heads for M*): an analytic prior"
+        return "zero table = random headings relative to the bearing to M* (ties at random)"
     if learner == "facl":
         return "zero actor = global heading 0 (global frame: not the irrational guard)"
     return "zero table = random global headings (ties broken at random)"
