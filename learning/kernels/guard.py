@@ -324,8 +324,9 @@ class PairGames:
         """One game: ``(outcome code, steps, payoff [units], GameRecord or None)``.
 
         ``invader`` is a fixed invader's code or :data:`LEARNING_INVADER` (then
-        ``invader_tables``, ``invader_factors`` and ``invader_rng`` are needed). Tables are
-        updated in place by a side whose factors have a step size.
+        ``invader_tables``, ``invader_factors`` and ``invader_rng`` are needed); ``frame`` is
+        the guard's action frame, a code of :data:`learning.guard.FRAMES`. Tables are updated
+        in place by a side whose factors have a step size.
         """
         if invader == LEARNING_INVADER and (
             invader_tables is None or invader_factors is None or invader_rng is None
