@@ -39,7 +39,7 @@ from learning.fql import (
 )
 from learning.fuzzy import RuleBase
 from sim.core.config import GameConfig, KernelParams
-from sim.core.geometry import heading_to, radius_aware_point
+from sim.core.geometry import AIM_RADIUS_AWARE, aim_point, heading_to
 from sim.core.inputs import position_reward
 from sim.core.kinematics import steer
 from sim.core.policies import GameState
@@ -76,10 +76,7 @@ def frame_offset(frame: int, ix: float, iy: float, gx: float, gy: float, p: Kern
     if frame == FRAME_RELATIVE:
         return heading_to(gx, gy, ix, iy)
     if frame == FRAME_RADIUS_AWARE:
-        k = p.guard_speed / p.invader_speed
-        mx, my = radius_aware_point(
-            ix, iy, gx, gy, k, p.capture_distance, p.territory_x, p.territory_y
-        )
+        mx, my = aim_point(AIM_RADIUS_AWARE, ix, iy, gx, gy, p)
         return heading_to(gx, gy, mx, my)
     return 0.0
 

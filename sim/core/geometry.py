@@ -172,3 +172,25 @@ def radius_aware_point(
     ux, uy = math.cos(th), math.sin(th)
     s = max(_safe_reach(dx, dy, k, r, ux, uy), 0.0)
     return ax + s * ux, ay + s * uy
+
+
+AIM_TERRITORY, AIM_INTERCEPTION, AIM_RADIUS_AWARE = 0, 1, 2
+"""What :func:`aim_point` aims at: the territory centre ``T``, ``P*`` or ``M*``."""
+
+
+@register_jitable
+def aim_point(aim: int, ix: float, iy: float, gx: float, gy: float, p) -> tuple[float, float]:
+    """The point [units] a strategy of the pair steers to: ``T``, ``P*`` or ``M*`` (§2).
+
+    ``aim`` is :data:`AIM_TERRITORY`, :data:`AIM_INTERCEPTION` or :data:`AIM_RADIUS_AWARE`;
+    the invader at ``(ix, iy)``, the guard at ``(gx, gy)``; ``p`` a
+    :class:`sim.core.config.KernelParams` (speeds, capture radius, territory centre). The one
+    place the analytic strategies and the aimed learners take their points from.
+    """
+    tx, ty = p.territory_x, p.territory_y
+    if aim == AIM_TERRITORY:
+        return tx, ty
+    k = p.guard_speed / p.invader_speed
+    if aim == AIM_RADIUS_AWARE:
+        return radius_aware_point(ix, iy, gx, gy, k, p.capture_distance, tx, ty)
+    return closest_interception_point(ix, iy, gx, gy, k, tx, ty)

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import math
 
-from sim.core.geometry import closest_interception_point, distance, radius_aware_point
+from sim.core.geometry import aim_point, distance
 from sim.util.jit import register_jitable
 
 D_LIMIT: float = 20.0
@@ -39,9 +39,8 @@ def state_inputs(
 INPUT_KINDS: tuple[str, ...] = ("territory", "interception", "radius-aware")
 """What an actor-critic invader's angle input ``theta`` looks at (docs/rules.md §3): the
 territory centre T (the paper's line of sight), ``P*`` or ``M*`` of its pair with the guard
-(§2). ``d1, d2`` are the guard's offset in every kind. The code of a kind is its index."""
-TERRITORY_INPUTS, INTERCEPTION_INPUTS, RADIUS_AWARE_INPUTS = 0, 1, 2
-"""Codes of :data:`INPUT_KINDS`."""
+(§2). ``d1, d2`` are the guard's offset in every kind. The code of a kind is its index, which
+is :func:`sim.core.geometry.aim_point`'s code of that point."""
 
 
 @register_jitable
@@ -55,13 +54,7 @@ def aimed_inputs(
     :class:`sim.core.config.KernelParams`). ``theta`` [rad] in ``[0, 2 pi)``; ``d1, d2`` the
     clipped guard offset [units], as for the paper's inputs.
     """
-    tx, ty = p.territory_x, p.territory_y
-    if kind == INTERCEPTION_INPUTS:
-        k = p.guard_speed / p.invader_speed
-        tx, ty = closest_interception_point(ix, iy, gx, gy, k, tx, ty)
-    elif kind == RADIUS_AWARE_INPUTS:
-        k = p.guard_speed / p.invader_speed
-        tx, ty = radius_aware_point(ix, iy, gx, gy, k, p.capture_distance, tx, ty)
+    tx, ty = aim_point(kind, ix, iy, gx, gy, p)
     return state_inputs(ix, iy, gx, gy, tx, ty, d_limit)
 
 

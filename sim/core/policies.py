@@ -15,7 +15,13 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from sim.core.config import GameConfig, KernelParams, kernel_params_from
-from sim.core.geometry import closest_interception_point, heading_to, radius_aware_point
+from sim.core.geometry import (
+    AIM_INTERCEPTION,
+    AIM_RADIUS_AWARE,
+    AIM_TERRITORY,
+    aim_point,
+    heading_to,
+)
 from sim.core.kinematics import steer
 from sim.util import jit
 from sim.util.jit import register_jitable
@@ -63,26 +69,20 @@ def guard_heading(kind: int, ix: float, iy: float, gx: float, gy: float, p) -> f
     """Desired guard heading [rad]: to ``P*`` (optimal), ``M*`` (optimal-r) or the invader."""
     if kind == GUARD_IRRATIONAL:
         return heading_to(gx, gy, ix, iy)
-    k = p.guard_speed / p.invader_speed
-    if kind == GUARD_OPTIMAL_R:
-        r = p.capture_distance
-        mx, my = radius_aware_point(ix, iy, gx, gy, k, r, p.territory_x, p.territory_y)
-        return heading_to(gx, gy, mx, my)
-    px, py = closest_interception_point(ix, iy, gx, gy, k, p.territory_x, p.territory_y)
+    aim = AIM_RADIUS_AWARE if kind == GUARD_OPTIMAL_R else AIM_INTERCEPTION
+    px, py = aim_point(aim, ix, iy, gx, gy, p)
     return heading_to(gx, gy, px, py)
 
 
 @register_jitable
 def fixed_invader_heading(kind: int, ix: float, iy: float, gx: float, gy: float, p) -> float:
     """Desired heading [rad] of a fixed invader: to ``P*`` (ne), ``M*`` (ne-r) or ``T``."""
+    aim = AIM_INTERCEPTION
     if kind == INVADER_STRAIGHT:
-        return heading_to(ix, iy, p.territory_x, p.territory_y)
-    k = p.guard_speed / p.invader_speed
-    if kind == INVADER_NE_R:
-        r = p.capture_distance
-        mx, my = radius_aware_point(ix, iy, gx, gy, k, r, p.territory_x, p.territory_y)
-        return heading_to(ix, iy, mx, my)
-    px, py = closest_interception_point(ix, iy, gx, gy, k, p.territory_x, p.territory_y)
+        aim = AIM_TERRITORY
+    elif kind == INVADER_NE_R:
+        aim = AIM_RADIUS_AWARE
+    px, py = aim_point(aim, ix, iy, gx, gy, p)
     return heading_to(ix, iy, px, py)
 
 
