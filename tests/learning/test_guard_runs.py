@@ -232,7 +232,10 @@ def test_a_run_trained_on_the_arena_reports_its_regret_there(run_cli, tmp_path):
          "--epochs", 3, "--out", tmp_path / "t", "--json"]
     )  # fmt: skip
     assert code == 0, err
-    regret = json.loads(text)["regret"]
+    summary = json.loads(text)
+    regret = summary["regret"]
+    assert summary["files"]["regret_map"] == str(tmp_path / "t" / "regret_map.png")
+    assert (tmp_path / "t" / "regret_map.png").read_bytes()[:4] == b"\x89PNG"
     assert regret["arena"]["n_starts"] == 200 and regret["contested"]["n_starts"] == 124
     for name in ("arena", "contested"):
         for guard in ("optimal", "optimal-r"):
@@ -244,7 +247,8 @@ def test_a_run_trained_on_the_arena_reports_its_regret_there(run_cli, tmp_path):
         ["train", "--guard", "optimal", "--preset", "paper", "--runs", 1, "--epochs", 2,
          "--out", tmp_path / "p", "--json"]
     )  # fmt: skip
-    assert code == 0 and "regret" not in json.loads(text)  # the paper's region: judged elsewhere
+    paper = json.loads(text)  # the paper's region: judged elsewhere
+    assert code == 0 and "regret" not in paper and "regret_map" not in paper["files"]
 
 
 def test_an_online_session_with_both_sides_learning_reports_its_exploitability(run_cli, tmp_path):

@@ -10,6 +10,8 @@ Layout of a training directory::
     first_test_epoch.png  run 00's first test game (paper Fig. 8/12)
     final_test_epoch.png  run 00's last test game (paper Fig. 9/13)
     payoff_curve.png      mean test payoff +- 1 std with the NE benchmark (paper Fig. 10/14)
+    regret_map.png        trained anywhere in the arena: run 00's regret to the best analytic
+                          invader over the invader's start, for four guard starts
 
 Every file is written atomically.
 """
@@ -41,6 +43,7 @@ _OWN_FILES = (
     "first_test_epoch.png",
     "final_test_epoch.png",
     "payoff_curve.png",
+    "regret_map.png",
 )
 
 
@@ -150,17 +153,16 @@ def write_training(
     plot(sim0.first_test, game, out / "first_test_epoch.png", title=f"{label}, epoch 1")
     plot(sim0.final_test, game, out / "final_test_epoch.png", title=f"{label}, epoch {cfg.epochs}")
     plot_payoff_curve(result, out / "payoff_curve.png")
-    summary = {
-        **result.summary(),
-        **_arena_regret(result, game),
-        "qtables": qtables,
-        "files": {
-            "curves": str(out / "test_payoffs.csv"),
-            "first_test_epoch": str(out / "first_test_epoch.png"),
-            "final_test_epoch": str(out / "final_test_epoch.png"),
-            "payoff_curve": str(out / "payoff_curve.png"),
-        },
+    files = {
+        "curves": str(out / "test_payoffs.csv"),
+        "first_test_epoch": str(out / "first_test_epoch.png"),
+        "final_test_epoch": str(out / "final_test_epoch.png"),
+        "payoff_curve": str(out / "payoff_curve.png"),
     }
+    regret = _arena_regret(result, game)
+    if regret:
+        files["regret_map"] = str(_regret_map(result, out / "regret_map.png", game))
+    summary = {**result.summary(), **regret, "qtables": qtables, "files": files}
     atomic.write_json(out / "summary.json", summary)
     return summary
 
@@ -181,6 +183,18 @@ def _arena_regret(result: TrainingResult, game: GameConfig) -> dict[str, Any]:
         return {}
     tables = [cfg.table(sim) for sim in result.simulations]
     return {"regret": runs_regret(tables, game=game, workers=os.cpu_count() or 1)}
+
+
+def _regret_map(result: TrainingResult, path: Path, game: GameConfig) -> Path:
+    """Run 00's regret over the invader's start against the training guard, or ``optimal``."""
+    from learning.experiments.judge.regret import REGRET_GUARDS, plot_regret_map
+    from sim.core.policies import GUARDS
+
+    cfg = result.config
+    guard = cfg.guard if cfg.guard in GUARDS else REGRET_GUARDS[0]
+    title = f"{cfg.label} invader ({cfg.preset}, run 00): regret over its start vs the {guard} guard"
+    plot_regret_map(cfg.table(result.simulations[0]), guard, path, title=title, game=game)
+    return path
 
 
 def _write_curves(result: TrainingResult, path: Path) -> None:
