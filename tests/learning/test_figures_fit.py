@@ -263,3 +263,14 @@ def test_the_regret_map_fits(tmp_path, saved):
     plot_regret_map("straight", "optimal", tmp_path / "regret_map.png", cells=6)
     assert "regret_map.png" in saved
     assert_fit(saved, 1)
+
+
+def test_the_guard_payoff_map_fits(tmp_path, saved):
+    from learning.experiments.judge.guards import plot_guard_payoff_map
+    from learning.presets import guard_preset
+
+    config = guard_preset("improved", invader="ne", frame="radius-aware")
+    zero = config.guard_table((np.zeros(225), np.zeros((225, config.facl.heading_sets))), {})
+    grids = plot_guard_payoff_map(zero, "ne", tmp_path / "payoff_map.png", cells=6)
+    assert len(grids) == 4 and "payoff_map.png" in saved
+    assert_fit(saved, 1)

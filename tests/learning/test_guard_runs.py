@@ -132,6 +132,8 @@ def test_train_both_reports_exploitability(run_cli, tmp_path):
     assert ex["test"]["invader"]["per_run"][0] >= max(analytic_gain_i, 0.0) - 1e-9
     # Both sides' learning curve (one test game, both learners) in one figure.
     assert (tmp_path / "b" / "learning_curves.png").stat().st_size > 10_000
+    assert summary["files"]["payoff_map"] == str(tmp_path / "b" / "payoff_map.png")
+    assert (tmp_path / "b" / "payoff_map.png").stat().st_size > 10_000
 
 
 def test_exploitability_of_a_constructed_pair_is_the_analytic_gain():

@@ -15,11 +15,15 @@ invader:
 
 A claim that a learned guard beats an analytic one holds where ``above`` says so on ``arena``
 against both ``ne`` and ``ne-r``; what holds only on ``test`` is only that.
+
+:func:`plot_guard_payoff_map` draws a learned guard's payoff over the invader's start, for a
+few guard starts, beside ``optimal-r``'s and their difference.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,13 +33,22 @@ from learning.experiments.judge.league import (
     ANALYTIC_GUARDS,
     ANALYTIC_INVADERS,
     Entrant,
+    Start,
     analytic,
     best_analytic,
     play_league,
     start_set,
 )
+from learning.experiments.judge.regret import MAP_GUARDS
 from learning.qtable import Table
+from sim.core.config import GameConfig
+from sim.core.policies import Pose
+from sim.core.starts import legal_start
+from sim.util import atomic
 from sim.util.stats import mean_interval
+
+PRIOR_GUARD = "optimal-r"
+"""The analytic guard a learned guard's payoff map is drawn beside (the strongest we know)."""
 
 
 def judge_guards(
@@ -82,3 +95,96 @@ def judge_guards(
             }
         out[name] = record
     return out
+
+
+def guard_payoff_grids(
+    table: Table,
+    invader: str,
+    guard_start: tuple[float, float],
+    cells: int = 20,
+    game: GameConfig | None = None,
+    workers: int = 1,
+) -> tuple[np.ndarray, np.ndarray]:
+    """A learned guard's and ``optimal-r``'s payoffs [units] over a grid of invader starts.
+
+    Against the analytic ``invader``, the guard at ``guard_start`` [units], headings 0;
+    returns ``payoff[guard, y, x]`` (row 0 the table, row 1 ``optimal-r``; NaN: illegal start).
+    """
+    game = game or GameConfig()
+    centres = (np.arange(cells) + 0.5) * game.arena / cells
+    gx, gy = guard_start
+    starts, where = [], []
+    for a, y in enumerate(centres):
+        for b, x in enumerate(centres):
+            if legal_start(x, y, gx, gy, game):
+                starts.append(Start((Pose(x, y, 0.0),), (Pose(gx, gy, 0.0),)))
+                where.append((a, b))
+    guards = [Entrant("learned", "guard", None, table), Entrant(PRIOR_GUARD, "guard", PRIOR_GUARD)]
+    league = play_league(
+        [Entrant(invader, "invader", invader)], guards, starts, "grid", game=game, workers=workers
+    )
+    grid = np.full((2, cells, cells), np.nan)
+    for k, (a, b) in enumerate(where):
+        grid[:, a, b] = league.payoffs[0, :, k]
+    return centres, grid
+
+
+def plot_guard_payoff_map(
+    table: Table,
+    invader: str,
+    path: str | Path,
+    guard_starts: Sequence[tuple[float, float]] = MAP_GUARDS,
+    cells: int = 20,
+    title: str = "",
+    game: GameConfig | None = None,
+    workers: int = 1,
+) -> list[np.ndarray]:
+    """Draw a learned guard's payoff over the invader's start beside ``optimal-r``'s.
+
+    One column per guard start; rows: the learned guard, ``optimal-r``, their difference
+    (learned minus ``optimal-r``: red where the learned guard does better, for it maximises).
+    Returns the grids (``payoff[guard, y, x]`` per guard start).
+    """
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Circle
+
+    game = game or GameConfig()
+    grids = [guard_payoff_grids(table, invader, g, cells, game, workers)[1] for g in guard_starts]
+    payoffs = np.concatenate([g.ravel() for g in grids])
+    low, high = np.nanpercentile(payoffs, [2, 98])
+    diffs = np.concatenate([(g[0] - g[1]).ravel() for g in grids])
+    # As in the regret map: the 95th percentile bounds the scale, so a few starts beside the
+    # guard (capture at once, or not) do not wash out the rest.
+    top = max(0.05, float(np.nanpercentile(np.abs(diffs), 95)))
+    n = len(guard_starts)
+    fig = Figure(figsize=(3.0 * n + 1.6, 8.4))
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(3, n, squeeze=False)
+    rows = ("learned guard", f"{PRIOR_GUARD} guard", f"learned minus {PRIOR_GUARD}")
+    images = []
+    for col, (g, grid) in enumerate(zip(guard_starts, grids, strict=True)):
+        layers = (grid[0], grid[1], grid[0] - grid[1])
+        for row, (layer, label) in enumerate(zip(layers, rows, strict=True)):
+            ax = axes[row, col]
+            scale = {"vmin": -top, "vmax": top, "cmap": "RdBu_r"} if row == 2 else {
+                "vmin": low, "vmax": high, "cmap": "viridis",
+            }  # fmt: skip
+            image = ax.imshow(layer, origin="lower", extent=(0, game.arena, 0, game.arena), **scale)
+            if col == 0:
+                images.append(image)
+                ax.set_ylabel(label, fontsize=9)
+            ax.add_patch(
+                Circle((game.territory_x, game.territory_y), game.territory_radius, fill=False)
+            )
+            ax.plot(*g, marker="s", color="k")
+            ax.set_xticks([0, 15, 30])
+            ax.set_yticks([0, 15, 30])
+            if row == 0:
+                ax.set_title(f"guard at ({g[0]:g}, {g[1]:g})", fontsize=9)
+    fig.colorbar(images[0], ax=list(axes[:2].ravel()), label="payoff [units]")
+    fig.colorbar(images[2], ax=list(axes[2]), label="difference [units]")
+    fig.suptitle(title or f"guard payoff over the invader's start vs the {invader} invader")
+    with atomic.atomic_path(path, suffix=".png") as tmp:
+        fig.savefig(tmp, dpi=100, format="png")
+    return grids

@@ -2,7 +2,9 @@
 
 :func:`train_guards` runs a :class:`learning.train.guard.GuardTrainingConfig`, writes each
 run's final tables (``guard-NN.npz``, and ``invader-NN.npz`` when both sides learn),
-the learning curves (``test_payoffs.csv``) and ``summary.json``, and returns the summary:
+the learning curves (``test_payoffs.csv``, ``learning_curves.png``), run 00's guard's payoff
+over the invader's start beside ``optimal-r``'s (``payoff_map.png``) and ``summary.json``, and
+returns the summary:
 
 - the final test payoffs with their mean and 95 % interval, beside the fixed guards' payoffs
   against the same invader (the optimal guard is the benchmark; the guard maximises);
@@ -25,6 +27,7 @@ import numpy as np
 from learning.experiments.infra import outdir
 from learning.experiments.infra.outdir import claim
 from learning.experiments.judge.exploitability import JUDGE_SETS, exploitability
+from learning.experiments.judge.guards import PRIOR_GUARD, plot_guard_payoff_map
 from learning.qtable import save_qtable
 from learning.train.config import TrainingConfig
 from learning.train.guard import (
@@ -155,9 +158,17 @@ def train_guards(
             buf.write(f"{j}," + ",".join(f"{s.test_payoffs[j]:.17g}" for s in sims) + "\n")
         atomic.write_text(stage / "test_payoffs.csv", buf.getvalue())
         plot_guard_curves(stage / "learning_curves.png", config, sims, summary)
+        versus = config.invader if config.learn == "guard" else "ne"
+        plot_guard_payoff_map(
+            config.guard_table(sims[0].guard, meta), versus, stage / "payoff_map.png",
+            title=f"{config.label} guard ({config.preset}, run 00) vs the {versus} invader: "
+            f"payoff over the invader's start beside {PRIOR_GUARD}'s",
+            workers=workers,
+        )  # fmt: skip
         files = {
             "curves": str(out / "test_payoffs.csv"),
             "figure": str(out / "learning_curves.png"),
+            "payoff_map": str(out / "payoff_map.png"),
             "guard_tables": [str(out / f"guard-{s.index:02d}.npz") for s in sims],
             "summary": str(out / "summary.json"),
         }

@@ -192,7 +192,7 @@ def _regret_map(result: TrainingResult, path: Path, game: GameConfig) -> Path:
 
     cfg = result.config
     guard = cfg.guard if cfg.guard in GUARDS else REGRET_GUARDS[0]
-    title = f"{cfg.label} invader ({cfg.preset}, run 00): regret over its start vs the {guard} guard"
+    title = f"{cfg.label} invader ({cfg.preset}, run 00): regret over its start vs {guard}"
     plot_regret_map(cfg.table(result.simulations[0]), guard, path, title=title, game=game)
     return path
 

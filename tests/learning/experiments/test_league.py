@@ -214,3 +214,22 @@ def test_a_physics_league_keeps_each_game_and_resumes(tmp_path, monkeypatch):
     # The robots are not the model: the two differ, start by start.
     model = lg.play_league(invaders, guards, starts, "arena")
     assert (np.abs(model.payoffs - first.payoffs) > 1e-6).all()
+
+
+def test_a_prior_guards_payoff_map_equals_optimal_r_and_a_chaser_falls_below():
+    # The radius-aware frame's zero actor is optimal-r: its row of the map is optimal-r's to the
+    # bit, start by start; the relative frame's zero actor chases (the irrational guard), which
+    # is well below optimal-r from some starts.
+    from learning.experiments.judge.guards import guard_payoff_grids
+    from learning.presets import guard_preset
+
+    for frame in ("radius-aware", "relative"):
+        config = guard_preset("improved", invader="ne", frame=frame)
+        zero = config.guard_table((np.zeros(225), np.zeros((225, config.facl.heading_sets))), {})
+        _, grid = guard_payoff_grids(zero, "ne", (10.0, 15.0), cells=8)
+        legal = ~np.isnan(grid[0])
+        assert legal.sum() > 40 and np.array_equal(np.isnan(grid[1]), ~legal)
+        if frame == "radius-aware":
+            assert np.array_equal(grid[0][legal], grid[1][legal])
+        else:
+            assert np.any(grid[0][legal] < grid[1][legal] - 0.1)
