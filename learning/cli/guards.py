@@ -15,7 +15,8 @@ from learning.cli import common
 
 LEARN_CHOICES = ("invader", "guard", "both")
 """``--learn``: which side learns (default: the invader, the paper's protocol)."""
-"""``--learn``: which side learns (default: the invader, the paper's study)."""
+CURVE_POINTS = 8
+"""``--curve-points``: epochs (besides the start) the co-learned pair is judged at by default."""
 
 
 def add_train_options(p: argparse.ArgumentParser) -> None:
@@ -51,6 +52,13 @@ def add_train_options(p: argparse.ArgumentParser) -> None:
         "exploitability (default: 3; 0 skips the exploitability)",
     )
     p.add_argument(
+        "--curve-points",
+        type=common.non_negative_int,
+        metavar="N",
+        help="--learn both: judge the pair against the analytic responses at N evenly spaced "
+        f"epochs and before learning: exploitability_curve.png (default: {CURVE_POINTS}; 0: none)",
+    )
+    p.add_argument(
         "--judge-starts",
         metavar="LIST",
         help="--learn both: the start sets the exploitability is judged on, comma-separated "
@@ -67,7 +75,7 @@ def region_override(args: argparse.Namespace) -> dict[str, Any]:
 
 def check_invader_only(args: argparse.Namespace) -> None:
     """Refuse the guard's options on an invader's training run."""
-    for flag in ("invader", "frame", "br_seeds", "judge_starts"):
+    for flag in ("invader", "frame", "br_seeds", "judge_starts", "curve_points"):
         if getattr(args, flag) is not None:
             name = "--" + flag.replace("_", "-")
             raise common.UsageError(f"{name}: only with --learn guard or --learn both")
@@ -115,6 +123,9 @@ def run_guard_train(args: argparse.Namespace) -> int:
     out = args.out or Path(f"runs/train-guard-{who}-{config.preset}")
     br = 3 if args.br_seeds is None else args.br_seeds
     judge = judge_sets(args)
+    if args.curve_points is not None and config.learn != "both":
+        raise common.UsageError("--curve-points: only with --learn both")
+    points = CURVE_POINTS if args.curve_points is None else args.curve_points
     summary = train_guards(
         config,
         out,
@@ -122,6 +133,7 @@ def run_guard_train(args: argparse.Namespace) -> int:
         force=args.force,
         br_seeds=br,
         judge=judge,
+        curve_points=points if config.learn == "both" else 0,
     )
     if args.json:
         common.print_json(summary)
@@ -193,6 +205,14 @@ def print_guard_summary(s: dict[str, Any]) -> None:
                     by = f"; by {top}"
                 what = "NashConv" if side_name == "nash_conv" else f"of the {side_name}"
                 print(f"    {what:<15}: {e['mean']:.3f}{hw} (over {len(e['per_run'])} runs{by})")
+    if "co_learning_curve" in s:
+        curve = s["co_learning_curve"]
+        for name in (k for k in curve if isinstance(curve[k], dict)):
+            values = curve[name]["nash_conv"]["mean"]
+            points = ", ".join(
+                f"{e}: {v:.3f}" for e, v in zip(curve["epochs"], values, strict=True)
+            )
+            print(f"  NashConv on {name} over training (analytic responses), epoch: {points}")
     print(f"  wrote {Path(s['files']['summary']).parent}/")
 
 

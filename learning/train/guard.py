@@ -189,6 +189,24 @@ class GuardSimulation:
     """The last epoch's test game."""
     steps: int
     """Control steps played [-]."""
+    snapshots: list[Snapshot] = field(default_factory=list)
+    """Both sides' tables at a few epochs of the run (``snapshots`` of the run), oldest first."""
+
+
+@dataclass(frozen=True)
+class Snapshot:
+    """Both learners' tables after ``epoch`` epochs of a co-learning run (0: before any)."""
+
+    epoch: int
+    guard: tuple[np.ndarray, ...]
+    invader: tuple[np.ndarray, ...]
+
+
+def snapshot_epochs(epochs: int, points: int) -> tuple[int, ...]:
+    """``points + 1`` epoch counts evenly spaced from 0 to ``epochs`` (fewer if they coincide)."""
+    if points < 1:
+        return ()
+    return tuple(int(v) for v in np.unique(np.rint(np.linspace(0, epochs, points + 1))))
 
 
 def simulation_streams(
@@ -204,8 +222,13 @@ def run_guard_simulation(
     index: int,
     seed: np.random.SeedSequence,
     game: GameConfig | None = None,
+    snapshots: int = 0,
 ) -> GuardSimulation:
-    """Simulation ``index`` of a guard training run, from its own seed sequence."""
+    """Simulation ``index`` of a guard training run, from its own seed sequence.
+
+    With both sides learning, ``snapshots`` > 0 keeps copies of both tables at
+    :func:`snapshot_epochs` (the games are the same with or without them).
+    """
     rng_g, rng_i = simulation_streams(seed)
     rb = default_rule_base()
     games = config.games(game)
@@ -221,7 +244,11 @@ def run_guard_simulation(
     outcomes = np.zeros(config.epochs, dtype=np.int64)
     steps = 0
     final = None
+    keep_at = set(snapshot_epochs(config.epochs, snapshots)) if both else set()
+    kept: list[Snapshot] = []
     for j in range(config.epochs):
+        if j in keep_at:
+            kept.append(_snapshot(j, guard, invader))
         start_i, start_g = config.region.draw(rng_g)
         f_i = config.invader_factors(j) if both else None
         steps += games.play(
@@ -237,7 +264,13 @@ def run_guard_simulation(
         if keep:
             final = rec
     assert final is not None
-    return GuardSimulation(index, payoffs, outcomes, guard, invader, final, steps)
+    if config.epochs in keep_at:
+        kept.append(_snapshot(config.epochs, guard, invader))
+    return GuardSimulation(index, payoffs, outcomes, guard, invader, final, steps, kept)
+
+
+def _snapshot(epoch: int, guard: tuple[np.ndarray, ...], invader: Any) -> Snapshot:
+    return Snapshot(epoch, tuple(t.copy() for t in guard), tuple(t.copy() for t in invader))
 
 
 def simulation_seeds(config: GuardTrainingConfig) -> list[np.random.SeedSequence]:
@@ -246,7 +279,10 @@ def simulation_seeds(config: GuardTrainingConfig) -> list[np.random.SeedSequence
 
 
 def run_guard_simulations(
-    config: GuardTrainingConfig, workers: int = 1, game: GameConfig | None = None
+    config: GuardTrainingConfig,
+    workers: int = 1,
+    game: GameConfig | None = None,
+    snapshots: int = 0,
 ) -> list[GuardSimulation]:
     """Every simulation of ``config`` on ``workers`` threads (compiled loops release the GIL)."""
     from concurrent.futures import ThreadPoolExecutor
@@ -254,7 +290,8 @@ def run_guard_simulations(
     seeds = simulation_seeds(config)
     with ThreadPoolExecutor(max_workers=max(1, workers)) as pool:
         futures = [
-            pool.submit(run_guard_simulation, config, i, seeds[i], game) for i in range(config.runs)
+            pool.submit(run_guard_simulation, config, i, seeds[i], game, snapshots)
+            for i in range(config.runs)
         ]
         return [f.result() for f in futures]
 

@@ -274,3 +274,21 @@ def test_the_guard_payoff_map_fits(tmp_path, saved):
     grids = plot_guard_payoff_map(zero, "ne", tmp_path / "payoff_map.png", cells=6)
     assert len(grids) == 4 and "payoff_map.png" in saved
     assert_fit(saved, 1)
+
+
+def test_the_exploitability_curve_fits(tmp_path, saved):
+    from learning.experiments.runs.guard import plot_exploitability_curve
+
+    side = {
+        "mean": [0.9, 0.5, 0.4],
+        "half_width": [0.2, 0.1, 0.1],
+        "per_run": [[0.9, 0.5, 0.4]] * 2,
+    }
+    rec = {"n_starts": 200, "guard": side, "invader": side, "nash_conv": side}
+    curve = {"epochs": [0, 5, 10], "responses": "analytic", "test": rec, "arena": rec}
+    final = {
+        k: {s: {"mean": 0.5} for s in ("guard", "invader", "nash_conv")} for k in ("test", "arena")
+    }
+    plot_exploitability_curve(tmp_path / "exploitability_curve.png", curve, final)
+    assert "exploitability_curve.png" in saved
+    assert_fit(saved, 1)

@@ -10,9 +10,16 @@ import pytest
 from learning.experiments.judge import league as lg
 from learning.experiments.judge.exploitability import pair_tables, run_exploitability
 from learning.experiments.judge.regret import arena_starts, regret_from_arena
+from learning.fuzzy import default_rule_base
 from learning.kernels.guard import LEARNING_INVADER
+from learning.presets import guard_preset
 from learning.qtable import load_qtable
-from learning.train.guard import GuardSimulation, GuardTrainingConfig, train_response
+from learning.train.guard import (
+    GuardSimulation,
+    GuardTrainingConfig,
+    run_guard_simulations,
+    train_response,
+)
 from sim.core.config import GameConfig
 from sim.core.policies import Pose
 from sim.core.rules import check_starts
@@ -132,6 +139,17 @@ def test_train_both_reports_exploitability(run_cli, tmp_path):
     assert ex["test"]["invader"]["per_run"][0] >= max(analytic_gain_i, 0.0) - 1e-9
     # Both sides' learning curve (one test game, both learners) in one figure.
     assert (tmp_path / "b" / "learning_curves.png").stat().st_size > 10_000
+    # The co-learning curve: the pair before learning and after every epoch here (3 < 8
+    # points); its last point is the final pair against the analytic responses alone, so the
+    # reported exploitability (trained responses added) is never below it.
+    curve = summary["co_learning_curve"]
+    assert curve["epochs"] == [0, 1, 2, 3]
+    for name in ("test", "arena"):
+        for side in ("guard", "invader", "nash_conv"):
+            rows = zip(ex[name][side]["per_run"], curve[name][side]["per_run"], strict=True)
+            for run, last in rows:
+                assert len(last) == 4 and run >= last[-1] - 1e-9 and min(last) >= 0.0
+    assert (tmp_path / "b" / "exploitability_curve.png").stat().st_size > 10_000
     assert summary["files"]["payoff_map"] == str(tmp_path / "b" / "payoff_map.png")
     assert (tmp_path / "b" / "payoff_map.png").stat().st_size > 10_000
 
@@ -281,3 +299,20 @@ def test_an_online_session_with_both_sides_learning_reports_its_exploitability(r
         ["online", "--guard", "optimal", "--br-seeds", 1, "--out", tmp_path / "x"]
     )  # fmt: skip
     assert code == 2 and "--br-seeds: only with --learn both" in err
+
+
+def test_snapshots_copy_the_tables_and_change_no_game():
+    from learning.train.guard import snapshot_epochs
+
+    config = guard_preset("improved", learn="both", runs=2, epochs=7, seed=3)
+    plain = run_guard_simulations(config)
+    kept = run_guard_simulations(config, snapshots=3)
+    assert snapshot_epochs(7, 3) == (0, 2, 5, 7) and snapshot_epochs(2, 8) == (0, 1, 2)
+    for a, b in zip(plain, kept, strict=True):
+        assert not a.snapshots and [s.epoch for s in b.snapshots] == [0, 2, 5, 7]
+        assert np.array_equal(a.test_payoffs, b.test_payoffs)
+        last, first = b.snapshots[-1], b.snapshots[0]
+        for x, y in zip((*a.guard, *a.invader), (*last.guard, *last.invader), strict=True):
+            assert np.array_equal(x, y) and x is not y
+        fresh = config.new_guard_tables(default_rule_base())
+        assert all(np.array_equal(x, y) for x, y in zip(fresh, first.guard, strict=True))

@@ -26,7 +26,11 @@ import numpy as np
 
 from learning.experiments.infra import outdir
 from learning.experiments.infra.outdir import claim
-from learning.experiments.judge.exploitability import JUDGE_SETS, exploitability
+from learning.experiments.judge.exploitability import (
+    JUDGE_SETS,
+    exploitability,
+    exploitability_curve,
+)
 from learning.experiments.judge.guards import PRIOR_GUARD, plot_guard_payoff_map
 from learning.qtable import save_qtable
 from learning.train.config import TrainingConfig
@@ -122,6 +126,8 @@ def summarise(
             summary["exploitability"] = exploitability(
                 config, sims, br_seeds, judge, workers, games
             )
+        if sims[0].snapshots and judge:
+            summary["co_learning_curve"] = exploitability_curve(config, sims, judge, workers, games)
     return summary
 
 
@@ -133,15 +139,20 @@ def train_guards(
     br_seeds: int = 0,
     judge: Sequence[str] = JUDGE_SETS,
     games: int | None = None,
+    curve_points: int = 0,
 ) -> dict[str, Any]:
-    """Run ``config``, write its tables, curves and summary to ``out``; return the summary."""
+    """Run ``config``, write its tables, curves and summary to ``out``; return the summary.
+
+    With both sides learning, ``curve_points`` > 0 judges the pair at that many evenly spaced
+    epochs besides the start (``co_learning_curve``, ``exploitability_curve.png``).
+    """
     out = Path(out)
     claim(out, MARKER)
     if not force and (out / MARKER).is_file():
         raise ConfigError(
             f"--out: {out} already holds a training run; choose another directory or pass --force"
         )
-    sims = run_guard_simulations(config, workers)
+    sims = run_guard_simulations(config, workers, snapshots=curve_points)
     summary = summarise(config, sims, br_seeds, workers, judge, games)
     meta = {"config": config.to_dict(), "kind": "guard-training"}
     files: dict[str, str] = {}
@@ -169,6 +180,7 @@ def train_guards(
             "curves": str(out / "test_payoffs.csv"),
             "figure": str(out / "learning_curves.png"),
             "payoff_map": str(out / "payoff_map.png"),
+            **_curve_figure(stage, out, summary),
             "guard_tables": [str(out / f"guard-{s.index:02d}.npz") for s in sims],
             "summary": str(out / "summary.json"),
         }
@@ -223,4 +235,50 @@ def plot_guard_curves(
     else:
         who = f"{config.label} guard learning against the {config.invader} invader (it maximises)"
     finish_axes(ax, "epoch", "test payoff [units]", who)
+    save_figure(fig, path)
+
+
+def _curve_figure(stage: Path, out: Path, summary: dict[str, Any]) -> dict[str, str]:
+    """Draw ``exploitability_curve.png`` if the summary holds the co-learning curve."""
+    if "co_learning_curve" not in summary:
+        return {}
+    curve, final = summary["co_learning_curve"], summary.get("exploitability")
+    plot_exploitability_curve(stage / "exploitability_curve.png", curve, final)
+    return {"exploitability_curve": str(out / "exploitability_curve.png")}
+
+
+def plot_exploitability_curve(
+    path: Path, curve: dict[str, Any], final: dict[str, Any] | None = None
+) -> None:
+    """The pair's exploitability over training, one panel per start set.
+
+    Lines: each side's gain and NashConv against the analytic responses (mean over runs, the
+    95 % band for NashConv); markers at the last epoch: the same with trained best responses
+    added (``final``, the reported exploitability), which is never below the line.
+    """
+    from sim.plotting import finish_axes, new_figure, save_figure
+
+    names = [k for k in curve if isinstance(curve[k], dict)]
+    epochs = np.asarray(curve["epochs"])
+    fig = new_figure(4.6 * len(names) + 0.6, 4.8)
+    axes = fig.subplots(1, len(names), squeeze=False)[0]
+    styles = {"nash_conv": ("C3", "NashConv"), "guard": ("C0", "of the guard"),
+              "invader": ("C2", "of the invader")}  # fmt: skip
+    for ax, name in zip(axes, names, strict=True):
+        rec = curve[name]
+        for side, (colour, label) in styles.items():
+            mean = np.asarray(rec[side]["mean"])
+            lw = 1.8 if side == "nash_conv" else 1.0
+            ax.plot(epochs, mean, color=colour, lw=lw, marker=".", label=f"{label}, analytic")
+            if side == "nash_conv" and None not in rec[side]["half_width"]:
+                hw = np.asarray(rec[side]["half_width"], dtype=float)
+                ax.fill_between(epochs, mean - hw, mean + hw, color=colour, alpha=0.15, lw=0)
+            if final is not None and name in final:
+                ax.plot(
+                    [epochs[-1]], [final[name][side]["mean"]], marker="*", ms=11, color=colour,
+                    ls="none", label=f"{label}, with trained responses",
+                )  # fmt: skip
+        n, runs = rec["n_starts"], len(rec["nash_conv"]["per_run"])
+        title = f"{name} ({n} start{'s' if n != 1 else ''}), mean of {runs} runs"
+        finish_axes(ax, "epoch", "exploitability [units]", title)
     save_figure(fig, path)
