@@ -19,7 +19,11 @@ reproduce`` (held out from every search that chose a preset):
 - the regret to the best analytic invader per start on the league's ``arena`` and
   ``contested`` starts (vs ``optimal`` and ``optimal-r``; to NE alone beside it), for both
   invader learners trained on the paper's region (the tables of the earlier stages) and on
-  the whole arena, and for the straight invader.
+  the whole arena, for the ``anywhere`` actor-critic (aimed inputs, a zero actor, its own
+  schedule and budget; its CPU seconds a policy and run 00's regret map beside it) and for
+  the straight invader;
+- the co-learned pairs' exploitability over training against the analytic responses (the
+  co-learning curve), and each learned guard's payoff map beside ``optimal-r``'s.
 
 :func:`beyond_rows` turns the result into the report's headline rows.
 """
@@ -34,7 +38,7 @@ from typing import Any
 import numpy as np
 
 from learning.experiments.judge.guards import judge_guards
-from learning.experiments.judge.regret import REGRET_GUARDS, runs_regret
+from learning.experiments.judge.regret import REGRET_GUARDS, plot_regret_map, runs_regret
 from learning.experiments.runs.guard import train_guards
 from learning.presets import guard_preset, preset
 from learning.qtable import load_qtable
@@ -46,6 +50,8 @@ from sim.util.stats import mean_interval
 
 _GUARD_STREAM = 4
 """Spawn-key entry of the guard tables' robot games (apart from the other stages' draws)."""
+CURVE_POINTS = 4
+"""Epochs (besides the start) the co-learned pairs are judged at for the co-learning curve."""
 
 
 def run_beyond(
@@ -59,8 +65,13 @@ def run_beyond(
     paper_tables: dict[str, list[str]],
     workers: int,
     say: Callable[[str], None],
+    anywhere_epochs: int | None = None,
+    map_cells: int = 20,
 ) -> dict[str, Any]:
     """Every figure of the stage (see the module's docstring), its runs written under ``out``.
+
+    ``anywhere_epochs`` trains the ``anywhere`` invaders for that many epochs (default: the
+    preset's own budget); ``map_cells``: cells a side of the regret and payoff maps.
 
     ``paper_tables`` names the invader tables already trained on the paper's region against
     the optimal guard (``{"paper": [...], "improved": [...]}``, file paths), whose regret is
@@ -84,7 +95,9 @@ def run_beyond(
     for name, invader in (("improved", "ne"), ("paper", "ne"), ("improved", "straight")):
         config = guard_preset(name, invader=invader, runs=runs, epochs=epochs, seed=seed)
         key = f"{name}-{invader}"
-        guards[key] = train_guards(config, out / f"guard-{key}", workers, force=True)
+        guards[key] = train_guards(
+            config, out / f"guard-{key}", workers, force=True, map_cells=map_cells
+        )
         s = guards[key]
         say(
             f"      learned guard {key}: {s['mean']:.3f} +- {s['interval']['half_width'] or 0:.3f}"
@@ -96,8 +109,9 @@ def run_beyond(
     )
     both = guard_preset("improved", learn="both", runs=runs, epochs=epochs, seed=seed)
     result["both"] = train_guards(
-        both, out / "guard-both", workers, force=True, br_seeds=br_seeds, games=regret_starts
-    )
+        both, out / "guard-both", workers, force=True, br_seeds=br_seeds, games=regret_starts,
+        curve_points=CURVE_POINTS, map_cells=map_cells,
+    )  # fmt: skip
     say(f"      both sides learning: co-learned {result['both']['mean']:.3f}, {_took(t)}")
     result["guards_judged"] = {
         key: judge_guards(
@@ -121,6 +135,24 @@ def run_beyond(
                 trained = run_training(config, workers=workers)
                 tables = [config.table(s) for s in trained.simulations]
             regrets[f"{name}-{region}"] = runs_regret(tables, workers=workers, games=regret_starts)
+    # The learner made for anywhere: its own schedule and budget, its CPU time per policy.
+    budget = {} if anywhere_epochs is None else {"epochs": anywhere_epochs}
+    config = preset("anywhere", guard="optimal", runs=runs, seed=seed, **budget)
+    cpu = time.process_time()
+    trained = run_training(config, workers=workers)
+    result["anywhere"] = {
+        "epochs": config.epochs,
+        "cpu_s_per_policy": (time.process_time() - cpu) / runs,
+    }
+    say(
+        f"      anywhere invaders: {runs} x {config.epochs} epochs, "
+        f"{result['anywhere']['cpu_s_per_policy']:.1f} CPU s a policy, {_took(t)}"
+    )
+    tables = [config.table(s) for s in trained.simulations]
+    regrets["anywhere-arena"] = runs_regret(tables, workers=workers, games=regret_starts)
+    title = f"actor-critic invader (anywhere, run 00 of seed {seed}): regret vs optimal"
+    path = out / "regret_map-anywhere.png"
+    plot_regret_map(tables[0], "optimal", path, cells=map_cells, title=title)
     regrets["straight"] = runs_regret(["straight"], workers=workers, games=regret_starts)
     result["regret"] = {"starts": regret_starts, **regrets}
     result["wall_s"] = time.perf_counter() - t
@@ -201,6 +233,24 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             for g in REGRET_GUARDS
         )
 
+    def p90(key: str) -> str:
+        r = rg[key]["contested"]
+        return " / ".join(f"{r[g]['to_best_analytic']['p90']['mean']:.3f}" for g in REGRET_GUARDS)
+
+    aw = b["anywhere"]
+    lc = both.get("co_learning_curve")
+    curve = "-"
+    if lc is not None:
+        curve = "; ".join(
+            f"{name}: "
+            + ", ".join(
+                f"{e}: {v:.3f}"
+                for e, v in zip(lc["epochs"], lc[name]["nash_conv"]["mean"], strict=True)
+            )
+            for name in ("test", "arena")
+            if name in lc
+        )
+
     def judged(key: str) -> str:
         # The guard tables on test and arena vs ne and ne-r, optimal and optimal-r beside.
         j = b["guards_judged"][key]
@@ -278,6 +328,23 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             "optimal / optimal-r (to NE): actor-critic paper region; arena; straight",
             "-",
             f"{regret('improved-paper')}; {regret('improved-arena')}; {regret('straight')}",
+            "-",
+            "-",
+        ),
+        (
+            f"learners from anywhere: regret on {rg['paper-paper']['contested']['n_starts']} "
+            "contested starts vs optimal / optimal-r (to NE), p90: actor-critic anywhere "
+            f"(aimed inputs, zero actor, {aw['epochs']:,} epochs)",
+            "(target <= 0.05, p90 <= 0.15)",
+            f"{regret('anywhere-arena')}; p90 {p90('anywhere-arena')}",
+            "-",
+            "-",
+        ),
+        (
+            "both sides learning: NashConv over training, against the co-learned opponent and "
+            "the analytic responses (epoch: mean)",
+            "-",
+            curve,
             "-",
             "-",
         ),

@@ -112,6 +112,10 @@ class Budget:
     regret_starts: int | None = None
     """Starts of each judging set: the first N of ``arena`` and of ``contested`` for the regret
     and the learned guards (None: all) [-]."""
+    anywhere_epochs: int | None = None
+    """Epochs of each ``anywhere`` invader (None: the preset's own budget) [-]."""
+    map_cells: int = 20
+    """Cells a side of the regret and payoff maps [-]."""
 
 
 FULL = Budget()
@@ -136,6 +140,8 @@ QUICK = Budget(
     touch_replicates=2,
     br_seeds=1,
     regret_starts=20,
+    anywhere_epochs=40,
+    map_cells=6,
 )
 """``--quick``: every stage and every headline row, at a size that checks the pipeline in
 about half a minute (its numbers are far too few draws to compare with the paper's)."""
@@ -355,6 +361,8 @@ def _beyond(
         paper_tables,
         workers or os.cpu_count() or 1,
         say,
+        budget.anywhere_epochs,
+        budget.map_cells,
     )
 
 
@@ -718,7 +726,10 @@ def headline_topics(report: dict[str, Any]) -> list[HeadlineTopic]:
         topic(
             "Beyond the paper: the radius-aware pair, learning guards, both sides, regret",
             "beyond/guard-improved-ne/learning_curves.png",
+            "beyond/guard-improved-ne/payoff_map.png",
             "beyond/guard-both/learning_curves.png",
+            "beyond/guard-both/exploitability_curve.png",
+            "beyond/regret_map-anywhere.png",
         )
         rows.extend(beyond_rows(report["beyond"]))
     ends = [start for _, _, start in starts[1:]] + [len(rows)]

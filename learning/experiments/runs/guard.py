@@ -140,11 +140,13 @@ def train_guards(
     judge: Sequence[str] = JUDGE_SETS,
     games: int | None = None,
     curve_points: int = 0,
+    map_cells: int = 20,
 ) -> dict[str, Any]:
     """Run ``config``, write its tables, curves and summary to ``out``; return the summary.
 
     With both sides learning, ``curve_points`` > 0 judges the pair at that many evenly spaced
-    epochs besides the start (``co_learning_curve``, ``exploitability_curve.png``).
+    epochs besides the start (``co_learning_curve``, ``exploitability_curve.png``);
+    ``map_cells``: cells a side of ``payoff_map.png``.
     """
     out = Path(out)
     claim(out, MARKER)
@@ -174,7 +176,7 @@ def train_guards(
             config.guard_table(sims[0].guard, meta), versus, stage / "payoff_map.png",
             title=f"{config.label} guard ({config.preset}, run 00) vs the {versus} invader: "
             f"payoff over the invader's start beside {PRIOR_GUARD}'s",
-            workers=workers,
+            cells=map_cells, workers=workers,
         )  # fmt: skip
         files = {
             "curves": str(out / "test_payoffs.csv"),
