@@ -70,6 +70,22 @@ def _anywhere() -> TrainingConfig:
     )
 
 
+def _anywhere_prior() -> TrainingConfig:
+    # territory tune --space facl-anywhere-prior --grid --runs 1 --starts 100: the
+    # actor-critic on inputs aimed at M* whose actor starts at the input's own angle, so that
+    # before learning it plays ne-r, decided every 0.5 s (an analytic prior; the arithmetic
+    # output interpolates the angle exactly); 8 schedules on seeds 54-56, by the mean payoff
+    # from arena starts of that seed: the larger step and exploration over 1,000 epochs did
+    # best (4.3957 against 4.42-4.46 for the others).
+    schedule = ACSchedule(
+        actor_rate0=0.1, actor_decay=0.997, critic_decay=0.997, sigma0=0.3, sigma_decay=0.997
+    )
+    facl = replace(FACLConfig(), schedule=schedule, inputs="radius-aware")
+    return TrainingConfig(
+        preset="anywhere-prior", learner="facl", epochs=1000, facl=facl, region=ARENA_REGION
+    )
+
+
 PRESETS: dict[str, Callable[[], TrainingConfig]] = {
     "paper": lambda: TrainingConfig(preset="paper"),
     "tuned-fql": _tuned_fql,
@@ -77,11 +93,14 @@ PRESETS: dict[str, Callable[[], TrainingConfig]] = {
     "improved": lambda: TrainingConfig(preset="improved", learner="facl"),
     "improved-arena": _improved_arena,
     "anywhere": _anywhere,
+    "anywhere-prior": _anywhere_prior,
 }
 """Named training settings: ``paper`` is the paper's FQL; ``tuned-fql`` the best FQL schedule
 found; ``improved`` the actor-critic, the closest to NE; ``improved-arena`` the actor-critic
 trained from anywhere in the arena (docs/rules.md §7); ``anywhere`` the actor-critic
-from a zero actor on inputs aimed at ``M*`` (docs/rules.md §3b), trained from the arena."""
+from a zero actor on inputs aimed at ``M*`` (docs/rules.md §3b), trained from the arena;
+``anywhere-prior`` the same inputs with an actor that starts as ``ne-r`` (an analytic
+prior)."""
 LEARNER_PRESETS = {"fql": "paper", "facl": "improved"}
 """The preset that holds each learner's default settings."""
 
@@ -98,13 +117,36 @@ def _improved_guard() -> GuardTrainingConfig:
     )
 
 
+def _anywhere_prior_guard() -> GuardTrainingConfig:
+    # territory tune --space facl-guard-prior --grid --runs 1 --starts 100: 16 schedules on
+    # seeds 51-53, by the shortfall to optimal-r against ne and ne-r from arena starts of
+    # that seed. The frame makes a zero actor the optimal-r guard (an analytic prior); every
+    # schedule stayed within 0.01 of it, the smaller steps and exploration closest (-0.0002).
+    schedule = ACSchedule(
+        actor_rate0=0.01, actor_decay=0.995, critic_decay=0.995, sigma0=0.1, sigma_decay=0.995
+    )
+    # With both sides learning (--learn both), the invader is the anywhere-prior invader:
+    # both start as the radius-aware pair (ne-r against optimal-r), each from its own prior.
+    return GuardTrainingConfig(
+        learner="facl",
+        facl=replace(GUARD_FACL, schedule=schedule),
+        frame="radius-aware",
+        invader_facl=_anywhere_prior().facl,
+        region=ARENA_REGION,
+        preset="anywhere-prior",
+    )
+
+
 GUARD_PRESETS: dict[str, Callable[[], GuardTrainingConfig]] = {
     "paper": lambda: GuardTrainingConfig(preset="paper"),
     "improved": _improved_guard,
+    "anywhere-prior": _anywhere_prior_guard,
 }
 """A learning guard's settings (``territory train --learn guard``): ``paper`` is FQL with the
 paper's schedule from the guard's side; ``improved`` the actor-critic guard's own schedule
-(decisions held 1 s, slowly decaying exploration)."""
+(decisions held 1 s, slowly decaying exploration); ``anywhere-prior`` the actor-critic guard
+in the radius-aware frame (a zero actor plays optimal-r: an analytic prior), trained from the
+whole arena."""
 
 
 def guard_preset(name: str, **overrides: Any) -> GuardTrainingConfig:
@@ -180,6 +222,21 @@ TUNING: dict[str, Tuning] = {
         "territory tune --space facl-guard --grid --runs 1",
         "the actor-critic guard's step size, exploration and its decay (27 schedules, one "
         "run per seed 41-43, against the NE invader)",
+    ),
+    "anywhere-prior": Tuning(
+        (54, 55, 56),
+        "training",
+        "territory tune --space facl-anywhere-prior --grid --runs 1 --starts 100",
+        "the ne-r-prior actor-critic's step size, exploration, epochs and decay (8 schedules, "
+        "one run per seed 54-56, by the mean payoff from arena starts of that seed)",
+    ),
+    "anywhere-prior-guard": Tuning(
+        (51, 52, 53),
+        "training",
+        "territory tune --space facl-guard-prior --grid --runs 1 --starts 100",
+        "the radius-aware-frame actor-critic guard's step size, exploration, epochs and decay "
+        "(16 schedules, one run per seed 51-53, by the shortfall to optimal-r against ne and "
+        "ne-r from arena starts of that seed)",
     ),
 }
 """Every setting chosen by a search: the seeds it was chosen on."""

@@ -23,7 +23,7 @@ DESCRIPTION = (
 
 def add(p: argparse.ArgumentParser) -> None:
     """Declare the options of ``territory train`` on ``p``."""
-    from learning.presets import PRESETS
+    from learning.presets import GUARD_PRESETS, PRESETS
     from learning.train.config import LEARNERS
     from sim.core.policies import GUARDS
 
@@ -38,9 +38,9 @@ def add(p: argparse.ArgumentParser) -> None:
     )
     p.add_argument(
         "--preset",
-        choices=sorted(PRESETS),
+        choices=sorted({*PRESETS, *GUARD_PRESETS}),
         help="training settings (default: paper, the paper's FQL; improved: the actor-critic; "
-        "with --learner only, that learner's preset)",
+        "with --learner only, that learner's preset; anywhere-prior: a guard's)",
     )
     p.add_argument(
         "--learner",
@@ -87,6 +87,11 @@ def training_from_args(args: argparse.Namespace):
     from learning.presets import LEARNER_PRESETS, PRESETS, preset
 
     chosen = args.preset or LEARNER_PRESETS[args.learner or "fql"]
+    if chosen not in PRESETS:
+        raise common.UsageError(
+            f"--preset {chosen}: a guard's preset (--learn guard or both); an invader's is one "
+            f"of {', '.join(sorted(PRESETS))}"
+        )
     if args.learner is not None and PRESETS[chosen]().learner != args.learner:
         # A preset is one learner's settings: another learner under its name would be mislabelled.
         raise common.UsageError(

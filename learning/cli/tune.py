@@ -14,8 +14,9 @@ DESCRIPTION = (
     "model on the preset's tuning seeds and scores its tables greedily from start pairs of the "
     "training region (facl-online: 100 online games a seed). The study lives in --storage and "
     "continues with --resume; --grid plays the grid that chose the shipped setting instead "
-    "(facl-arena, facl-guard). The best trial is then re-run beside the shipped preset on "
-    "evaluation seeds 100-102. Writes tune.json, trials.csv and history.png to --out."
+    "(the spaces but tuned-fql, facl, facl-online). The best trial is then re-run beside the "
+    "shipped preset on evaluation seeds 100-102. Writes tune.json, trials.csv and history.png "
+    "to --out."
 )
 
 
@@ -30,8 +31,11 @@ def add(p: argparse.ArgumentParser) -> None:
         required=True,
         help="what to search: tuned-fql (FQL's schedule and K), facl (the actor-critic's "
         "training settings), facl-arena (its schedule trained from anywhere in the arena, "
-        "the improved-arena preset's; --epochs 1200 as the preset), facl-guard (the actor-critic "
-        "guard's schedule against the NE invader), facl-online (its online schedule)",
+        "the improved-arena preset's; --epochs 1200 as the preset), facl-anywhere and "
+        "facl-anywhere-prior (the aimed-input actor-critics from a zero actor and from ne-r), "
+        "facl-guard (the actor-critic guard's schedule against the NE invader), "
+        "facl-guard-prior (the radius-aware guard from optimal-r), facl-online (its online "
+        "schedule)",
     )
     p.add_argument(
         "--trials",
@@ -43,7 +47,7 @@ def add(p: argparse.ArgumentParser) -> None:
         "--grid",
         action="store_true",
         help="play the grid that chose the shipped setting instead of sampling, each point "
-        "once (facl-arena: 8 schedules, each with its own epochs; facl-guard: 27)",
+        "once (e.g. facl-arena: 8 schedules, each with its own epochs; facl-guard: 27)",
     )
     p.add_argument(
         "--timeout",

@@ -12,7 +12,8 @@ start and from the 200 arena starts (or the contested ones), against every analy
    ``optimal`` and ``optimal-r``; to NE alone beside it) of the actor-critic and the paper's
    FQL invader, each trained on the paper's region and on the whole arena (and the
    ``improved-arena`` and ``anywhere`` presets); the straight invader is the simple baseline;
-3. both sides learning (each learner): the co-learned payoff, how many co-learned test games
+3. both sides learning (each guard preset: FQL, the actor-critic, and both priors in
+   ``anywhere-prior``): the co-learned payoff, how many co-learned test games
    ended in a capture, and per run the exploitability of each side and NashConv on ``test``
    and ``arena`` (responses: the co-learned opponent, every analytic strategy, 3 trained best
    responses per run, side and set; which response achieved it);
@@ -55,6 +56,7 @@ GUARD_ROWS = (
     ("improved", "ne", "relative"),
     ("improved", "straight", "relative"),
     ("improved", "ne", "global"),
+    ("anywhere-prior", "ne", "radius-aware"),
 )
 """Part 1: (guard preset, invader trained against, heading frame)."""
 REGRET_ROWS = (
@@ -64,18 +66,25 @@ REGRET_ROWS = (
     ("improved", "arena"),
     ("improved-arena", "arena"),
     ("anywhere", "arena"),
+    ("anywhere-prior", "arena"),
 )
 """Part 2: (invader preset, training region)."""
+BOTH_ROWS = ("paper", "improved", "anywhere-prior")
+"""Part 3: the guard presets trained with both sides learning (each its invader's settings)."""
 
 
 def _ci(stat: dict[str, Any]) -> str:
     return compact_interval(stat, 3)
 
 
-def learned_guards(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any]]:
+def learned_guards(
+    seeds, epochs, workers: int, out: Path, presets: set[str] | None = None
+) -> list[dict[str, Any]]:
     """Part 1: one row per (preset, invader, frame), every table judged on test and arena."""
     rows = []
     for name, invader, frame in GUARD_ROWS:
+        if presets is not None and name not in presets:
+            continue
         tables, finals = [], []
         for seed in seeds:
             over: dict[str, Any] = {"invader": invader, "runs": 1, "seed": seed, "frame": frame}
@@ -101,10 +110,14 @@ def learned_guards(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any
     return rows
 
 
-def regrets(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any]]:
+def regrets(
+    seeds, epochs, workers: int, out: Path, presets: set[str] | None = None
+) -> list[dict[str, Any]]:
     """Part 2: one row per (preset, training region), its tables' regret over the runs."""
     rows = []
     for name, region in REGRET_ROWS:
+        if presets is not None and name not in presets:
+            continue
         tables = []
         for seed in seeds:
             over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
@@ -135,10 +148,14 @@ def regrets(seeds, epochs, workers: int, out: Path) -> list[dict[str, Any]]:
     return rows
 
 
-def both_learning(seeds, epochs, br_seeds: int, workers: int, out: Path) -> list[dict[str, Any]]:
-    """Part 3: one row per learner, one co-learning run per seed, judged on test and arena."""
+def both_learning(
+    seeds, epochs, br_seeds: int, workers: int, out: Path, presets: set[str] | None = None
+) -> list[dict[str, Any]]:
+    """Part 3: one row per guard preset, one co-learning run per seed, judged on test and arena."""
     rows = []
-    for name in ("paper", "improved"):
+    for name in BOTH_ROWS:
+        if presets is not None and name not in presets:
+            continue
         summaries, config = [], None
         for seed in seeds:
             over: dict[str, Any] = {"learn": "both", "runs": 1, "seed": seed}
@@ -169,6 +186,7 @@ def both_learning(seeds, epochs, br_seeds: int, workers: int, out: Path) -> list
         rows.append(
             {
                 "learner": config.label,
+                "preset": name,
                 "co": mean_interval([s["final_payoffs"][0] for s in summaries]),
                 "guard_vs_ne": mean_interval(
                     [s["frozen_vs_analytic"]["guard_vs_ne_invader"]["mean"] for s in summaries]
@@ -276,9 +294,8 @@ def both_table_md(rows: list[dict[str, Any]]) -> str:
                 cells.append(f"{_ci(e[side])}; by {top[0]} {100 * top[1]:.0f} %")
             cells.append(_ci(e["nash_conv"]))
         lines.append(
-            f"| {r['learner']} | {_ci(r['co'])} | {r['captured']} / {r['games']} | "
-            + " | ".join(cells)
-            + " |"
+            f"| {r['learner']} (`{r.get('preset', '-')}`) | {_ci(r['co'])} | "
+            f"{r['captured']} / {r['games']} | " + " | ".join(cells) + " |"
         )
     return head + "\n".join(lines)
 
@@ -290,19 +307,20 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
     out = Path(args.out)
     start = time.perf_counter()
     parts = {int(p) for p in args.parts.split(",")}
+    presets = None if args.presets is None else set(args.presets.split(","))
     results: dict[str, Any] = {"seeds": list(seeds), "epochs": epochs, "best_responses": br}
     say = (lambda *_: None) if args.markdown else print
     say(f"held-out seeds {seeds[0]}-{seeds[-1]}, one run each; epochs: {epochs or 'presets'}")
     if 1 in parts:
-        results["guards"] = learned_guards(seeds, epochs, args.workers, out)
+        results["guards"] = learned_guards(seeds, epochs, args.workers, out, presets)
         say("\n1. learned guards judged on test and arena (mean payoff; the guard maximises)")
         say(guard_table_md(results["guards"]))
     if 2 in parts:
-        results["regret"] = regrets(seeds, epochs, args.workers, out)
+        results["regret"] = regrets(seeds, epochs, args.workers, out, presets)
         say("\n2. regret to the best analytic invader per start (to NE alone in brackets)")
         say(regret_table_md(results["regret"]))
     if 3 in parts:
-        results["both"] = both_learning(seeds, epochs, br, args.workers, out)
+        results["both"] = both_learning(seeds, epochs, br, args.workers, out, presets)
         say(f"\n3. both sides learning ({br} trained best responses per run, side and set)")
         say(both_table_md(results["both"]))
         for r in results["both"]:
@@ -336,6 +354,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 1 best response")
     p.add_argument("--workers", type=int, default=2, help="threads")
     p.add_argument("--parts", default="1,2,3,4", help="which parts to run, e.g. 2 or 1,3")
+    p.add_argument(
+        "--presets", help="parts 1-3: only the rows of these presets, e.g. anywhere-prior"
+    )
     p.add_argument(
         "--robot-games", type=int, default=5, help="part 4: games per table on each setup"
     )

@@ -188,12 +188,13 @@ def table_value(
 
 
 def optimal_guard_payoffs(
-    invader: str, starts: Sequence[tuple[Pose, Pose]], game: GameConfig | None = None
+    invader: str,
+    starts: Sequence[tuple[Pose, Pose]],
+    game: GameConfig | None = None,
+    guard: str = "optimal",
 ) -> np.ndarray:
-    """The optimal guard's payoff [units] against the fixed ``invader`` from each start."""
-    return np.array(
-        [fixed_payoff(invader, "optimal", (i.x, i.y), (g.x, g.y), game) for i, g in starts]
-    )
+    """The analytic ``guard``'s payoff [units] against the fixed ``invader`` from each start."""
+    return np.array([fixed_payoff(invader, guard, (i.x, i.y), (g.x, g.y), game) for i, g in starts])
 
 
 def guard_value(
@@ -202,20 +203,24 @@ def guard_value(
     seed: np.random.SeedSequence,
     starts: Sequence[tuple[Pose, Pose]],
     game: GameConfig | None = None,
-    optimal: np.ndarray | None = None,
+    reference: dict[str, np.ndarray] | None = None,
 ) -> float:
     """Train guard simulation ``run`` of ``config``; its table's mean shortfall [units].
 
-    The shortfall of a start is the optimal guard's payoff against ``config.invader`` there
-    (``optimal``, :func:`optimal_guard_payoffs` of ``starts`` if not given) minus the learned
-    guard's (played greedily): 0 plays as the optimal guard, negative better.
+    The shortfall of a start is an analytic guard's payoff against an invader there minus the
+    learned guard's (played greedily): 0 plays as that guard, negative better. ``reference``
+    maps each judging invader to the analytic guard's payoffs from ``starts`` (default:
+    ``config.invader`` and the optimal guard); the value is the mean over invaders and starts.
     """
     sim = run_guard_simulation(config, run, seed, game)
-    rng = np.random.default_rng([config.seed, TIES_STREAM, run])
-    learned = guard_payoffs(config, sim.guard, config.invader, starts, rng, game)
-    if optimal is None:
-        optimal = optimal_guard_payoffs(config.invader, starts, game)
-    return float(np.mean(optimal - learned))
+    if reference is None:
+        reference = {config.invader: optimal_guard_payoffs(config.invader, starts, game)}
+    shortfalls = []
+    for invader, payoffs in reference.items():
+        rng = np.random.default_rng([config.seed, TIES_STREAM, run])
+        learned = guard_payoffs(config, sim.guard, invader, starts, rng, game)
+        shortfalls.append(payoffs - learned)
+    return float(np.mean(shortfalls))
 
 
 def session_value(facl: FACLConfig, seed: int, game: GameConfig | None = None) -> float:
@@ -265,10 +270,13 @@ def evaluate(
             config = replace(setting, seed=s, runs=budget.runs, epochs=budget.epochs)
             sim_seeds = guard_simulation_seeds(config)
             pairs = start_pairs(s, budget.starts, config.region)
-            # The optimal guard's payoffs depend on the starts alone: once per seed.
-            optimal = optimal_guard_payoffs(config.invader, pairs, game)
+            # The reference guard's payoffs depend on the starts alone: once per seed.
+            reference = {
+                inv: optimal_guard_payoffs(inv, pairs, game, space.reference)
+                for inv in space.invaders or (config.invader,)
+            }
             for r in range(budget.runs):
-                tasks.append(partial(guard_value, config, r, sim_seeds[r], pairs, game, optimal))
+                tasks.append(partial(guard_value, config, r, sim_seeds[r], pairs, game, reference))
         shape = (len(seeds), budget.runs)
     else:
         for s in seeds:

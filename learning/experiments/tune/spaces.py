@@ -77,6 +77,11 @@ class Space:
     """The points of the grid search that chose the shipped setting (``territory tune --grid``
     plays each once, in this order); a point's ``epochs``, where it has one, is its trial's
     epochs. Empty: the setting was chosen by the sampler's search."""
+    reference: str = "optimal"
+    """``guard`` spaces: the analytic guard a learned guard's shortfall is measured to."""
+    invaders: tuple[str, ...] = ()
+    """``guard`` spaces: the invaders the shortfall is averaged over (empty: the one the guard
+    trains against)."""
 
     def __post_init__(self) -> None:
         check_choice("kind", self.kind, KINDS)
@@ -195,9 +200,17 @@ ARENA = OneDecay(lambda: preset("improved-arena"), ("actor_rate0",), "improved-a
 """``improved-arena``: its actor step size and one decay."""
 ANYWHERE = OneDecay(lambda: preset("anywhere"), ("actor_rate0", "sigma0"), "anywhere")
 """``anywhere``: its actor step size, exploration and one decay."""
+ANYWHERE_PRIOR = OneDecay(
+    lambda: preset("anywhere-prior"), ("actor_rate0", "sigma0"), "anywhere-prior"
+)
+"""``anywhere-prior``: its actor step size, exploration and one decay."""
 GUARD = OneDecay(lambda: guard_preset("improved"), ("actor_rate0", "sigma0"), "improved guard")
 """The ``improved`` guard: its actor step size, exploration and one decay."""
 guard_config = GUARD.build
+GUARD_PRIOR = OneDecay(
+    lambda: guard_preset("anywhere-prior"), ("actor_rate0", "sigma0"), "anywhere-prior guard"
+)
+"""The ``anywhere-prior`` guard: its actor step size, exploration and one decay."""
 
 
 # -- facl-online: the actor-critic's online schedule -------------------------------------------
@@ -307,6 +320,31 @@ SPACES: dict[str, Space] = {
         "its step sizes and exploration, from a zero actor, trained and judged from starts "
         "anywhere in the arena (each tuning seed's arena search starts)",
     ),
+    "facl-anywhere-prior": Space(
+        name="facl-anywhere-prior",
+        preset="anywhere-prior",
+        kind="training",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.002, 0.5, log=True),
+            Param("sigma0", 0.05, 1.0),
+            Param("decay", 0.99, 0.9999),
+        ),
+        seeds=TUNING["anywhere-prior"].seeds,
+        build=ANYWHERE_PRIOR.build,
+        shipped=ANYWHERE_PRIOR.shipped,
+        # The search that chose anywhere-prior: two lengths of training with their decays, at
+        # two actor step sizes and two explorations (8 schedules).
+        grid=tuple(
+            {"actor_rate0": actor, "sigma0": sigma0, "decay": decay, "epochs": epochs}
+            for epochs, decay in ((1000, 0.997), (3000, 0.999))
+            for actor in (0.02, 0.1)
+            for sigma0 in (0.1, 0.3)
+        ),
+        what="the ne-r-prior actor-critic's (aimed inputs, its actor starting at the input's "
+        "angle) actor step size, exploration and the one decay, trained and judged from "
+        "starts anywhere in the arena (each tuning seed's arena search starts)",
+    ),
     "facl-guard": Space(
         name="facl-guard",
         preset="improved-guard",
@@ -331,6 +369,34 @@ SPACES: dict[str, Space] = {
         "step sizes and exploration, trained against the NE invader",
         objective="shortfall to the optimal guard [units]",
     ),
+    "facl-guard-prior": Space(
+        name="facl-guard-prior",
+        preset="anywhere-prior-guard",
+        kind="guard",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.002, 0.2, log=True),
+            Param("sigma0", 0.05, 1.0),
+            Param("decay", 0.99, 0.9999),
+        ),
+        seeds=TUNING["anywhere-prior-guard"].seeds,
+        build=GUARD_PRIOR.build,
+        shipped=GUARD_PRIOR.shipped,
+        # The search that chose the prior guard: small to larger actor steps at two
+        # explorations, at two lengths of training with their decays (16 schedules).
+        grid=tuple(
+            {"actor_rate0": actor, "sigma0": sigma0, "decay": decay, "epochs": epochs}
+            for epochs, decay in ((400, 0.995), (2000, 0.999))
+            for actor in (0.005, 0.01, 0.02, 0.04)
+            for sigma0 in (0.1, 0.3)
+        ),
+        what="the radius-aware-frame actor-critic guard's (its zero actor is optimal-r) actor "
+        "step size, exploration and one decay, trained from the arena against the NE invader, "
+        "judged against ne and ne-r from each tuning seed's arena search starts",
+        objective="shortfall to optimal-r against ne and ne-r [units]",
+        reference="optimal-r",
+        invaders=("ne", "ne-r"),
+    ),
     "facl-online": Space(
         name="facl-online",
         preset="improved-online",
@@ -354,7 +420,9 @@ SHIPPED_PRESET = {
     "facl": "improved",
     "facl-arena": "improved-arena",
     "facl-anywhere": "anywhere",
+    "facl-anywhere-prior": "anywhere-prior",
     "facl-guard": "improved (guard)",
+    "facl-guard-prior": "anywhere-prior (guard)",
     "facl-online": "improved (online)",
 }
 """The shipped setting each space re-derives, as the outputs name it."""

@@ -60,6 +60,12 @@ def test_spaces_hold_the_shipped_settings_and_rebuild_them():
     assert anywhere.seeds == TUNING["anywhere"].seeds[:3]
     assert SPACES["facl-guard"].build(SPACES["facl-guard"].shipped()) == guard_preset("improved")
     assert SPACES["facl-guard"].seeds == TUNING["improved-guard"].seeds
+    prior = SPACES["facl-guard-prior"]
+    assert prior.build(prior.shipped()) == guard_preset("anywhere-prior")
+    assert prior.seeds == TUNING["anywhere-prior-guard"].seeds
+    prior = SPACES["facl-anywhere-prior"]
+    assert prior.build(prior.shipped()) == preset("anywhere-prior")
+    assert prior.seeds == TUNING["anywhere-prior"].seeds
     assert online_schedule(SPACES["facl-online"].shipped()) == ONLINE_AC_SCHEDULE
     changed = SPACES["facl"].build({**SPACES["facl"].shipped(), "lam": 0.5})
     assert changed.facl.lam == 0.5 and changed != preset("improved")
@@ -92,6 +98,26 @@ def test_a_guards_value_is_its_shortfall_to_the_optimal_guard():
     assert value == pytest.approx(float(np.mean(np.subtract(optimal, learned))), abs=1e-12)
 
 
+def test_a_prior_guards_value_is_its_shortfall_to_optimal_r_against_both_invaders():
+    from learning.experiments.tune.search import TIES_STREAM
+    from learning.train.guard import fixed_payoff, guard_payoffs, run_guard_simulation
+    from learning.train.guard import simulation_seeds as guard_seeds
+
+    space = SPACES["facl-guard-prior"]
+    budget = Budget(runs=1, epochs=6, starts=5)
+    value = evaluate(space, space.shipped(), (51,), budget).value
+    config = replace(space.build(space.shipped()), seed=51, runs=1, epochs=6)
+    pairs = start_pairs(51, 5, config.region)
+    sim = run_guard_simulation(config, 0, guard_seeds(config)[0])
+    shortfalls = []
+    for inv in ("ne", "ne-r"):
+        rng = np.random.default_rng([51, TIES_STREAM, 0])
+        learned = guard_payoffs(config, sim.guard, inv, pairs, rng)
+        prior = [fixed_payoff(inv, "optimal-r", (i.x, i.y), (g.x, g.y)) for i, g in pairs]
+        shortfalls.append(np.subtract(prior, learned))
+    assert value == pytest.approx(float(np.mean(shortfalls)), abs=1e-12)
+
+
 def test_start_pairs_come_from_the_training_region_and_the_seed():
     pairs = start_pairs(11, 8)
     assert len(pairs) == 8
@@ -102,7 +128,9 @@ def test_start_pairs_come_from_the_training_region_and_the_seed():
     assert start_pairs(12, 8) != pairs
 
 
-@pytest.mark.parametrize("name", ["tuned-fql", "facl", "facl-arena", "facl-guard", "facl-online"])
+@pytest.mark.parametrize(
+    "name", ["tuned-fql", "facl", "facl-arena", "facl-guard", "facl-guard-prior", "facl-online"]
+)
 def test_objective_is_deterministic(name):
     space = SPACES[name]
     # The NE invader reaches from most of the region's starts whatever the guard: a guard's
@@ -270,7 +298,11 @@ def test_the_grids_that_chose_a_preset_hold_it():
     arena, guard = SPACES["facl-arena"], SPACES["facl-guard"]
     assert len(arena.grid) == 8 and len(guard.grid) == 27
     assert not SPACES["facl"].grid and not SPACES["tuned-fql"].grid
-    for space in (arena, guard):
+    prior, guard_prior = SPACES["facl-anywhere-prior"], SPACES["facl-guard-prior"]
+    assert len(prior.grid) == 8 and len(guard_prior.grid) == 16
+    assert guard_prior.grid_epochs(guard_prior.shipped()) == guard_preset("anywhere-prior").epochs
+    assert prior.grid_epochs(prior.shipped()) == preset("anywhere-prior").epochs
+    for space in (arena, guard, prior, guard_prior, SPACES["facl-anywhere"]):
         shipped = space.shipped()
         assert sum(all(pt[n] == shipped[n] for n in space.names) for pt in space.grid) == 1
     # improved-arena's point carries the preset's own epochs.
