@@ -45,6 +45,12 @@ def add(p: argparse.ArgumentParser) -> None:
         "fixed stream no training draws from (default); contested: the arena starts the NE "
         "invader does not reach against the optimal guard",
     )
+    p.add_argument(
+        "--games",
+        type=common.positive_int,
+        metavar="N",
+        help="play only the set's first N starts (default: all of them)",
+    )
     common.add_teams(p, "the team game's analytic strategies and shared invader tables")
     common.add_seed(
         p,
@@ -81,6 +87,12 @@ def _run_league(args: argparse.Namespace) -> int:
     check_league_out(out, args.force)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     starts = start_set(args.starts, args.teams)
+    if args.games is not None:
+        if args.games > len(starts):
+            raise common.UsageError(
+                f"--games: the {args.starts} set holds {len(starts)} starts; give 1..{len(starts)}"
+            )
+        starts = starts[: args.games]
     total = len(invaders) * len(guards) * len(starts)
     with common.Progress(total=total, unit="game", desc="league") as bar:
         league = play_league(

@@ -43,8 +43,9 @@ from learning.experiments.judge.exploitability import pool_shares
 from learning.experiments.judge.guards import judge_guards
 from learning.experiments.judge.regret import REGRET_GUARDS, runs_regret
 from learning.experiments.runs.guard import prior, summarise
+from learning.fuzzy import default_rule_base
 from learning.presets import EVALUATION_SEEDS, guard_preset, preset
-from learning.qtable import save_qtable
+from learning.qtable import ACTable, save_qtable
 from learning.train.guard import run_guard_simulations
 from learning.train.run import run_training
 from sim.core.starts import REGIONS
@@ -67,8 +68,10 @@ REGRET_ROWS = (
     ("improved-arena", "arena"),
     ("anywhere", "arena"),
     ("anywhere-prior", "arena"),
+    ("anywhere-prior", "untrained"),
 )
-"""Part 2: (invader preset, training region)."""
+"""Part 2: (invader preset, training region; ``untrained``: the preset's starting tables, its
+prior, judged as they are)."""
 BOTH_ROWS = ("paper", "improved", "anywhere-prior")
 """Part 3: the guard presets trained with both sides learning (each its invader's settings)."""
 
@@ -119,6 +122,20 @@ def regrets(
         if presets is not None and name not in presets:
             continue
         tables = []
+        if region == "untrained":
+            config = preset(name)
+            actor, critic = config.new_tables(default_rule_base())
+            rows.append(
+                {
+                    "learner": config.label,
+                    "preset": name,
+                    "region": region,
+                    "regret": runs_regret(
+                        [ACTable(actor, critic, config.facl, meta={})], workers=workers
+                    ),
+                }
+            )
+            continue
         for seed in seeds:
             over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
             if preset(name).region != REGIONS[region]:  # not the preset's own region

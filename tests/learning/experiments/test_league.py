@@ -124,6 +124,8 @@ def test_a_learned_invaders_regret_is_to_the_best_analytic_one(tables):
         ("--invaders", "ne,ne", "listed twice"),
         ("--guards", "optimal,ne", "'ne' is an invader"),
         ("--starts", "everywhere", "invalid choice"),
+        ("--games", "0", "positive integer"),
+        ("--games", "201", "give 1..200"),
     ],
 )
 def test_bad_entrants_get_one_line_and_exit_2(run_cli, tmp_path, flag, value, says):
@@ -233,3 +235,17 @@ def test_a_prior_guards_payoff_map_equals_optimal_r_and_a_chaser_falls_below():
             assert np.array_equal(grid[0][legal], grid[1][legal])
         else:
             assert np.any(grid[0][legal] < grid[1][legal] - 0.1)
+
+
+def test_games_keeps_the_first_starts_of_the_set(run_cli, tmp_path):
+    code, text, err = run_cli(
+        ["league", "--starts", "contested", "--games", 3, "--out", tmp_path / "l", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    assert json.loads(text)["n_starts"] == 3
+    with (tmp_path / "l" / "league.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    first = lg.start_set("contested")[:3]
+    assert len(rows) == 3 * 3 * 3
+    seen = {(float(r["invader_x"]), float(r["invader_y"])) for r in rows}
+    assert seen == {(s.invaders[0].x, s.invaders[0].y) for s in first}
