@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 from pathlib import Path
 
 from learning.cli import common
@@ -49,7 +50,8 @@ def add(p: argparse.ArgumentParser) -> None:
         "--games",
         type=common.positive_int,
         metavar="N",
-        help="play only the set's first N starts (default: all of them)",
+        help="play only the set's first N starts (on the robots: of those their chassis fit; "
+        "default: all of them)",
     )
     common.add_teams(p, "the team game's analytic strategies and shared invader tables")
     common.add_seed(
@@ -87,10 +89,30 @@ def _run_league(args: argparse.Namespace) -> int:
     check_league_out(out, args.force)
     params = common.physics_params_from_args(args) if args.backend == "physics" else None
     starts = start_set(args.starts, args.teams)
+    extra: dict[str, int] = {}
+    if args.backend == "physics":
+        from sim.physics.placement import start_fits
+
+        # The start rules treat players as points: near a wall a robot's chassis would start
+        # through it (and may stay jammed), so the robots play only the starts that fit.
+        fitting = [s for s in starts if start_fits((*s.invaders, *s.guards))]
+        if not fitting:
+            raise common.UsageError(
+                f"--starts {args.starts}: no start leaves every robot's chassis inside the walls"
+            )
+        if len(fitting) < len(starts):
+            print(
+                f"league: {len(starts) - len(fitting)} of {len(starts)} {args.starts} starts put "
+                f"a robot's chassis through a wall; the robots play the other {len(fitting)}",
+                file=sys.stderr,
+            )
+        extra["starts_through_a_wall"] = len(starts) - len(fitting)
+        starts = fitting
     if args.games is not None:
         if args.games > len(starts):
             raise common.UsageError(
-                f"--games: the {args.starts} set holds {len(starts)} starts; give 1..{len(starts)}"
+                f"--games: the {args.starts} set holds {len(starts)} starts"
+                f"{' the robots fit' if extra else ''}; give 1..{len(starts)}"
             )
         starts = starts[: args.games]
     total = len(invaders) * len(guards) * len(starts)
@@ -107,7 +129,7 @@ def _run_league(args: argparse.Namespace) -> int:
             progress=bar.to,
             units=out / "units" if args.backend == "physics" else None,
         )
-    record = write_league(league, out, args.force)
+    record = write_league(league, out, args.force, extra)
     if args.json:
         common.print_json(record)
         return 0

@@ -19,14 +19,18 @@ start and from the 200 arena starts (or the contested ones), against every analy
    responses per run, side and set; which response achieved it);
 4. the learned guard on the robots: each actor-critic guard table of part 1 (vs the NE
    invader) played greedily on the physics robots and on the model with the robots' start
-   jitter (the same draws, game for game), beside the optimal guard on the same two setups.
+   jitter (the same draws, game for game), beside the optimal guard on the same two setups;
+5. the learners from anywhere on the robots: the ``anywhere`` and ``anywhere-prior`` invaders
+   and the ``improved`` and ``anywhere-prior`` guards (three seeds each) in the league on the
+   first 50 contested starts at which both robots' chassis fit inside the walls, on the model
+   and on the robots, beside the analytic strategies: each one's sim-to-real gap.
 
 ``--markdown`` prints the tables docs/results.md holds (``scripts/dev/check_docs.py
 --tables`` pastes them); the figures are the same on every run (no timing in them).
 
     python scripts/measure/learning_guards.py              # the full figures (about 15 minutes)
     python scripts/measure/learning_guards.py --quick      # a smoke run: 2 seeds, short runs
-    python scripts/measure/learning_guards.py --parts 1,3  # a subset
+    python scripts/measure/learning_guards.py --parts 1,3  # a subset (part 5: --parts 5)
 """
 
 from __future__ import annotations
@@ -242,6 +246,126 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
     return {"learner": config.label, **on_robots(tables, roots, games, workers, PhysicsParams())}
 
 
+ROBOT_INVADERS = ("anywhere", "anywhere-prior")
+"""Part 5: the invader presets trained from anywhere that play on the robots."""
+ROBOT_GUARDS = ("improved", "anywhere-prior")
+"""Part 5: the guard presets (vs NE) that play on the robots."""
+
+
+def learners_on_robots(seeds, epochs, starts: int, workers: int, out: Path) -> dict[str, Any]:
+    """Part 5: the learners from anywhere on the robots, in the league, beside the analytic ones.
+
+    One table per seed and preset; the invaders against the analytic guards and the guards
+    against the analytic invaders, from the first ``starts`` contested starts, on the model and
+    on the robots (start ``k`` with seed ``k``: the same jitter for every pair). Per entrant and
+    opponent: the mean payoff on each, and the gap robots minus model (per start, averaged over
+    the entrant's tables; its 95 % interval over the starts).
+    """
+    from learning.experiments.judge.league import (
+        Entrant,
+        analytic,
+        play_league,
+        start_set,
+    )
+    from sim.physics import PhysicsParams
+    from sim.physics.placement import start_fits
+
+    # The robots play the contested starts at which every chassis fits inside the walls.
+    contested = start_set("contested")
+    chosen = [s for s in contested if start_fits((*s.invaders, *s.guards))][:starts]
+    inv_tables: dict[str, list] = {}
+    for name in ROBOT_INVADERS:
+        inv_tables[name] = []
+        for seed in seeds:
+            over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
+            if epochs is not None:
+                over["epochs"] = epochs
+            config = preset(name, **over)
+            table = config.table(run_training(config, workers=workers).simulations[0])
+            save_qtable(out / "robots" / f"invader-{name}-seed{seed}.npz", table)
+            inv_tables[name].append(table)
+    grd_tables: dict[str, list] = {}
+    for name in ROBOT_GUARDS:
+        grd_tables[name] = []
+        for seed in seeds:
+            over = {"invader": "ne", "runs": 1, "seed": seed}
+            if epochs is not None:
+                over["epochs"] = epochs
+            config = guard_preset(name, **over)
+            (sim,) = run_guard_simulations(config, workers)
+            table = config.guard_table(sim.guard, {"config": config.to_dict(), "seed": seed})
+            save_qtable(out / "robots" / f"guard-{name}-seed{seed}.npz", table)
+            grd_tables[name].append(table)
+    invaders = analytic("invader") + [
+        Entrant(f"{n}-{k}", "invader", None, t) for n, ts in inv_tables.items()
+        for k, t in enumerate(ts)
+    ]  # fmt: skip
+    guards = analytic("guard") + [
+        Entrant(f"{n}-{k}", "guard", None, t) for n, ts in grd_tables.items()
+        for k, t in enumerate(ts)
+    ]  # fmt: skip
+    result: dict[str, Any] = {
+        "starts": len(chosen),
+        "contested_fitting": sum(start_fits((*s.invaders, *s.guards)) for s in contested),
+        "contested": len(contested),
+        "tables_per_preset": len(seeds),
+    }
+    for side, mine, theirs in (
+        ("invader", invaders, analytic("guard")),
+        ("guard", guards, analytic("invader")),
+    ):
+        ours = (mine, theirs) if side == "invader" else (theirs, mine)
+        model = play_league(*ours, chosen, "contested", workers=workers)
+        robots = play_league(
+            *ours, chosen, "contested", backend="physics", params=PhysicsParams(),
+            workers=workers, units=out / "robots" / "units",
+        )  # fmt: skip
+        groups = {e.label: [k] for k, e in enumerate(mine) if e.analytic}
+        for k, e in enumerate(mine):
+            if not e.analytic:
+                groups.setdefault(e.label.rsplit("-", 1)[0], []).append(k)
+        rows = []
+        for who, rows_of in groups.items():
+            for o, opp in enumerate(theirs):
+                if opp.label == "irrational" or (side == "guard" and opp.label == "straight"):
+                    continue
+                take = (
+                    (lambda a, r=rows_of, o=o: a[r][:, o])
+                    if side == "invader"
+                    else (lambda a, r=rows_of, o=o: a[o][r])
+                )
+                m, r = take(model.payoffs), take(robots.payoffs)  # [tables, starts]
+                gap = (r - m).mean(axis=0)
+                rows.append(
+                    {
+                        "who": who,
+                        "against": opp.label,
+                        "tables": len(rows_of),
+                        "model": float(m.mean()),
+                        "robots": float(r.mean()),
+                        "gap": mean_interval(gap),
+                    }
+                )
+        result[side] = rows
+    return result
+
+
+def robots_table_md(r: dict[str, Any]) -> str:
+    """Part 5 as Markdown: model, robots and gap per entrant and opponent."""
+    head = (
+        f"| entrant (tables) | against | model ({r['starts']} contested starts the robots fit) | "
+        "robots | "
+        "gap robots - model (95 % over starts) |\n| --- | --- | --- | --- | --- |\n"
+    )
+    lines = [
+        f"| {row['who']} ({row['tables']}) | {row['against']} | {row['model']:.3f} | "
+        f"{row['robots']:.3f} | {_ci(row['gap'])} |"
+        for side in ("invader", "guard")
+        for row in r[side]
+    ]
+    return head + "\n".join(lines)
+
+
 # -- the tables ---------------------------------------------------------------------------------
 
 
@@ -357,6 +481,17 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
             f"{_ci(r['optimal_gap'])}; learned above the optimal guard on the robots: "
             f"{r['above_optimal_on_robots']} / {r['tables']} seeds"
         )
+    if 5 in parts:
+        robot_seeds = seeds[:2] if args.quick else seeds[:3]
+        starts = 4 if args.quick else args.robot_starts
+        results["robots_league"] = learners_on_robots(
+            robot_seeds, epochs, starts, args.workers, out
+        )
+        say(
+            f"\n5. the learners from anywhere on the robots ({len(robot_seeds)} tables a preset, "
+            f"the first {starts} contested starts; start k with seed k on both)"
+        )
+        say(robots_table_md(results["robots_league"]))
     atomic.write_json(out / "results.json", results)
     say(f"\nwrote {out}/ (the tables, results.json); wall {time.perf_counter() - start:.0f} s")
     if args.markdown:
@@ -370,12 +505,17 @@ def build_parser() -> argparse.ArgumentParser:
     p = script_parser(__doc__)
     p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 1 best response")
     p.add_argument("--workers", type=int, default=2, help="threads")
-    p.add_argument("--parts", default="1,2,3,4", help="which parts to run, e.g. 2 or 1,3")
+    p.add_argument(
+        "--parts", default="1,2,3,4", help="which parts to run, e.g. 2 or 1,3 (5: on request)"
+    )
     p.add_argument(
         "--presets", help="parts 1-3: only the rows of these presets, e.g. anywhere-prior"
     )
     p.add_argument(
         "--robot-games", type=int, default=5, help="part 4: games per table on each setup"
+    )
+    p.add_argument(
+        "--robot-starts", type=int, default=50, help="part 5: contested starts on the robots"
     )
     p.add_argument("--out", default="runs/learning-guards", help="where the tables go")
     p.add_argument(

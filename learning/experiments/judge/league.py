@@ -831,14 +831,17 @@ def _short(label: str) -> str:
     return label if len(label) <= 18 else "..." + label[-15:]
 
 
-def write_league(league: League, out: Path, force: bool = False) -> dict[str, Any]:
+def write_league(
+    league: League, out: Path, force: bool = False, extra: dict[str, Any] | None = None
+) -> dict[str, Any]:
     """Write ``league.csv``, ``matrix.csv``, ``matrix.png`` and ``summary.json`` into ``out``.
 
     Written beside ``out`` and moved in together (:func:`sim.util.atomic.staged_dir`); a directory
     holding another kind of run, or (without ``force``) an earlier league, is refused first.
+    ``extra`` entries join the summary (how the starts were chosen, say).
     """
     check_league_out(out, force)
-    record = summary(league)
+    record = {**summary(league), **(extra or {})}
     with atomic.staged_dir(out) as stage:
         atomic.write_text(stage / "league.csv", league_csv(league))
         atomic.write_text(stage / "matrix.csv", matrix_csv(league))

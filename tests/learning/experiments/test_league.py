@@ -249,3 +249,26 @@ def test_games_keeps_the_first_starts_of_the_set(run_cli, tmp_path):
     assert len(rows) == 3 * 3 * 3
     seen = {(float(r["invader_x"]), float(r["invader_y"])) for r in rows}
     assert seen == {(s.invaders[0].x, s.invaders[0].y) for s in first}
+
+
+def test_the_robots_play_only_starts_their_chassis_fit(run_cli, tmp_path):
+    # A start beside a wall would put a chassis through it: the robots' league leaves it out,
+    # says so, and plays the first fitting starts (the model's league plays them all).
+    from sim.physics.placement import start_fits
+
+    contested = lg.start_set("contested")
+    fitting = [s for s in contested if start_fits((*s.invaders, *s.guards))]
+    assert 0 < len(fitting) < len(contested)
+    code, text, err = run_cli(
+        ["league", "--starts", "contested", "--backend", "physics", "--games", 1,
+         "--invaders", "ne", "--workers", 1, "--out", tmp_path / "l", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    record = json.loads(text)
+    assert record["starts_through_a_wall"] == len(contested) - len(fitting)
+    assert f"the robots play the other {len(fitting)}" in err
+    with (tmp_path / "l" / "league.csv").open() as f:
+        rows = list(csv.DictReader(f))
+    assert {(float(r["invader_x"]), float(r["guard_x"])) for r in rows} == {
+        (fitting[0].invaders[0].x, fitting[0].guards[0].x)
+    }
