@@ -6,7 +6,8 @@ reproduce`` (held out from every search that chose a preset):
 - the radius-aware pair (docs/rules.md §2) beside the paper's NE pair, on the model and the
   radius-aware pair on the robots;
 - learned guards (the actor-critic's ``improved`` schedule and FQL's ``paper`` schedule)
-  against the NE invader and the actor-critic guard against the straight invader, beside the
+  against the NE invader, the actor-critic guard against the straight invader and the
+  ``anywhere-prior`` guard (radius-aware frame, prior ``optimal-r``) from the arena, beside the
   optimal guard's payoff against the same invader; every actor-critic guard table (vs NE) also
   on the robots, beside the model with the robots' start jitter (the same draws: its
   sim-to-real gap);
@@ -19,9 +20,10 @@ reproduce`` (held out from every search that chose a preset):
 - the regret to the best analytic invader per start on the league's ``arena`` and
   ``contested`` starts (vs ``optimal`` and ``optimal-r``; to NE alone beside it), for both
   invader learners trained on the paper's region (the tables of the earlier stages) and on
-  the whole arena, for the ``anywhere`` actor-critic (aimed inputs, a zero actor, its own
-  schedule and budget; its CPU seconds a policy and run 00's regret map beside it) and for
-  the straight invader;
+  the whole arena, for the ``anywhere`` and ``anywhere-prior`` actor-critics (aimed inputs, a
+  zero actor or one that starts as ``ne-r``, each its own schedule and budget; their CPU
+  seconds a policy and run 00's regret map beside them, the prior's untrained tables judged
+  too) and for the straight invader;
 - the co-learned pairs' exploitability over training against the analytic responses (the
   co-learning curve), and each learned guard's payoff map beside ``optimal-r``'s.
 
@@ -40,8 +42,9 @@ import numpy as np
 from learning.experiments.judge.guards import judge_guards
 from learning.experiments.judge.regret import REGRET_GUARDS, plot_regret_map, runs_regret
 from learning.experiments.runs.guard import train_guards
+from learning.fuzzy import default_rule_base
 from learning.presets import guard_preset, preset
-from learning.qtable import load_qtable
+from learning.qtable import ACTable, load_qtable
 from learning.train.guard import fixed_payoff
 from learning.train.run import run_training
 from sim.core.starts import REGIONS
@@ -50,6 +53,13 @@ from sim.util.stats import mean_interval
 
 _GUARD_STREAM = 4
 """Spawn-key entry of the guard tables' robot games (apart from the other stages' draws)."""
+GUARD_RUNS = (
+    ("improved", "ne"),
+    ("paper", "ne"),
+    ("improved", "straight"),
+    ("anywhere-prior", "ne"),
+)
+"""The learned guards of the stage: (guard preset, the invader it trains against)."""
 CURVE_POINTS = 4
 """Epochs (besides the start) the co-learned pairs are judged at for the co-learning curve."""
 
@@ -92,7 +102,7 @@ def run_beyond(
     robots = evaluate_table("ne-r", "optimal-r", "physics", eval_games, seed, workers=workers)
     result["radius_aware"]["robots"] = robots.summary()
     guards: dict[str, Any] = {}
-    for name, invader in (("improved", "ne"), ("paper", "ne"), ("improved", "straight")):
+    for name, invader in GUARD_RUNS:
         config = guard_preset(name, invader=invader, runs=runs, epochs=epochs, seed=seed)
         key = f"{name}-{invader}"
         guards[key] = train_guards(
@@ -119,7 +129,7 @@ def run_beyond(
             workers=workers,
             games=regret_starts,
         )
-        for key in ("improved-ne", "paper-ne")
+        for key in ("improved-ne", "paper-ne", "anywhere-prior-ne")
     }
     say(f"      learned guards judged on the test and arena starts, {_took(t)}")
     regrets: dict[str, Any] = {}
@@ -135,24 +145,32 @@ def run_beyond(
                 trained = run_training(config, workers=workers)
                 tables = [config.table(s) for s in trained.simulations]
             regrets[f"{name}-{region}"] = runs_regret(tables, workers=workers, games=regret_starts)
-    # The learner made for anywhere: its own schedule and budget, its CPU time per policy.
+    # The learners made for anywhere: their own schedules and budgets, the CPU time a policy;
+    # the prior's starting tables judged beside it.
     budget = {} if anywhere_epochs is None else {"epochs": anywhere_epochs}
-    config = preset("anywhere", guard="optimal", runs=runs, seed=seed, **budget)
-    cpu = time.process_time()
-    trained = run_training(config, workers=workers)
-    result["anywhere"] = {
-        "epochs": config.epochs,
-        "cpu_s_per_policy": (time.process_time() - cpu) / runs,
-    }
-    say(
-        f"      anywhere invaders: {runs} x {config.epochs} epochs, "
-        f"{result['anywhere']['cpu_s_per_policy']:.1f} CPU s a policy, {_took(t)}"
+    result["anywhere"] = {}
+    for name in ("anywhere", "anywhere-prior"):
+        config = preset(name, guard="optimal", runs=runs, seed=seed, **budget)
+        cpu = time.process_time()
+        trained = run_training(config, workers=workers)
+        result["anywhere"][name] = {
+            "epochs": config.epochs,
+            "cpu_s_per_policy": (time.process_time() - cpu) / runs,
+        }
+        say(
+            f"      {name} invaders: {runs} x {config.epochs} epochs, "
+            f"{result['anywhere'][name]['cpu_s_per_policy']:.1f} CPU s a policy, {_took(t)}"
+        )
+        tables = [config.table(s) for s in trained.simulations]
+        regrets[f"{name}-arena"] = runs_regret(tables, workers=workers, games=regret_starts)
+        title = f"actor-critic invader ({name}, run 00 of seed {seed}): regret vs optimal"
+        path = out / f"regret_map-{name}.png"
+        plot_regret_map(tables[0], "optimal", path, cells=map_cells, title=title)
+    fresh = config.new_tables(default_rule_base())
+    untrained = ACTable(fresh[0], fresh[1], config.facl, meta={"untrained": True})
+    regrets["anywhere-prior-untrained"] = runs_regret(
+        [untrained], workers=workers, games=regret_starts
     )
-    tables = [config.table(s) for s in trained.simulations]
-    regrets["anywhere-arena"] = runs_regret(tables, workers=workers, games=regret_starts)
-    title = f"actor-critic invader (anywhere, run 00 of seed {seed}): regret vs optimal"
-    path = out / "regret_map-anywhere.png"
-    plot_regret_map(tables[0], "optimal", path, cells=map_cells, title=title)
     regrets["straight"] = runs_regret(["straight"], workers=workers, games=regret_starts)
     result["regret"] = {"starts": regret_starts, **regrets}
     result["wall_s"] = time.perf_counter() - t
@@ -237,7 +255,7 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
         r = rg[key]["contested"]
         return " / ".join(f"{r[g]['to_best_analytic']['p90']['mean']:.3f}" for g in REGRET_GUARDS)
 
-    aw = b["anywhere"]
+    aw, ap = b["anywhere"]["anywhere"], b["anywhere"]["anywhere-prior"]
     lc = both.get("co_learning_curve")
     curve = "-"
     if lc is not None:
@@ -337,6 +355,25 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             f"(aimed inputs, zero actor, {aw['epochs']:,} epochs)",
             "(target <= 0.05, p90 <= 0.15)",
             f"{regret('anywhere-arena')}; p90 {p90('anywhere-arena')}",
+            "-",
+            "-",
+        ),
+        (
+            f"learners from anywhere: regret on {rg['paper-paper']['contested']['n_starts']} "
+            "contested starts vs optimal / optimal-r (to NE), p90: actor-critic anywhere-prior "
+            f"(aimed inputs, actor starting as ne-r, {ap['epochs']:,} epochs); its untrained prior",
+            "(target: mean < 0)",
+            f"{regret('anywhere-prior-arena')}; p90 {p90('anywhere-prior-arena')}; prior: "
+            f"{regret('anywhere-prior-untrained')}",
+            "-",
+            "-",
+        ),
+        (
+            "actor-critic guard (anywhere-prior: radius-aware frame, prior optimal-r) vs NE "
+            f"invader, {g['anywhere-prior-ne']['runs']} tables from the arena: judged on test "
+            "and arena",
+            "(target: above optimal-r)",
+            judged("anywhere-prior-ne"),
             "-",
             "-",
         ),

@@ -730,6 +730,8 @@ def headline_topics(report: dict[str, Any]) -> list[HeadlineTopic]:
             "beyond/guard-both/learning_curves.png",
             "beyond/guard-both/exploitability_curve.png",
             "beyond/regret_map-anywhere.png",
+            "beyond/regret_map-anywhere-prior.png",
+            "beyond/guard-anywhere-prior-ne/payoff_map.png",
         )
         rows.extend(beyond_rows(report["beyond"]))
     ends = [start for _, _, start in starts[1:]] + [len(rows)]
