@@ -497,6 +497,7 @@ def report(args: argparse.Namespace) -> dict[str, Any]:
     if args.markdown:
         blocks = {1: ("guards", guard_table_md), 2: ("regret", regret_table_md)}
         blocks[3] = ("both", both_table_md)
+        blocks[5] = ("robots_league", robots_table_md)
         print("\n\n".join(f(results[k]) for p, (k, f) in sorted(blocks.items()) if p in parts))
     return results
 
@@ -519,7 +520,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     p.add_argument("--out", default="runs/learning-guards", help="where the tables go")
     p.add_argument(
-        "--markdown", action="store_true", help="print only the Markdown tables of parts 1-3"
+        "--markdown", action="store_true", help="print only the Markdown tables of parts 1-3, 5"
     )
     return p
 
