@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import math
 import threading
 from pathlib import Path
 
@@ -169,6 +170,12 @@ def _run_train(args: argparse.Namespace) -> int:
     return 0
 
 
+def _sd(s: dict) -> str:
+    """`` +- SD`` over the runs, or ``(1 run)`` where one run has no spread."""
+    sd = s["std"]
+    return " (1 run)" if sd is None or math.isnan(sd) else f" +- {sd:.3f}"
+
+
 def _print_team_summary(s: dict) -> None:
     print(
         f"{s['teams']}: {s['learner'].upper()} invaders sharing one table vs the {s['guard']} "
@@ -176,7 +183,7 @@ def _print_team_summary(s: dict) -> None:
         f"in {s['wall_s']:.2f} s"
     )
     print(
-        f"  final team payoff : {s['mean']:.3f} +- {s['std']:.3f} (pairwise-NE team "
+        f"  final team payoff : {s['mean']:.3f}{_sd(s)} (pairwise-NE team "
         f"{s['ne_payoff']:.3f}, a benchmark, not an equilibrium of the team game)"
     )
     print(f"  reached (mean)    : {s['reached_mean']:.2f} of {s['teams'].split('v')[0]}")
@@ -195,7 +202,7 @@ def _print_train_summary(s: dict) -> None:
         f"{s['runs']} runs x {s['epochs']} epochs in {s['wall_s']:.2f} s"
     )
     print(
-        f"  final test payoff : {s['mean']:.3f} +- {s['std']:.3f} (NE invader {s['ne_payoff']:.3f})"
+        f"  final test payoff : {s['mean']:.3f}{_sd(s)} (NE invader {s['ne_payoff']:.3f})"
     )
     print(f"  runs reaching     : {s['runs_reaching']} / {s['runs']}")
     r = s["reach_test"]

@@ -292,3 +292,14 @@ def test_tracker_filter_options_reach_the_physics_parameters(run_cli, tmp_path):
         code, _, err = run_cli(argv)
         assert code == 2 and f"{flag}: only with --tracker-filter kalman" in err
         assert len(err.strip().splitlines()) == 1 and not (tmp_path / "f").exists()
+
+
+def test_one_run_prints_no_spread_and_no_nan(run_cli, tmp_path):
+    for extra in ([], ["--teams", "2v2"]):
+        code, text, err = run_cli(
+            ["train", "--guard", "optimal", "--runs", 1, "--epochs", 2, *extra,
+             "--out", tmp_path / f"t{len(extra)}"]
+        )  # fmt: skip
+        assert code == 0, err
+        line = next(x for x in text.splitlines() if "final" in x)
+        assert "(1 run)" in line and "nan" not in text.lower(), line
