@@ -201,9 +201,7 @@ def _print_train_summary(s: dict) -> None:
         f"{s['learner'].upper()} vs {s['guard']} guard ({s['preset']}, {setting}, {s['backend']}), "
         f"{s['runs']} runs x {s['epochs']} epochs in {s['wall_s']:.2f} s"
     )
-    print(
-        f"  final test payoff : {s['mean']:.3f}{_sd(s)} (NE invader {s['ne_payoff']:.3f})"
-    )
+    print(f"  final test payoff : {s['mean']:.3f}{_sd(s)} (NE invader {s['ne_payoff']:.3f})")
     print(f"  runs reaching     : {s['runs_reaching']} / {s['runs']}")
     r = s["reach_test"]
     print(f"  reach test (7,7)  : {r['reached']} / {r['of']} reached vs the optimal guard")

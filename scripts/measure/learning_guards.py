@@ -84,6 +84,28 @@ def _ci(stat: dict[str, Any]) -> str:
     return compact_interval(stat, 3)
 
 
+def guard_table(name: str, seed: int, epochs, workers: int, path: Path | None, **over: Any):
+    """One guard run of preset ``name`` on ``seed``: its table (kept at ``path``), final payoff."""
+    if epochs is not None:
+        over["epochs"] = epochs
+    config = guard_preset(name, runs=1, seed=seed, **over)
+    (sim,) = run_guard_simulations(config, workers)
+    table = config.guard_table(sim.guard, {"config": config.to_dict(), "seed": seed})
+    if path is not None:
+        save_qtable(path, table)
+    return config, table, float(sim.test_payoffs[-1])
+
+
+def invader_table(name: str, seed: int, epochs, workers: int, path: Path, **over: Any):
+    """One invader run of preset ``name`` against the optimal guard on ``seed``: its table."""
+    if epochs is not None:
+        over["epochs"] = epochs
+    config = preset(name, guard="optimal", runs=1, seed=seed, **over)
+    table = config.table(run_training(config, workers=workers).simulations[0])
+    save_qtable(path, table)
+    return config, table
+
+
 def learned_guards(
     seeds, epochs, workers: int, out: Path, presets: set[str] | None = None
 ) -> list[dict[str, Any]]:
@@ -94,15 +116,12 @@ def learned_guards(
             continue
         tables, finals = [], []
         for seed in seeds:
-            over: dict[str, Any] = {"invader": invader, "runs": 1, "seed": seed, "frame": frame}
-            if epochs is not None:
-                over["epochs"] = epochs
-            config = guard_preset(name, **over)
-            (sim,) = run_guard_simulations(config, workers)
-            table = config.guard_table(sim.guard, {"config": config.to_dict(), "seed": seed})
-            save_qtable(out / "guards" / f"{name}-{invader}-{frame}-seed{seed}.npz", table)
+            path = out / "guards" / f"{name}-{invader}-{frame}-seed{seed}.npz"
+            config, table, final = guard_table(
+                name, seed, epochs, workers, path, invader=invader, frame=frame
+            )
             tables.append(table)
-            finals.append(float(sim.test_payoffs[-1]))
+            finals.append(final)
         rows.append(
             {
                 "learner": config.label,
@@ -141,14 +160,11 @@ def regrets(
             )
             continue
         for seed in seeds:
-            over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
+            over: dict[str, Any] = {}
             if preset(name).region != REGIONS[region]:  # not the preset's own region
                 over["region"] = REGIONS[region]
-            if epochs is not None:
-                over["epochs"] = epochs
-            config = preset(name, **over)
-            table = config.table(run_training(config, workers=workers).simulations[0])
-            save_qtable(out / "invaders" / f"{name}-{region}-seed{seed}.npz", table)
+            path = out / "invaders" / f"{name}-{region}-seed{seed}.npz"
+            config, table = invader_table(name, seed, epochs, workers, path, **over)
             tables.append(table)
         rows.append(
             {
@@ -234,15 +250,12 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
     from learning.experiments.paper.beyond import guards_on_robots as on_robots
     from sim.physics import PhysicsParams
 
-    tables = []
+    tables, config = [], None
     for seed in seeds:
-        over: dict[str, Any] = {"invader": "ne", "runs": 1, "seed": seed}
-        if epochs is not None:
-            over["epochs"] = epochs
-        config = guard_preset("improved", **over)
-        (sim,) = run_guard_simulations(config, workers)
-        tables.append(config.guard_table(sim.guard, {"seed": seed}))
+        config, table, _ = guard_table("improved", seed, epochs, workers, None, invader="ne")
+        tables.append(table)
     roots = [np.random.SeedSequence((seed, 4)) for seed in seeds]
+    assert config is not None
     return {"learner": config.label, **on_robots(tables, roots, games, workers, PhysicsParams())}
 
 
@@ -277,25 +290,14 @@ def learners_on_robots(seeds, epochs, starts: int, workers: int, out: Path) -> d
     for name in ROBOT_INVADERS:
         inv_tables[name] = []
         for seed in seeds:
-            over: dict[str, Any] = {"guard": "optimal", "runs": 1, "seed": seed}
-            if epochs is not None:
-                over["epochs"] = epochs
-            config = preset(name, **over)
-            table = config.table(run_training(config, workers=workers).simulations[0])
-            save_qtable(out / "robots" / f"invader-{name}-seed{seed}.npz", table)
-            inv_tables[name].append(table)
+            path = out / "robots" / f"invader-{name}-seed{seed}.npz"
+            inv_tables[name].append(invader_table(name, seed, epochs, workers, path)[1])
     grd_tables: dict[str, list] = {}
     for name in ROBOT_GUARDS:
         grd_tables[name] = []
         for seed in seeds:
-            over = {"invader": "ne", "runs": 1, "seed": seed}
-            if epochs is not None:
-                over["epochs"] = epochs
-            config = guard_preset(name, **over)
-            (sim,) = run_guard_simulations(config, workers)
-            table = config.guard_table(sim.guard, {"config": config.to_dict(), "seed": seed})
-            save_qtable(out / "robots" / f"guard-{name}-seed{seed}.npz", table)
-            grd_tables[name].append(table)
+            path = out / "robots" / f"guard-{name}-seed{seed}.npz"
+            grd_tables[name].append(guard_table(name, seed, epochs, workers, path, invader="ne")[1])
     invaders = analytic("invader") + [
         Entrant(f"{n}-{k}", "invader", None, t) for n, ts in inv_tables.items()
         for k, t in enumerate(ts)

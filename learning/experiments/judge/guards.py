@@ -39,11 +39,9 @@ from learning.experiments.judge.league import (
     play_league,
     start_set,
 )
-from learning.experiments.judge.regret import MAP_GUARDS
+from learning.experiments.judge.regret import MAP_GUARDS, map_starts
 from learning.qtable import Table
 from sim.core.config import GameConfig
-from sim.core.policies import Pose
-from sim.core.starts import legal_start
 from sim.util import atomic
 from sim.util.stats import mean_interval
 
@@ -111,14 +109,8 @@ def guard_payoff_grids(
     returns ``payoff[guard, y, x]`` (row 0 the table, row 1 ``optimal-r``; NaN: illegal start).
     """
     game = game or GameConfig()
-    centres = (np.arange(cells) + 0.5) * game.arena / cells
-    gx, gy = guard_start
-    starts, where = [], []
-    for a, y in enumerate(centres):
-        for b, x in enumerate(centres):
-            if legal_start(x, y, gx, gy, game):
-                starts.append(Start((Pose(x, y, 0.0),), (Pose(gx, gy, 0.0),)))
-                where.append((a, b))
+    centres, pairs, where = map_starts(guard_start, cells, game)
+    starts = [Start((i,), (g,)) for i, g in pairs]
     guards = [Entrant("learned", "guard", None, table), Entrant(PRIOR_GUARD, "guard", PRIOR_GUARD)]
     league = play_league(
         [Entrant(invader, "invader", invader)], guards, starts, "grid", game=game, workers=workers

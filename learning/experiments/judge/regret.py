@@ -145,6 +145,24 @@ def regret_from_arena(
     }
 
 
+def map_starts(
+    guard_start: tuple[float, float], cells: int, game: GameConfig
+) -> tuple[np.ndarray, list[tuple[Pose, Pose]], list[tuple[int, int]]]:
+    """A map's starts: the invader at each legal cell centre [units], the guard at its start.
+
+    Returns the cell centres, the start pairs (headings 0) and each pair's ``(row, column)``.
+    """
+    centres = (np.arange(cells) + 0.5) * game.arena / cells
+    gx, gy = guard_start
+    starts, where = [], []
+    for a, y in enumerate(centres):
+        for b, x in enumerate(centres):
+            if legal_start(x, y, gx, gy, game):
+                starts.append((Pose(x, y, 0.0), Pose(gx, gy, 0.0)))
+                where.append((a, b))
+    return centres, starts, where
+
+
 def regret_grid(
     invader: Table | str,
     guard: str,
@@ -157,14 +175,7 @@ def regret_grid(
     Returns ``(centres [units], regret[y, x])``.
     """
     game = game or GameConfig()
-    centres = (np.arange(cells) + 0.5) * game.arena / cells
-    gx, gy = guard_start
-    starts, where = [], []
-    for a, y in enumerate(centres):
-        for b, x in enumerate(centres):
-            if legal_start(x, y, gx, gy, game):
-                starts.append((Pose(x, y, 0.0), Pose(gx, gy, 0.0)))
-                where.append((a, b))
+    centres, starts, where = map_starts(guard_start, cells, game)
     rng = np.random.default_rng(0)
     best = np.min([invader_payoffs(a, guard, starts, rng, game) for a in FIXED_INVADERS], axis=0)
     regrets = invader_payoffs(invader, guard, starts, rng, game) - best
