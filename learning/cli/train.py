@@ -41,7 +41,9 @@ def add(p: argparse.ArgumentParser) -> None:
         "--preset",
         choices=sorted({*PRESETS, *GUARD_PRESETS}),
         help="training settings (default: paper, the paper's FQL; improved: the actor-critic; "
-        "with --learner only, that learner's preset; anywhere-prior: a guard's)",
+        "with --learner only, that learner's preset; anywhere, anywhere-prior: from the whole "
+        "arena, the latter from an analytic prior; with --learn guard or both, the guard "
+        "preset of that name)",
     )
     p.add_argument(
         "--learner",
@@ -88,7 +90,7 @@ def training_from_args(args: argparse.Namespace):
     from learning.presets import LEARNER_PRESETS, PRESETS, preset
 
     chosen = args.preset or LEARNER_PRESETS[args.learner or "fql"]
-    if chosen not in PRESETS:
+    if chosen not in PRESETS:  # a guard's preset only
         raise common.UsageError(
             f"--preset {chosen}: a guard's preset (--learn guard or both); an invader's is one "
             f"of {', '.join(sorted(PRESETS))}"

@@ -238,7 +238,6 @@ def test_guard_options_refused_where_they_do_not_belong(run_cli, tmp_path):
     for args, flag in (
         (["train", "--guard", "optimal", "--invader", "ne"], "--invader"),
         (["train", "--learn", "guard", "--preset", "tuned-fql"], "--preset"),
-        (["train", "--guard", "optimal", "--preset", "anywhere-prior"], "--preset"),
         (["train", "--learn", "guard", "--curve-points", "3"], "--curve-points"),
         (["train", "--guard", "optimal", "--curve-points", "3"], "--curve-points"),
         (["train", "--learn", "guard", "--guard", "optimal"], "--guard"),
