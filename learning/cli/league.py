@@ -76,6 +76,7 @@ def _run_league(args: argparse.Namespace) -> int:
         check_league_out,
         parse_entrants,
         play_league,
+        robot_starts,
         start_set,
         write_league,
     )
@@ -91,11 +92,7 @@ def _run_league(args: argparse.Namespace) -> int:
     starts = start_set(args.starts, args.teams)
     extra: dict[str, int] = {}
     if args.backend == "physics":
-        from sim.physics.placement import start_fits
-
-        # The start rules treat players as points: near a wall a robot's chassis would start
-        # through it (and may stay jammed), so the robots play only the starts that fit.
-        fitting = [s for s in starts if start_fits((*s.invaders, *s.guards))]
+        fitting = robot_starts(starts)
         if not fitting:
             raise common.UsageError(
                 f"--starts {args.starts}: no start leaves every robot's chassis inside the walls"

@@ -15,7 +15,7 @@ import numpy as np
 
 from learning.facl import ACFactors, ACSchedule, FACLConfig
 from learning.fql import FQLConfig, LearningSchedule, StepFactors
-from learning.fuzzy import RuleBase
+from learning.fuzzy import RuleBase, default_rule_base
 from learning.qtable import ACTable, QTable, Table
 from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConfig
 from sim.core.policies import GUARDS
@@ -152,12 +152,22 @@ class TrainingConfig:
             return (np.zeros((rb.n_rules, rb.n_actions)),)
         return self.facl.new_tables(rb)
 
+    def starting_table(self, meta: dict[str, Any] | None = None) -> Table:
+        """The table a simulation starts from (:meth:`new_tables`): the learner's prior."""
+        tables = self.new_tables(default_rule_base())
+        return self._as_table(tables[0], tables[1] if len(tables) > 1 else None, meta)
+
     def table(self, sim: SimulationResult, meta: dict[str, Any] | None = None) -> Table:
         """The final table of ``sim`` as a file's :class:`QTable` or :class:`ACTable`."""
+        return self._as_table(sim.q, sim.critic, meta)
+
+    def _as_table(
+        self, q: np.ndarray, critic: np.ndarray | None, meta: dict[str, Any] | None
+    ) -> Table:
         if self.learner == "fql":
-            return QTable(sim.q, defuzz=self.fql.defuzz, meta=meta or {})
-        assert sim.critic is not None
-        return ACTable(sim.q, sim.critic, self.facl, meta=meta or {})
+            return QTable(q, defuzz=self.fql.defuzz, meta=meta or {})
+        assert critic is not None
+        return ACTable(q, critic, self.facl, meta=meta or {})
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready form (also stored in every Q-table's metadata).

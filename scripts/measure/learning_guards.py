@@ -47,9 +47,8 @@ from learning.experiments.judge.exploitability import pool_shares
 from learning.experiments.judge.guards import judge_guards
 from learning.experiments.judge.regret import REGRET_GUARDS, runs_regret
 from learning.experiments.runs.guard import prior, summarise
-from learning.fuzzy import default_rule_base
 from learning.presets import EVALUATION_SEEDS, guard_preset, preset
-from learning.qtable import ACTable, save_qtable
+from learning.qtable import save_qtable
 from learning.train.guard import run_guard_simulations
 from learning.train.run import run_training
 from sim.core.starts import REGIONS
@@ -147,15 +146,12 @@ def regrets(
         tables = []
         if region == "untrained":
             config = preset(name)
-            actor, critic = config.new_tables(default_rule_base())
             rows.append(
                 {
                     "learner": config.label,
                     "preset": name,
                     "region": region,
-                    "regret": runs_regret(
-                        [ACTable(actor, critic, config.facl, meta={})], workers=workers
-                    ),
+                    "regret": runs_regret([config.starting_table()], workers=workers),
                 }
             )
             continue
@@ -278,14 +274,15 @@ def learners_on_robots(seeds, epochs, starts: int, workers: int, out: Path) -> d
         Entrant,
         analytic,
         play_league,
+        robot_starts,
         start_set,
     )
     from sim.physics import PhysicsParams
-    from sim.physics.placement import start_fits
 
     # The robots play the contested starts at which every chassis fits inside the walls.
     contested = start_set("contested")
-    chosen = [s for s in contested if start_fits((*s.invaders, *s.guards))][:starts]
+    fitting = robot_starts(contested)
+    chosen = fitting[:starts]
     inv_tables: dict[str, list] = {}
     for name in ROBOT_INVADERS:
         inv_tables[name] = []
@@ -308,7 +305,7 @@ def learners_on_robots(seeds, epochs, starts: int, workers: int, out: Path) -> d
     ]  # fmt: skip
     result: dict[str, Any] = {
         "starts": len(chosen),
-        "contested_fitting": sum(start_fits((*s.invaders, *s.guards)) for s in contested),
+        "contested_fitting": len(fitting),
         "contested": len(contested),
         "tables_per_preset": len(seeds),
     }

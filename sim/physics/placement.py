@@ -9,6 +9,7 @@ the robots' league plays only the starts that do (``territory league --backend p
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Iterable
 
@@ -16,13 +17,16 @@ from robots.description import RobotDescription, load_description
 from sim.core.config import METRES_PER_UNIT, GameConfig
 from sim.core.policies import Pose
 
+_packaged_robot = functools.cache(load_description)
+"""The packaged robot's description, read once (a league checks hundreds of starts)."""
+
 
 def chassis_inside(
     pose: Pose, config: GameConfig | None = None, robot: RobotDescription | None = None
 ) -> bool:
     """Whether a chassis at ``pose`` [units, rad] lies inside the arena's walls, every corner."""
     config = config or GameConfig()
-    length, width, _ = (robot or load_description()).chassis_size
+    length, width, _ = (robot or _packaged_robot()).chassis_size
     c, s = abs(math.cos(pose.phi)), abs(math.sin(pose.phi))
     half_x = 0.5 * (length * c + width * s)  # [m]: the rotated box's half extent along x
     half_y = 0.5 * (length * s + width * c)
@@ -35,5 +39,5 @@ def start_fits(
     poses: Iterable[Pose], config: GameConfig | None = None, robot: RobotDescription | None = None
 ) -> bool:
     """Whether every robot of a start (its poses [units, rad]) fits inside the walls."""
-    robot = robot or load_description()
+    robot = robot or _packaged_robot()
     return all(chassis_inside(p, config, robot) for p in poses)

@@ -167,3 +167,16 @@ def test_median_run_is_the_representative_table():
     assert sum(v < finals[k] for v in finals) <= (len(finals) - 1) // 2
     assert sum(v > finals[k] for v in finals) <= len(finals) // 2
     assert result.summary()["median_run"] == k
+
+
+def test_the_starting_table_is_what_a_simulation_starts_from():
+    from learning.fuzzy import default_rule_base
+    from learning.presets import preset
+
+    for name in ("paper", "anywhere-prior"):
+        config = preset(name)
+        table = config.starting_table({"k": 1})
+        fresh = config.new_tables(default_rule_base())
+        assert type(table).__name__ == ("QTable" if config.learner == "fql" else "ACTable")
+        assert np.array_equal(table.q if config.learner == "fql" else table.actor, fresh[0])
+        assert table.meta == {"k": 1}

@@ -127,6 +127,17 @@ def start_set(name: str, teams: str = "1v1", game: GameConfig | None = None) -> 
     return [starts[k] for k in contested_indices(teams, game)]
 
 
+def robot_starts(starts: Sequence[Start], game: GameConfig | None = None) -> list[Start]:
+    """The ``starts`` at which every robot's chassis fits inside the walls (the robots' league).
+
+    The start rules treat players as points; near a wall a chassis would start through it and
+    may stay jammed (:mod:`sim.physics.placement`).
+    """
+    from sim.physics.placement import start_fits
+
+    return [s for s in starts if start_fits((*s.invaders, *s.guards), game)]
+
+
 @functools.lru_cache(maxsize=8)
 def contested_indices(teams: str = "1v1", game: GameConfig | None = None) -> tuple[int, ...]:
     """Which arena starts are ``contested``: the NE invader does not reach vs the optimal guard.

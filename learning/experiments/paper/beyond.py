@@ -42,9 +42,8 @@ import numpy as np
 from learning.experiments.judge.guards import judge_guards
 from learning.experiments.judge.regret import REGRET_GUARDS, plot_regret_map, runs_regret
 from learning.experiments.runs.guard import train_guards
-from learning.fuzzy import default_rule_base
 from learning.presets import guard_preset, preset
-from learning.qtable import ACTable, load_qtable
+from learning.qtable import load_qtable
 from learning.train.guard import fixed_payoff
 from learning.train.run import run_training
 from sim.core.starts import REGIONS
@@ -166,8 +165,7 @@ def run_beyond(
         title = f"actor-critic invader ({name}, run 00 of seed {seed}): regret vs optimal"
         path = out / f"regret_map-{name}.png"
         plot_regret_map(tables[0], "optimal", path, cells=map_cells, title=title)
-    fresh = config.new_tables(default_rule_base())
-    untrained = ACTable(fresh[0], fresh[1], config.facl, meta={"untrained": True})
+    untrained = preset("anywhere-prior").starting_table({"untrained": True})
     regrets["anywhere-prior-untrained"] = runs_regret(
         [untrained], workers=workers, games=regret_starts
     )

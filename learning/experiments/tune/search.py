@@ -187,7 +187,7 @@ def table_value(
     return float(np.mean(greedy_payoffs(config, tables, starts, rng, game)))
 
 
-def optimal_guard_payoffs(
+def analytic_guard_payoffs(
     invader: str,
     starts: Sequence[tuple[Pose, Pose]],
     game: GameConfig | None = None,
@@ -214,7 +214,7 @@ def guard_value(
     """
     sim = run_guard_simulation(config, run, seed, game)
     if reference is None:
-        reference = {config.invader: optimal_guard_payoffs(config.invader, starts, game)}
+        reference = {config.invader: analytic_guard_payoffs(config.invader, starts, game)}
     shortfalls = []
     for invader, payoffs in reference.items():
         rng = np.random.default_rng([config.seed, TIES_STREAM, run])
@@ -272,7 +272,7 @@ def evaluate(
             pairs = start_pairs(s, budget.starts, config.region)
             # The reference guard's payoffs depend on the starts alone: once per seed.
             reference = {
-                inv: optimal_guard_payoffs(inv, pairs, game, space.reference)
+                inv: analytic_guard_payoffs(inv, pairs, game, space.reference)
                 for inv in space.invaders or (config.invader,)
             }
             for r in range(budget.runs):

@@ -272,3 +272,12 @@ def test_the_robots_play_only_starts_their_chassis_fit(run_cli, tmp_path):
     assert {(float(r["invader_x"]), float(r["guard_x"])) for r in rows} == {
         (fitting[0].invaders[0].x, fitting[0].guards[0].x)
     }
+
+
+def test_robot_starts_keep_the_fitting_starts_in_order():
+    from sim.physics.placement import start_fits
+
+    arena = lg.start_set("arena")
+    kept = lg.robot_starts(arena)
+    assert kept == [s for s in arena if start_fits((*s.invaders, *s.guards))]
+    assert 0 < len(kept) < len(arena)
