@@ -286,6 +286,28 @@ def decide(
     the traces and adds this decision's. Draws one normal from ``rng`` when ``f.sigma > 0``.
     """
     theta, d1, d2 = aimed_inputs(f.inputs, ix, iy, gx, gy, p, rb.d_centres[-1])
+    return decide_on(actor, critic, rb, f, theta, d1, d2, iphi, ws, rng, learning)
+
+
+@register_jitable
+def decide_on(
+    actor: np.ndarray,
+    critic: np.ndarray,
+    rb: RuleBase,
+    f: ACFactors,
+    theta: float,
+    d1: float,
+    d2: float,
+    iphi: float,
+    ws: ACWorkspace,
+    rng,
+    learning: bool,
+) -> float:
+    """:func:`decide` on given inputs ``(theta [rad], d1 [units], d2 [units])``.
+
+    ``iphi`` [rad] is the deciding player's heading, which the critic reads; a player whose
+    inputs are not the invader's (the learning guard) computes them itself.
+    """
     n = fire_rules(theta, d1, d2, rb, ws.idx, ws.w)
     heading = defuzzify(ws.w, ws.idx, n, actor, f.defuzz)
     explore = f.sigma * rng.standard_normal() if f.sigma > 0.0 else 0.0

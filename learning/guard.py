@@ -2,16 +2,19 @@
 
 The guard sees ``(theta_G, e1, e2)`` (:func:`sim.core.inputs.guard_inputs`: its bearing to the
 territory and the invader's offset from it), fuzzified by the same partitions and 225 rules
-as the invader's inputs. Its action, or the actor's continuous output, is a heading
-**relative to its bearing to the invader** (``frame="relative"``, 0 = straight at the
-invader), so a zero actor is the irrational guard; ``frame="global"`` reads it as a global
-heading instead. It is paid :func:`sim.core.inputs.guard_reward` and maximises the payoff.
+as the invader's inputs; the actor-critic guard's angle input may look at ``P*`` or ``M*``
+instead (``FACLConfig.inputs``, :func:`sim.core.inputs.guard_aimed_inputs`). Its action, or
+the actor's continuous output, is a heading **relative to its bearing to the invader**
+(``frame="relative"``, 0 = straight at the invader), so a zero actor is the irrational guard;
+``frame="global"`` reads it as a global heading, ``frame="radius-aware"`` relative to its
+bearing to ``M*``. It is paid :func:`sim.core.inputs.guard_reward` and maximises the payoff.
 
-The learners' own step functions do the work: the guard's inputs are the invader's with the
-players exchanged, so :func:`learning.fql.fql_act` and :func:`learning.facl.decide` are
-called with the guard's position where the invader's goes. Every piece is
-``register_jitable``: the compiled loops (:mod:`learning.kernels.guard`) and the per-step
-:class:`FQLGuard` / :class:`ACGuard` run the same code.
+The learners' own step functions do the work: FQL's guard inputs are the invader's with the
+players exchanged, so :func:`learning.fql.fql_act` is called with the guard's position where
+the invader's goes, and the actor-critic guard decides through
+:func:`learning.facl.decide_on` on its own inputs. Every piece is ``register_jitable``: the
+compiled loops (:mod:`learning.kernels.guard`) and the per-step :class:`FQLGuard` /
+:class:`ACGuard` run the same code.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ from learning.facl import (
     SLOT_HEADING,
     ACFactors,
     after_step,
-    decide,
+    decide_on,
     is_learning,
     new_ac_workspace,
     reset_ac_workspace,
@@ -40,7 +43,7 @@ from learning.fql import (
 from learning.fuzzy import RuleBase
 from sim.core.config import GameConfig, KernelParams
 from sim.core.geometry import AIM_RADIUS_AWARE, aim_point, heading_to
-from sim.core.inputs import position_reward
+from sim.core.inputs import guard_aimed_inputs, position_reward
 from sim.core.kinematics import steer
 from sim.core.policies import GameState
 from sim.util.jit import register_jitable
@@ -122,10 +125,12 @@ def guard_decide(
 ) -> float:
     """A new actor-critic decision of the guard: the held relative heading ``U'`` [rad].
 
-    :func:`learning.facl.decide` on the guard's inputs, its critic reading the guard's own
-    heading ``gphi``; the caller steers to ``guard_heading_now`` every step.
+    :func:`learning.facl.decide_on` on the guard's inputs (``f.inputs``: the point its angle
+    input looks at, :func:`sim.core.inputs.guard_aimed_inputs`), its critic reading the
+    guard's own heading ``gphi``; the caller steers to ``guard_heading_now`` every step.
     """
-    return decide(actor, critic, rb, f, gx, gy, gphi, ix, iy, p, ws, rng, learning)
+    theta, e1, e2 = guard_aimed_inputs(f.inputs, ix, iy, gx, gy, p, rb.d_centres[-1])
+    return decide_on(actor, critic, rb, f, theta, e1, e2, gphi, ws, rng, learning)
 
 
 @register_jitable

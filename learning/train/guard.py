@@ -32,7 +32,7 @@ from sim.core.config import DEFAULT_GUARD_START, DEFAULT_INVADER_START, GameConf
 from sim.core.policies import FIXED_INVADERS, GUARDS, Pose
 from sim.core.record import GameRecord
 from sim.core.starts import TrainingRegion
-from sim.util.validate import ConfigError, check_choice
+from sim.util.validate import check_choice
 
 LEARN = ("guard", "both")
 """Who learns in a guard training run: the guard against a fixed invader, or both sides."""
@@ -72,7 +72,10 @@ class GuardTrainingConfig:
     facl: FACLConfig = GUARD_FACL
     """The actor-critic guard's settings."""
     frame: str = "relative"
-    """The guard's actions: ``relative`` to its bearing to the invader, or ``global``."""
+    """How the guard's actions are read (:data:`learning.guard.FRAMES`): ``relative`` to its
+    bearing to the invader, ``global``, or ``radius-aware`` (relative to its bearing to ``M*``).
+    The actor-critic guard's angle input looks at ``facl.inputs`` (the territory, ``P*`` or
+    ``M*``, :func:`sim.core.inputs.guard_aimed_inputs`)."""
     invader_fql: FQLConfig = field(default_factory=FQLConfig)
     """The learning invader's FQL settings (``learn="both"``)."""
     invader_facl: FACLConfig = field(default_factory=FACLConfig)
@@ -92,10 +95,6 @@ class GuardTrainingConfig:
         check_choice("learner", self.learner, LEARNERS)
         check_choice("frame", self.frame, FRAMES)
         check_budget(self.runs, self.epochs, self.seed)
-        if self.facl.inputs != "territory":
-            raise ConfigError("facl.inputs: the guard learns on its own inputs (territory only)")
-        if self.facl.defuzz != "arithmetic":
-            raise ConfigError("facl.defuzz: the guard's actor is arithmetic only")
 
     @property
     def label(self) -> str:

@@ -107,6 +107,21 @@ def guard_inputs(
 
 
 @register_jitable
+def guard_aimed_inputs(
+    kind: int, ix: float, iy: float, gx: float, gy: float, p, d_limit: float
+) -> tuple[float, float, float]:
+    """:func:`guard_inputs` with ``theta_G`` the guard's line of sight to the point of ``kind``.
+
+    ``kind`` is a code of :data:`INPUT_KINDS`: the territory centre T (the guard's own inputs),
+    ``P*`` or ``M*`` of the invader at ``(ix, iy)`` against the guard at ``(gx, gy)`` [units]
+    (``p``: a :class:`sim.core.config.KernelParams`): the point the analytic guards head for.
+    ``e1, e2`` stay the invader's clipped offset [units].
+    """
+    tx, ty = aim_point(kind, ix, iy, gx, gy, p)
+    return state_inputs(gx, gy, ix, iy, tx, ty, d_limit)
+
+
+@register_jitable
 def guard_reward(
     d_it0: float, d_it1: float, d_ig0: float, d_ig1: float, k: float, j: float
 ) -> float:

@@ -14,8 +14,8 @@ from learning.kernels.pair import CompiledGames
 from sim.core.backend import KinematicBackend
 from sim.core.config import GameConfig
 from sim.core.game import play_game
-from sim.core.geometry import distance
-from sim.core.inputs import guard_inputs, guard_reward, position_reward
+from sim.core.geometry import AIM_RADIUS_AWARE, AIM_TERRITORY, aim_point, distance, heading_to
+from sim.core.inputs import guard_aimed_inputs, guard_inputs, guard_reward, position_reward
 from sim.core.policies import (
     FIXED_INVADERS,
     GUARD_IRRATIONAL,
@@ -28,6 +28,7 @@ from sim.core.policies import (
 C = GameConfig()
 RB = default_rule_base()
 I0, G0 = Pose(8.0, 10.0, 0.0), Pose(3.0, 24.0, 0.0)
+G_NEAR = Pose(14.0, 14.0, 0.0)
 
 
 def test_guard_inputs_by_hand():
@@ -41,6 +42,22 @@ def test_guard_inputs_by_hand():
     theta, e1, e2 = guard_inputs(22.0, 13.0, 20.0, 10.0, 20.0, 15.0, 20.0)
     assert theta == pytest.approx(math.pi / 2)
     assert (e1, e2) == (2.0, 3.0)
+
+
+def test_guard_aimed_inputs_look_from_the_guard_at_the_pairs_point():
+    p = C.kernel()
+    rng = np.random.default_rng(3)
+    for ix, iy, gx, gy in rng.uniform(0, 30, (200, 4)):
+        # Aimed at the territory they are the guard's own inputs, bit for bit.
+        own = guard_inputs(ix, iy, gx, gy, p.territory_x, p.territory_y, 20.0)
+        assert guard_aimed_inputs(AIM_TERRITORY, ix, iy, gx, gy, p, 20.0) == own
+        # Aimed at M*: the guard's bearing to the M* of the invader against it (the point
+        # optimal-r heads for), not to the M* of the players exchanged.
+        theta, e1, e2 = guard_aimed_inputs(AIM_RADIUS_AWARE, ix, iy, gx, gy, p, 20.0)
+        mx, my = aim_point(AIM_RADIUS_AWARE, ix, iy, gx, gy, p)
+        assert math.isclose(math.cos(theta), math.cos(heading_to(gx, gy, mx, my)), abs_tol=1e-12)
+        assert math.isclose(math.sin(theta), math.sin(heading_to(gx, gy, mx, my)), abs_tol=1e-12)
+        assert (e1, e2) == own[1:]
 
 
 def test_guard_reward_by_hand():
@@ -125,6 +142,31 @@ def test_facl_guard_compiled_equals_per_step():
     plain = play_game(KinematicBackend(C), FixedInvader(C, "straight"), guard, I0, G0)
     assert fast == plain
     assert np.array_equal(a1, a2) and np.array_equal(c1, c2) and np.count_nonzero(a1) > 0
+
+
+def test_aimed_circular_global_guard_compiled_equals_per_step():
+    # The anywhere guard's learner: the angle input aimed at M*, the circular output, global
+    # headings from a zero actor; the compiled loop and the per-step guard learn alike.
+    facl = FACLConfig(init="zero", hold=100, inputs="radius-aware", defuzz="circular")
+    f = facl.factors(0)
+    a1, c1 = facl.new_tables(RB)
+    a2, c2 = facl.new_tables(RB)
+    games = PairGames("facl", (8, 8), C)
+    *_, fast = games.play(
+        FIXED_INVADERS["ne"], I0, G_NEAR, (a1, c1), f, np.random.default_rng(4),
+        frame=FRAMES["global"], record=True,
+    )  # fmt: skip
+    guard = ACGuard(a2, c2, RB, f, C, np.random.default_rng(4), "global")
+    plain = play_game(KinematicBackend(C), FixedInvader(C, "ne"), guard, I0, G_NEAR)
+    assert fast == plain
+    assert np.array_equal(a1, a2) and np.array_equal(c1, c2) and np.count_nonzero(a1) > 0
+    # Its inputs are not the territory inputs': the same seed learns other tables.
+    a3, c3 = FACLConfig(init="zero", hold=100, defuzz="circular").new_tables(RB)
+    games.play(
+        FIXED_INVADERS["ne"], I0, G_NEAR, (a3, c3), FACLConfig(init="zero", hold=100,
+        defuzz="circular").factors(0), np.random.default_rng(4), frame=FRAMES["global"],
+    )  # fmt: skip
+    assert not np.array_equal(a1, a3)
 
 
 def test_both_sides_learning_compiled_equals_per_step():
