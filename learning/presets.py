@@ -137,14 +137,58 @@ def _anywhere_prior_guard() -> GuardTrainingConfig:
     )
 
 
+def _anywhere_guard() -> GuardTrainingConfig:
+    # territory tune --space facl-guard-anywhere --grid --runs 1 --starts 100: a global frame
+    # from a zero actor (every rule heading 0: no analytic strategy) on an angle input aimed
+    # at M*, its output the circular mean (the anywhere invader's reasons); 17 schedules on
+    # seeds 57-59, by the shortfall to optimal-r against ne and ne-r from arena starts of that
+    # seed (a probe on seed 72 chose the frame, the inputs and the length: 20,000 epochs
+    # reached 4.39 against ne where optimal-r scores 4.72, 100,000 4.67). 100,000 epochs at a
+    # decay of 0.99995 a game with the wide exploration did best (0.0511; 0.0519-0.0707 for
+    # the next five).
+    schedule = ACSchedule(
+        actor_rate0=0.1, actor_decay=0.99995, critic_decay=0.99995, sigma0=1.5,
+        sigma_decay=0.99995,
+    )  # fmt: skip
+    facl = replace(
+        GUARD_FACL, schedule=schedule, inputs="radius-aware", defuzz="circular", init="zero"
+    )
+    return GuardTrainingConfig(
+        learner="facl",
+        epochs=100_000,
+        facl=facl,
+        frame="global",
+        invader_facl=_stretched(_anywhere(), 100_000).facl,
+        region=ARENA_REGION,
+        preset="anywhere",
+    )
+
+
+def _stretched(config: TrainingConfig, epochs: int) -> TrainingConfig:
+    """``config`` with its actor-critic decays stretched to reach their end at ``epochs``."""
+    s = config.facl.schedule
+    power = config.epochs / epochs
+    schedule = replace(
+        s,
+        actor_decay=s.actor_decay**power,
+        critic_decay=s.critic_decay**power,
+        sigma_decay=s.sigma_decay**power,
+    )
+    return replace(config, epochs=epochs, facl=replace(config.facl, schedule=schedule))
+
+
 GUARD_PRESETS: dict[str, Callable[[], GuardTrainingConfig]] = {
     "paper": lambda: GuardTrainingConfig(preset="paper"),
     "improved": _improved_guard,
+    "anywhere": _anywhere_guard,
     "anywhere-prior": _anywhere_prior_guard,
 }
 """A learning guard's settings (``territory train --learn guard``): ``paper`` is FQL with the
 paper's schedule from the guard's side; ``improved`` the actor-critic guard's own schedule
-(decisions held 1 s, slowly decaying exploration); ``anywhere-prior`` the actor-critic guard
+(decisions held 1 s, slowly decaying exploration); ``anywhere`` the actor-critic guard from a
+zero actor of global headings on an angle input aimed at ``M*``, trained from the whole arena
+(with ``--learn both`` against the ``anywhere`` invader, its decays stretched to the guard's
+epochs); ``anywhere-prior`` the actor-critic guard
 in the radius-aware frame (a zero actor plays optimal-r: an analytic prior), trained from the
 whole arena."""
 
@@ -229,6 +273,14 @@ TUNING: dict[str, Tuning] = {
         "territory tune --space facl-anywhere-prior --grid --runs 1 --starts 100",
         "the ne-r-prior actor-critic's step size, exploration, epochs and decay (8 schedules, "
         "one run per seed 54-56, by the mean payoff from arena starts of that seed)",
+    ),
+    "anywhere-guard": Tuning(
+        (57, 58, 59, 72),
+        "training",
+        "territory tune --space facl-guard-anywhere --grid --runs 1 --starts 100",
+        "the aimed-input, global-frame actor-critic guard's step size, exploration and decay "
+        "(one run per seed 57-59, by the shortfall to optimal-r against ne and ne-r from arena "
+        "starts of that seed); a probe on seed 72 chose its frame, inputs and length",
     ),
     "anywhere-prior-guard": Tuning(
         (51, 52, 53),

@@ -34,7 +34,8 @@ def add(p: argparse.ArgumentParser) -> None:
         "the improved-arena preset's; --epochs 1200 as the preset), facl-anywhere and "
         "facl-anywhere-prior (the aimed-input actor-critics from a zero actor and from ne-r), "
         "facl-guard (the actor-critic guard's schedule against the NE invader), "
-        "facl-guard-prior (the radius-aware guard from optimal-r), facl-online (its online "
+        "facl-guard-prior (the radius-aware guard from optimal-r), facl-guard-anywhere (the "
+        "aimed-input, global-frame guard from a zero actor), facl-online (its online "
         "schedule)",
     )
     p.add_argument(

@@ -5,18 +5,20 @@ written under ``--out``; every figure is then judged as docs/rules.md §8 says: 
 start and from the 200 arena starts (or the contested ones), against every analytic strategy.
 
 1. learned guards (FQL with the paper's schedule, the actor-critic with its ``improved``
-   schedule, trained against the NE or the straight invader from the paper's region): each
+   schedule, trained against the NE or the straight invader from the paper's region, and the
+   ``anywhere`` and ``anywhere-prior`` guards from the arena): each
    table against ``ne``, ``ne-r`` and ``straight`` on ``test`` and ``arena``, beside the
    analytic guards from the same starts, and how many tables beat the best analytic guard;
 2. the regret to the best analytic invader per start on ``contested`` and ``arena`` (vs
    ``optimal`` and ``optimal-r``; to NE alone beside it) of the actor-critic and the paper's
    FQL invader, each trained on the paper's region and on the whole arena (and the
    ``improved-arena`` and ``anywhere`` presets); the straight invader is the simple baseline;
-3. both sides learning (each guard preset: FQL, the actor-critic, and both priors in
-   ``anywhere-prior``): the co-learned payoff, how many co-learned test games
-   ended in a capture, and per run the exploitability of each side and NashConv on ``test``
-   and ``arena`` (responses: the co-learned opponent, every analytic strategy, 3 trained best
-   responses per run, side and set; which response achieved it);
+3. both sides learning (each guard preset: FQL, the actor-critic, ``anywhere`` from no
+   prior and both priors in ``anywhere-prior``): the co-learned payoff, how many co-learned
+   test games ended in a capture, and per run the exploitability of each side and NashConv
+   on ``test`` and ``arena`` (responses: the co-learned opponent, every analytic strategy, 3
+   trained best responses per run, side and set (``--best-responses``); which response
+   achieved it);
 4. the learned guard on the robots: each actor-critic guard table of part 1 (vs the NE
    invader) played greedily on the physics robots and on the model with the robots' start
    jitter (the same draws, game for game), beside the optimal guard on the same two setups;
@@ -60,6 +62,7 @@ GUARD_ROWS = (
     ("improved", "ne", "relative"),
     ("improved", "straight", "relative"),
     ("improved", "ne", "global"),
+    ("anywhere", "ne", "global"),
     ("anywhere-prior", "ne", "radius-aware"),
 )
 """Part 1: (guard preset, invader trained against, heading frame)."""
@@ -75,7 +78,7 @@ REGRET_ROWS = (
 )
 """Part 2: (invader preset, training region; ``untrained``: the preset's starting tables, its
 prior, judged as they are)."""
-BOTH_ROWS = ("paper", "improved", "anywhere-prior")
+BOTH_ROWS = ("paper", "improved", "anywhere", "anywhere-prior")
 """Part 3: the guard presets trained with both sides learning (each its invader's settings)."""
 
 
@@ -441,9 +444,9 @@ def both_table_md(rows: list[dict[str, Any]]) -> str:
 
 
 def report(args: argparse.Namespace) -> dict[str, Any]:
-    seeds = EVALUATION_SEEDS[:2] if args.quick else EVALUATION_SEEDS
+    seeds = EVALUATION_SEEDS[:2] if args.quick else EVALUATION_SEEDS[: args.runs]
     epochs = 30 if args.quick else None
-    br = 1 if args.quick else 3
+    br = 1 if args.quick else args.best_responses
     out = Path(args.out)
     start = time.perf_counter()
     parts = {int(p) for p in args.parts.split(",")}
@@ -505,6 +508,22 @@ def build_parser() -> argparse.ArgumentParser:
     p = script_parser(__doc__)
     p.add_argument("--quick", action="store_true", help="2 seeds, 30 epochs, 1 best response")
     p.add_argument("--workers", type=int, default=2, help="threads")
+    p.add_argument(
+        "--runs",
+        type=int,
+        choices=range(2, len(EVALUATION_SEEDS) + 1),
+        default=len(EVALUATION_SEEDS),
+        metavar="N",
+        help="one run on each of the first N held-out seeds, in [2, 10] (default: 10)",
+    )
+    p.add_argument(
+        "--best-responses",
+        type=int,
+        choices=range(1, 6),
+        default=3,
+        metavar="K",
+        help="part 3: trained best responses per run, side and set, in [1, 5] (default: 3)",
+    )
     p.add_argument(
         "--parts", default="1,2,3,4", help="which parts to run, e.g. 2 or 1,3 (5: on request)"
     )

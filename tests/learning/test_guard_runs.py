@@ -12,7 +12,7 @@ from learning.experiments.judge.exploitability import pair_tables, run_exploitab
 from learning.experiments.judge.regret import arena_starts, regret_from_arena
 from learning.fuzzy import default_rule_base
 from learning.kernels.guard import LEARNING_INVADER
-from learning.presets import guard_preset
+from learning.presets import guard_preset, preset
 from learning.qtable import load_qtable
 from learning.train.guard import (
     GuardSimulation,
@@ -101,6 +101,40 @@ def test_train_a_guard_and_play_its_table(run_cli, tmp_path):
     )  # fmt: skip
     assert code == 0, err
     assert json.loads(text)["guard_qtable"].endswith("guard-00.npz")
+
+
+def test_the_anywhere_guard_learns_global_headings_on_aimed_inputs(run_cli, tmp_path):
+    # No analytic prior: a zero actor of global headings, its angle input aimed at M*, the
+    # circular output; its table file keeps all three, and the league plays it.
+    out = tmp_path / "g"
+    code, text, err = run_cli(
+        ["train", "--learn", "guard", "--preset", "anywhere", "--runs", 1, "--epochs", 5,
+         "--out", out, "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    s = json.loads(text)
+    assert "global heading 0" in s["prior"] and "analytic" not in s["prior"]
+    table = load_qtable(out / "guard-00.npz", role="guard")
+    assert table.meta["frame"] == "global"
+    assert (table.facl.inputs, table.facl.defuzz, table.facl.init) == (
+        "radius-aware", "circular", "zero",
+    )  # fmt: skip
+    assert np.count_nonzero(table.actor) > 0
+    code, text, err = run_cli(
+        ["league", "--invaders", "ne", "--guards", f"optimal-r,{out / 'guard-00.npz'}",
+         "--starts", "test", "--out", tmp_path / "l", "--json"]
+    )  # fmt: skip
+    assert code == 0, err
+    played = {c["guard"] for c in json.loads(text)["cells"] if c["invader"] == "ne"}
+    assert str(out / "guard-00.npz") in played and "optimal-r" in played
+    # With both sides learning, the invader is the anywhere invader (its decays stretched to
+    # the guard's epochs: the same exploration at the end of the run).
+    config = guard_preset("anywhere", learn="both")
+    invader = preset("anywhere")
+    assert (config.invader_facl.inputs, config.invader_facl.defuzz) == ("radius-aware", "circular")
+    assert config.invader_facl.init == "zero" and config.epochs > invader.epochs
+    end = invader.facl.schedule.at(invader.epochs)
+    assert config.invader_facl.schedule.at(config.epochs) == pytest.approx(end, rel=1e-6)
 
 
 def test_train_both_reports_exploitability(run_cli, tmp_path):

@@ -883,7 +883,8 @@ def summary_lines(summary: dict[str, Any]) -> list[str]:
         lines.append("  stopped before the budget (--timeout): --resume continues the study")
     width = max(len(n) for n in best["params"])
     for name, value in best["params"].items():
-        lines.append(f"    {name:<{width}} = {value:.4g}  (shipped {shipped['params'][name]:.4g})")
+        # Six significant digits: a decay of 0.99995 must not print as 1.
+        lines.append(f"    {name:<{width}} = {value:.6g}  (shipped {shipped['params'][name]:.6g})")
     ev = summary["evaluation"]
     eval_seeds = ", ".join(str(s) for s in summary["evaluation_seeds"])
     unit = "sessions" if summary["kind"] == "online" else "tables"

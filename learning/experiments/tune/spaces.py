@@ -211,6 +211,10 @@ GUARD_PRIOR = OneDecay(
     lambda: guard_preset("anywhere-prior"), ("actor_rate0", "sigma0"), "anywhere-prior guard"
 )
 """The ``anywhere-prior`` guard: its actor step size, exploration and one decay."""
+GUARD_ANYWHERE = OneDecay(
+    lambda: guard_preset("anywhere"), ("actor_rate0", "sigma0"), "anywhere guard"
+)
+"""The ``anywhere`` guard: its actor step size, exploration and one decay."""
 
 
 # -- facl-online: the actor-critic's online schedule -------------------------------------------
@@ -397,6 +401,41 @@ SPACES: dict[str, Space] = {
         reference="optimal-r",
         invaders=("ne", "ne-r"),
     ),
+    "facl-guard-anywhere": Space(
+        name="facl-guard-anywhere",
+        preset="anywhere-guard",
+        kind="guard",
+        learner="facl",
+        params=(
+            Param("actor_rate0", 0.01, 1.0, log=True),
+            Param("sigma0", 0.1, 2.0),
+            Param("decay", 0.999, 0.99999),
+        ),
+        seeds=TUNING["anywhere-guard"].seeds[:3],
+        build=GUARD_ANYWHERE.build,
+        shipped=GUARD_ANYWHERE.shipped,
+        # The search that chose the anywhere guard: three actor steps at two explorations,
+        # at two lengths of training with their decays (12 schedules); its best lay at the
+        # edge (the smallest step, the longer training), so the grid then went on at 100,000
+        # epochs to a smaller step and a larger exploration (5 schedules more).
+        grid=tuple(
+            {"actor_rate0": actor, "sigma0": sigma0, "decay": decay, "epochs": epochs}
+            for epochs, decay in ((50_000, 0.9999), (100_000, 0.99995))
+            for actor in (0.1, 0.3, 1.0)
+            for sigma0 in (0.5, 1.0)
+        )
+        + tuple(
+            {"actor_rate0": actor, "sigma0": sigma0, "decay": 0.99995, "epochs": 100_000}
+            for actor, sigma0 in ((0.03, 0.5), (0.03, 1.0), (0.03, 1.5), (0.1, 1.5), (0.3, 1.5))
+        ),
+        what="the global-frame actor-critic guard's (a zero actor: no analytic strategy) "
+        "actor step size, exploration and one decay, on an angle input aimed at M*, trained "
+        "from the arena against the NE invader, judged against ne and ne-r from each tuning "
+        "seed's arena search starts",
+        objective="shortfall to optimal-r against ne and ne-r [units]",
+        reference="optimal-r",
+        invaders=("ne", "ne-r"),
+    ),
     "facl-online": Space(
         name="facl-online",
         preset="improved-online",
@@ -422,6 +461,7 @@ SHIPPED_PRESET = {
     "facl-anywhere": "anywhere",
     "facl-anywhere-prior": "anywhere-prior",
     "facl-guard": "improved (guard)",
+    "facl-guard-anywhere": "anywhere (guard)",
     "facl-guard-prior": "anywhere-prior (guard)",
     "facl-online": "improved (online)",
 }

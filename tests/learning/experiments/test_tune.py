@@ -63,6 +63,9 @@ def test_spaces_hold_the_shipped_settings_and_rebuild_them():
     prior = SPACES["facl-guard-prior"]
     assert prior.build(prior.shipped()) == guard_preset("anywhere-prior")
     assert prior.seeds == TUNING["anywhere-prior-guard"].seeds
+    anywhere = SPACES["facl-guard-anywhere"]
+    assert anywhere.build(anywhere.shipped()) == guard_preset("anywhere")
+    assert anywhere.seeds == TUNING["anywhere-guard"].seeds[:3]
     prior = SPACES["facl-anywhere-prior"]
     assert prior.build(prior.shipped()) == preset("anywhere-prior")
     assert prior.seeds == TUNING["anywhere-prior"].seeds
