@@ -7,10 +7,11 @@ reproduce`` (held out from every search that chose a preset):
   radius-aware pair on the robots;
 - learned guards (the actor-critic's ``improved`` schedule and FQL's ``paper`` schedule)
   against the NE invader, the actor-critic guard against the straight invader and the
-  ``anywhere-prior`` guard (radius-aware frame, prior ``optimal-r``) from the arena, beside the
-  optimal guard's payoff against the same invader; every actor-critic guard table (vs NE) also
-  on the robots, beside the model with the robots' start jitter (the same draws: its
-  sim-to-real gap);
+  ``anywhere-prior`` guard (radius-aware frame, prior ``optimal-r``) and the ``anywhere``
+  guard (global headings from a zero actor: no prior; its own budget and fewer runs, its CPU
+  seconds a policy) from the arena, beside the optimal guard's payoff against the same
+  invader; every actor-critic guard table (vs NE) also on the robots, beside the model with
+  the robots' start jitter (the same draws: its sim-to-real gap);
 - both sides learning (actor-critics): the co-learned payoff, how many co-learned test games
   were captures, each side's exploitability and NashConv on the test and arena starts (the
   responses: the co-learned opponent, every analytic strategy, trained best responses);
@@ -76,11 +77,13 @@ def run_beyond(
     say: Callable[[str], None],
     anywhere_epochs: int | None = None,
     map_cells: int = 20,
+    anywhere_runs: int = 5,
 ) -> dict[str, Any]:
     """Every figure of the stage (see the module's docstring), its runs written under ``out``.
 
-    ``anywhere_epochs`` trains the ``anywhere`` invaders for that many epochs (default: the
-    preset's own budget); ``map_cells``: cells a side of the regret and payoff maps.
+    ``anywhere_epochs`` trains the ``anywhere`` invaders and guards for that many epochs
+    (default: the presets' own budgets); ``anywhere_runs``: runs of the ``anywhere`` guard;
+    ``map_cells``: cells a side of the regret and payoff maps.
 
     ``paper_tables`` names the invader tables already trained on the paper's region against
     the optimal guard (``{"paper": [...], "improved": [...]}``, file paths), whose regret is
@@ -112,6 +115,20 @@ def run_beyond(
             f"      learned guard {key}: {s['mean']:.3f} +- {s['interval']['half_width'] or 0:.3f}"
             f" (optimal guard {s['optimal_payoff']:.3f}), {time.perf_counter() - t:.1f} s"
         )
+    # The guard made for anywhere: its own budget (its epochs, fewer runs: each is a minute
+    # of CPU), the CPU time a policy.
+    budget = {} if anywhere_epochs is None else {"epochs": anywhere_epochs}
+    config = guard_preset("anywhere", invader="ne", runs=anywhere_runs, seed=seed, **budget)
+    cpu = time.process_time()
+    guards["anywhere-ne"] = train_guards(
+        config, out / "guard-anywhere-ne", workers, force=True, map_cells=map_cells
+    )
+    guards["anywhere-ne"]["epochs"] = config.epochs
+    guards["anywhere-ne"]["cpu_s_per_policy"] = (time.process_time() - cpu) / anywhere_runs
+    say(
+        f"      anywhere guards: {anywhere_runs} x {config.epochs} epochs, "
+        f"{guards['anywhere-ne']['cpu_s_per_policy']:.1f} CPU s a policy, {_took(t)}"
+    )
     result["guards"] = guards
     result["guard_robots"] = _guard_on_robots(
         guards["improved-ne"]["files"]["guard_tables"], eval_games, seed, workers, PhysicsParams()
@@ -128,7 +145,7 @@ def run_beyond(
             workers=workers,
             games=regret_starts,
         )
-        for key in ("improved-ne", "paper-ne", "anywhere-prior-ne")
+        for key in ("improved-ne", "paper-ne", "anywhere-prior-ne", "anywhere-ne")
     }
     say(f"      learned guards judged on the test and arena starts, {_took(t)}")
     regrets: dict[str, Any] = {}
@@ -146,7 +163,6 @@ def run_beyond(
             regrets[f"{name}-{region}"] = runs_regret(tables, workers=workers, games=regret_starts)
     # The learners made for anywhere: their own schedules and budgets, the CPU time a policy;
     # the prior's starting tables judged beside it.
-    budget = {} if anywhere_epochs is None else {"epochs": anywhere_epochs}
     result["anywhere"] = {}
     for name in ("anywhere", "anywhere-prior"):
         config = preset(name, guard="optimal", runs=runs, seed=seed, **budget)
@@ -372,6 +388,15 @@ def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
             "and arena",
             "(target: above optimal-r)",
             judged("anywhere-prior-ne"),
+            "-",
+            "-",
+        ),
+        (
+            f"actor-critic guard (anywhere: global headings from a zero actor, aimed inputs, "
+            f"{g['anywhere-ne']['epochs']:,} epochs) vs NE invader, {g['anywhere-ne']['runs']} "
+            "tables from the arena: judged on test and arena",
+            "(target: arena vs ne >= optimal-r, vs ne-r within 0.05)",
+            judged("anywhere-ne"),
             "-",
             "-",
         ),

@@ -113,7 +113,9 @@ class Budget:
     """Starts of each judging set: the first N of ``arena`` and of ``contested`` for the regret
     and the learned guards (None: all) [-]."""
     anywhere_epochs: int | None = None
-    """Epochs of each ``anywhere`` invader (None: the preset's own budget) [-]."""
+    """Epochs of each ``anywhere`` invader and guard (None: the presets' own budgets) [-]."""
+    anywhere_runs: int = 5
+    """Trained tables of the ``anywhere`` guard, whose runs are the longest [-]."""
     map_cells: int = 20
     """Cells a side of the regret and payoff maps [-]."""
 
@@ -141,6 +143,7 @@ QUICK = Budget(
     br_seeds=1,
     regret_starts=20,
     anywhere_epochs=40,
+    anywhere_runs=2,
     map_cells=6,
 )
 """``--quick``: every stage and every headline row, at a size that checks the pipeline in
@@ -363,6 +366,7 @@ def _beyond(
         say,
         budget.anywhere_epochs,
         budget.map_cells,
+        budget.anywhere_runs,
     )
 
 
@@ -732,6 +736,7 @@ def headline_topics(report: dict[str, Any]) -> list[HeadlineTopic]:
             "beyond/regret_map-anywhere.png",
             "beyond/regret_map-anywhere-prior.png",
             "beyond/guard-anywhere-prior-ne/payoff_map.png",
+            "beyond/guard-anywhere-ne/payoff_map.png",
         )
         rows.extend(beyond_rows(report["beyond"]))
     ends = [start for _, _, start in starts[1:]] + [len(rows)]

@@ -150,7 +150,7 @@ def test_reproduce_end_to_end_at_a_tiny_budget(tmp_path):
     tiny = replace(tiny, online_optimal=3, online_irrational=2, br_seeds=1, regret_starts=4)
     lines = []
     report = run_reproduce(tmp_path / "r", budget=tiny, log=lines.append)
-    assert len(report["headline"]) == 29 and report["quick"]
+    assert len(report["headline"]) == 30 and report["quick"]
     assert report["headline"][13]["result"].startswith("actor-critic (improved)")
     assert report["seed"] == 100 and report["tuned_on_seed"] == []
     # Every paper claim is listed, whether it holds or not (its arithmetic: test_claims.py).
