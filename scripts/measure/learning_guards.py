@@ -23,9 +23,10 @@ start and from the 200 arena starts (or the contested ones), against every analy
    invader) played greedily on the physics robots and on the model with the robots' start
    jitter (the same draws, game for game), beside the optimal guard on the same two setups;
 5. the learners from anywhere on the robots: the ``anywhere`` and ``anywhere-prior`` invaders
-   and the ``improved`` and ``anywhere-prior`` guards (three seeds each) in the league on the
-   first 50 contested starts at which both robots' chassis fit inside the walls, on the model
-   and on the robots, beside the analytic strategies: each one's sim-to-real gap.
+   and the ``improved``, ``anywhere`` and ``anywhere-prior`` guards (three seeds each) in the
+   league on the first 50 contested starts at which both robots' chassis fit inside the
+   walls, on the model and on the robots, beside the analytic strategies: each one's
+   sim-to-real gap.
 
 ``--markdown`` prints the tables docs/results.md holds (``scripts/dev/check_docs.py
 --tables`` pastes them); the figures are the same on every run (no timing in them).
@@ -260,7 +261,7 @@ def guards_on_robots(seeds, epochs, games: int, workers: int) -> dict[str, Any]:
 
 ROBOT_INVADERS = ("anywhere", "anywhere-prior")
 """Part 5: the invader presets trained from anywhere that play on the robots."""
-ROBOT_GUARDS = ("improved", "anywhere-prior")
+ROBOT_GUARDS = ("improved", "anywhere", "anywhere-prior")
 """Part 5: the guard presets (vs NE) that play on the robots."""
 
 
