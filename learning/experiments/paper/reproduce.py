@@ -122,16 +122,16 @@ class Budget:
 
 FULL = Budget()
 STAGE_SHARES = {
-    "paper vs optimal": 0.5,
-    "paper vs irrational": 0.5,
-    "the other presets": 2.0,
-    "sim-to-real and online": 85.0,
-    "beyond the paper": 11.0,
-    "report": 1.0,
+    "paper vs optimal": 1.0,
+    "paper vs irrational": 0.3,
+    "the other presets": 1.6,
+    "sim-to-real and online": 51.3,
+    "beyond the paper": 45.1,
+    "report": 0.7,
 }
-"""Each stage's share of a whole reproduction's wall time [%], measured on seed 100 (1,082 s
-on 2 cores: 3.6 and 3.1 s training, about 20 s the other presets and the report, 932 s the
-sim-to-real units and online sessions, 121 s beyond the paper)."""
+"""Each stage's share of a whole reproduction's wall time [%], measured on seed 100 (1,156 s
+on 2 cores: 12.1 and 3.0 s training, 18.8 s the other presets, 593 s the sim-to-real units
+and online sessions, 522 s beyond the paper, about 8 s the report)."""
 QUICK = Budget(
     runs=2,
     epochs=40,
