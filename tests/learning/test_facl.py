@@ -270,15 +270,16 @@ def test_a_zero_actor_heads_east_on_any_inputs_and_output():
                 assert decide(actor, critic, RB, f, ix, iy, 0.0, gx, gy, p, ws, rng, False) == 0.0
 
 
-@pytest.mark.parametrize(
-    "facl, phrase",
-    [
-        (FACLConfig(inputs="radius-aware"), "facl.inputs"),
-        (FACLConfig(defuzz="circular"), "facl.defuzz"),
-    ],
-)
-def test_the_guard_learns_on_its_own_inputs_and_arithmetic_actor_only(facl, phrase):
+def test_the_guard_takes_aimed_inputs_and_the_circular_output():
+    # The guard computes its own aimed inputs (learning.guard.guard_decide: the bearing from
+    # the guard to the pair's point), so its settings take any input kind and either output;
+    # a kind that is none of them is refused by name.
+    from learning.fql import CIRCULAR
     from learning.train.guard import GuardTrainingConfig
+    from sim.core.inputs import INPUT_KINDS
 
-    with pytest.raises(ConfigError, match=phrase.replace(".", r"\.")):
-        GuardTrainingConfig(learner="facl", facl=facl)
+    facl = FACLConfig(init="zero", inputs="radius-aware", defuzz="circular")
+    f = GuardTrainingConfig(learner="facl", facl=facl, frame="global").guard_greedy()
+    assert (f.inputs, f.defuzz) == (INPUT_KINDS.index("radius-aware"), CIRCULAR)
+    with pytest.raises(ConfigError, match=r"^inputs: "):
+        FACLConfig(inputs="the-invader")
