@@ -7,9 +7,10 @@ invader (``ne``, ``straight``, ``ne-r``); with ``learn="both"`` the invader lear
 the same games. Each side draws from its own stream (children of the simulation's seed), so a
 frozen side and a best response trained against it (:func:`best_response`) are reproducible.
 
-The guard's fresh tables are zero: the actor-critic's zero actor is the irrational guard (its
-prior, as the invader's actor starts towards the territory); FQL's zero table breaks its ties
-at random, as the invader's does.
+The guard's fresh tables are zero, so what a fresh guard does is its frame's: in the relative
+frame the actor-critic's zero actor is the irrational guard (its prior, as the invader's actor
+starts towards the territory), in the radius-aware frame ``optimal-r``, in the global frame
+heading 0 (no strategy); FQL's zero table breaks its ties at random, as the invader's does.
 """
 
 from __future__ import annotations
