@@ -123,11 +123,8 @@ def run_beyond(
     guards["anywhere-ne"] = train_guards(
         config, out / "guard-anywhere-ne", workers, force=True, map_cells=map_cells
     )
-    guards["anywhere-ne"]["epochs"] = config.epochs
-    guards["anywhere-ne"]["cpu_s_per_policy"] = (time.process_time() - cpu) / anywhere_runs
-    say(
-        f"      anywhere guards: {anywhere_runs} x {config.epochs} epochs, "
-        f"{guards['anywhere-ne']['cpu_s_per_policy']:.1f} CPU s a policy, {_took(t)}"
+    guards["anywhere-ne"]["cpu_s_per_policy"] = _cpu_per_policy(
+        "anywhere guards", anywhere_runs, config.epochs, cpu, t, say
     )
     result["guards"] = guards
     result["guard_robots"] = _guard_on_robots(
@@ -170,12 +167,10 @@ def run_beyond(
         trained = run_training(config, workers=workers)
         result["anywhere"][name] = {
             "epochs": config.epochs,
-            "cpu_s_per_policy": (time.process_time() - cpu) / runs,
+            "cpu_s_per_policy": _cpu_per_policy(
+                f"{name} invaders", runs, config.epochs, cpu, t, say
+            ),
         }
-        say(
-            f"      {name} invaders: {runs} x {config.epochs} epochs, "
-            f"{result['anywhere'][name]['cpu_s_per_policy']:.1f} CPU s a policy, {_took(t)}"
-        )
         tables = [config.table(s) for s in trained.simulations]
         regrets[f"{name}-arena"] = runs_regret(tables, workers=workers, games=regret_starts)
         title = f"actor-critic invader ({name}, run 00 of seed {seed}): regret vs optimal"
@@ -240,6 +235,15 @@ def guards_on_robots(
 
 def _took(start: float) -> str:
     return f"{time.perf_counter() - start:.1f} s"
+
+
+def _cpu_per_policy(
+    what: str, runs: int, epochs: int, since: float, t: float, say: Callable[[str], None]
+) -> float:
+    """The CPU time [s] a policy took since process time ``since``, said with the stage's."""
+    cpu = (time.process_time() - since) / runs
+    say(f"      {what}: {runs} x {epochs} epochs, {cpu:.1f} CPU s a policy, {_took(t)}")
+    return cpu
 
 
 def beyond_rows(b: dict[str, Any]) -> list[tuple[str, str, str, str, str]]:
